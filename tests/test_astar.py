@@ -1,0 +1,43 @@
+import pytest
+
+from workshop_sim.grid import GridMap
+from workshop_sim.movingai import read_map, read_scen
+from workshop_sim.planning import path_length, path_problems, plan
+
+
+def test_astar_matches_every_benchmark_row(data_dir):
+    graph = read_map(data_dir / "random-32-32-10.map").to_graph()
+    rows = read_scen(data_dir / "random-32-32-10-random-1.scen")
+    mismatches = []
+    for row in rows:
+        result = plan(graph, row.start, row.goal, planner="astar")
+        assert result.success and not path_problems(graph, result.path)
+        if abs(result.length - row.optimal_length) > 1e-6:
+            mismatches.append((row, result.length))
+    assert mismatches == []
+    assert len(rows) == 461
+
+
+def test_astar_stays_optimal_under_rewritten_weights():
+    grid = GridMap.from_text("....\n....\n....")
+    graph = grid.to_graph()
+    for u, v, d in graph.edges(data=True):
+        d["balanced_length"] = d["length"] * (3.0 if u[0] == 1 or v[0] == 1 else 1.0)
+    r = plan(graph, (0, 0), (2, 3), weight="balanced_length")
+    import networkx as nx
+
+    best = nx.dijkstra_path_length(graph, (0, 0), (2, 3), weight="balanced_length")
+    assert r.length == pytest.approx(best)
+    assert r.length == pytest.approx(path_length(graph, r.path, "balanced_length"))
+
+
+def test_astar_accepts_a_callable_weight():
+    graph = GridMap.from_text("...\n...").to_graph()
+    r = plan(graph, (0, 0), (0, 2), weight=lambda u, v, d: None if v == (0, 1) else d["length"])
+    assert (0, 1) not in r.path and r.success
+
+
+def test_unreachable_goal_fails_cleanly():
+    graph = GridMap.from_text("..#..").to_graph()
+    r = plan(graph, (0, 0), (0, 4))
+    assert not r.success and r.path == []

@@ -1,0 +1,90 @@
+"""``workshop-sim plan``: one route on a MovingAI map with any planner."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from workshop_sim.cli.common import cell_arg
+
+#: ACO options: flag name -> (planner keyword, type, help).
+ACO_OPTIONS = {
+    "--ants": ("ants", int, "ants per iteration (paper: 50)"),
+    "--iterations": ("iterations", int, "iterations K (paper: 140)"),
+    "--alpha": ("alpha", float, "pheromone exponent (paper: 1)"),
+    "--beta": ("beta", float, "heuristic exponent (paper: 7)"),
+    "--rho": ("rho", float, "constant evaporation rate (paper: 0.4)"),
+    "--q": ("q", float, "deposit constant Q (paper: 1)"),
+    "--rho-max": ("rho_max", float, "adaptive rho upper end (paper: 0.9)"),
+    "--rho-min": ("rho_min", float, "adaptive rho lower end (paper: 0.1)"),
+    "--rho-schedule": ("rho_schedule", str, "constant | falling | literal | rising"),
+    "--tau0": ("tau0", float, "initial pheromone on every segment"),
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from workshop_sim.planning import PLANNERS
+
+    p = sub.add_parser(
+        "plan",
+        help="plan one route on a .map file",
+        description="Plan one AGV route on a MovingAI .map file.",
+    )
+    p.add_argument("--map", required=True, type=Path, help="MovingAI .map file")
+    p.add_argument("--start", required=True, type=cell_arg, help="start cell ROW,COL (0-based)")
+    p.add_argument("--goal", required=True, type=cell_arg, help="goal cell ROW,COL (0-based)")
+    p.add_argument("--planner", default="aco-improved", choices=list(PLANNERS))
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--connectivity", type=int, choices=(4, 8), default=8)
+    p.add_argument(
+        "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
+    )
+    p.add_argument("--cell-size", type=float, default=1.0, help="cell side in metres")
+    for flag, (_key, typ, text) in ACO_OPTIONS.items():
+        p.add_argument(flag, type=typ, default=None, help=text)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.planning.service import plan_on_map
+
+    params = {
+        key: getattr(args, key)
+        for key, *_ in ACO_OPTIONS.values()
+        if getattr(args, key) is not None
+    }
+    t0 = time.perf_counter()
+    report = plan_on_map(
+        args.map,
+        args.start,
+        args.goal,
+        planner=args.planner,
+        seed=args.seed,
+        connectivity=args.connectivity,
+        corner_cutting=args.corner_cutting,
+        cell_size=args.cell_size,
+        **params,
+    )
+    report["runtime_s"] = report.pop("runtime_s", time.perf_counter() - t0)
+    if args.json:
+        json.dump(report, sys.stdout)
+        sys.stdout.write("\n")
+        return 0 if report["success"] else 1
+    print(f"planner          {report['planner']} (seed {report['seed']})")
+    print(f"success          {report['success']}")
+    print(f"length           {report['length']:.4f} m")
+    print(f"optimal length   {report['optimal_length']:.4f} m (A*)")
+    if "convergence_iteration_first_best" in report:
+        print(
+            "converged at     iteration "
+            f"{report['convergence_iteration_first_best']} (first best), "
+            f"{report['convergence_iteration_last_change']} (last change)"
+        )
+        print(f"dead ants        {report['dead_ants']}")
+    print(f"runtime          {report['runtime_s']:.3f} s")
+    print(f"path             {' '.join(f'{r},{c}' for r, c in report['path'])}")
+    return 0 if report["success"] else 1

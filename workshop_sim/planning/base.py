@@ -1,0 +1,106 @@
+"""What every planner shares: the result type, ``weight=`` handling and path checks."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import networkx as nx
+
+from workshop_sim.grid import Cell
+
+WeightFn = Callable[[Cell, Cell, dict], float | None]
+Weight = str | WeightFn
+
+
+def weight_function(graph: nx.Graph, weight: Weight) -> WeightFn:
+    """Turn a ``weight=`` argument into a function ``(u, v, data) -> float``.
+
+    As in networkx, a string names an edge attribute (missing means 1) and a
+    callable is used as it is; a callable returning ``None`` hides the edge.
+
+    Examples
+    --------
+    >>> import networkx as nx
+    >>> g = nx.Graph(); g.add_edge((0, 0), (0, 1), length=2.0)
+    >>> weight_function(g, "length")((0, 0), (0, 1), g.edges[(0, 0), (0, 1)])
+    2.0
+    """
+    if callable(weight):
+        return weight
+    return lambda u, v, data: data.get(weight, 1)
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one planning call.
+
+    Attributes
+    ----------
+    path : list of cells
+        Start to goal inclusive; empty when ``success`` is False.
+    length : float
+        Length of ``path`` under the ``weight`` used (``inf`` on failure).
+    success : bool
+        Whether a path was found.
+    planner : str
+        Registry name of the planner.
+    history : list of float or None
+        For ACO, the best length found in each iteration (``inf`` if none).
+    stats : dict
+        Planner-specific figures (e.g. ``dead_ants``, convergence iterations).
+    """
+
+    path: list[Cell]
+    length: float
+    success: bool
+    planner: str
+    history: list[float] | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def failure(cls, planner: str, **stats: Any) -> PlanResult:
+        return cls(path=[], length=math.inf, success=False, planner=planner, stats=stats)
+
+
+def path_length(graph: nx.Graph, path: Sequence[Cell], weight: Weight = "length") -> float:
+    """Sum of ``weight`` over consecutive edges of ``path``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap(np.zeros((3, 3), dtype=bool)).to_graph()
+    >>> round(path_length(g, [(0, 0), (1, 1), (1, 2)]), 4)
+    2.4142
+    """
+    wf = weight_function(graph, weight)
+    total = 0.0
+    for u, v in itertools.pairwise(path):
+        w = wf(u, v, graph.edges[u, v])
+        if w is None:
+            return math.inf
+        total += w
+    return total
+
+
+def path_problems(graph: nx.Graph, path: Sequence[Cell]) -> list[str]:
+    """Why ``path`` is not a valid route on ``graph`` (empty list when valid).
+
+    A valid path is non-empty, visits only graph nodes (free cells) and moves
+    only along graph edges, so it is contiguous and obeys the corner rule the
+    graph was built with.
+    """
+    problems = []
+    if not path:
+        return ["empty path"]
+    for cell in path:
+        if cell not in graph:
+            problems.append(f"cell {tuple(cell)} is not free")
+    for u, v in itertools.pairwise(path):
+        if u in graph and v in graph and not graph.has_edge(u, v):
+            problems.append(f"no segment {tuple(u)}-{tuple(v)}")
+    return problems

@@ -1,0 +1,89 @@
+"""Planning on a map file as one documented call (what ``workshop-sim plan`` runs)."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from workshop_sim.errors import UserError
+from workshop_sim.grid import Cell
+from workshop_sim.movingai import MapFormatError, read_map
+from workshop_sim.planning import get_planner
+from workshop_sim.planning.astar import astar
+from workshop_sim.seeding import derive_rng
+
+
+def plan_on_map(
+    map_path: str | Path,
+    start: Cell,
+    goal: Cell,
+    planner: str = "aco-improved",
+    seed: int = 0,
+    connectivity: int = 8,
+    corner_cutting: bool = False,
+    cell_size: float = 1.0,
+    **params: Any,
+) -> dict[str, Any]:
+    """Plan from ``start`` to ``goal`` on a MovingAI map and report it as a JSON-ready dict.
+
+    Raises :class:`~workshop_sim.errors.UserError` (exit code 2 on the CLI) for
+    an unreadable map, a start or goal off the map or on an obstacle, or an
+    unreachable goal.
+
+    Returns
+    -------
+    dict
+        ``path``, ``length``, ``optimal_length``, ``success``, ``planner``,
+        ``seed``, ``runtime_s`` and, for ACO, ``convergence_iteration_first_best``,
+        ``convergence_iteration_last_change``, ``best_length_per_iteration`` and
+        ``dead_ants``.
+    """
+    try:
+        grid = read_map(
+            map_path, connectivity=connectivity, corner_cutting=corner_cutting, cell_size=cell_size
+        )
+    except MapFormatError as exc:
+        raise UserError(str(exc)) from None
+    for name, cell in (("start", start), ("goal", goal)):
+        if not grid.in_bounds(cell):
+            raise UserError(
+                f"{map_path}: {name} cell {cell[0]},{cell[1]} is off the "
+                f"{grid.rows}x{grid.cols} map"
+            )
+        if not grid.is_free(cell):
+            raise UserError(f"{map_path}: {name} cell {cell[0]},{cell[1]} is an obstacle")
+    try:
+        planner_fn = get_planner(planner)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    graph = grid.to_graph()
+    optimum = astar(graph, start, goal)
+    if not optimum.success:
+        raise UserError(
+            f"{map_path}: goal {goal[0]},{goal[1]} is unreachable from start {start[0]},{start[1]}"
+        )
+    t0 = time.perf_counter()
+    result = planner_fn(graph, start, goal, rng=derive_rng(seed, "plan"), **params)
+    runtime = time.perf_counter() - t0
+    report: dict[str, Any] = {
+        "path": [list(c) for c in result.path],
+        "length": result.length if math.isfinite(result.length) else None,
+        "optimal_length": optimum.length,
+        "success": result.success,
+        "planner": planner,
+        "seed": seed,
+        "runtime_s": runtime,
+    }
+    if result.history is not None:
+        report["best_length_per_iteration"] = [
+            x if math.isfinite(x) else None for x in result.history
+        ]
+        for key in (
+            "convergence_iteration_first_best",
+            "convergence_iteration_last_change",
+            "dead_ants",
+        ):
+            report[key] = result.stats.get(key)
+    return report

@@ -1,0 +1,1 @@
+"""Scenarios: the YAML document, its validation, and the resolved model the simulator runs."""
