@@ -46,10 +46,10 @@ class GridMap:
     >>> grid = GridMap(np.array([[0, 1], [0, 0]], dtype=bool))
     >>> grid.is_free((0, 1))
     False
-    >>> sorted(grid.neighbours((1, 0)))
-    [(0, 0), (1, 1)]
-    >>> GridMap(grid.blocked, corner_cutting=True).neighbours((1, 0))
-    [(0, 0), (1, 1), (0, 1)]
+    >>> grid.neighbours((0, 0))
+    [(1, 0)]
+    >>> GridMap(grid.blocked, corner_cutting=True).neighbours((0, 0))
+    [(1, 0), (1, 1)]
     """
 
     blocked: np.ndarray
