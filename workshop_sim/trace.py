@@ -37,7 +37,7 @@ def _fmt(t: float) -> str:
 
 @dataclass(frozen=True)
 class Move:
-    """One segment traversed: ``agv`` leaves ``src`` at ``t_depart``, reaches ``dst`` at ``t_arrive``.
+    """One segment: ``agv`` leaves ``src`` at ``t_depart`` and reaches ``dst`` at ``t_arrive``.
 
     ``task`` is the task id being served, or ``""`` for a move made while idle
     (e.g. yielding a parking cell).
