@@ -1,0 +1,98 @@
+"""Shared look of every plot: a stable colour per AGV and figure sizes that grow with rows.
+
+Every chart of one run colours an AGV the same way, so the colour map is a
+function of the sorted AGV ids only, never of the order in which a chart
+happens to meet them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+
+#: Height in inches given to one row of a Gantt-like chart.
+ROW_HEIGHT = 0.28
+#: At most this many row labels are printed; beyond it every k-th one is.
+MAX_ROW_LABELS = 60
+
+
+def natural_key(text: str) -> tuple:
+    """Sort key that orders embedded numbers numerically: ``AGV2`` before ``AGV10``.
+
+    Examples
+    --------
+    >>> sorted(["AGV10", "AGV2", "AGV1"], key=natural_key)
+    ['AGV1', 'AGV2', 'AGV10']
+    """
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", text))
+
+
+def agv_colors(agvs: Iterable[str]) -> dict[str, tuple[float, float, float, float]]:
+    """One RGBA colour per AGV id, stable across every chart of a run.
+
+    Up to 10 AGVs get the ``tab10`` colours, up to 20 ``tab20``; larger fleets
+    are spread evenly over ``turbo``.
+
+    Examples
+    --------
+    >>> colors = agv_colors(["AGV2", "AGV1"])
+    >>> list(colors)
+    ['AGV1', 'AGV2']
+    >>> colors == agv_colors(["AGV1", "AGV2", "AGV1"])
+    True
+    """
+    from matplotlib import colormaps
+
+    ids = sorted(set(agvs), key=natural_key)
+    n = len(ids)
+    if n <= 10:
+        cmap = colormaps["tab10"]
+        return {a: cmap(i) for i, a in enumerate(ids)}
+    if n <= 20:
+        # tab20 pairs a dark and a light shade; taking the dark ones first keeps
+        # neighbours in the legend distinguishable.
+        cmap = colormaps["tab20"]
+        order = [*range(0, 20, 2), *range(1, 20, 2)]
+        return {a: cmap(order[i]) for i, a in enumerate(ids)}
+    cmap = colormaps["turbo"]
+    return {a: cmap(0.05 + 0.9 * i / (n - 1)) for i, a in enumerate(ids)}
+
+
+def rows_figsize(n_rows: int, width: float = 11.0) -> tuple[float, float]:
+    """Figure size for a chart with ``n_rows`` horizontal rows, legend outside on the right.
+
+    Examples
+    --------
+    >>> rows_figsize(2)
+    (11.0, 3.0)
+    >>> rows_figsize(100)[1] > rows_figsize(10)[1]
+    True
+    """
+    height = 1.6 + ROW_HEIGHT * min(n_rows, MAX_ROW_LABELS) + 0.05 * max(0, n_rows - MAX_ROW_LABELS)
+    return (width, round(max(3.0, min(height, 40.0)), 2))
+
+
+def thin_labels(n_rows: int, max_labels: int = MAX_ROW_LABELS) -> int:
+    """Label every k-th row so that at most ``max_labels`` labels are printed.
+
+    Examples
+    --------
+    >>> thin_labels(10), thin_labels(61), thin_labels(300)
+    (1, 2, 5)
+    """
+    return max(1, -(-n_rows // max_labels))
+
+
+def legend_outside(ax, handles, title: str | None = None):
+    """A legend to the right of the axes, in as many columns as keep it within the figure."""
+    ncol = 1 if len(handles) <= 25 else 2
+    return ax.legend(
+        handles=handles,
+        title=title,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+        fontsize="small",
+        ncol=ncol,
+        frameon=False,
+    )

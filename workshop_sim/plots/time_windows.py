@@ -1,0 +1,274 @@
+"""The time-window model of the paper's Figs. 10 and 12, drawn on any matplotlib axes.
+
+A *time window* is ``(row_label, agv, t_start, t_end)``: the AGV occupies the
+resource named by ``row_label`` (a segment such as ``"A45-A46"`` or a cell such
+as ``"3,4"``) from ``t_start`` to ``t_end`` (in T).  Two windows of different
+AGVs on the same row that share a stretch of time of positive length are a
+conflict; windows that only touch (one leaves at the instant the other enters)
+are not.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from workshop_sim.plots.style import agv_colors, legend_outside, natural_key, thin_labels
+
+#: ``(row_label, agv, t_start, t_end)``.
+TimeWindow = tuple[str, str, float, float]
+
+#: Overlaps shorter than this (in T) are rounding noise, not conflicts.
+EPS = 1e-9
+
+BAR_HEIGHT = 0.7
+
+
+@dataclass(frozen=True)
+class Overlap:
+    """Two AGVs on the same row at once: ``agv_a`` entered first (ties by id).
+
+    ``t_start``/``t_end`` bound the shared stretch of time.
+    """
+
+    row: str
+    agv_a: str
+    agv_b: str
+    t_start: float
+    t_end: float
+
+    @property
+    def duration(self) -> float:
+        """Length of the shared stretch in T."""
+        return self.t_end - self.t_start
+
+
+@dataclass
+class TimeWindowArtists:
+    """What :func:`draw_time_windows` drew, so callers and tests can inspect it.
+
+    Attributes
+    ----------
+    rows : list of str
+        Row labels from top to bottom.
+    bars : dict
+        AGV id -> the ``PolyCollection`` holding all its bars (one polygon each).
+    bars_per_row : dict
+        Row label -> number of bars drawn on it.
+    overlaps : list of Overlap
+        The conflicts marked, one hatched patch each.
+    overlap_patches : PolyCollection or None
+        The hatched patches, ``None`` when no overlap is marked.
+    legend : matplotlib.legend.Legend or None
+    """
+
+    rows: list[str] = field(default_factory=list)
+    bars: dict[str, Any] = field(default_factory=dict)
+    bars_per_row: dict[str, int] = field(default_factory=dict)
+    overlaps: list[Overlap] = field(default_factory=list)
+    overlap_patches: Any = None
+    legend: Any = None
+
+    @property
+    def n_bars(self) -> int:
+        """Total number of bars drawn."""
+        return sum(self.bars_per_row.values())
+
+
+def clip_windows(windows: Iterable[TimeWindow], window: tuple[float, float]) -> list[TimeWindow]:
+    """The windows that intersect ``window = (t0, t1)``, unchanged.
+
+    Examples
+    --------
+    >>> clip_windows([("a", "AGV1", 0, 1), ("a", "AGV1", 3, 4)], (0.5, 2))
+    [('a', 'AGV1', 0, 1)]
+    """
+    t0, t1 = window
+    return [w for w in windows if w[3] > t0 and w[2] < t1]
+
+
+def find_overlaps(windows: Iterable[TimeWindow]) -> list[Overlap]:
+    """Every pair of windows of different AGVs that share a row and a positive stretch of time.
+
+    A sweep over each row sorted by start time, so the cost is
+    ``O(n log n + overlaps)``.  The result is ordered by row label, then time.
+
+    Examples
+    --------
+    >>> find_overlaps([
+    ...     ("A45-A46", "AGV1", 2.0, 3.0),
+    ...     ("A45-A46", "AGV2", 2.4, 3.4),
+    ...     ("A46-A47", "AGV1", 3.0, 4.0),
+    ...     ("A46-A47", "AGV2", 4.0, 5.0),   # only touches: no conflict
+    ... ])
+    [Overlap(row='A45-A46', agv_a='AGV1', agv_b='AGV2', t_start=2.4, t_end=3.0)]
+    """
+    by_row: dict[str, list[tuple[float, float, str]]] = defaultdict(list)
+    for row, agv, t0, t1 in windows:
+        by_row[row].append((float(t0), float(t1), agv))
+    out: list[Overlap] = []
+    for row in sorted(by_row, key=natural_key):
+        active: list[tuple[float, float, str]] = []
+        for t0, t1, agv in sorted(by_row[row], key=lambda w: (w[0], natural_key(w[2]), w[1])):
+            active = [w for w in active if w[1] > t0 + EPS]
+            for _a0, a1, other in active:
+                end = min(a1, t1)
+                if other != agv and end - t0 > EPS:
+                    out.append(Overlap(row, other, agv, t0, end))
+            active.append((t0, t1, agv))
+    return out
+
+
+def order_rows(windows: Iterable[TimeWindow]) -> list[str]:
+    """Row labels by the first time anything enters them, ties by label.
+
+    Examples
+    --------
+    >>> order_rows([("b", "AGV1", 1, 2), ("a", "AGV1", 1, 2), ("c", "AGV2", 0, 1)])
+    ['c', 'a', 'b']
+    """
+    first: dict[str, float] = {}
+    for row, _agv, t0, _t1 in windows:
+        if row not in first or t0 < first[row]:
+            first[row] = t0
+    return sorted(first, key=lambda r: (first[r], natural_key(r)))
+
+
+def _rects(spans: Sequence[tuple[float, float, float]], height: float) -> list:
+    # (t0, t1, y) -> closed rectangle vertices, the input PolyCollection wants.
+    h = height / 2
+    return [[(t0, y - h), (t1, y - h), (t1, y + h), (t0, y + h)] for t0, t1, y in spans]
+
+
+def draw_time_windows(
+    ax,
+    windows: Iterable[TimeWindow],
+    *,
+    highlight_overlaps: bool = True,
+    window: tuple[float, float] | None = None,
+    rows: Sequence[str] | None = None,
+    colors: Mapping[str, Any] | None = None,
+    ylabel: str = "segment",
+    legend: bool = True,
+) -> TimeWindowArtists:
+    """Draw time windows as a Gantt chart: one row per label, one colour per AGV.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    windows : iterable of ``(row_label, agv, t_start, t_end)``
+        The occupation intervals, times in T.
+    highlight_overlaps : bool, optional
+        Hatch in red every stretch where two AGVs hold the same row (default True).
+    window : (t0, t1), optional
+        Zoom: only windows intersecting ``[t0, t1]`` are drawn, and the time
+        axis spans exactly that range.  Rows with nothing in range are dropped.
+    rows : sequence of str, optional
+        Row order from top to bottom; rows not listed follow in
+        :func:`order_rows` order.  Default: :func:`order_rows`.
+    colors : mapping, optional
+        AGV id -> colour, to share colours with other charts of the same run;
+        default :func:`~workshop_sim.plots.style.agv_colors` of the AGVs drawn.
+    ylabel : str, optional
+        Label of the row axis, e.g. ``"segment"`` or ``"cell (row,col)"``.
+    legend : bool, optional
+        Put a legend of the AGVs (and of the conflict hatch) outside the axes.
+
+    Returns
+    -------
+    TimeWindowArtists
+        The bar collections per AGV, the bar count per row and the overlap patches.
+
+    Examples
+    --------
+    The two AGVs of the paper's Table 3 share segment A45-A46:
+
+    >>> from matplotlib.figure import Figure
+    >>> ax = Figure().add_subplot()
+    >>> art = draw_time_windows(ax, [
+    ...     ("A44-A45", "AGV1", 1.0, 2.0), ("A45-A46", "AGV1", 2.0, 3.0),
+    ...     ("A54-A45", "AGV2", 1.0, 2.4), ("A45-A46", "AGV2", 2.4, 3.4),
+    ... ])
+    >>> art.rows, art.n_bars, art.bars_per_row["A45-A46"]
+    (['A44-A45', 'A54-A45', 'A45-A46'], 4, 2)
+    >>> [(o.row, o.t_start, o.t_end) for o in art.overlaps]
+    [('A45-A46', 2.4, 3.0)]
+    >>> ax.get_xlabel()
+    'time (T)'
+    """
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+
+    data = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in windows]
+    if window is not None:
+        data = clip_windows(data, window)
+    present = order_rows(data)
+    if rows is not None:
+        wanted = [r for r in dict.fromkeys(rows) if r in set(present)]
+        present = wanted + [r for r in present if r not in set(wanted)]
+    y_of = {r: i for i, r in enumerate(present)}
+    agvs = sorted({a for _r, a, _t0, _t1 in data}, key=natural_key)
+    palette = dict(colors) if colors is not None else agv_colors(agvs)
+
+    art = TimeWindowArtists(rows=present, bars_per_row=dict.fromkeys(present, 0))
+    spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+    for r, a, t0, t1 in data:
+        spans[a].append((t0, t1, y_of[r]))
+        art.bars_per_row[r] += 1
+    for a in agvs:
+        coll = PolyCollection(
+            _rects(spans[a], BAR_HEIGHT),
+            facecolors=[palette[a]],
+            edgecolors="black",
+            linewidths=0.3,
+            label=a,
+            zorder=2,
+        )
+        ax.add_collection(coll)
+        art.bars[a] = coll
+
+    if highlight_overlaps:
+        art.overlaps = find_overlaps(data)
+        if art.overlaps:
+            patch = PolyCollection(
+                _rects([(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps], 1.0),
+                facecolors=[(1.0, 0.0, 0.0, 0.18)],
+                edgecolors="red",
+                linewidths=0.8,
+                hatch="////",
+                zorder=3,
+            )
+            ax.add_collection(patch)
+            art.overlap_patches = patch
+
+    n = len(present)
+    if data:
+        lo = min(w[2] for w in data)
+        hi = max(w[3] for w in data)
+    else:
+        lo, hi = 0.0, 1.0
+    if window is not None:
+        lo, hi = window
+    pad = 0.0 if window is not None else 0.01 * max(hi - lo, 1.0)
+    ax.set_xlim(lo - pad, hi + pad)
+    ax.set_ylim(n - 0.5 if n else 0.5, -0.5)
+    step = thin_labels(n)
+    ax.set_yticks(range(0, n, step))
+    ax.set_yticklabels(present[::step], fontsize="small" if n <= 30 else "x-small")
+    ax.set_xlabel("time (T)")
+    ax.set_ylabel(ylabel)
+    ax.grid(axis="x", color="0.85", linewidth=0.5, zorder=0)
+    ax.set_axisbelow(True)
+    if not data:
+        ax.text(0.5, 0.5, "no time windows", transform=ax.transAxes, ha="center", va="center")
+    if legend and agvs:
+        handles = [Patch(facecolor=palette[a], edgecolor="black", label=a) for a in agvs]
+        if art.overlap_patches is not None:
+            handles.append(
+                Patch(facecolor=(1, 0, 0, 0.18), edgecolor="red", hatch="////", label="conflict")
+            )
+        art.legend = legend_outside(ax, handles, title="AGV")
+    return art
