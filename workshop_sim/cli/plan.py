@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         return 0 if report["success"] else 1
     print(f"planner          {report['planner']} (seed {report['seed']})")
     print(f"success          {report['success']}")
-    print(f"length           {report['length']:.4f} m")
+    length = report["length"]
+    print(f"length           {'none found' if length is None else f'{length:.4f} m'}")
     print(f"optimal length   {report['optimal_length']:.4f} m (A*)")
     if "convergence_iteration_first_best" in report:
         print(

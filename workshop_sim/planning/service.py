@@ -65,7 +65,11 @@ def plan_on_map(
             f"{map_path}: goal {goal[0]},{goal[1]} is unreachable from start {start[0]},{start[1]}"
         )
     t0 = time.perf_counter()
-    result = planner_fn(graph, start, goal, rng=derive_rng(seed, "plan"), **params)
+    try:
+        result = planner_fn(graph, start, goal, rng=derive_rng(seed, "plan"), **params)
+    except (ValueError, TypeError) as exc:
+        # Bad planner parameters (e.g. --ants 0, an unknown rho schedule) are user input.
+        raise UserError(f"{planner}: {exc}") from None
     runtime = time.perf_counter() - t0
     report: dict[str, Any] = {
         "path": [list(c) for c in result.path],

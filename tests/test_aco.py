@@ -1,0 +1,194 @@
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from workshop_sim.grid import GridMap
+from workshop_sim.movingai import read_map
+from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
+from workshop_sim.planning.aco import VARIANTS, ColonyTables, _convergence, colony
+from workshop_sim.planning.rho import rho_schedule, rho_values
+from workshop_sim.seeding import derive_rng
+
+ACO = [name for name in PLANNERS if name != "astar"]
+SMALL = {"ants": 20, "iterations": 25}
+
+
+@pytest.fixture(scope="module")
+def small_map(data_dir=None):
+    from pathlib import Path
+
+    return read_map(Path(__file__).parent / "data" / "random-8-8-20.map").to_graph()
+
+
+@pytest.mark.parametrize("planner", ACO)
+def test_every_variant_reaches_the_optimum_on_a_small_map(small_map, planner):
+    start, goal = (0, 0), (7, 7)
+    best = nx.dijkstra_path_length(small_map, start, goal, weight="length")
+    r = plan(small_map, start, goal, planner, rng=derive_rng(1, planner), **SMALL)
+    assert r.success and not path_problems(small_map, r.path)
+    assert r.path[0] == start and r.path[-1] == goal
+    assert r.length == pytest.approx(best)
+    assert r.length == pytest.approx(path_length(small_map, r.path))
+    assert len(r.history) == SMALL["iterations"]
+
+
+@pytest.mark.parametrize("planner", ACO)
+def test_same_seed_same_result(small_map, planner):
+    runs = [
+        plan(small_map, (0, 0), (7, 7), planner, rng=derive_rng(5, "x"), ants=8, iterations=6)
+        for _ in range(2)
+    ]
+    for r in runs:
+        r.stats.pop("ms_per_iteration")
+    assert runs[0] == runs[1]
+
+
+def test_default_rng_is_seeded(small_map):
+    a = plan(small_map, (0, 0), (7, 7), "aco", ants=5, iterations=3)
+    b = plan(small_map, (0, 0), (7, 7), "aco", ants=5, iterations=3)
+    assert a.path == b.path and a.history == b.history
+
+
+def test_variants_are_one_colony_configured_differently():
+    assert {n: (v.simplify, v.double_step, v.schedule) for n, v in VARIANTS.items()} == {
+        "aco": (False, False, "constant"),
+        "aco-simplify": (True, False, "constant"),
+        "aco-step": (False, True, "constant"),
+        "aco-adaptive": (False, False, "falling"),
+        "aco-improved": (True, True, "falling"),
+    }
+    graph = GridMap(np.zeros((6, 6), dtype=bool)).to_graph()
+    stats = {
+        name: plan(graph, (0, 0), (5, 3), name, rng=derive_rng(0), ants=4, iterations=3).stats
+        for name in ACO
+    }
+    assert stats["aco"]["double_steps"] == 0 and stats["aco-step"]["double_steps"] > 0
+    assert stats["aco"]["rho_history"] == [0.4] * 3
+    assert stats["aco-adaptive"]["rho_history"] == rho_values(rho_schedule("falling"), 3)
+
+
+def test_rho_schedule_can_be_overridden():
+    graph = GridMap(np.zeros((3, 3), dtype=bool)).to_graph()
+    r = plan(graph, (0, 0), (2, 2), "aco-improved", ants=2, iterations=4, rho_schedule="constant")
+    assert r.stats["rho_history"] == [0.4] * 4
+    r = plan(graph, (0, 0), (2, 2), "aco", ants=2, iterations=4, rho_schedule="literal")
+    assert r.stats["rho_history"] == rho_values(rho_schedule("literal"), 4)
+
+
+def test_double_step_moves_twice_along_a_straight_corridor():
+    corridor = GridMap(np.zeros((1, 7), dtype=bool)).to_graph()
+    r = plan(corridor, (0, 0), (0, 6), "aco-step", rng=derive_rng(0), ants=1, iterations=1)
+    # Steps 0->1 (+2), 2->3 (+4), 4->5 (+6): three single steps, each followed by a double step.
+    assert r.stats["double_steps"] == 3
+    assert r.path == [(0, c) for c in range(7)]
+
+
+def test_double_step_respects_the_corner_rule():
+    # From (1, 0) the diagonal move to (0, 1) is legal, the one beyond to (-1, 2) is off the map;
+    # on the second row the far cell would cut a blocked corner, so the ant must not jump there.
+    grid = GridMap.from_text("....\n.#..\n....")
+    graph = grid.to_graph()
+    for seed in range(10):
+        r = plan(graph, (2, 0), (0, 3), "aco-step", rng=derive_rng(seed), ants=5, iterations=3)
+        assert not path_problems(graph, r.path)
+
+
+def test_stuck_ants_die_and_deposit_nothing():
+    # A dead-end pocket to the right of the start lures greedy ants away from the goal.
+    grid = GridMap.from_text(
+        """
+        ..........
+        .########.
+        ........#.
+        #########.
+        """
+    )
+    graph = grid.to_graph()
+    r = plan(graph, (2, 3), (3, 9), "aco", rng=derive_rng(3), ants=10, iterations=10)
+    assert r.success and not path_problems(graph, r.path)
+    assert r.stats["dead_ants"] > 0
+    assert r.stats["dead_ants"] + r.stats["ants_arrived"] == 100
+
+
+def test_an_unreachable_goal_kills_every_ant_without_breaking():
+    graph = GridMap.from_text("..#..").to_graph()
+    r = colony(graph, (0, 0), (0, 4), "aco-improved", ants=6, iterations=4)
+    assert not r.success and r.path == [] and math.isinf(r.length)
+    assert r.history == [math.inf] * 4
+    assert r.stats["dead_ants"] == 24 and r.stats["ants_arrived"] == 0
+    assert r.stats["convergence_iteration_first_best"] is None
+
+
+def test_start_equals_goal():
+    graph = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
+    r = plan(graph, (1, 1), (1, 1), "aco-improved")
+    assert r.success and r.path == [(1, 1)] and r.length == 0.0
+
+
+def test_missing_cells_fail_cleanly():
+    graph = GridMap.from_text("..#").to_graph()
+    assert not plan(graph, (0, 0), (0, 2), "aco").success
+
+
+def test_rewritten_weights_steer_the_ants():
+    # Three parallel lanes; the middle (straight) lane is made expensive.
+    graph = GridMap(np.zeros((3, 8), dtype=bool)).to_graph()
+    for u, v, data in graph.edges(data=True):
+        data["balanced_length"] = data["length"] * (6.0 if u[0] == 1 or v[0] == 1 else 1.0)
+    start, goal = (1, 0), (1, 7)
+    plain = plan(graph, start, goal, "aco-simplify", rng=derive_rng(2), **SMALL)
+    steered = plan(
+        graph, start, goal, "aco-simplify", weight="balanced_length", rng=derive_rng(2), **SMALL
+    )
+    assert plain.path == [(1, c) for c in range(8)]
+    assert sum(1 for r, _ in steered.path if r == 1) == 2  # only start and goal
+    assert steered.length == pytest.approx(path_length(graph, steered.path, "balanced_length"))
+    assert steered.length < path_length(graph, plain.path, "balanced_length")
+
+
+def test_a_callable_weight_can_hide_segments():
+    graph = GridMap(np.zeros((2, 3), dtype=bool)).to_graph()
+
+    def weight(u, v, data):
+        return None if (0, 1) in (u, v) else data["length"]
+
+    r = plan(graph, (0, 0), (0, 2), "aco-improved", weight=weight, ants=5, iterations=5)
+    assert r.success and (0, 1) not in r.path
+    assert r.length == pytest.approx(path_length(graph, r.path, weight))
+
+
+def test_tables_share_one_edge_id_per_segment():
+    graph = GridMap.from_text("...\n.#.").to_graph()
+    t = ColonyTables.build(graph, (1, 2))
+    assert t.n == graph.number_of_nodes() and t.n_edges == graph.number_of_edges()
+    for (a, b), (e, w) in t.segments.items():
+        assert t.segments[(b, a)] == (e, w)
+        assert w == graph.edges[a, b]["length"]
+    assert t.eta[t.index[(1, 2)]] > t.eta[t.index[(0, 2)]] == pytest.approx(1.0)
+    assert t.eta[t.n] == 0.0
+
+
+def test_convergence_definitions():
+    assert _convergence([math.inf, 9.0, 8.0, 8.0, 8.5, 8.5]) == (3, 5)
+    assert _convergence([7.0, 7.0, 7.0]) == (1, 1)
+    assert _convergence([9.0, 7.0, 9.0, 7.0]) == (2, 4)
+    assert _convergence([math.inf] * 3) == (None, None)
+
+
+def test_final_path_is_the_best_of_the_run(small_map):
+    r = plan(small_map, (0, 0), (7, 7), "aco", rng=derive_rng(9), ants=3, iterations=15)
+    assert r.length == pytest.approx(min(r.history))
+    first = r.stats["convergence_iteration_first_best"]
+    assert r.history[first - 1] == pytest.approx(r.length)
+    assert all(h > r.length + 1e-9 for h in r.history[: first - 1])
+
+
+@pytest.mark.parametrize(
+    "params", [{"ants": 0}, {"iterations": 0}, {"tau0": 0.0}, {"rho_schedule": "up"}]
+)
+def test_bad_parameters_raise(params):
+    graph = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
+    with pytest.raises(ValueError):
+        plan(graph, (0, 0), (1, 1), "aco", **params)

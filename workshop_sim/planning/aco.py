@@ -1,0 +1,441 @@
+"""Ant colony optimisation on the grid graph: one colony, five configurations.
+
+=============== ============== ================= ======================
+planner         simplification double step       default rho schedule
+=============== ============== ================= ======================
+``aco``         no             no                constant (eqs. 1-5)
+``aco-simplify`` Algorithm 2   no                constant
+``aco-step``    no             Algorithm 1       constant
+``aco-adaptive`` no            no                falling (eq. 6)
+``aco-improved`` Algorithm 2   Algorithm 1       falling (eq. 6)
+=============== ============== ================= ======================
+
+The colony is vectorised over the ants: flat tables built once per call
+(:class:`ColonyTables`: neighbour, edge-length, edge-id and heuristic arrays)
+let one numpy expression move every walking ant by one step.  The decisions
+the paper leaves open (heuristic, dead ants, the double-step rule, the initial
+pheromone, the two convergence figures) are explained in ``docs/algorithms.md``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from workshop_sim.grid import OFFSETS_8, Cell
+from workshop_sim.planning.base import PlanResult, Weight, weight_function
+from workshop_sim.planning.rho import rho_schedule as make_schedule
+from workshop_sim.planning.rho import rho_values
+from workshop_sim.planning.simplify import simplify_cells
+from workshop_sim.seeding import derive_rng
+
+#: Direction index of each unit offset, in the order of :data:`workshop_sim.grid.OFFSETS_8`.
+DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
+
+#: Heuristic of the goal cell itself, against at most 1 for any other cell (``eta = 1 / cells``).
+GOAL_ETA = 10.0
+
+#: Paper defaults (Section IV.B and eq. 6).
+DEFAULTS: dict[str, float] = {
+    "ants": 50,
+    "iterations": 140,
+    "alpha": 1.0,
+    "beta": 7.0,
+    "rho": 0.4,
+    "q": 1.0,
+    "rho_max": 0.9,
+    "rho_min": 0.1,
+    "tau0": 1.0,
+}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Which of the paper's improvements a colony uses."""
+
+    name: str
+    simplify: bool
+    double_step: bool
+    schedule: str
+
+
+VARIANTS: dict[str, Variant] = {
+    v.name: v
+    for v in (
+        Variant("aco", simplify=False, double_step=False, schedule="constant"),
+        Variant("aco-simplify", simplify=True, double_step=False, schedule="constant"),
+        Variant("aco-step", simplify=False, double_step=True, schedule="constant"),
+        Variant("aco-adaptive", simplify=False, double_step=False, schedule="falling"),
+        Variant("aco-improved", simplify=True, double_step=True, schedule="falling"),
+    )
+}
+
+
+@dataclass
+class ColonyTables:
+    """Flat arrays describing a graph, a weight and a goal for the vectorised colony.
+
+    With ``n`` free cells and ``E`` visible edges, row/entry ``n`` and edge id
+    ``E`` are sentinels ("no neighbour"), so the stepping code needs no masks
+    for missing neighbours: a sentinel cell is always "visited" and the
+    sentinel edge always carries zero pheromone.
+
+    Attributes
+    ----------
+    cells : list of cells
+        Cell of each index ``0 .. n-1`` (sorted).
+    index : dict
+        Inverse of ``cells``.
+    nbr : ndarray, shape (n + 1, 8)
+        Neighbour index in each direction of ``OFFSETS_8``, or ``n``.
+    elen : ndarray, shape (n + 1, 8)
+        Edge length under the weight (``inf`` where there is no edge).
+    eid : ndarray, shape (n + 1, 8)
+        Undirected edge id, shared by both directions, or ``E``.
+    eta : ndarray, shape (n + 1,)
+        ``1 / (geometric distance to the goal in cells)``; :data:`GOAL_ETA` at the goal, 0 at ``n``.
+    segments : dict
+        ``(a, b) -> (edge id, length)`` for both directions of every edge.
+    """
+
+    cells: list[Cell]
+    index: dict[Cell, int]
+    nbr: np.ndarray
+    elen: np.ndarray
+    eid: np.ndarray
+    eta: np.ndarray
+    segments: dict[tuple[Cell, Cell], tuple[int, float]]
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.eid.max())
+
+    def segment_length(self, a: Cell, b: Cell) -> float | None:
+        """Length of edge ``a``-``b`` under the weight, or ``None`` if it is not an edge."""
+        entry = self.segments.get((a, b))
+        return None if entry is None else entry[1]
+
+    @classmethod
+    def build(cls, graph: nx.Graph, goal: Cell, weight: Weight = "length") -> ColonyTables:
+        """Tables for ``graph`` under ``weight`` with heuristic towards ``goal``.
+
+        Edges for which a callable ``weight`` returns ``None`` are left out.
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> t = ColonyTables.build(GridMap.from_text("..\\n.#").to_graph(), (0, 1))
+        >>> t.n, t.n_edges, t.nbr[t.index[(0, 0)]].tolist()
+        (3, 2, [3, 1, 2, 3, 3, 3, 3, 3])
+        """
+        wf = weight_function(graph, weight)
+        cells = sorted(graph.nodes)
+        n = len(cells)
+        index = {c: i for i, c in enumerate(cells)}
+        nbr = np.full((n + 1, 8), n, dtype=np.intp)
+        elen = np.full((n + 1, 8), np.inf)
+        eid = np.full((n + 1, 8), -1, dtype=np.intp)
+        segments: dict[tuple[Cell, Cell], tuple[int, float]] = {}
+        n_edges = 0
+        for i, a in enumerate(cells):
+            for b, data in graph.adj[a].items():
+                k = DIRECTION.get((b[0] - a[0], b[1] - a[1]))
+                if k is None:
+                    raise ValueError(f"edge {a}-{b} does not join neighbouring grid cells")
+                if (b, a) in segments:
+                    # Both directions share one id (one pheromone value) and one length.
+                    e, w = segments[(b, a)]
+                else:
+                    w = wf(a, b, data)
+                    if w is None:
+                        continue
+                    e, w = n_edges, float(w)
+                    n_edges += 1
+                segments[(a, b)] = (e, w)
+                nbr[i, k], elen[i, k], eid[i, k] = index[b], w, e
+        eid[eid < 0] = n_edges
+        coords = np.array(cells, dtype=float).reshape(n, 2)
+        dist = np.hypot(coords[:, 0] - goal[0], coords[:, 1] - goal[1])
+        eta = np.zeros(n + 1)
+        with np.errstate(divide="ignore"):
+            eta[:n] = np.where(dist > 0, 1.0 / np.where(dist > 0, dist, 1.0), GOAL_ETA)
+        return cls(cells, index, nbr, elen, eid, eta, segments)
+
+
+def _convergence(history: list[float], tol: float = 1e-9) -> tuple[int | None, int | None]:
+    """(iteration the final best was first reached, last iteration the per-iteration best changed).
+
+    Examples
+    --------
+    >>> _convergence([math.inf, 9.0, 8.0, 8.0, 8.5, 8.5])
+    (3, 5)
+    """
+    best = min(history, default=math.inf)
+    if not math.isfinite(best):
+        return None, None
+    first = next(t for t, h in enumerate(history, 1) if h <= best + tol)
+    last = 1
+    for t in range(2, len(history) + 1):
+        a, b = history[t - 2], history[t - 1]
+        if not (a == b or (math.isfinite(a) and math.isfinite(b) and abs(a - b) <= tol)):
+            last = t
+    return first, last
+
+
+def colony(
+    graph: nx.Graph,
+    start: Cell,
+    goal: Cell,
+    variant: str | Variant = "aco-improved",
+    weight: Weight = "length",
+    rng: np.random.Generator | None = None,
+    *,
+    ants: int = 50,
+    iterations: int = 140,
+    alpha: float = 1.0,
+    beta: float = 7.0,
+    rho: float = 0.4,
+    q: float = 1.0,
+    rho_max: float = 0.9,
+    rho_min: float = 0.1,
+    rho_schedule: str | None = None,
+    tau0: float = 1.0,
+) -> PlanResult:
+    """Run the ant colony configured as ``variant`` from ``start`` to ``goal``.
+
+    Each iteration sends ``ants`` ants from ``start``.  An ant picks among the
+    unvisited neighbours with probability proportional to
+    ``tau**alpha * eta**beta`` (eq. 1), where ``tau`` is the pheromone on the
+    segment and ``eta`` is 1 / the geometric distance from the candidate to the
+    goal.  An ant with no unvisited neighbour dies and deposits nothing.  With
+    the double step (Algorithm 1) an ant that has just moved in direction ``d``
+    moves once more in ``d`` if that segment is an edge, its far cell is
+    unvisited and its pheromone is not below that of the segment just walked.
+    With simplification (Algorithm 2, to a fixpoint) every arrived ant's route
+    is simplified before its length ``L`` is taken.  The iteration closes with
+    ``tau = (1 - rho_t) * tau + sum(Q / L)`` over the arrived ants' segments
+    (eqs. 3-5).
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        Grid graph (nodes ``(row, col)``, edges between neighbouring cells only;
+        the corner rule is whatever the graph's edges encode).
+    start, goal : cell
+        End points.
+    variant : str or Variant
+        One of :data:`VARIANTS`.
+    weight : str or callable
+        Segment length used for route lengths and deposits ``Q / L``; the
+        heuristic ``eta`` stays geometric.
+    rng : numpy.random.Generator, optional
+        Randomness; ``derive_rng(0, "aco")`` when omitted.
+    ants, iterations, alpha, beta, rho, q, rho_max, rho_min
+        The paper's parameters (defaults 50, 140, 1, 7, 0.4, 1, 0.9, 0.1).
+    rho_schedule : {"constant", "falling", "literal", "rising"}, optional
+        Overrides the variant's schedule (see :mod:`workshop_sim.planning.rho`).
+    tau0 : float
+        Initial pheromone on every segment (default 1).
+
+    Returns
+    -------
+    PlanResult
+        ``path`` is the best route over the whole run (simplified for the
+        simplifying variants), ``history`` the best length of each iteration
+        (``inf`` when no ant arrived), ``stats`` holds ``dead_ants``,
+        ``ants_arrived``, ``double_steps``, ``convergence_iteration_first_best``,
+        ``convergence_iteration_last_change`` (1-based), ``rho_history`` and
+        ``ms_per_iteration`` (a wall-clock timing, so not reproducible).
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap.from_text("....\\n.##.\\n....").to_graph()
+    >>> r = colony(g, (0, 0), (2, 3), "aco-improved", ants=10, iterations=5)
+    >>> r.success, r.path[0], r.path[-1], round(r.length, 4)
+    (True, (0, 0), (2, 3), 5.0)
+    """
+    var = VARIANTS[variant] if isinstance(variant, str) else variant
+    if ants < 1 or iterations < 1:
+        raise ValueError(f"ants and iterations must be at least 1, got {ants} and {iterations}")
+    if not tau0 > 0:
+        raise ValueError(f"tau0 must be positive, got {tau0}")
+    schedule = make_schedule(
+        rho_schedule or var.schedule, rho=rho, rho_max=rho_max, rho_min=rho_min
+    )
+    rhos = rho_values(schedule, iterations)
+    if start not in graph or goal not in graph:
+        return PlanResult.failure(var.name, dead_ants=0, ants_arrived=0)
+    if start == goal:
+        return PlanResult(
+            [start], 0.0, True, var.name, [0.0] * iterations,
+            _stats(0, ants * iterations, 0, [0.0] * iterations, rhos, 0.0),
+        )  # fmt: skip
+    rng = derive_rng(0, "aco") if rng is None else rng
+    tables = ColonyTables.build(graph, goal, weight)
+    t_start = time.perf_counter()
+    history, best_path, counts = _run(
+        tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0
+    )
+    elapsed_ms = 1000.0 * (time.perf_counter() - t_start) / iterations
+    stats = _stats(*counts, history, rhos, elapsed_ms)
+    if best_path is None:
+        return PlanResult([], math.inf, False, var.name, history, stats)
+    length = sum(tables.segment_length(a, b) for a, b in itertools.pairwise(best_path))
+    return PlanResult(best_path, length, True, var.name, history, stats)
+
+
+def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
+    first, last = _convergence(history)
+    return {
+        "dead_ants": int(dead),
+        "ants_arrived": int(arrived),
+        "double_steps": int(double),
+        "convergence_iteration_first_best": first,
+        "convergence_iteration_last_change": last,
+        "rho_history": list(rhos),
+        "ms_per_iteration": ms,
+    }
+
+
+def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
+    """The iterations; returns (history, best route or None, (dead, arrived, double steps))."""
+    n, n_edges = tables.n, tables.n_edges
+    nbr, eid = tables.nbr, tables.eid
+    s, g = tables.index[start], tables.index[goal]
+    eta_beta = tables.eta**beta  # eta[n] = 0 makes missing neighbours weightless
+    cand_eta = eta_beta[nbr]
+    tau = np.full(n_edges + 1, float(tau0))
+    tau[n_edges] = 0.0
+    every = np.arange(ants)
+    visited = np.zeros((ants, n + 1), dtype=bool)
+    paths = np.empty((ants, n + 1), dtype=np.intp)
+    plen = np.empty(ants, dtype=np.intp)
+    pos = np.empty(ants, dtype=np.intp)
+    routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = {}
+    history: list[float] = []
+    best_len, best_route = math.inf, None
+    dead_total = arrived_total = double_total = 0
+    for rho in rhos:
+        visited[:] = False
+        visited[:, n] = True
+        visited[:, s] = True
+        paths[:, 0] = s
+        plen[:] = 1
+        pos[:] = s
+        act = every
+        arrived: list[int] = []
+        while act.size:
+            here = pos[act]
+            cand = nbr[here]
+            w = tau[eid[here]]
+            if alpha != 1.0:
+                w = w**alpha
+            w *= cand_eta[here]
+            w *= ~visited[act[:, None], cand]
+            cum = np.cumsum(w, axis=1)
+            total = cum[:, -1]
+            stuck = total <= 0.0
+            if stuck.any():
+                dead_total += int(stuck.sum())
+                live = ~stuck
+                act, here, cand, cum, total = (
+                    act[live],
+                    here[live],
+                    cand[live],
+                    cum[live],
+                    total[live],
+                )
+                if not act.size:
+                    break
+            # 1 - U lies in (0, 1], so the draw never lands on a zero-weight slot.
+            u = (1.0 - rng.random(act.size)) * total
+            k = (cum < u[:, None]).sum(axis=1)
+            nxt = cand[np.arange(act.size), k]
+            visited[act, nxt] = True
+            paths[act, plen[act]] = nxt
+            plen[act] += 1
+            if var.double_step:
+                far = nbr[nxt, k]
+                ok = (nxt != g) & ~visited[act, far] & (tau[eid[nxt, k]] >= tau[eid[here, k]])
+                if ok.any():
+                    twice, far = act[ok], far[ok]
+                    visited[twice, far] = True
+                    paths[twice, plen[twice]] = far
+                    plen[twice] += 1
+                    nxt[ok] = far
+                    double_total += int(ok.sum())
+            pos[act] = nxt
+            done = nxt == g
+            if done.any():
+                arrived.extend(act[done].tolist())
+                act = act[~done]
+        arrived.sort()
+        lengths = []
+        edge_ids = []
+        for a in arrived:
+            key = paths[a, : plen[a]].tobytes()
+            route = routes.get(key)
+            if route is None:
+                route = routes[key] = _route(tables, paths[a, : plen[a]], var.simplify)
+            lengths.append(route[0])
+            edge_ids.append(route[1])
+            if route[0] < best_len:
+                best_len, best_route = route[0], route[2]
+        arrived_total += len(arrived)
+        history.append(min(lengths, default=math.inf))
+        tau *= 1.0 - rho
+        if arrived:
+            deposit = np.repeat(q / np.maximum(lengths, 1e-12), [len(e) for e in edge_ids])
+            tau[:n_edges] += np.bincount(
+                np.concatenate(edge_ids), weights=deposit, minlength=n_edges
+            )
+    return history, best_route, (dead_total, arrived_total, double_total)
+
+
+def _route(tables: ColonyTables, walked: np.ndarray, simplify: bool):
+    """(length, edge ids, cells) of one walked route, simplified first if asked."""
+    cells = [tables.cells[i] for i in walked.tolist()]
+    if simplify:
+        cells = simplify_cells(cells, tables.segment_length)
+    segs = [tables.segments[ab] for ab in itertools.pairwise(cells)]
+    return sum(w for _, w in segs), np.array([e for e, _ in segs], dtype=np.intp), cells
+
+
+def _variant_function(name: str):
+    def planner(
+        graph: nx.Graph,
+        start: Cell,
+        goal: Cell,
+        weight: Weight = "length",
+        rng: np.random.Generator | None = None,
+        **params: object,
+    ) -> PlanResult:
+        return colony(graph, start, goal, name, weight=weight, rng=rng, **params)
+
+    v = VARIANTS[name]
+    parts = [p for p, on in (("simplification", v.simplify), ("double step", v.double_step)) if on]
+    planner.__name__ = planner.__qualname__ = name.replace("-", "_")
+    planner.__doc__ = (
+        f"The ``{name}`` planner: :func:`colony` with "
+        f"{' and '.join(parts) or 'neither simplification nor double step'} and the "
+        f"{v.schedule} rho schedule by default.\n\n"
+        "    Takes the same parameters as :func:`colony` (except ``variant``)."
+    )
+    return planner
+
+
+aco = _variant_function("aco")
+aco_simplify = _variant_function("aco-simplify")
+aco_step = _variant_function("aco-step")
+aco_adaptive = _variant_function("aco-adaptive")
+aco_improved = _variant_function("aco-improved")

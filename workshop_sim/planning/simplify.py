@@ -1,0 +1,151 @@
+"""Path simplification (the paper's Algorithm 2), repeated until the path stops changing.
+
+Three consecutive cells ``a, b, c`` of a route are looked at through their
+offsets ``d1 = b - a`` and ``d2 = c - b``:
+
+* **detour** (Fig. 3b, a 45° turn): one leg orthogonal, one diagonal, and
+  ``a``-``c`` an orthogonal step: ``b`` is dropped;
+* **corner** (Fig. 3a, a 90° turn with orthogonal legs): ``a``-``c`` is a
+  diagonal step: ``b`` is dropped;
+* **kink** (Fig. 3c, a 90° turn with diagonal legs): ``a``-``c`` is two
+  orthogonal steps: ``b`` is replaced by the midpoint of ``a`` and ``c``.
+
+A case fires only when every new segment is an edge of the graph (which is
+how the corner rule and obstacles are respected), when it is strictly shorter
+under the weight in use, and, for a kink, when the midpoint is not already on
+the route (so simplification never creates a loop).  Strict shortening also
+guarantees that repeating the cases terminates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import networkx as nx
+
+from workshop_sim.grid import Cell
+from workshop_sim.planning.base import Weight, weight_function
+
+#: ``(a, b) -> length`` of the segment, or ``None`` when ``a``-``b`` is not an edge.
+SegmentLength = Callable[[Cell, Cell], float | None]
+
+
+def _replacement(a: Cell, b: Cell, c: Cell, seg: SegmentLength, on_path) -> list[Cell] | None:
+    """What ``b`` becomes (``[]`` dropped, ``[m]`` moved), or ``None`` if no case fires."""
+    d1 = (b[0] - a[0], b[1] - a[1])
+    d2 = (c[0] - b[0], c[1] - b[1])
+    sr, sc = d1[0] + d2[0], d1[1] + d2[1]
+    if max(abs(sr), abs(sc)) == 1:
+        # detour (sum orthogonal) or corner (sum diagonal): a and c are neighbours.
+        direct = seg(a, c)
+        if direct is None:
+            return None
+        old = seg(a, b) + seg(b, c)  # type: ignore[operator]
+        return [] if direct < old else None
+    if (abs(sr), abs(sc)) in ((2, 0), (0, 2)) and d1[0] and d1[1]:
+        # kink: two diagonal legs at 90 degrees; go straight through the midpoint.
+        m = (a[0] + sr // 2, a[1] + sc // 2)
+        if on_path(m):
+            return None
+        first, second = seg(a, m), seg(m, c)
+        if first is None or second is None:
+            return None
+        old = seg(a, b) + seg(b, c)  # type: ignore[operator]
+        return [m] if first + second < old else None
+    return None
+
+
+def simplify_cells(path: Sequence[Cell], seg: SegmentLength) -> list[Cell]:
+    """Apply the three cases to ``path`` until none fires.
+
+    Parameters
+    ----------
+    path : sequence of cells
+        A valid route (consecutive cells joined by edges).
+    seg : callable
+        ``seg(a, b)`` is the length of segment ``a``-``b``, or ``None`` when it
+        is not an edge of the graph.
+
+    Returns
+    -------
+    list of cells
+        The simplified route, with the same end points.
+
+    Examples
+    --------
+    A corner becomes a diagonal when ``seg`` says the diagonal exists:
+
+    >>> seg = lambda a, b: (abs(a[0] - b[0]) + abs(a[1] - b[1])) ** 0.5
+    >>> simplify_cells([(0, 0), (0, 1), (1, 1)], seg)
+    [(0, 0), (1, 1)]
+    """
+    p = list(path)
+    members: dict[Cell, int] = {}
+    for cell in p:
+        members[cell] = members.get(cell, 0) + 1
+    on_path = members.__contains__
+    changed = True
+    while changed:
+        # One scan with a step back after each change already reaches the fixpoint;
+        # the outer loop re-checks that, as the paper's "repeat until unchanged".
+        changed = False
+        i = 0
+        while i + 2 < len(p):
+            new = _replacement(p[i], p[i + 1], p[i + 2], seg, on_path)
+            if new is None:
+                i += 1
+                continue
+            old = p[i + 1]
+            members[old] -= 1
+            if not members[old]:
+                del members[old]
+            for cell in new:
+                members[cell] = members.get(cell, 0) + 1
+            p[i + 1 : i + 2] = new
+            changed = True
+            i = max(i - 1, 0)
+    return p
+
+
+def graph_segment_length(graph: nx.Graph, weight: Weight = "length") -> SegmentLength:
+    """``seg(a, b)`` for :func:`simplify_cells` on a networkx graph under ``weight``.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap.from_text("..\\n#.").to_graph()
+    >>> seg = graph_segment_length(g)
+    >>> seg((0, 0), (0, 1)), seg((0, 0), (1, 1))
+    (1.0, None)
+    """
+    wf = weight_function(graph, weight)
+    adj = graph.adj
+
+    def seg(a: Cell, b: Cell) -> float | None:
+        data = adj.get(a, {}).get(b)
+        return None if data is None else wf(a, b, data)
+
+    return seg
+
+
+def simplify_path(graph: nx.Graph, path: Sequence[Cell], weight: Weight = "length") -> list[Cell]:
+    """Algorithm 2 on a route of ``graph``: the three cases, repeated to a fixpoint.
+
+    The result is still a valid route of ``graph`` and never longer under
+    ``weight``.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap.from_text("...\\n...\\n...").to_graph()
+    >>> simplify_path(g, [(0, 0), (1, 1), (0, 2)])  # kink -> straight line
+    [(0, 0), (0, 1), (0, 2)]
+    >>> simplify_path(g, [(0, 0), (0, 1), (1, 1), (2, 2)])  # corner -> diagonal
+    [(0, 0), (1, 1), (2, 2)]
+    >>> simplify_path(g, [(0, 0), (1, 1), (1, 0), (2, 0)])  # detour -> orthogonal
+    [(0, 0), (1, 0), (2, 0)]
+    >>> blocked = GridMap.from_text("..\\n#.").to_graph()
+    >>> simplify_path(blocked, [(0, 0), (0, 1), (1, 1)])  # corner rule forbids the diagonal
+    [(0, 0), (0, 1), (1, 1)]
+    """
+    return simplify_cells(path, graph_segment_length(graph, weight))
