@@ -96,3 +96,14 @@ def legend_outside(ax, handles, title: str | None = None):
         ncol=ncol,
         frameon=False,
     )
+
+
+def plural(n: int, noun: str) -> str:
+    """``n`` and the noun, with an ``s`` unless ``n`` is 1.
+
+    Examples
+    --------
+    >>> plural(1, "row"), plural(3, "conflict")
+    ('1 row', '3 conflicts')
+    """
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"

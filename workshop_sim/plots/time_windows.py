@@ -28,9 +28,10 @@ BAR_HEIGHT = 0.7
 
 @dataclass(frozen=True)
 class Overlap:
-    """Two AGVs on the same row at once: ``agv_a`` entered first (ties by id).
+    """Two AGVs on the same row at once; ``t_start``/``t_end`` bound the shared stretch.
 
-    ``t_start``/``t_end`` bound the shared stretch of time.
+    ``kind`` is ``"overlap"`` for two windows (``agv_a`` entered first, ties by
+    id) or ``"wait"`` for a wait of ``agv_b`` on a row that ``agv_a`` holds.
     """
 
     row: str
@@ -38,6 +39,7 @@ class Overlap:
     agv_b: str
     t_start: float
     t_end: float
+    kind: str = "overlap"
 
     @property
     def duration(self) -> float:
@@ -57,6 +59,10 @@ class TimeWindowArtists:
         AGV id -> the ``PolyCollection`` holding all its bars (one polygon each).
     bars_per_row : dict
         Row label -> number of bars drawn on it.
+    wait_bars : dict
+        AGV id -> the ``PolyCollection`` of its waits (hollow, dotted bars).
+    waits_per_row : dict
+        Row label -> number of wait bars drawn on it.
     overlaps : list of Overlap
         The conflicts marked, one hatched patch each.
     overlap_patches : PolyCollection or None
@@ -67,6 +73,8 @@ class TimeWindowArtists:
     rows: list[str] = field(default_factory=list)
     bars: dict[str, Any] = field(default_factory=dict)
     bars_per_row: dict[str, int] = field(default_factory=dict)
+    wait_bars: dict[str, Any] = field(default_factory=dict)
+    waits_per_row: dict[str, int] = field(default_factory=dict)
     overlaps: list[Overlap] = field(default_factory=list)
     overlap_patches: Any = None
     legend: Any = None
@@ -89,11 +97,15 @@ def clip_windows(windows: Iterable[TimeWindow], window: tuple[float, float]) -> 
     return [w for w in windows if w[3] > t0 and w[2] < t1]
 
 
-def find_overlaps(windows: Iterable[TimeWindow]) -> list[Overlap]:
-    """Every pair of windows of different AGVs that share a row and a positive stretch of time.
+def find_overlaps(
+    windows: Iterable[TimeWindow], others: Iterable[TimeWindow] | None = None
+) -> list[Overlap]:
+    """Pairs of windows of different AGVs that share a row and a positive stretch of time.
 
-    A sweep over each row sorted by start time, so the cost is
-    ``O(n log n + overlaps)``.  The result is ordered by row label, then time.
+    With ``others`` (e.g. waits), only pairs of one window from ``windows`` and
+    one from ``others`` count, reported with ``kind="wait"``.  A sweep over each
+    row sorted by start time, so the cost is ``O(n log n + overlaps)``.  The
+    result is ordered by row label, then time.
 
     Examples
     --------
@@ -103,21 +115,33 @@ def find_overlaps(windows: Iterable[TimeWindow]) -> list[Overlap]:
     ...     ("A46-A47", "AGV1", 3.0, 4.0),
     ...     ("A46-A47", "AGV2", 4.0, 5.0),   # only touches: no conflict
     ... ])
-    [Overlap(row='A45-A46', agv_a='AGV1', agv_b='AGV2', t_start=2.4, t_end=3.0)]
+    [Overlap(row='A45-A46', agv_a='AGV1', agv_b='AGV2', t_start=2.4, t_end=3.0, kind='overlap')]
+    >>> find_overlaps([("3,4", "AGV1", 0.0, 5.0)], others=[("3,4", "AGV2", 1.0, 6.0)])
+    [Overlap(row='3,4', agv_a='AGV1', agv_b='AGV2', t_start=1.0, t_end=5.0, kind='wait')]
     """
-    by_row: dict[str, list[tuple[float, float, str]]] = defaultdict(list)
+    cross = others is not None
+    by_row: dict[str, list[tuple[float, float, str, bool]]] = defaultdict(list)
     for row, agv, t0, t1 in windows:
-        by_row[row].append((float(t0), float(t1), agv))
+        by_row[row].append((float(t0), float(t1), agv, False))
+    for row, agv, t0, t1 in others or ():
+        by_row[row].append((float(t0), float(t1), agv, True))
     out: list[Overlap] = []
     for row in sorted(by_row, key=natural_key):
-        active: list[tuple[float, float, str]] = []
-        for t0, t1, agv in sorted(by_row[row], key=lambda w: (w[0], natural_key(w[2]), w[1])):
+        active: list[tuple[float, float, str, bool]] = []
+        for t0, t1, agv, is_other in sorted(
+            by_row[row], key=lambda w: (w[0], natural_key(w[2]), w[1], w[3])
+        ):
             active = [w for w in active if w[1] > t0 + EPS]
-            for _a0, a1, other in active:
+            for _a0, a1, other, other_is_other in active:
                 end = min(a1, t1)
-                if other != agv and end - t0 > EPS:
+                if other == agv or end - t0 <= EPS:
+                    continue
+                if not cross:
                     out.append(Overlap(row, other, agv, t0, end))
-            active.append((t0, t1, agv))
+                elif is_other != other_is_other:
+                    holder, waiter = (agv, other) if other_is_other else (other, agv)
+                    out.append(Overlap(row, holder, waiter, t0, end, "wait"))
+            active.append((t0, t1, agv, is_other))
     return out
 
 
@@ -136,16 +160,20 @@ def order_rows(windows: Iterable[TimeWindow]) -> list[str]:
     return sorted(first, key=lambda r: (first[r], natural_key(r)))
 
 
-def _rects(spans: Sequence[tuple[float, float, float]], height: float) -> list:
-    # (t0, t1, y) -> closed rectangle vertices, the input PolyCollection wants.
+def _rects(spans: Sequence[tuple[float, float, float]], height: float, shift: float = 0.0) -> list:
+    # (t0, t1, y) -> rectangle vertices, the input PolyCollection wants.
     h = height / 2
-    return [[(t0, y - h), (t1, y - h), (t1, y + h), (t0, y + h)] for t0, t1, y in spans]
+    return [
+        [(t0, y + shift - h), (t1, y + shift - h), (t1, y + shift + h), (t0, y + shift + h)]
+        for t0, t1, y in spans
+    ]
 
 
 def draw_time_windows(
     ax,
     windows: Iterable[TimeWindow],
     *,
+    waits: Iterable[TimeWindow] = (),
     highlight_overlaps: bool = True,
     window: tuple[float, float] | None = None,
     rows: Sequence[str] | None = None,
@@ -161,8 +189,13 @@ def draw_time_windows(
         Where to draw.
     windows : iterable of ``(row_label, agv, t_start, t_end)``
         The occupation intervals, times in T.
+    waits : iterable of ``(row_label, agv, t_start, t_end)``, optional
+        Stretches where an AGV waited to enter a row; drawn as hollow dotted
+        bars in the AGV's colour.  A wait for a row another AGV holds is a
+        conflict and is hatched like an overlap.
     highlight_overlaps : bool, optional
-        Hatch in red every stretch where two AGVs hold the same row (default True).
+        Hatch in red every stretch where two AGVs hold the same row, or one
+        waits for a row another holds (default True).
     window : (t0, t1), optional
         Zoom: only windows intersecting ``[t0, t1]`` are drawn, and the time
         axis spans exactly that range.  Rows with nothing in range are dropped.
@@ -203,24 +236,35 @@ def draw_time_windows(
     from matplotlib.patches import Patch
 
     data = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in windows]
+    wait_data = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in waits]
     if window is not None:
         data = clip_windows(data, window)
-    present = order_rows(data)
+        wait_data = clip_windows(wait_data, window)
+    present = order_rows(data + wait_data)
     if rows is not None:
         wanted = [r for r in dict.fromkeys(rows) if r in set(present)]
         present = wanted + [r for r in present if r not in set(wanted)]
     y_of = {r: i for i, r in enumerate(present)}
-    agvs = sorted({a for _r, a, _t0, _t1 in data}, key=natural_key)
+    agvs = sorted({a for _r, a, _t0, _t1 in data + wait_data}, key=natural_key)
     palette = dict(colors) if colors is not None else agv_colors(agvs)
 
-    art = TimeWindowArtists(rows=present, bars_per_row=dict.fromkeys(present, 0))
+    art = TimeWindowArtists(
+        rows=present,
+        bars_per_row=dict.fromkeys(present, 0),
+        waits_per_row=dict.fromkeys(present, 0),
+    )
+    # With waits, a row is split: holds on top, waits in a strip below them, so
+    # that a wait never hides the bar of the AGV it waits for (y grows downwards).
+    hold_h, hold_shift = (0.5, -0.12) if wait_data else (BAR_HEIGHT, 0.0)
     spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
     for r, a, t0, t1 in data:
         spans[a].append((t0, t1, y_of[r]))
         art.bars_per_row[r] += 1
     for a in agvs:
+        if not spans[a]:
+            continue
         coll = PolyCollection(
-            _rects(spans[a], BAR_HEIGHT),
+            _rects(spans[a], hold_h, hold_shift),
             facecolors=[palette[a]],
             edgecolors="black",
             linewidths=0.3,
@@ -229,13 +273,31 @@ def draw_time_windows(
         )
         ax.add_collection(coll)
         art.bars[a] = coll
+    wait_spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+    for r, a, t0, t1 in wait_data:
+        wait_spans[a].append((t0, t1, y_of[r]))
+        art.waits_per_row[r] += 1
+    for a in sorted(wait_spans, key=natural_key):
+        coll = PolyCollection(
+            _rects(wait_spans[a], 0.22, 0.26),
+            facecolors="white",
+            edgecolors=[palette[a]],
+            linewidths=1.2,
+            linestyles="dotted",
+            hatch="..",
+            zorder=4,
+        )
+        ax.add_collection(coll)
+        art.wait_bars[a] = coll
 
     if highlight_overlaps:
         art.overlaps = find_overlaps(data)
+        if wait_data:
+            art.overlaps += find_overlaps(data, others=wait_data)
         if art.overlaps:
             patch = PolyCollection(
                 _rects([(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps], 1.0),
-                facecolors=[(1.0, 0.0, 0.0, 0.18)],
+                facecolors=[(1.0, 0.0, 0.0, 0.08)],
                 edgecolors="red",
                 linewidths=0.8,
                 hatch="////",
@@ -245,9 +307,9 @@ def draw_time_windows(
             art.overlap_patches = patch
 
     n = len(present)
-    if data:
-        lo = min(w[2] for w in data)
-        hi = max(w[3] for w in data)
+    if data or wait_data:
+        lo = min(w[2] for w in data + wait_data)
+        hi = max(w[3] for w in data + wait_data)
     else:
         lo, hi = 0.0, 1.0
     if window is not None:
@@ -262,13 +324,23 @@ def draw_time_windows(
     ax.set_ylabel(ylabel)
     ax.grid(axis="x", color="0.85", linewidth=0.5, zorder=0)
     ax.set_axisbelow(True)
-    if not data:
+    if not data and not wait_data:
         ax.text(0.5, 0.5, "no time windows", transform=ax.transAxes, ha="center", va="center")
     if legend and agvs:
         handles = [Patch(facecolor=palette[a], edgecolor="black", label=a) for a in agvs]
+        if art.wait_bars:
+            handles.append(
+                Patch(
+                    facecolor="white",
+                    edgecolor="0.3",
+                    linestyle="dotted",
+                    hatch="..",
+                    label="waiting to enter",
+                )
+            )
         if art.overlap_patches is not None:
             handles.append(
-                Patch(facecolor=(1, 0, 0, 0.18), edgecolor="red", hatch="////", label="conflict")
+                Patch(facecolor=(1, 0, 0, 0.08), edgecolor="red", hatch="////", label="conflict")
             )
         art.legend = legend_outside(ax, handles, title="AGV")
     return art

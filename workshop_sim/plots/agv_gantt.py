@@ -1,0 +1,175 @@
+"""``agv_gantt.png``: one row per AGV showing when it was moving, loaded, waiting or idle.
+
+The states follow the rules of :mod:`workshop_sim.plots.derive`: *idle* is not
+assigned to any task; *moving* is any move in ``moves.csv`` (an idle AGV that
+moves aside to let another pass is moving too); *waiting* is a paired
+``wait_start``/``wait_end``; *loaded*, drawn as a strip under the row, runs
+from the pickup to completion and needs the scenario's pickups from
+``metrics.json``.  A busy AGV that is neither moving nor waiting (e.g. at the
+instant of a pickup) is left blank.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any
+
+from workshop_sim.plots.derive import Results, task_spans, waits
+from workshop_sim.plots.style import agv_colors, legend_outside, plural, rows_figsize, thin_labels
+from workshop_sim.plots.time_windows import clip_windows
+
+#: State -> (colour, bar height, offset from the row centre; y grows downwards).
+STATES = {
+    "idle": ("0.88", 0.6, -0.08),
+    "moving": ("tab:blue", 0.6, -0.08),
+    "waiting": ("tab:red", 0.6, -0.08),
+    "loaded": ("tab:orange", 0.16, 0.32),
+}
+
+
+@dataclass
+class AgvGanttArtists:
+    """What :func:`draw_agv_gantt` drew.
+
+    Attributes
+    ----------
+    rows : list of str
+        AGV ids from top to bottom.
+    states : dict
+        State -> ``PolyCollection`` of its bars (absent when the state never occurs).
+    counts : dict
+        State -> AGV id -> number of bars.
+    loaded_known : bool
+        Whether the pickups were known, so that the loaded state could be drawn.
+    """
+
+    rows: list[str] = field(default_factory=list)
+    states: dict[str, Any] = field(default_factory=dict)
+    counts: dict[str, dict[str, int]] = field(default_factory=dict)
+    loaded_known: bool = False
+    legend: Any = None
+
+
+def _complement(
+    spans: list[tuple[float, float]], lo: float, hi: float
+) -> list[tuple[float, float]]:
+    # The stretches of [lo, hi] not covered by any span.
+    out, t = [], lo
+    for a, b in sorted(spans):
+        if a > t:
+            out.append((t, a))
+        t = max(t, b)
+    if hi > t:
+        out.append((t, hi))
+    return out
+
+
+def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float]]], bool]:
+    """State intervals per state: ``{state: [(agv, t0, t1), ...]}`` and whether loads are known.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Event, Move
+    >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 1.0, 2.0)],
+    ...             [Event(1.0, "A", "J", "assigned"), Event(2.0, "A", "J", "completed"),
+    ...              Event(3.0, "B", "", "wait_start"), Event(4.0, "B", "", "wait_end")])
+    >>> states, known = agv_states(r)
+    >>> states["idle"]
+    [('A', 0.0, 1.0), ('A', 2.0, 4.0), ('B', 0.0, 4.0)]
+    >>> states["moving"], states["waiting"], known
+    ([('A', 1.0, 2.0)], [('B', 3.0, 4.0)], False)
+    """
+    end = results.end
+    pickups = results.pickups
+    spans = task_spans(results.events, results.moves, pickups, end)
+    busy: dict[str, list[tuple[float, float]]] = defaultdict(list)
+    out: dict[str, list[tuple[str, float, float]]] = {s: [] for s in STATES}
+    for s in spans:
+        busy[s.agv].append((s.t_assigned, s.t_completed))
+        if s.t_loaded is not None and s.t_completed > s.t_loaded:
+            out["loaded"].append((s.agv, s.t_loaded, s.t_completed))
+    for agv in results.agvs:
+        out["idle"].extend((agv, a, b) for a, b in _complement(busy[agv], 0.0, end))
+    out["moving"] = [(m.agv, m.t_depart, m.t_arrive) for m in results.moves]
+    out["waiting"] = [
+        (w.agv, w.t_start, w.t_end) for w in waits(results.events, results.moves, end)
+    ]
+    return out, pickups is not None
+
+
+def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = None):
+    """Draw the per-AGV timeline of a run on a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Its ``chart_artists`` attribute is the :class:`AgvGanttArtists` drawn.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Event, Move
+    >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 1.0, 2.0)],
+    ...             [Event(1.0, "A", "J", "assigned"), Event(2.0, "A", "J", "completed")])
+    >>> art = draw_agv_gantt(r).chart_artists
+    >>> art.rows, art.counts["moving"], art.counts["idle"]
+    (['A'], {'A': 1}, {'A': 1})
+    """
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    states, loaded_known = agv_states(results)
+    rows = results.agvs
+    y_of = {a: i for i, a in enumerate(rows)}
+    fig = Figure(figsize=rows_figsize(len(rows)), layout="constrained")
+    ax = fig.add_subplot()
+    art = AgvGanttArtists(rows=rows, loaded_known=loaded_known)
+    handles = []
+    for state, (color, height, shift) in STATES.items():
+        spans = states[state]
+        if window is not None:
+            spans = [
+                (a, t0, t1) for _r, a, t0, t1 in clip_windows([("", *s) for s in spans], window)
+            ]
+        art.counts[state] = {}
+        for agv, _t0, _t1 in spans:
+            art.counts[state][agv] = art.counts[state].get(agv, 0) + 1
+        if not spans:
+            continue
+        h = height / 2
+        verts = [
+            [(t0, y + shift - h), (t1, y + shift - h), (t1, y + shift + h), (t0, y + shift + h)]
+            for agv, t0, t1 in spans
+            for y in (y_of[agv],)
+        ]
+        coll = PolyCollection(verts, facecolors=color, edgecolors="none", zorder=2)
+        ax.add_collection(coll)
+        art.states[state] = coll
+        handles.append(Patch(facecolor=color, label=state))
+    if not loaded_known:
+        handles.append(
+            Patch(facecolor="none", edgecolor="none", label="loaded: unknown\n(no metrics.json)")
+        )
+    end = results.end
+    lo, hi = window if window is not None else (0.0, max(end, 1.0))
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(len(rows) - 0.5 if rows else 0.5, -0.5)
+    step = thin_labels(len(rows))
+    ax.set_yticks(range(0, len(rows), step))
+    ax.set_yticklabels(rows[::step], fontsize="small")
+    colors = agv_colors(rows)
+    for label, agv in zip(ax.get_yticklabels(), rows[::step], strict=True):
+        label.set_color(colors[agv])
+    ax.set_xlabel("time (T)")
+    ax.set_ylabel("AGV")
+    ax.grid(axis="x", color="0.85", linewidth=0.5, zorder=0)
+    ax.set_axisbelow(True)
+    n_wait = sum(art.counts["waiting"].values())
+    ax.set_title(f"What each AGV did: {plural(len(rows), 'AGV')}, {plural(n_wait, 'wait')}")
+    if handles:
+        art.legend = legend_outside(ax, handles, title="state")
+    fig.chart_artists = art
+    return fig
