@@ -1,0 +1,552 @@
+"""Semantic checks of a scenario document, in one pass that also resolves it.
+
+After the schema (:mod:`workshop_sim.scenario.schema`) has checked types and
+keys, :func:`resolve` builds the map, resolves station names to cells, expands
+a ``fleet`` and generated tasks, and checks everything that needs more than one
+value at a time: cells on the map and free, duplicate ids and station names, a
+task for an unknown AGV, reachability of pickups and dropoffs from the AGV
+starts, and the planner and policy names.  Every problem becomes a
+:class:`~workshop_sim.errors.Diagnostic` placed on the offending key; the pass
+never stops at the first one.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+import importlib.util
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+
+from workshop_sim.errors import Diagnostic
+from workshop_sim.grid import Cell, GridMap, random_grid
+from workshop_sim.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
+from workshop_sim.scenario.generate import MAX_GENERATED, generate_tasks
+from workshop_sim.scenario.marks import Mark, MarkedDocument
+from workshop_sim.scenario.model import (
+    AgvSpec,
+    CoordinationSpec,
+    PlannerSpec,
+    Scenario,
+    SimulationSpec,
+    Station,
+    TaskSpec,
+)
+from workshop_sim.scenario.schema import CellRef, ScenarioDoc
+
+#: Policies accepted when the simulator does not publish its own registry.
+DEFAULT_POLICIES = ("none", "load-balancing")
+
+#: Characters of an inline ``map.grid``: the MovingAI ones plus ``#`` for blocked.
+GRID_FREE = FREE_CHARS
+GRID_BLOCKED = BLOCKED_CHARS | {"#"}
+
+Path_ = tuple[str | int, ...]
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    """A hint for a misspelt ``word``: the closest choice, or the list of choices.
+
+    Examples
+    --------
+    >>> did_you_mean("spped", ["id", "start", "speed"])
+    "; did you mean 'speed'?"
+    >>> did_you_mean("xyz", ["none", "load-balancing"])
+    '; choose from: none, load-balancing'
+    """
+    choices = [str(c) for c in choices]
+    close = difflib.get_close_matches(str(word), choices, n=1, cutoff=0.6)
+    if close:
+        return f"; did you mean {close[0]!r}?"
+    if not choices:
+        return ""
+    shown = ", ".join(choices[:12]) + (", ..." if len(choices) > 12 else "")
+    return f"; choose from: {shown}"
+
+
+def policy_names() -> tuple[str, ...]:
+    """Coordination policies the simulator knows (``workshop_sim.sim.policy.POLICIES`` if present).
+
+    Examples
+    --------
+    >>> "none" in policy_names()
+    True
+    """
+    name = "workshop_sim.sim.policy"
+    try:
+        if importlib.util.find_spec(name) is not None:
+            policies = getattr(importlib.import_module(name), "POLICIES", None)
+            if policies:
+                return tuple(policies)
+    except ImportError:
+        pass
+    return DEFAULT_POLICIES
+
+
+def fmt_cell(cell: Sequence[int]) -> str:
+    """A cell as users write it: ``[row, col]``."""
+    return f"[{cell[0]}, {cell[1]}]"
+
+
+@dataclass
+class Present:
+    """Which parts of the document passed the schema (for a partial check after schema errors).
+
+    ``items[name]`` lists the original indices of the valid items of list
+    section ``name``; ``failed`` names the top-level sections replaced by their
+    defaults; ``map_ok`` says whether ``map`` can be built at all and
+    ``map_exact`` whether it is built exactly as written (no key was dropped).
+    Checks whose answer depends on a missing part are skipped rather than
+    reported, so that one mistake gives one message.
+    """
+
+    items: dict[str, list[int]] = field(default_factory=dict)
+    failed: set[str] = field(default_factory=set)
+    map_ok: bool = True
+    map_exact: bool = True
+    dropped: bool = False
+
+    @property
+    def complete(self) -> bool:
+        """Whether the whole document passed the schema."""
+        return self.map_ok and self.map_exact and not (self.items or self.failed or self.dropped)
+
+    def incomplete(self, section: str) -> bool:
+        """Whether some of ``section`` was left out."""
+        return section in self.failed or section in self.items
+
+    def index(self, section: str, position: int) -> int:
+        kept = self.items.get(section)
+        return position if kept is None else kept[position]
+
+
+class _Pass:
+    def __init__(
+        self, doc: ScenarioDoc, marked: MarkedDocument, present: Present, base_dir: Path
+    ) -> None:
+        self.doc = doc
+        self.marked = marked
+        self.present = present
+        self.base_dir = base_dir
+        self.problems: list[Diagnostic] = []
+        self.grid: GridMap | None = None
+        self.stations: dict[str, Station] = {}
+        self.agv_ids: list[str] = []
+
+    # -- helpers -------------------------------------------------------------
+    def error(self, path: Path_, message: str, *, on_key: bool = False) -> None:
+        self.problems.append(self.marked.at(path, message, on_key=on_key))
+
+    def item_path(self, section: str, position: int, *rest: str | int) -> Path_:
+        return (section, self.present.index(section, position), *rest)
+
+    def cell(self, path: Path_, ref: CellRef | None) -> Cell | None:
+        """Resolve a ``[row, col]`` or station name, and check it is a free cell on the map."""
+        if ref is None:
+            return None
+        if isinstance(ref, str):
+            station = self.stations.get(ref)
+            if station is None:
+                if not self.present.incomplete("stations"):
+                    self.error(path, f"unknown station {ref!r}" + did_you_mean(ref, self.stations))
+                return None
+            cell = station.cell
+        else:
+            cell = (ref[0], ref[1])
+        if self.grid is not None and not self._on_free_cell(path, cell):
+            return None
+        return cell
+
+    def _on_free_cell(self, path: Path_, cell: Cell) -> bool:
+        grid = self.grid
+        assert grid is not None
+        if not grid.in_bounds(cell):
+            self.error(
+                path,
+                f"cell {fmt_cell(cell)} is off the {grid.rows}x{grid.cols} map "
+                f"(rows 0..{grid.rows - 1}, cols 0..{grid.cols - 1})",
+            )
+            return False
+        if not grid.is_free(cell):
+            self.error(path, f"cell {fmt_cell(cell)} is an obstacle")
+            return False
+        return True
+
+    def unique(self, section: str, key: str, values: Sequence[str], what: str) -> None:
+        first: dict[str, int] = {}
+        for pos, value in enumerate(values):
+            if value in first:
+                line = self.marked.value_mark(self.item_path(section, first[value], key)).line
+                self.error(
+                    self.item_path(section, pos, key),
+                    f"duplicate {what} {value!r} (first used on line {line})",
+                )
+            else:
+                first[value] = pos
+
+    # -- the map -------------------------------------------------------------
+    def build_map(self, keep_free: list[Cell]) -> None:
+        m = self.doc.map
+        given = [k for k in ("grid", "file", "random") if getattr(m, k) is not None]
+        if len(given) != 1:
+            detail = "none given" if not given else f"found {' and '.join(given)}"
+            self.error(("map",), f"give exactly one of grid, file or random ({detail})")
+            return
+        kwargs: dict[str, Any] = {
+            "cell_size": m.cell_size,
+            "connectivity": m.connectivity,
+            "corner_cutting": m.corner_cutting,
+        }
+        if m.grid is not None:
+            if self._grid_text_ok(m.grid):
+                self.grid = GridMap.from_text(m.grid, **kwargs)
+        elif m.file is not None:
+            path = Path(m.file).expanduser()
+            if not path.is_absolute():
+                path = self.base_dir / path
+            if not path.is_file():
+                self.error(("map", "file"), f"map file not found: {path}")
+                return
+            try:
+                self.grid = read_map(path, **kwargs)
+            except MapFormatError as exc:
+                self.error(("map", "file"), str(exc))
+        else:
+            r = m.random
+            assert r is not None
+            seed = self.doc.seed if r.seed is None else r.seed
+            from workshop_sim.seeding import derive_rng
+
+            keep = [c for c in keep_free if 0 <= c[0] < r.rows and 0 <= c[1] < r.cols]
+            self.grid = random_grid(
+                r.rows, r.cols, r.obstacle_density, derive_rng(seed, "map"), keep, **kwargs
+            )
+
+    def _grid_text_ok(self, text: str) -> bool:
+        path: Path_ = ("map", "grid")
+        mark = self.marked.value_mark(path)
+        first_row = self.marked.first_row.get(path)
+        rows: list[tuple[str, Mark]] = []
+        for i, line in enumerate(text.split("\n")):
+            row = line.strip()
+            if not row:
+                continue
+            if first_row is not None:
+                source = self.marked.source_line(first_row + i)
+                indent = len(source) - len(source.lstrip()) if source is not None else 0
+                where = Mark(mark.file, first_row + i, indent + 1)
+            else:
+                where = mark
+            rows.append((row, where))
+        if not rows:
+            self.error(path, "the grid has no rows")
+            return False
+        ok = True
+        width = len(rows[0][0])
+        for n, (row, where) in enumerate(rows, start=1):
+            if len(row) != width:
+                self.problems.append(
+                    where.diagnostic(
+                        path, f"row {n} has {len(row)} cells, expected {width} like row 1"
+                    )
+                )
+                ok = False
+            bad = [(c, ch) for c, ch in enumerate(row) if ch not in GRID_FREE | GRID_BLOCKED]
+            if bad:
+                c, ch = bad[0]
+                at = where if first_row is None else Mark(where.file, where.line, where.col + c)
+                self.problems.append(
+                    at.diagnostic(
+                        path,
+                        f"unknown cell character {ch!r} in row {n}; "
+                        "use '.' for free and '#' or '@' for blocked",
+                    )
+                )
+                ok = False
+        return ok
+
+    # -- sections ------------------------------------------------------------
+    def literal_cells(self) -> list[Cell]:
+        """Every cell written as ``[row, col]``; a random map keeps them free."""
+        d = self.doc
+        refs: list[CellRef | None] = [s.cell for s in d.stations]
+        refs += [a.start for a in d.agvs or ()]
+        refs += list((d.fleet.homes or []) if d.fleet else [])
+        for t in d.tasks:
+            refs += [t.pickup, t.dropoff]
+        if d.generated_tasks is not None:
+            refs += list(d.generated_tasks.from_ or []) + list(d.generated_tasks.to)
+        return [(r[0], r[1]) for r in refs if isinstance(r, list)]
+
+    def build_stations(self) -> tuple[Station, ...]:
+        names = [s.name for s in self.doc.stations]
+        self.unique("stations", "name", names, "station name")
+        out = []
+        for pos, s in enumerate(self.doc.stations):
+            path = self.item_path("stations", pos, "cell")
+            if isinstance(s.cell, str):
+                self.error(path, "a station's cell must be [row, col], not a station name")
+                continue
+            cell = self.cell(path, s.cell)
+            if cell is not None and s.name not in self.stations:
+                station = Station(s.name, cell, s.kind)
+                self.stations[s.name] = station
+                out.append(station)
+        return tuple(out)
+
+    def build_agvs(self) -> tuple[AgvSpec, ...]:
+        d = self.doc
+        if d.agvs is not None and d.fleet is not None:
+            self.error(("fleet",), "give either agvs or fleet, not both", on_key=True)
+            return ()
+        agvs: list[AgvSpec] = []
+        paths: list[Path_] = []
+        if d.fleet is not None:
+            homes: list[tuple[Path_, CellRef]]
+            if d.fleet.homes is not None:
+                homes = [(("fleet", "homes", k), h) for k, h in enumerate(d.fleet.homes)]
+            else:
+                parking = [s.name for s in self.stations.values() if s.kind == "parking"]
+                homes = [(("fleet",), name) for name in parking]
+            if len(homes) < d.fleet.count:
+                where = "homes" if d.fleet.homes is not None else "parking stations"
+                self.error(
+                    ("fleet", "count"),
+                    f"{d.fleet.count} AGVs need {d.fleet.count} home cells, "
+                    f"but there are only {len(homes)} {where}",
+                )
+            self.agv_ids = [f"{d.fleet.prefix}{k + 1}" for k in range(d.fleet.count)]
+            for agv_id, (path, ref) in zip(self.agv_ids, homes, strict=False):
+                cell = self.cell(path, ref)
+                if cell is not None:
+                    agvs.append(AgvSpec(agv_id, cell, d.fleet.speed))
+                    paths.append(path)
+        elif d.agvs is not None:
+            self.agv_ids = [a.id for a in d.agvs]
+            self.unique("agvs", "id", self.agv_ids, "AGV id")
+            if not d.agvs and "agvs" not in self.present.items:
+                self.error(("agvs",), "the scenario needs at least one AGV")
+            for pos, a in enumerate(d.agvs):
+                path = self.item_path("agvs", pos, "start")
+                cell = self.cell(path, a.start)
+                if cell is not None:
+                    agvs.append(AgvSpec(a.id, cell, a.speed))
+                    paths.append(path)
+        elif not self.present.failed & {"agvs", "fleet"}:
+            self.error((), "no AGVs: give agvs (a list) or fleet (a count and home stations)")
+        first: dict[Cell, AgvSpec] = {}
+        for agv, path in zip(agvs, paths, strict=True):
+            if agv.start in first:
+                self.error(
+                    path,
+                    f"{agv.id} starts on {fmt_cell(agv.start)}, where {first[agv.start].id} is",
+                )
+            else:
+                first[agv.start] = agv
+        return tuple(a for a in agvs if first.get(a.start) is a)
+
+    def build_tasks(self, agv_ids: Sequence[str]) -> tuple[TaskSpec, ...]:
+        tasks = []
+        for pos, t in enumerate(self.doc.tasks):
+            pickup = self.cell(self.item_path("tasks", pos, "pickup"), t.pickup)
+            dropoff = self.cell(self.item_path("tasks", pos, "dropoff"), t.dropoff)
+            if t.agv is not None and t.agv not in agv_ids and not self.present.incomplete("agvs"):
+                self.error(
+                    self.item_path("tasks", pos, "agv"),
+                    f"unknown AGV {t.agv!r}" + did_you_mean(t.agv, agv_ids),
+                )
+            if dropoff is not None and (pickup is not None or t.pickup is None):
+                tasks.append(TaskSpec(t.id, dropoff, pickup, t.priority, t.release, t.agv))
+        return tuple(tasks)
+
+    def build_generated(self) -> tuple[TaskSpec, ...]:
+        g = self.doc.generated_tasks
+        if g is None:
+            return ()
+        base: Path_ = ("generated_tasks",)
+        ok = True
+        if (g.count is None) == (g.horizon is None):
+            self.error(base, "give exactly one of count or horizon")
+            ok = False
+        elif g.horizon is not None and g.horizon <= g.start:
+            self.error((*base, "horizon"), f"horizon {g.horizon} is not after start {g.start}")
+            ok = False
+        elif g.horizon is not None and g.rate * (g.horizon - g.start) > MAX_GENERATED / 2:
+            self.error(
+                (*base, "horizon"), f"rate x horizon would generate over {MAX_GENERATED} jobs"
+            )
+            ok = False
+        prio = g.priority
+        if prio.weights is not None:
+            if len(prio.weights) != len(prio.values):
+                self.error(
+                    (*base, "priority", "weights"),
+                    f"{len(prio.weights)} weights for {len(prio.values)} values",
+                )
+                ok = False
+            elif sum(prio.weights) <= 0:
+                self.error((*base, "priority", "weights"), "the weights must not all be zero")
+                ok = False
+        pickups = None
+        if g.from_ is not None:
+            pickups = [self.cell((*base, "from", k), ref) for k, ref in enumerate(g.from_)]
+            if not g.from_:
+                self.error((*base, "from"), "give at least one pickup choice, or omit from")
+        dropoffs = [self.cell((*base, "to", k), ref) for k, ref in enumerate(g.to)]
+        cells_ok = None not in dropoffs and (pickups is None or None not in pickups)
+        if not (ok and cells_ok and (pickups is None or pickups)):
+            return ()
+        return generate_tasks(
+            self.doc.seed,
+            g.rate,
+            dropoffs,  # type: ignore[arg-type]
+            pickups,  # type: ignore[arg-type]
+            count=g.count,
+            horizon=g.horizon,
+            start=g.start,
+            priorities=prio.values,
+            weights=prio.weights,
+            prefix=g.prefix,
+        )
+
+    # -- cross-section checks ------------------------------------------------
+    def check_reachable(self, agvs: Sequence[AgvSpec], tasks: Sequence[TaskSpec]) -> None:
+        if self.grid is None or not agvs or not self.present.map_exact:
+            return
+        component: dict[Cell, int] = {}
+        for k, nodes in enumerate(nx.connected_components(self.grid.to_graph())):
+            component.update(dict.fromkeys(nodes, k))
+        start_of = {a.id: a.start for a in agvs}
+        fleet = {component[a.start] for a in agvs}
+        explicit = {t.id: pos for pos, t in enumerate(self.doc.tasks)}
+
+        def where(task: TaskSpec, key: str) -> Path_ | None:
+            pos = explicit.get(task.id)
+            return None if pos is None else self.item_path("tasks", pos, key)
+
+        for task in tasks:
+            if task.agv is not None and task.agv in start_of:
+                reach = {component[start_of[task.agv]]}
+                who = f"{task.agv}'s start {fmt_cell(start_of[task.agv])}"
+            else:
+                reach = fleet
+                who = "any AGV start"
+            first = task.pickup if task.pickup is not None else task.dropoff
+            key = "pickup" if task.pickup is not None else "dropoff"
+            path = where(task, key)
+            if path is None:
+                continue  # generated jobs are checked through their choices below
+            if component[first] not in reach:
+                self.error(path, f"{key} {fmt_cell(first)} cannot be reached from {who}")
+            elif component[task.dropoff] != component[first] and task.pickup is not None:
+                self.error(
+                    where(task, "dropoff") or path,
+                    f"dropoff {fmt_cell(task.dropoff)} cannot be reached from pickup "
+                    f"{fmt_cell(first)}",
+                )
+        g = self.doc.generated_tasks
+        if g is not None:
+            for key, refs in (("from", g.from_ or []), ("to", g.to)):
+                for k, ref in enumerate(refs):
+                    cell = self._quiet_cell(ref)
+                    if cell is not None and component.get(cell) not in fleet:
+                        self.error(
+                            ("generated_tasks", key, k),
+                            f"cell {fmt_cell(cell)} cannot be reached from any AGV start",
+                        )
+
+    def _quiet_cell(self, ref: CellRef) -> Cell | None:
+        if isinstance(ref, str):
+            station = self.stations.get(ref)
+            return station.cell if station else None
+        cell = (ref[0], ref[1])
+        return cell if self.grid is not None and self.grid.is_free(cell) else None
+
+    def check_names(self) -> None:
+        from workshop_sim.planning import PLANNERS
+
+        algorithm = self.doc.planner.algorithm
+        if algorithm not in PLANNERS:
+            self.error(
+                ("planner", "algorithm"),
+                f"unknown planner {algorithm!r}" + did_you_mean(algorithm, PLANNERS),
+            )
+        policy = self.doc.coordination.policy
+        known = policy_names()
+        if policy not in known:
+            self.error(
+                ("coordination", "policy"),
+                f"unknown policy {policy!r}" + did_you_mean(policy, known),
+            )
+
+
+def resolve(
+    doc: ScenarioDoc,
+    marked: MarkedDocument,
+    base_dir: str | Path = ".",
+    present: Present | None = None,
+) -> tuple[Scenario | None, list[Diagnostic]]:
+    """Check ``doc`` and resolve it into a :class:`Scenario`, or report why not.
+
+    Parameters
+    ----------
+    doc : ScenarioDoc
+        The schema-valid document (or its valid part, see ``present``).
+    marked : MarkedDocument
+        The marks of the YAML text, to place each diagnostic.
+    base_dir : path
+        Folder that relative map paths start from (the scenario file's folder).
+    present : Present, optional
+        Which list items and whether ``map`` passed the schema, when checking
+        the valid remainder of a document that had schema errors.
+
+    Returns
+    -------
+    (Scenario or None, list of Diagnostic)
+        The scenario is ``None`` whenever there is a problem.
+
+    Examples
+    --------
+    >>> from workshop_sim.scenario.marks import compose
+    >>> text = "name: t\\nmap: {grid: '..#'}\\nagvs: [{id: A, start: [0, 2]}]\\n"
+    >>> marked = compose(text, "t.yaml")
+    >>> scenario, problems = resolve(ScenarioDoc.model_validate(marked.data), marked)
+    >>> print(scenario, *problems)
+    None t.yaml:3:23: agvs.0.start: cell [0, 2] is an obstacle
+    """
+    present = present or Present()
+    run = _Pass(doc, marked, present, Path(base_dir))
+    if present.map_ok:
+        run.build_map(run.literal_cells())
+    stations = run.build_stations()
+    agvs = run.build_agvs()
+    tasks = run.build_tasks(run.agv_ids)
+    generated = run.build_generated()
+    run.unique("tasks", "id", [t.id for t in doc.tasks], "task id")
+    explicit_ids = {t.id for t in doc.tasks}
+    clash = sorted({t.id for t in generated} & explicit_ids)
+    if clash:
+        run.error(
+            ("generated_tasks", "prefix"),
+            f"generated ids clash with listed tasks: {', '.join(clash[:5])}",
+        )
+    run.check_reachable(agvs, (*tasks, *generated))
+    run.check_names()
+    if run.problems or run.grid is None or not present.complete:
+        return None, run.problems
+    scenario = Scenario(
+        name=doc.name,
+        grid=run.grid,
+        agvs=agvs,
+        tasks=(*tasks, *generated),
+        seed=doc.seed,
+        planner=PlannerSpec(doc.planner.algorithm, doc.planner.params()),
+        coordination=CoordinationSpec(doc.coordination.policy, doc.coordination.window),
+        simulation=SimulationSpec(doc.simulation.until, doc.simulation.replan_after),
+        stations=stations,
+    )
+    return scenario, []

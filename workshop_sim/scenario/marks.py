@@ -1,0 +1,278 @@
+"""Where each value of a YAML document came from: line and column marks by dotted path.
+
+The scenario loader composes the YAML text once into a node tree (PyYAML's
+``compose``), builds the plain data from it and, on the same walk, records the
+position of every key and value.  Validation then works on plain data and asks
+this module where a path such as ``("agvs", 0, "speed")`` was written.
+
+``--set dotted.key=value`` overrides replace a subtree; their values are marked
+``--set:N:COL``, with ``N`` the 1-based position of the override among all
+``--set`` options and ``COL`` the 1-based column of the value in that option.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from workshop_sim.errors import Diagnostic
+
+Path_ = tuple[str | int, ...]
+
+#: The file name used for marks of ``--set`` values.
+OVERRIDE_FILE = "--set"
+
+
+@dataclass(frozen=True)
+class Mark:
+    """A 1-based position in a file (or in the ``--set`` options)."""
+
+    file: str
+    line: int
+    col: int
+
+    def diagnostic(self, key: Path_ | str, message: str) -> Diagnostic:
+        """A :class:`~workshop_sim.errors.Diagnostic` at this position.
+
+        Examples
+        --------
+        >>> str(Mark("s.yaml", 3, 5).diagnostic(("agvs", 0, "speed"), "must be positive"))
+        's.yaml:3:5: agvs.0.speed: must be positive'
+        """
+        return Diagnostic(self.file, self.line, self.col, dotted(key), message)
+
+
+def dotted(path: Path_ | str) -> str:
+    """A path as a dotted key; the empty path is the whole ``document``.
+
+    Examples
+    --------
+    >>> dotted(("tasks", 2, "dropoff")), dotted(())
+    ('tasks.2.dropoff', 'document')
+    """
+    if isinstance(path, str):
+        return path
+    return ".".join(str(p) for p in path) if path else "document"
+
+
+@dataclass
+class MarkedDocument:
+    """Plain YAML data plus the mark of every value and every mapping key.
+
+    ``values[path]`` is where the value at ``path`` starts; ``keys[path]`` is
+    where the mapping key introducing it starts; ``first_row[path]`` is the
+    1-based line of the first content line of a literal (``|``) or folded
+    (``>``) block scalar, so that rows of a grid can be pointed at.
+    """
+
+    data: Any
+    file: str
+    values: dict[Path_, Mark] = field(default_factory=dict)
+    keys: dict[Path_, Mark] = field(default_factory=dict)
+    first_row: dict[Path_, int] = field(default_factory=dict)
+    problems: list[Diagnostic] = field(default_factory=list)
+    lines: list[str] = field(default_factory=list, repr=False)
+
+    def source_line(self, line: int) -> str | None:
+        """The text of 1-based ``line`` of the source, if known."""
+        return self.lines[line - 1] if 0 < line <= len(self.lines) else None
+
+    def value_mark(self, path: Sequence[str | int]) -> Mark:
+        """The mark of ``path``, or of its nearest marked ancestor (e.g. for a missing key)."""
+        path = tuple(path)
+        for n in range(len(path), -1, -1):
+            mark = self.values.get(path[:n])
+            if mark is not None:
+                return mark
+        return Mark(self.file, 1, 1)
+
+    def key_mark(self, path: Sequence[str | int]) -> Mark:
+        """The mark of the key that introduces ``path``, else of the value."""
+        return self.keys.get(tuple(path)) or self.value_mark(path)
+
+    def at(self, path: Sequence[str | int], message: str, *, on_key: bool = False) -> Diagnostic:
+        """A diagnostic for ``path``, placed on its value (or its key if ``on_key``)."""
+        mark = self.key_mark(path) if on_key else self.value_mark(path)
+        return mark.diagnostic(tuple(path), message)
+
+
+def _mark(file: str, m: yaml.Mark, line: int | None = None, col0: int = 0) -> Mark:
+    return Mark(file, m.line + 1 if line is None else line, m.column + 1 + col0)
+
+
+def _walk(
+    loader: yaml.SafeLoader,
+    node: yaml.Node,
+    path: Path_,
+    doc: MarkedDocument,
+    file: str,
+    line: int | None,
+    col0: int,
+) -> Any:
+    doc.values[path] = _mark(file, node.start_mark, line, col0)
+    if isinstance(node, yaml.MappingNode):
+        loader.flatten_mapping(node)  # resolves "<<" merge keys like the constructor does
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            key = loader.construct_object(key_node, deep=True)
+            if not isinstance(key, str | int | float | bool) and key is not None:
+                key = str(key)
+            child = (*path, key)
+            key_mark = _mark(file, key_node.start_mark, line, col0)
+            if key in out:
+                doc.problems.append(
+                    key_mark.diagnostic(child, "duplicate key; each key may appear only once")
+                )
+            doc.keys[child] = key_mark
+            out[key] = _walk(loader, value_node, child, doc, file, line, col0)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [
+            _walk(loader, item, (*path, i), doc, file, line, col0)
+            for i, item in enumerate(node.value)
+        ]
+    if isinstance(node, yaml.ScalarNode) and node.style in ("|", ">") and line is None:
+        doc.first_row[path] = node.start_mark.line + 2
+    return loader.construct_object(node, deep=True)
+
+
+def _compose(
+    text: str, file: str, line: int | None = None, col0: int = 0
+) -> tuple[MarkedDocument, bool]:
+    """Compose ``text``; returns the document and whether it held a YAML node at all."""
+    doc = MarkedDocument(None, file, lines=text.splitlines() if line is None else [])
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is not None:
+            doc.data = _walk(loader, node, (), doc, file, line, col0)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = _mark(file, mark, line, col0) if mark else Mark(file, line or 1, col0 + 1)
+        what = exc.problem or "invalid YAML"
+        if exc.context:
+            what += f" ({exc.context})"
+        doc.problems.append(where.diagnostic("yaml", f"syntax error: {what}"))
+        return doc, False
+    except yaml.YAMLError as exc:
+        doc.problems.append(Mark(file, line or 1, col0 + 1).diagnostic("yaml", str(exc)))
+        return doc, False
+    finally:
+        loader.dispose()
+    return doc, node is not None
+
+
+def compose(text: str, file: str = "<string>") -> MarkedDocument:
+    """Parse YAML ``text`` into a :class:`MarkedDocument`.
+
+    Syntax errors and duplicate keys are collected in ``problems`` rather than
+    raised, so that the caller can report them with everything else.
+
+    Examples
+    --------
+    >>> doc = compose("name: x\\nagvs:\\n  - {id: A, speed: 2}\\n", "s.yaml")
+    >>> doc.data["agvs"][0]["speed"]
+    2
+    >>> doc.value_mark(("agvs", 0, "speed")), doc.key_mark(("agvs",)).line
+    (Mark(file='s.yaml', line=3, col=20), 2)
+    >>> print(*compose("a: [1,\\n", "bad.yaml").problems)  # doctest: +ELLIPSIS
+    bad.yaml:2:1: yaml: syntax error: expected the node content, but found '<stream end>' ...
+    """
+    return _compose(text, file)[0]
+
+
+def _split_key(key: str, data: Any) -> list[str | int]:
+    parts: list[str | int] = []
+    node = data
+    for raw in key.split("."):
+        part: str | int = raw
+        if isinstance(node, list):
+            part = int(raw)  # ValueError is reported by the caller
+        parts.append(part)
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and -len(node) <= part < len(node):
+            node = node[part]
+        else:
+            node = None
+    return parts
+
+
+def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
+    """Apply ``dotted.key=value`` overrides in place; problems go to ``doc.problems``.
+
+    The value is parsed as YAML.  Integer parts index lists (``agvs.0.speed=2``);
+    missing mapping levels are created.
+
+    Examples
+    --------
+    >>> doc = compose("simulation: {until: 10}\\nagvs: [{id: A}]\\n", "s.yaml")
+    >>> apply_overrides(doc, ["simulation.until=50", "agvs.0.speed=[oops"])
+    >>> doc.data["simulation"], doc.value_mark(("simulation", "until"))
+    ({'until': 50}, Mark(file='--set', line=1, col=18))
+    >>> print(*doc.problems)  # doctest: +ELLIPSIS
+    --set:2:19: agvs.0.speed: syntax error: expected ',' or ']', but got '<stream end>' ...
+    """
+    for n, option in enumerate(overrides, start=1):
+        key, sep, text = option.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            doc.problems.append(
+                Mark(OVERRIDE_FILE, n, 1).diagnostic(option or "--set", "expected dotted.key=value")
+            )
+            continue
+        col0 = len(option) - len(option.partition("=")[2])
+        if not isinstance(doc.data, dict):
+            doc.data = {} if doc.data is None else doc.data
+        try:
+            path = tuple(_split_key(key, doc.data))
+        except ValueError:
+            doc.problems.append(
+                Mark(OVERRIDE_FILE, n, 1).diagnostic(key, "a list is indexed by an integer")
+            )
+            continue
+        sub, has_node = _compose(text, OVERRIDE_FILE, line=n, col0=col0)
+        if sub.problems:
+            doc.problems.extend(
+                Mark(p.file, p.line, p.col).diagnostic(path, p.message) for p in sub.problems
+            )
+            continue
+        problem = _set(doc.data, path, sub.data if has_node else None)
+        if problem:
+            doc.problems.append(Mark(OVERRIDE_FILE, n, 1).diagnostic(path, problem))
+            continue
+        for table in (doc.values, doc.keys, doc.first_row):
+            for old in [p for p in table if p[: len(path)] == path]:
+                del table[old]
+        for sub_path, mark in sub.values.items():
+            doc.values[path + sub_path] = mark
+        for sub_path, mark in sub.keys.items():
+            doc.keys[path + sub_path] = mark
+        doc.keys[path] = Mark(OVERRIDE_FILE, n, 1)
+
+
+def _set(data: Any, path: Path_, value: Any) -> str | None:
+    node = data
+    for i, part in enumerate(path):
+        last = i == len(path) - 1
+        if isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                if not isinstance(node.get(part), dict | list):
+                    node[part] = {}
+                node = node[part]
+        elif isinstance(node, list):
+            assert isinstance(part, int)
+            if not -len(node) <= part < len(node):
+                return f"index {part} is out of range (the list has {len(node)} items)"
+            if last:
+                node[part] = value
+            else:
+                node = node[part]
+        else:
+            return f"cannot set a key inside a {type(node).__name__}"
+    return None

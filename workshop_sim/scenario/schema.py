@@ -1,0 +1,271 @@
+"""The scenario document as pydantic models: types, defaults, and the JSON Schema.
+
+These models describe what a user may *write*; they check types, ranges and
+unknown keys.  Whatever needs the map or several sections at once (cells on the
+map, station names, ids, reachability) is checked afterwards by
+:mod:`workshop_sim.scenario.checks`, and :mod:`workshop_sim.scenario.load`
+turns the result into the resolved :class:`~workshop_sim.scenario.model.Scenario`.
+
+Every model is strict (``"1.5"`` is not a number, ``true`` is not an integer)
+and forbids unknown keys.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainValidator,
+    WithJsonSchema,
+)
+
+#: A cell written as ``[row, col]`` (0-based) or as the name of a station.
+CELL_JSON_SCHEMA: dict[str, Any] = {
+    "anyOf": [
+        {
+            "type": "array",
+            "items": {"type": "integer"},
+            "minItems": 2,
+            "maxItems": 2,
+            "description": "[row, col], 0-based",
+        },
+        {"type": "string", "description": "a station name"},
+    ]
+}
+
+
+def _cell_ref(value: Any) -> list[int] | str:
+    if isinstance(value, str):
+        return value
+    if (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        return [int(value[0]), int(value[1])]
+    raise ValueError(f"expected [row, col] with two integers or a station name, got {value!r}")
+
+
+CellRef = Annotated[list[int] | str, PlainValidator(_cell_ref), WithJsonSchema(CELL_JSON_SCHEMA)]
+
+NonNegative = Annotated[float, Field(ge=0)]
+Positive = Annotated[float, Field(gt=0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, populate_by_name=True)
+
+
+class RandomMapDoc(_Section):
+    """A map whose cells are obstacles independently with probability ``obstacle_density``."""
+
+    rows: Annotated[int, Field(ge=1, description="number of rows")]
+    cols: Annotated[int, Field(ge=1, description="number of columns")]
+    obstacle_density: Annotated[float, Field(ge=0, le=1)] = 0.2
+    seed: int | None = Field(
+        default=None, description="seed of the map; defaults to the scenario seed"
+    )
+
+
+class MapDoc(_Section):
+    """The workshop floor: exactly one of ``grid``, ``file`` or ``random``."""
+
+    grid: str | None = Field(
+        default=None, description="rows of '.' (free) and '#' or '@' (blocked), equal lengths"
+    )
+    file: str | None = Field(
+        default=None, description="MovingAI .map file, relative to the scenario file"
+    )
+    random: RandomMapDoc | None = None
+    cell_size: Positive = Field(default=1.0, description="side of one cell in metres")
+    connectivity: Literal[4, 8] = 8
+    corner_cutting: bool = Field(
+        default=False, description="allow diagonal moves past a blocked orthogonal neighbour"
+    )
+
+
+class StationDoc(_Section):
+    """A named cell: a machine, a warehouse or a parking place."""
+
+    name: Annotated[str, Field(min_length=1)]
+    cell: CellRef
+    kind: Literal["machine", "warehouse", "parking"] = "machine"
+
+
+class AgvDoc(_Section):
+    """One vehicle, parked at ``start`` when the simulation begins."""
+
+    id: Annotated[str, Field(min_length=1)]
+    start: CellRef
+    speed: Positive = Field(default=1.0, description="metres per T")
+
+
+class FleetDoc(_Section):
+    """``count`` identical AGVs named ``{prefix}1..{prefix}N``, parked at ``homes`` in order."""
+
+    count: Annotated[int, Field(ge=1)]
+    homes: list[CellRef] | None = Field(
+        default=None,
+        description="home cells or station names, one per AGV; default: the parking stations",
+    )
+    speed: Positive = 1.0
+    prefix: Annotated[str, Field(min_length=1)] = "AGV"
+
+
+class TaskDoc(_Section):
+    """One transport job: drive to ``pickup`` (if any), then to ``dropoff``."""
+
+    id: Annotated[str, Field(min_length=1)]
+    dropoff: CellRef
+    pickup: CellRef | None = None
+    priority: float = Field(default=0.0, description="lower is more urgent; ties FIFO")
+    release: NonNegative = Field(default=0.0, description="time (T) the job becomes available")
+    agv: str | None = Field(default=None, description="fix the job to this AGV id")
+
+
+class PriorityDistributionDoc(_Section):
+    """Priorities drawn from ``values`` with probabilities proportional to ``weights``."""
+
+    values: Annotated[list[float], Field(min_length=1)]
+    weights: list[NonNegative] | None = Field(
+        default=None, description="relative weights, one per value; default: all equal"
+    )
+
+
+def _fixed_priority(value: Any) -> Any:
+    # A bare number is the one-value distribution; keeping a single model (not a
+    # union) gives error locations without pydantic's union-member tags.
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return {"values": [value]}
+    return value
+
+
+PRIORITY_JSON_SCHEMA: dict[str, Any] = {
+    "anyOf": [
+        {"type": "number", "description": "every job gets this priority"},
+        {
+            "type": "object",
+            "properties": {
+                "values": {"type": "array", "items": {"type": "number"}, "minItems": 1},
+                "weights": {"type": "array", "items": {"type": "number", "minimum": 0}},
+            },
+            "required": ["values"],
+            "additionalProperties": False,
+            "description": "priorities drawn from values, with relative weights",
+        },
+    ],
+    "default": 0,
+}
+
+
+class GeneratedTasksDoc(_Section):
+    """Jobs arriving as a Poisson process, with stations drawn from choices.
+
+    Give exactly one of ``count`` (number of jobs) or ``horizon`` (jobs arriving
+    before this time).
+    """
+
+    rate: Positive = Field(description="mean arrivals per T")
+    count: Annotated[int, Field(ge=1)] | None = None
+    horizon: Positive | None = None
+    start: NonNegative = Field(default=0.0, description="time (T) the arrivals begin")
+    priority: Annotated[
+        PriorityDistributionDoc,
+        BeforeValidator(_fixed_priority),
+        WithJsonSchema(PRIORITY_JSON_SCHEMA),
+    ] = Field(default_factory=lambda: PriorityDistributionDoc(values=[0]))
+    from_: list[CellRef] | None = Field(
+        default=None, alias="from", description="pickup choices; omit for jobs without pickup"
+    )
+    to: Annotated[list[CellRef], Field(min_length=1, description="dropoff choices")]
+    prefix: Annotated[str, Field(min_length=1)] = "G"
+
+
+class PlannerDoc(_Section):
+    """The route planner and its parameters (the ACO ones are ignored by A*)."""
+
+    algorithm: str = "astar"
+    ants: Annotated[int, Field(ge=1)] | None = None
+    iterations: Annotated[int, Field(ge=1)] | None = None
+    alpha: NonNegative | None = None
+    beta: NonNegative | None = None
+    rho: Annotated[float, Field(ge=0, le=1)] | None = None
+    q: Positive | None = None
+    rho_max: Annotated[float, Field(ge=0, le=1)] | None = None
+    rho_min: Annotated[float, Field(ge=0, le=1)] | None = None
+    rho_schedule: Literal["constant", "falling", "literal", "rising"] | None = None
+    tau0: Positive | None = None
+
+    def params(self) -> dict[str, Any]:
+        """The parameters that were given, as planner keyword arguments.
+
+        Examples
+        --------
+        >>> PlannerDoc(algorithm="aco", ants=10).params()
+        {'ants': 10}
+        """
+        return self.model_dump(exclude={"algorithm"}, exclude_none=True)
+
+
+class CoordinationDoc(_Section):
+    """How AGVs share the floor, and the record-point window W."""
+
+    policy: str = "none"
+    window: Positive = Field(default=2.0, description="record-point window W in T")
+
+
+class SimulationDoc(_Section):
+    """When to stop, and how long a blocked AGV waits before re-planning."""
+
+    until: Positive = Field(default=1000.0, description="time cap in T")
+    replan_after: Positive = Field(
+        default=3.0, description="wait (T) before a blocked AGV re-plans"
+    )
+
+
+class ScenarioDoc(_Section):
+    """A workshop scenario as written in YAML.
+
+    Examples
+    --------
+    >>> doc = ScenarioDoc.model_validate({"name": "t", "map": {"grid": "..."},
+    ...                                   "agvs": [{"id": "A", "start": [0, 0]}]})
+    >>> doc.agvs[0].speed, doc.simulation.until
+    (1.0, 1000.0)
+    """
+
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        populate_by_name=True,
+        title="workshop-sim scenario",
+    )
+
+    name: Annotated[str, Field(min_length=1)]
+    description: str | None = None
+    seed: int = Field(default=0, description="root seed of every random stream in the run")
+    map: MapDoc
+    stations: list[StationDoc] = Field(default_factory=list)
+    agvs: list[AgvDoc] | None = Field(default=None, description="give agvs or fleet")
+    fleet: FleetDoc | None = None
+    tasks: list[TaskDoc] = Field(default_factory=list)
+    generated_tasks: GeneratedTasksDoc | None = None
+    planner: PlannerDoc = Field(default_factory=PlannerDoc)
+    coordination: CoordinationDoc = Field(default_factory=CoordinationDoc)
+    simulation: SimulationDoc = Field(default_factory=SimulationDoc)
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema of a scenario file, for editor completion.
+
+    Examples
+    --------
+    >>> s = json_schema()
+    >>> s["title"], "map" in s["required"], s["additionalProperties"]
+    ('workshop-sim scenario', True, False)
+    """
+    return ScenarioDoc.model_json_schema(by_alias=True)
