@@ -1,0 +1,100 @@
+"""``workshop-sim reproduce``: the paper's Tables 1 and 2 (and the worked example) from scratch."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+TARGETS = ("table1", "table2", "example")
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper's Tables 1 and 2 or its worked example",
+        description=(
+            "Reproduce the paper's Table 1 (CACO, CACOS, CACOIS) or Table 2 (MNCTACO, "
+            "MNCTACOIPVC) on random 20x20 maps with 30%% obstacles, with several seeds per map "
+            "and paired statistics; or the worked multi-AGV example (target 'example')."
+        ),
+    )
+    p.add_argument("target", choices=TARGETS, help="what to reproduce")
+    p.add_argument("--maps", type=_positive, default=15, help="random maps (paper: 15)")
+    p.add_argument("--seeds", type=_positive, default=10, help="seeds per map and variant")
+    p.add_argument("--seed", type=int, default=0, help="root seed of maps and ants (default 0)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default results/TARGET)")
+    p.add_argument(
+        "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
+    )
+    p.add_argument("--jobs", type=_positive, default=1, help="worker processes (same results)")
+    p.add_argument("--iterations", type=_positive, default=140, help="ACO iterations (paper: 140)")
+    p.add_argument(
+        "--ablation", action="store_true", help="table2: also compare the four rho schedules"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.errors import UserError
+
+    out = args.out if args.out is not None else Path("results") / args.target
+    if args.target == "example":
+        from workshop_sim.experiments.example import reproduce_example
+
+        reproduce_example(out)
+        print(f"wrote {out}")
+        return 0
+    if args.ablation and args.target != "table2":
+        raise UserError("--ablation applies to table2 only (it compares the rho schedules)")
+
+    from workshop_sim.experiments.reproduce import reproduce_table, target_met
+
+    res = reproduce_table(
+        args.target,
+        maps=args.maps,
+        seeds=args.seeds,
+        root_seed=args.seed,
+        out_dir=out,
+        corner_cutting=args.corner_cutting,
+        jobs=args.jobs,
+        iterations=args.iterations,
+        ablation=args.ablation,
+    )
+    avg = res.rows[-1]
+    n_var = len(res.spec.variants)
+    ours = ", ".join(f"{v.column} {avg[v.column]:.2f}" for v in res.spec.variants)
+    paper = ", ".join(
+        f"{v.column} {x:g}" for v, x in zip(res.spec.variants, res.spec.paper_average, strict=False)
+    )
+    print(
+        f"{res.spec.name}: {len(res.maps)} maps x {res.config['seeds']} seeds, "
+        f"{res.total_redraws} maps redrawn, {res.elapsed_s:.1f} s"
+    )
+    print(f"first-best convergence, ours:  {ours}")
+    print(f"first-best convergence, paper: {paper}")
+    for c, paper_value in zip(res.spec.comparisons, res.spec.paper_average[n_var:], strict=True):
+        st = res.statistics[c.column]["first_best"]
+        p = st["wilcoxon_pairs"]["p_value"]
+        verdict = "met" if target_met(res.statistics[c.column]) else "NOT met"
+        red = avg[c.column]
+        red_text = f"{red:.2f}%" if math.isfinite(red) else "n/a"
+        print(
+            f"{c.column}: {red_text} (paper {paper_value:g}%), Wilcoxon p = {p:.2g}; "
+            f"target {verdict}"
+        )
+    print(f"wrote {out}")
+    if res.errors:
+        print(f"warning: {len(res.errors)} runs raised; see {out / (res.spec.name + '.md')}")
+        return 1
+    return 0
