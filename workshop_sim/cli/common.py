@@ -14,3 +14,20 @@ def cell_arg(text: str) -> Cell:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected ROW,COL, got {text!r}") from None
     return (r, c)
+
+
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set KEY=VALUE`` (repeatable) to a command that reads a scenario.
+
+    The values land in ``args.overrides``, ready for
+    ``workshop_sim.scenario.load.load_scenario(path, args.overrides)``.
+    """
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value, e.g. --set simulation.until=500 "
+        "(value parsed as YAML; repeatable)",
+    )

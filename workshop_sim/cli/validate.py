@@ -1,0 +1,51 @@
+"""``workshop-sim validate``: check a scenario file and report every problem at once."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from workshop_sim.cli.common import add_set_option
+
+if TYPE_CHECKING:
+    from workshop_sim.scenario.model import Scenario
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "validate",
+        help="check a scenario file",
+        description="Check a scenario file and print every problem as "
+        "FILE:LINE:COL: dotted.key: message (exit 2), or a one-line summary (exit 0).",
+    )
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def summary(scenario: Scenario) -> str:
+    """One line describing a valid scenario.
+
+    Examples
+    --------
+    >>> from workshop_sim.scenario.load import load_scenario_text
+    >>> summary(load_scenario_text("name: t\\nmap: {grid: '..'}\\nagvs: [{id: A, start: [0, 0]}]"))
+    'OK t: 1x2 map, 0 stations, 1 AGVs, 0 tasks, planner astar, policy none'
+    """
+    g = scenario.grid
+    return (
+        f"OK {scenario.name}: {g.rows}x{g.cols} map, {len(scenario.stations)} stations, "
+        f"{len(scenario.agvs)} AGVs, {len(scenario.tasks)} tasks, "
+        f"planner {scenario.planner.algorithm}, policy {scenario.coordination.policy}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.scenario.load import load_scenario
+
+    # A UserError carries every problem; main() prints them and exits 2.
+    scenario = load_scenario(args.scenario, args.overrides)
+    print(summary(scenario), file=sys.stdout)
+    return 0
