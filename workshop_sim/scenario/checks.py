@@ -151,7 +151,9 @@ class _Pass:
         if isinstance(ref, str):
             station = self.stations.get(ref)
             if station is None:
-                if not self.present.incomplete("stations"):
+                # A station declared with a bad cell was reported already.
+                declared = {st.name for st in self.doc.stations}
+                if ref not in declared and not self.present.incomplete("stations"):
                     self.error(path, f"unknown station {ref!r}" + did_you_mean(ref, self.stations))
                 return None
             cell = station.cell
@@ -175,6 +177,9 @@ class _Pass:
             self.error(path, f"cell {fmt_cell(cell)} is an obstacle")
             return False
         return True
+
+    def fleet_complete(self) -> bool:
+        return not (self.present.incomplete("agvs") or self.present.incomplete("fleet"))
 
     def unique(self, section: str, key: str, values: Sequence[str], what: str) -> None:
         first: dict[str, int] = {}
@@ -209,7 +214,7 @@ class _Pass:
             if not path.is_absolute():
                 path = self.base_dir / path
             if not path.is_file():
-                self.error(("map", "file"), f"map file not found: {path}")
+                self.error(("map", "file"), f"map file {m.file!r} not found (looked for {path})")
                 return
             try:
                 self.grid = read_map(path, **kwargs)
@@ -313,11 +318,11 @@ class _Pass:
                 parking = [s.name for s in self.stations.values() if s.kind == "parking"]
                 homes = [(("fleet",), name) for name in parking]
             if len(homes) < d.fleet.count:
-                where = "homes" if d.fleet.homes is not None else "parking stations"
+                where = "homes are given" if d.fleet.homes is not None else "parking stations exist"
                 self.error(
                     ("fleet", "count"),
                     f"{d.fleet.count} AGVs need {d.fleet.count} home cells, "
-                    f"but there are only {len(homes)} {where}",
+                    f"but only {len(homes)} {where}",
                 )
             self.agv_ids = [f"{d.fleet.prefix}{k + 1}" for k in range(d.fleet.count)]
             for agv_id, (path, ref) in zip(self.agv_ids, homes, strict=False):
@@ -354,7 +359,7 @@ class _Pass:
         for pos, t in enumerate(self.doc.tasks):
             pickup = self.cell(self.item_path("tasks", pos, "pickup"), t.pickup)
             dropoff = self.cell(self.item_path("tasks", pos, "dropoff"), t.dropoff)
-            if t.agv is not None and t.agv not in agv_ids and not self.present.incomplete("agvs"):
+            if t.agv is not None and t.agv not in agv_ids and self.fleet_complete():
                 self.error(
                     self.item_path("tasks", pos, "agv"),
                     f"unknown AGV {t.agv!r}" + did_you_mean(t.agv, agv_ids),
@@ -417,6 +422,8 @@ class _Pass:
     def check_reachable(self, agvs: Sequence[AgvSpec], tasks: Sequence[TaskSpec]) -> None:
         if self.grid is None or not agvs or not self.present.map_exact:
             return
+        if not self.fleet_complete():
+            return  # an AGV left out by a schema error might be the one that reaches
         component: dict[Cell, int] = {}
         for k, nodes in enumerate(nx.connected_components(self.grid.to_graph())):
             component.update(dict.fromkeys(nodes, k))

@@ -37,7 +37,7 @@ from workshop_sim.scenario.schema import ScenarioDoc
 LIST_SECTIONS = ("stations", "agvs", "tasks")
 
 #: Error types whose message benefits from showing the value that was given.
-_SHOW_INPUT = ("_type", "literal_error", "greater_than", "less_than", "too_short", "too_long")
+_SHOW_INPUT = ("_type", "literal_error", "greater_than", "less_than")
 
 
 def _short(value: Any, limit: int = 40) -> str:

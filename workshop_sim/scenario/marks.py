@@ -64,8 +64,8 @@ class MarkedDocument:
 
     ``values[path]`` is where the value at ``path`` starts; ``keys[path]`` is
     where the mapping key introducing it starts; ``first_row[path]`` is the
-    1-based line of the first content line of a literal (``|``) or folded
-    (``>``) block scalar, so that rows of a grid can be pointed at.
+    1-based line of the first content line of a literal (``|``) block
+    scalar, so that rows of a grid can be pointed at.
     """
 
     data: Any
@@ -134,7 +134,8 @@ def _walk(
             _walk(loader, item, (*path, i), doc, file, line, col0)
             for i, item in enumerate(node.value)
         ]
-    if isinstance(node, yaml.ScalarNode) and node.style in ("|", ">") and line is None:
+    # Only a literal block keeps one grid row per source line; a folded one joins them.
+    if isinstance(node, yaml.ScalarNode) and node.style == "|" and line is None:
         doc.first_row[path] = node.start_mark.line + 2
     return loader.construct_object(node, deep=True)
 
@@ -244,6 +245,10 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
         if problem:
             doc.problems.append(Mark(OVERRIDE_FILE, n, 1).diagnostic(path, problem))
             continue
+        set_mark = Mark(OVERRIDE_FILE, n, 1)
+        for k in range(1, len(path)):
+            if path[:k] not in doc.values:  # levels this override created
+                doc.values[path[:k]] = doc.keys[path[:k]] = set_mark
         for table in (doc.values, doc.keys, doc.first_row):
             for old in [p for p in table if p[: len(path)] == path]:
                 del table[old]
@@ -251,7 +256,7 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
             doc.values[path + sub_path] = mark
         for sub_path, mark in sub.keys.items():
             doc.keys[path + sub_path] = mark
-        doc.keys[path] = Mark(OVERRIDE_FILE, n, 1)
+        doc.keys[path] = set_mark
 
 
 def _set(data: Any, path: Path_, value: Any) -> str | None:
