@@ -7,7 +7,12 @@ is drawn, so the command line stays fast.
 from __future__ import annotations
 
 import importlib
+import os
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
+
+from workshop_sim.errors import UserError
 
 #: Public name -> submodule that defines it, imported on first use.
 _LAZY = {
@@ -16,9 +21,124 @@ _LAZY = {
     "Overlap": "time_windows",
     "TimeWindowArtists": "time_windows",
     "agv_colors": "style",
+    "load_results": "derive",
+    "Results": "derive",
+    "draw_gantt": "gantt",
+    "draw_agv_gantt": "agv_gantt",
+    "draw_layout": "layout",
+    "write_animation": "animate",
 }
 
-__all__ = sorted(_LAZY)
+#: The pictures :func:`render_results` writes, in order (the GIF only when asked).
+PICTURES = ("gantt.png", "agv_gantt.png", "layout.png", "animation.gif")
+
+__all__ = sorted([*_LAZY, "PICTURES", "check_window", "render_results"])
+
+
+def check_window(window: Sequence[float] | None) -> tuple[float, float] | None:
+    """Validate a zoom window ``(t0, t1)``: finite, ``0 <= t0 < t1``.
+
+    Examples
+    --------
+    >>> check_window([2, 5])
+    (2.0, 5.0)
+    >>> check_window((5, 2))
+    Traceback (most recent call last):
+    ...
+    workshop_sim.errors.UserError: window: expected T0 < T1, got 5,2
+    """
+    if window is None:
+        return None
+    t0, t1 = (float(t) for t in window)
+    if not (t0 < t1) or t0 < 0 or t1 == float("inf"):
+        raise UserError(f"window: expected T0 < T1, got {t0:g},{t1:g}")
+    return (t0, t1)
+
+
+def _save(fig, path: Path, dpi: int) -> None:
+    # Write beside the target and rename, so a reader never sees half a PNG.
+    tmp = path.with_name(f".{path.name}.tmp")
+    fig.savefig(tmp, dpi=dpi, format="png")
+    os.replace(tmp, path)
+
+
+def render_results(
+    results_dir: str | os.PathLike,
+    window: Sequence[float] | None = None,
+    gantt_all: bool = False,
+    animate: bool = False,
+    *,
+    gantt_rows: str = "cell",
+    dpi: int = 100,
+) -> dict[str, Any]:
+    """Draw every picture of a results folder and write it into that folder.
+
+    Reads ``moves.csv`` and ``events.csv`` (and ``metrics.json`` for the map,
+    the stations and the pickups, if present) and writes ``gantt.png``,
+    ``agv_gantt.png``, ``layout.png`` and, with ``animate``, ``animation.gif``.
+
+    Parameters
+    ----------
+    results_dir : path
+        A folder written by ``workshop-sim run`` (or ``run_scenario``).
+    window : (t0, t1), optional
+        Zoom both Gantt charts on this stretch of time (T).
+    gantt_all : bool, optional
+        Give ``gantt.png`` a row for every cell used, not only the shared ones.
+    animate : bool, optional
+        Also write ``animation.gif``.
+    gantt_rows : {"cell", "segment"}, optional
+        Rows of ``gantt.png``: cells (default) or undirected segments.
+    dpi : int, optional
+        Resolution of the PNGs.
+
+    Returns
+    -------
+    dict
+        File name -> the matplotlib ``Figure`` drawn; each figure's
+        ``chart_artists`` attribute describes what it shows (bars, overlaps, ...).
+
+    Raises
+    ------
+    UserError
+        The folder is not a results folder, or ``window`` is not ``T0 < T1``.
+
+    Examples
+    --------
+    >>> import shutil, tempfile
+    >>> from pathlib import Path
+    >>> tiny = Path(tempfile.mkdtemp()) / "tiny"
+    >>> _ = shutil.copytree(Path(__file__).parents[2] / "tests/data/results_tiny", tiny)
+    >>> figs = render_results(tiny)
+    >>> sorted(figs), figs["gantt.png"].chart_artists.n_bars
+    (['agv_gantt.png', 'gantt.png', 'layout.png'], 6)
+    >>> (tiny / "gantt.png").is_file()
+    True
+    """
+    from workshop_sim.plots.agv_gantt import draw_agv_gantt
+    from workshop_sim.plots.derive import load_results
+    from workshop_sim.plots.gantt import ROW_KINDS, draw_gantt
+    from workshop_sim.plots.layout import draw_layout
+
+    zoom = check_window(window)
+    if gantt_rows not in ROW_KINDS:
+        raise UserError(f"gantt rows: expected one of {', '.join(ROW_KINDS)}, got {gantt_rows!r}")
+    results = load_results(results_dir)
+    root = Path(results_dir)
+    figs: dict[str, Any] = {
+        "gantt.png": draw_gantt(results, by=gantt_rows, gantt_all=gantt_all, window=zoom),
+        "agv_gantt.png": draw_agv_gantt(results, window=zoom),
+        "layout.png": draw_layout(results),
+    }
+    for name, fig in figs.items():
+        _save(fig, root / name, dpi)
+    if animate:
+        from workshop_sim.plots.animate import write_animation
+
+        tmp = root / ".animation.gif.tmp"
+        figs["animation.gif"] = write_animation(results, tmp)
+        os.replace(tmp, root / "animation.gif")
+    return figs
 
 
 def __getattr__(name: str) -> Any:

@@ -365,3 +365,40 @@ def routes(moves: Iterable[Move]) -> dict[str, list[Cell]]:
             cells.append(m.dst)
         out[agv] = cells
     return dict(sorted(out.items(), key=lambda kv: natural_key(kv[0])))
+
+
+def positions_at(moves: Iterable[Move], agvs: Sequence[str], times: Sequence[float]):
+    """Where each AGV is at each time, as an array of shape ``(len(agvs), len(times), 2)``.
+
+    Coordinates are ``(row, col)`` floats, interpolated linearly along the move
+    under way; before its first move an AGV stands on that move's start cell,
+    after its last one on the last cell.  AGVs that never move are ``nan``.
+
+    Examples
+    --------
+    >>> pos = positions_at([Move("A", "J", (0, 0), (0, 2), 1.0, 3.0)], ["A"], [0.0, 2.0, 9.0])
+    >>> pos[0].tolist()
+    [[0.0, 0.0], [0.0, 1.0], [0.0, 2.0]]
+    """
+    import numpy as np
+
+    times = np.asarray(times, dtype=float)
+    out = np.full((len(agvs), len(times), 2), np.nan)
+    per_agv = moves_by_agv(moves)
+    for i, agv in enumerate(agvs):
+        ms = per_agv.get(agv)
+        if not ms:
+            continue
+        t0 = np.array([m.t_depart for m in ms])
+        t1 = np.array([m.t_arrive for m in ms])
+        src = np.array([m.src for m in ms], dtype=float)
+        dst = np.array([m.dst for m in ms], dtype=float)
+        # The last move that has started by each time; -1 means none yet.
+        k = np.searchsorted(t0, times, side="right") - 1
+        before = k < 0
+        k = np.clip(k, 0, len(ms) - 1)
+        span = np.maximum(t1[k] - t0[k], _EPS)
+        frac = np.clip((times - t0[k]) / span, 0.0, 1.0)
+        frac[before] = 0.0
+        out[i] = src[k] + frac[:, None] * (dst[k] - src[k])
+    return out

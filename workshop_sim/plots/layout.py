@@ -1,0 +1,233 @@
+"""``layout.png``: the map, the stations, each AGV's route and the conflict cells.
+
+The map comes from the resolved scenario in ``metrics.json``
+(``scenario.map.grid``); without it the extent is inferred from the cells the
+trace visits and every cell is drawn free.  *Conflict cells* are the cells an
+AGV had to wait for and the cells two AGVs held at once (see
+:mod:`workshop_sim.plots.derive`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workshop_sim.grid import Cell, GridMap
+from workshop_sim.plots.derive import Results, cell_windows, routes, waits
+from workshop_sim.plots.style import agv_colors, legend_outside, natural_key, plural
+from workshop_sim.plots.time_windows import find_overlaps
+
+#: Station kind -> matplotlib marker.
+STATION_MARKERS = {"machine": "^", "warehouse": "s", "parking": "P"}
+
+
+@dataclass
+class LayoutArtists:
+    """What :func:`draw_layout` drew: route lines per AGV, station markers, conflict cells."""
+
+    routes: dict[str, Any] = field(default_factory=dict)
+    stations: list[Any] = field(default_factory=list)
+    conflict_cells: list[Cell] = field(default_factory=list)
+    conflict_marks: Any = None
+    legend: Any = None
+
+
+def results_grid(results: Results) -> tuple[GridMap, bool]:
+    """The map of a run and whether it is the real one (``False``: inferred extent, all free).
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Move
+    >>> grid, real = results_grid(Results(Path("."), [Move("A", "J", (0, 0), (2, 3), 0, 1)], []))
+    >>> grid.shape, real
+    ((3, 4), False)
+    """
+    text = (results.scenario.get("map") or {}).get("grid")
+    if text:
+        return GridMap.from_text(text), True
+    cells = [m.src for m in results.moves] + [m.dst for m in results.moves]
+    cells += [tuple(a["start"]) for a in results.scenario.get("agvs", []) if "start" in a]
+    rows = max((c[0] for c in cells), default=0) + 1
+    cols = max((c[1] for c in cells), default=0) + 1
+    return GridMap(np.zeros((rows, cols), dtype=bool)), False
+
+
+def conflict_cells(results: Results) -> list[Cell]:
+    """Cells some AGV waited for, or that two AGVs held at once, in row-major order.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Event
+    >>> conflict_cells(Results(Path("."), [], [Event(1.0, "A", "J", "wait_start", "2,3")]))
+    [(2, 3)]
+    """
+    end = results.end
+    out = {w.cell for w in waits(results.events, results.moves, end) if w.cell is not None}
+    for o in find_overlaps(cell_windows(results.moves, end)):
+        r, c = o.row.split(",")
+        out.add((int(r), int(c)))
+    return sorted(out)
+
+
+def draw_map(ax, grid: GridMap) -> None:
+    """Draw the occupancy grid with cell (row, col) centred at x = col, y = row, row 0 on top."""
+    from matplotlib.ticker import MaxNLocator
+
+    rows, cols = grid.shape
+    ax.imshow(
+        grid.blocked,
+        cmap="Greys",
+        vmin=0,
+        vmax=1.4,
+        interpolation="nearest",
+        extent=(-0.5, cols - 0.5, rows - 0.5, -0.5),
+        zorder=0,
+    )
+    if max(rows, cols) <= 64:
+        ax.set_xticks(np.arange(-0.5, cols, 1.0), minor=True)
+        ax.set_yticks(np.arange(-0.5, rows, 1.0), minor=True)
+        ax.grid(which="minor", color="0.85", linewidth=0.4)
+        ax.tick_params(which="minor", length=0)
+    ax.set_xlim(-0.5, cols - 0.5)
+    ax.set_ylim(rows - 0.5, -0.5)
+    ax.set_xlabel("column (cells)")
+    ax.set_ylabel("row (cells)")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=12, integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=12, integer=True))
+
+
+def draw_stations(ax, stations: list[dict[str, Any]], *, labels: bool = True) -> list[Any]:
+    """Mark each station (``{"name", "cell", "kind"}``) and, when ``labels``, write its name."""
+    out = []
+    for s in stations:
+        r, c = s["cell"]
+        kind = s.get("kind", "machine")
+        (mark,) = ax.plot(
+            c,
+            r,
+            marker=STATION_MARKERS.get(kind, "D"),
+            markersize=9,
+            markerfacecolor="gold",
+            markeredgecolor="black",
+            linestyle="none",
+            zorder=5,
+        )
+        out.append(mark)
+        if labels:
+            ax.annotate(
+                s["name"],
+                (c, r),
+                xytext=(5, 5),
+                textcoords="offset points",
+                fontsize=7,
+                zorder=6,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7},
+            )
+    return out
+
+
+def layout_figsize(grid: GridMap) -> tuple[float, float]:
+    """Figure size keeping cells square, with room for the legend on the right.
+
+    Examples
+    --------
+    >>> layout_figsize(GridMap.from_text("...."))[0] > layout_figsize(GridMap.from_text("."))[1]
+    True
+    """
+    rows, cols = grid.shape
+    scale = 8.0 / max(rows, cols)
+    return (round(max(4.0, cols * scale) + 2.5, 2), round(max(3.0, rows * scale) + 0.8, 2))
+
+
+def draw_layout(results: Results):
+    """Draw the map, stations, routes and conflict cells of a run on a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Its ``chart_artists`` attribute is the :class:`LayoutArtists` drawn.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Move
+    >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], [])
+    >>> art = draw_layout(r).chart_artists
+    >>> list(art.routes), art.conflict_cells
+    (['A'], [])
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    grid, real = results_grid(results)
+    fig = Figure(figsize=layout_figsize(grid), layout="constrained")
+    ax = fig.add_subplot()
+    draw_map(ax, grid)
+    art = LayoutArtists()
+    colors = agv_colors(results.agvs)
+    paths = routes(results.moves)
+    n = max(len(paths), 1)
+    handles = []
+    for i, (agv, cells) in enumerate(paths.items()):
+        # A small per-AGV offset keeps routes along the same cells apart.
+        off = 0.3 * ((i + 0.5) / n - 0.5)
+        xs = np.array([c for _r, c in cells], dtype=float) + off
+        ys = np.array([r for r, _c in cells], dtype=float) + off
+        (line,) = ax.plot(xs, ys, color=colors[agv], linewidth=1.6, alpha=0.8, zorder=3)
+        ax.plot(xs[0], ys[0], "o", color=colors[agv], markeredgecolor="black", zorder=4)
+        ax.plot(xs[-1], ys[-1], "s", color=colors[agv], markeredgecolor="black", zorder=4)
+        art.routes[agv] = line
+        handles.append(Line2D([], [], color=colors[agv], linewidth=2, label=agv))
+    handles.append(Line2D([], [], marker="o", color="0.4", linestyle="none", label="start"))
+    handles.append(Line2D([], [], marker="s", color="0.4", linestyle="none", label="end"))
+    stations = sorted(results.scenario.get("stations", []), key=lambda s: natural_key(s["name"]))
+    art.stations = draw_stations(ax, stations, labels=len(stations) <= 40)
+    for kind in sorted({s.get("kind", "machine") for s in stations}):
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker=STATION_MARKERS.get(kind, "D"),
+                markerfacecolor="gold",
+                markeredgecolor="black",
+                linestyle="none",
+                label=kind,
+            )
+        )
+    art.conflict_cells = conflict_cells(results)
+    if art.conflict_cells:
+        art.conflict_marks = ax.scatter(
+            [c for _r, c in art.conflict_cells],
+            [r for r, _c in art.conflict_cells],
+            s=260,
+            marker="s",
+            facecolors="none",
+            edgecolors="red",
+            linewidths=2.0,
+            zorder=6,
+        )
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="s",
+                markerfacecolor="none",
+                markeredgecolor="red",
+                linestyle="none",
+                label="conflict cell",
+            )
+        )
+    title = (
+        f"Routes of {plural(len(paths), 'AGV')}, {plural(len(art.conflict_cells), 'conflict cell')}"
+    )
+    if real:
+        ax.set_title(title)
+    else:
+        ax.set_title(title + "\n(map not in the results folder: extent inferred)", fontsize=9)
+    art.legend = legend_outside(ax, handles)
+    fig.chart_artists = art
+    return fig
