@@ -308,93 +308,117 @@ def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
 
 
 def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
-    """The iterations; returns (history, best route or None, (dead, arrived, double steps))."""
+    """The iterations; returns (history, best route or None, (dead, arrived, double steps)).
+
+    Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
+    ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
+    every per-ant lookup is a single ``take`` on a flat array.  Cells walked
+    in step ``i`` go to row ``2i + 1`` (``2i + 2`` for the second half of a
+    double step) of ``trail``, column ``a``; unused entries stay -1.
+    """
     n, n_edges = tables.n, tables.n_edges
-    nbr, eid = tables.nbr, tables.eid
+    nbr = tables.nbr
+    nbr_flat, eid_flat = nbr.ravel(), tables.eid.ravel()
     s, g = tables.index[start], tables.index[goal]
-    eta_beta = tables.eta**beta  # eta[n] = 0 makes missing neighbours weightless
-    cand_eta = eta_beta[nbr]
+    cand_eta = (tables.eta**beta)[nbr]  # eta[n] = 0 makes missing neighbours weightless
+    if var.double_step:
+        # Continuing in direction k after the step c -> nbr[c, k]: far cell and its segment.
+        dirs = np.arange(8)
+        far_flat = nbr[nbr, dirs].ravel()
+        far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
+        far_eid = tables.eid[nbr, dirs].ravel()
     tau = np.full(n_edges + 1, float(tau0))
     tau[n_edges] = 0.0
+    stride = n + 1
     every = np.arange(ants)
-    visited = np.zeros((ants, n + 1), dtype=bool)
-    paths = np.empty((ants, n + 1), dtype=np.intp)
-    plen = np.empty(ants, dtype=np.intp)
-    pos = np.empty(ants, dtype=np.intp)
+    first_slot = every * stride
+    free = np.empty(ants * stride, dtype=bool)
+    trail = np.full((2 * n + 3, ants), -1, dtype=np.intp)
+    rows_used = 1
     routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = {}
     history: list[float] = []
     best_len, best_route = math.inf, None
     dead_total = arrived_total = double_total = 0
     for rho in rhos:
-        visited[:] = False
-        visited[:, n] = True
-        visited[:, s] = True
-        paths[:, 0] = s
-        plen[:] = 1
-        pos[:] = s
-        act = every
-        arrived: list[int] = []
+        # Pheromone only changes between iterations, so fold it into one table per iteration.
+        weight = tau[tables.eid]
+        if alpha != 1.0:
+            weight **= alpha
+        weight *= cand_eta
+        if var.double_step:
+            jump = np.where(tau[far_eid] >= tau[eid_flat], far_flat, n)
+        free.fill(True)
+        free[first_slot + n] = False
+        free[first_slot + s] = False
+        trail[1:rows_used] = -1
+        trail[0] = s
+        act, slot, here = every, first_slot, np.full(ants, s)
+        arrived: list[np.ndarray] = []
+        row = 1
         while act.size:
-            here = pos[act]
-            cand = nbr[here]
-            w = tau[eid[here]]
-            if alpha != 1.0:
-                w = w**alpha
-            w *= cand_eta[here]
-            w *= ~visited[act[:, None], cand]
-            cum = np.cumsum(w, axis=1)
+            cand = nbr.take(here, axis=0)
+            w = weight.take(here, axis=0)
+            w *= free.take(slot[:, None] + cand)
+            cum = w.cumsum(axis=1)
             total = cum[:, -1]
-            stuck = total <= 0.0
-            if stuck.any():
-                dead_total += int(stuck.sum())
-                live = ~stuck
-                act, here, cand, cum, total = (
+            if not total.all():
+                live = total > 0.0
+                dead_total += act.size - int(np.count_nonzero(live))
+                act, slot, here, cum, total = (
                     act[live],
+                    slot[live],
                     here[live],
-                    cand[live],
                     cum[live],
                     total[live],
                 )
                 if not act.size:
                     break
-            # 1 - U lies in (0, 1], so the draw never lands on a zero-weight slot.
-            u = (1.0 - rng.random(act.size)) * total
-            k = (cum < u[:, None]).sum(axis=1)
-            nxt = cand[np.arange(act.size), k]
-            visited[act, nxt] = True
-            paths[act, plen[act]] = nxt
-            plen[act] += 1
+            # u < total, so the first slot with cum > u exists and has a positive weight.
+            u = rng.random(act.size)
+            u *= total
+            flat = here * 8
+            flat += (cum > u[:, None]).argmax(axis=1)
+            nxt = nbr_flat.take(flat)
+            free[slot + nxt] = False
+            trail[row, act] = nxt
             if var.double_step:
-                far = nbr[nxt, k]
-                ok = (nxt != g) & ~visited[act, far] & (tau[eid[nxt, k]] >= tau[eid[here, k]])
+                far = jump.take(flat)
+                ok = free.take(slot + far)
                 if ok.any():
-                    twice, far = act[ok], far[ok]
-                    visited[twice, far] = True
-                    paths[twice, plen[twice]] = far
-                    plen[twice] += 1
-                    nxt[ok] = far
-                    double_total += int(ok.sum())
-            pos[act] = nxt
+                    twice, far_ok = act[ok], far[ok]
+                    free[slot[ok] + far_ok] = False
+                    trail[row + 1, twice] = far_ok
+                    nxt = np.where(ok, far, nxt)
+                    double_total += twice.size
+                row += 2
+            else:
+                row += 1
+            here = nxt
             done = nxt == g
             if done.any():
-                arrived.extend(act[done].tolist())
-                act = act[~done]
-        arrived.sort()
-        lengths = []
-        edge_ids = []
-        for a in arrived:
-            key = paths[a, : plen[a]].tobytes()
+                arrived.append(act[done])
+                keep = ~done
+                act, slot, here = act[keep], slot[keep], here[keep]
+        rows_used = row
+        lengths: list[float] = []
+        edge_ids: list[np.ndarray] = []
+        for a in np.sort(np.concatenate(arrived)).tolist() if arrived else []:
+            walked = trail[:row, a]
+            walked = walked[walked >= 0]
+            key = walked.tobytes()
             route = routes.get(key)
             if route is None:
-                route = routes[key] = _route(tables, paths[a, : plen[a]], var.simplify)
+                route = routes[key] = _route(tables, walked.tolist(), var.simplify)
             lengths.append(route[0])
             edge_ids.append(route[1])
             if route[0] < best_len:
                 best_len, best_route = route[0], route[2]
-        arrived_total += len(arrived)
+        arrived_total += len(lengths)
         history.append(min(lengths, default=math.inf))
-        tau *= 1.0 - rho
-        if arrived:
+        if lengths:
+            # Eqs. 3-5.  With no arrival nothing is updated: evaporating anyway would wear the
+            # initial pheromone down until the first route found dwarfed everything else.
+            tau *= 1.0 - rho
             deposit = np.repeat(q / np.maximum(lengths, 1e-12), [len(e) for e in edge_ids])
             tau[:n_edges] += np.bincount(
                 np.concatenate(edge_ids), weights=deposit, minlength=n_edges
@@ -402,9 +426,9 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
     return history, best_route, (dead_total, arrived_total, double_total)
 
 
-def _route(tables: ColonyTables, walked: np.ndarray, simplify: bool):
+def _route(tables: ColonyTables, walked: list[int], simplify: bool):
     """(length, edge ids, cells) of one walked route, simplified first if asked."""
-    cells = [tables.cells[i] for i in walked.tolist()]
+    cells = [tables.cells[i] for i in walked]
     if simplify:
         cells = simplify_cells(cells, tables.segment_length)
     segs = [tables.segments[ab] for ab in itertools.pairwise(cells)]
