@@ -1,0 +1,205 @@
+"""The ``load-balancing`` policy in the simulation, and ``workshop-sim compare``."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import workshop_sim.sim
+from workshop_sim.check import check_trace
+from workshop_sim.cli import main
+from workshop_sim.errors import UserError
+from workshop_sim.experiments.compare import METRICS, compare_policies
+from workshop_sim.grid import GridMap
+from workshop_sim.scenario.load import load_scenario
+from workshop_sim.scenario.model import AgvSpec, CoordinationSpec, Scenario, TaskSpec
+from workshop_sim.sim import RecordPoints, simulate
+from workshop_sim.sim.load_balancing import LoadBalancingPolicy, remaining_passages
+
+PAPER = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"
+
+
+def paper(policy: str) -> Scenario:
+    return load_scenario(PAPER, [f"coordination.policy={policy}"])
+
+
+def agv2_arrivals(result):
+    return [(m.dst, round(m.t_arrive, 4)) for m in result.moves if m.agv == "AGV2"]
+
+
+def test_paper_scenario_in_the_simulation_without_coordination():
+    result = simulate(paper("none"))
+    # Table 3's route; AGV2 waits for AGV1 to clear A46 (priority 0 beats 1).
+    assert [c for c, _ in agv2_arrivals(result)] == [(4, 3), (3, 4), (3, 5), (4, 6), (5, 7), (5, 8)]
+    assert result.metrics["conflicts"] == 1
+    assert result.metrics["total_wait_time"] == pytest.approx(2.0)
+
+
+def test_paper_scenario_in_the_simulation_with_load_balancing():
+    result = simulate(paper("load-balancing"))
+    assert agv2_arrivals(result) == [
+        ((6, 3), 1.0),
+        ((7, 4), 2.4142),
+        ((7, 5), 3.4142),
+        ((6, 6), 4.8284),
+        ((5, 7), 6.2426),
+        ((5, 8), 7.2426),
+    ]
+    assert result.metrics["conflicts"] == 0
+    assert result.metrics["total_wait_time"] == 0
+    assert check_trace(result.moves, paper("none").grid) == []
+    kinds = [(e.agv, e.event) for e in result.events if e.event in ("planned", "completed")]
+    assert kinds == [
+        ("AGV1", "planned"),
+        ("AGV2", "planned"),
+        ("AGV1", "completed"),
+        ("AGV2", "completed"),
+    ]
+
+
+def test_remaining_passages_follow_the_agv_or_fall_back_to_the_clock():
+    plan = [((0, 0), 0.0), ((0, 1), 1.0), ((0, 2), 2.0)]
+    # Moving on its first segment: that passage is in the record points already.
+    assert remaining_passages(plan, [(0, 0), (0, 1), (0, 2)], moving=True, now=0.5) == [
+        ((0, 1), (0, 2), 1.0)
+    ]
+    # On time: no shift.
+    assert remaining_passages(plan, [(0, 0), (0, 1), (0, 2)], moving=False, now=0.0) == [
+        ((0, 0), (0, 1), 0.0),
+        ((0, 1), (0, 2), 1.0),
+    ]
+    # Off its plan (backed off to (1, 1)): the plan's passages from now on.
+    assert remaining_passages(plan, [(1, 1), (0, 2)], moving=False, now=1.0) == [
+        ((0, 1), (0, 2), 1.0)
+    ]
+    assert remaining_passages(plan, [(0, 2)], moving=False, now=5.0) == []
+
+
+def test_policy_sees_recorded_and_planned_traffic_of_others_only():
+    grid = GridMap.from_text(".....")
+    rp = RecordPoints(window=2.0)
+    rp.record((0, 0), (0, 1), "B", 0.5)  # within [now - W, now) = [-0.5, 1.5)
+    rp.record((0, 3), (0, 4), "A", 1.0)  # the planning AGV's own: ignored
+    ws = SimpleNamespace(
+        graph=grid.to_graph(),
+        window=2.0,
+        record_points=rp,
+        schedules={"B": [((0, 1), 1.5), ((0, 2), 2.5)], "A": [((0, 4), 1.5)]},
+        by_id={
+            "B": SimpleNamespace(state="busy", route=[(0, 1), (0, 2)], held=[(0, 1)]),
+            "A": SimpleNamespace(state="busy", route=[(0, 4)], held=[(0, 4)]),
+        },
+        held_cells=lambda: {(0, 1): "B", (0, 4): "A"},
+    )
+    policy = LoadBalancingPolicy(CoordinationSpec(policy="load-balancing"))
+    assert policy.traffic(ws, "A", 1.5) == {"B": [((0, 0), (0, 1), 0.5), ((0, 1), (0, 2), 1.5)]}
+    assert policy.plan_weight(ws, "A", 1.5) == "balanced_length"
+    lengths = {(u, v): round(d["balanced_length"], 4) for u, v, d in ws.graph.edges(data=True)}
+    # B's first window [0.5, 2.5) holds both its passages (n/N = 1/2), its second
+    # [1.5, 3.5) only one (1/1); A's held cell (0,4) does not count against A's plan.
+    assert lengths == {
+        ((0, 0), (0, 1)): 1.6487,
+        ((0, 1), (0, 2)): 2.7183,
+        ((0, 2), (0, 3)): 1.0,
+        ((0, 3), (0, 4)): 1.0,
+    }
+
+
+@st.composite
+def small_scenarios(draw):
+    rows, cols = draw(st.integers(3, 6)), draw(st.integers(3, 6))
+    rng = np.random.default_rng(draw(st.integers(0, 2**16)))
+    grid = GridMap(rng.random((rows, cols)) < 0.15)
+    free = grid.free_cells()
+    graph = grid.to_graph()
+    import networkx as nx
+
+    comp = max(nx.connected_components(graph), key=len)
+    cells = sorted(comp)
+    n_agv = min(draw(st.integers(2, 3)), len(cells) - 1)
+    if n_agv < 2 or len(free) < 4:
+        return None
+    picks = rng.permutation(len(cells))
+    agvs = tuple(AgvSpec(f"AGV{i}", cells[picks[i]]) for i in range(n_agv))
+    tasks = tuple(
+        TaskSpec(
+            f"J{k}",
+            dropoff=cells[int(rng.integers(len(cells)))],
+            priority=int(k % 2),
+            release=float(k),
+        )
+        for k in range(draw(st.integers(1, 4)))
+    )
+    return Scenario("prop", grid, agvs, tasks, coordination=CoordinationSpec("load-balancing"))
+
+
+@settings(max_examples=15, deadline=None)
+@given(small_scenarios())
+def test_load_balancing_runs_end_complete_and_are_collision_free(scenario):
+    if scenario is None:
+        return
+    result = simulate(scenario, seed=3)
+    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
+    assert result.metrics["tasks_completed"] == len(scenario.tasks)
+    again = simulate(scenario, seed=3)
+    assert again.moves == result.moves
+
+
+def test_compare_writes_one_row_per_policy(tmp_path):
+    rows = compare_policies(PAPER, ["none", "load-balancing"], seeds=2, out_dir=tmp_path / "c")
+    assert [r["policy"] for r in rows] == ["none", "load-balancing"]
+    assert [(r["conflicts"], r["total_wait_time"], r["runs"]) for r in rows] == [
+        (1, 2.0, 2),
+        (0, 0, 2),
+    ]
+    with (tmp_path / "c" / "compare.csv").open() as fh:
+        table = list(csv.reader(fh))
+    assert table[0][: 1 + len(METRICS)] == ["policy", *METRICS]
+    assert [r[0] for r in table[1:]] == ["none", "load-balancing"]
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
+        "compare.csv",
+        "compare.json",
+        "compare.png",
+        "runs.csv",
+    ]
+    saved = json.loads((tmp_path / "c" / "compare.json").read_text())
+    assert saved["seeds"] == [7, 8] and saved["scenario"]["name"] == "paper_two_agvs"
+
+
+def test_a_failing_run_is_recorded_not_raised(monkeypatch, tmp_path):
+    real = workshop_sim.sim.simulate
+
+    def flaky(scenario, seed=None):
+        if seed == 8:
+            raise RuntimeError("boom")
+        return real(scenario, seed=seed)
+
+    monkeypatch.setattr(workshop_sim.sim, "simulate", flaky)
+    (row,) = compare_policies(PAPER, ["none"], seeds=2, out_dir=tmp_path / "c")
+    assert (row["runs"], row["errors"], row["conflicts"]) == (1, 1, 1)
+    errors = [r["error"] for r in row["runs_detail"]]
+    assert errors == ["", "RuntimeError: boom"]
+    assert "RuntimeError: boom" in (tmp_path / "c" / "runs.csv").read_text()
+
+
+def test_unknown_policy_is_a_user_error(capsys):
+    with pytest.raises(UserError, match="bogus"):
+        compare_policies(PAPER, ["none", "bogus"], seeds=1)
+    assert main(["compare", str(PAPER), "--policies", "none,bogus", "--seeds", "1"]) == 2
+    assert "bogus" in capsys.readouterr().err
+
+
+def test_cli_prints_the_table_and_the_change(tmp_path, capsys):
+    code = main(["compare", str(PAPER), "--seeds", "1", "--out", str(tmp_path / "o")])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert out.splitlines()[0].split()[:2] == ["policy", "makespan"]
+    assert "load-balancing vs none: " in out and "conflicts -100.0%" in out
+    assert (tmp_path / "o" / "compare.csv").exists()

@@ -1,0 +1,63 @@
+"""``workshop-sim compare``: coordination policies side by side on one scenario."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from workshop_sim.cli.common import add_set_option
+
+
+def policies_arg(text: str) -> list[str]:
+    """Parse ``a,b,c`` into policy names (order kept, repeats dropped)."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of policies")
+    return list(dict.fromkeys(names))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="run a scenario under several coordination policies and seeds",
+        description="Run SCENARIO under each policy with the same seeds. Prints the means over "
+        "seeds; with --out writes compare.csv, runs.csv, compare.json and compare.png.",
+    )
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument(
+        "--policies",
+        type=policies_arg,
+        default=["none", "load-balancing"],
+        help="comma-separated policies, the first is the baseline (default none,load-balancing)",
+    )
+    p.add_argument(
+        "--seeds", type=int, default=10, help="number of seeds from the scenario's (default 10)"
+    )
+    p.add_argument("--out", type=Path, default=None, help="results folder")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.experiments.compare import compare_policies, format_table, relative_change
+
+    rows = compare_policies(
+        args.scenario, args.policies, seeds=args.seeds, out_dir=args.out, overrides=args.overrides
+    )
+    print(format_table(rows))
+    for policy, change in relative_change(rows, args.policies[0]).items():
+        parts = [
+            f"{k} {round(v, 1) + 0.0:+.1f}%"
+            for k, v in change.items()
+            if k in ("makespan", "total_wait_time", "conflicts", "total_distance")
+            and not math.isnan(v)
+        ]
+        print(f"{policy} vs {args.policies[0]}: " + ", ".join(parts))
+    for row in rows:
+        for r in row["runs_detail"]:
+            if r["error"]:
+                print(f"{r['policy']} seed {r['seed']}: {r['error']}")
+    if args.out is not None:
+        print(f"written to {args.out}")
+    return 1 if any(row["errors"] for row in rows) else 0

@@ -1,0 +1,259 @@
+"""Coordination policies side by side: the same scenario and seeds under each policy.
+
+Every run is ``simulate(load_scenario(path, overrides + ["seed=S",
+"coordination.policy=P"]), seed=S)``, so each policy sees the same tasks
+(generated tasks and random maps are drawn from the seed at load time) and the
+same planner streams.  As in desmod, a run that raises is recorded in its row
+(``error``) instead of ending the sweep; the means are over the runs that
+finished, and ``errors`` counts the others.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import statistics
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from workshop_sim.errors import UserError
+from workshop_sim.results import atomic_output_dir, write_json
+
+#: The compared metrics, under their ``metrics.json`` names, in table order.
+METRICS = (
+    "makespan",
+    "total_wait_time",
+    "mean_wait_time",
+    "conflicts",
+    "replans",
+    "deadlocks",
+    "total_distance",
+    "tasks_completed",
+)
+
+
+def seed_list(base: int, seeds: int | Sequence[int]) -> list[int]:
+    """``seeds`` as a list: a count ``K`` means ``base, base + 1, ..., base + K - 1``.
+
+    Examples
+    --------
+    >>> seed_list(7, 3), seed_list(7, [1, 5])
+    ([7, 8, 9], [1, 5])
+    """
+    if isinstance(seeds, int):
+        if seeds < 1:
+            raise UserError(f"--seeds: need at least one seed, got {seeds}")
+        return [base + i for i in range(seeds)]
+    return [int(s) for s in seeds]
+
+
+def run_one(
+    scenario_path: str | Path, policy: str, seed: int, overrides: Sequence[str] = ()
+) -> dict[str, Any]:
+    """One simulation as a row: ``policy``, ``seed``, the :data:`METRICS` and ``error``.
+
+    A scenario that does not load is the user's mistake and raises
+    :class:`~workshop_sim.errors.UserError`; anything the simulation itself
+    raises is caught and kept in ``error`` (the metrics are then NaN).
+    """
+    from workshop_sim.scenario.load import load_scenario
+    from workshop_sim.sim import simulate
+
+    scenario = load_scenario(
+        scenario_path, [*overrides, f"seed={seed}", f"coordination.policy={policy}"]
+    )
+    row: dict[str, Any] = {"policy": policy, "seed": seed}
+    try:
+        metrics = simulate(scenario, seed=seed).metrics
+    except Exception as exc:  # a sweep records failures instead of stopping (desmod)
+        row.update(dict.fromkeys(METRICS, math.nan))
+        row["error"] = f"{type(exc).__name__}: {exc}"
+        return row
+    row.update({k: metrics[k] for k in METRICS})
+    row["tasks_total"] = metrics.get("tasks_total")
+    row["error"] = ""
+    return row
+
+
+def summarise(runs: Sequence[dict[str, Any]], policies: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per policy: mean and standard deviation of each metric over its finished runs.
+
+    Examples
+    --------
+    >>> runs = [{"policy": "none", "error": "", **dict.fromkeys(METRICS, 2.0)},
+    ...         {"policy": "none", "error": "", **dict.fromkeys(METRICS, 4.0)},
+    ...         {"policy": "none", "error": "boom", **dict.fromkeys(METRICS, math.nan)}]
+    >>> row = summarise(runs, ["none"])[0]
+    >>> row["makespan"], row["makespan_std"], row["runs"], row["errors"]
+    (3.0, 1.414214, 2, 1)
+    """
+    rows = []
+    for policy in policies:
+        mine = [r for r in runs if r["policy"] == policy]
+        ok = [r for r in mine if not r["error"]]
+        row: dict[str, Any] = {"policy": policy}
+        for k in METRICS:
+            values = [float(r[k]) for r in ok]
+            row[k] = statistics.fmean(values) if values else math.nan
+        for k in METRICS:
+            values = [float(r[k]) for r in ok]
+            row[f"{k}_std"] = round(statistics.stdev(values), 6) if len(values) > 1 else 0.0
+        row["runs"] = len(ok)
+        row["errors"] = len(mine) - len(ok)
+        rows.append(row)
+    return rows
+
+
+def relative_change(rows: Sequence[dict[str, Any]], baseline: str) -> dict[str, dict[str, float]]:
+    """Per policy, each metric's change against ``baseline`` in percent (NaN when undefined).
+
+    Examples
+    --------
+    >>> rows = [{"policy": "none", **dict.fromkeys(METRICS, 4.0)},
+    ...         {"policy": "lb", **dict.fromkeys(METRICS, 3.0)}]
+    >>> relative_change(rows, "none")["lb"]["makespan"]
+    -25.0
+    """
+    base = next((r for r in rows if r["policy"] == baseline), None)
+    out: dict[str, dict[str, float]] = {}
+    if base is None:
+        return out
+    for r in rows:
+        if r["policy"] == baseline:
+            continue
+        out[r["policy"]] = {
+            k: (100.0 * (r[k] - base[k]) / base[k]) if base[k] else math.nan for k in METRICS
+        }
+    return out
+
+
+def format_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The printed comparison: one line per policy, means over seeds.
+
+    Examples
+    --------
+    >>> print(format_table([{"policy": "none", "runs": 1, "errors": 0,
+    ...                      **dict.fromkeys(METRICS, 1.0)}]).splitlines()[0].split()[:3])
+    ['policy', 'makespan', 'total_wait_time']
+    """
+    header = ["policy", *METRICS, "runs", "errors"]
+    body = [
+        [str(r["policy"]), *(f"{r[k]:.3f}" for k in METRICS), str(r["runs"]), str(r["errors"])]
+        for r in rows
+    ]
+    widths = [max(len(x) for x in col) for col in zip(header, *body, strict=True)]
+    lines = [
+        "  ".join(
+            x.rjust(w) if i else x.ljust(w)
+            for i, (x, w) in enumerate(zip(line, widths, strict=True))
+        )
+        for line in [header, *body]
+    ]
+    return "\n".join(lines)
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([f"{r[c]:.6f}" if isinstance(r[c], float) else r[c] for c in columns])
+
+
+def draw_comparison(rows: Sequence[dict[str, Any]]):
+    """Bar chart, one panel per metric, one bar per policy with its standard deviation."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12.0, 5.5))
+    axes = fig.subplots(2, 4)
+    colors = [colormaps["tab10"](i) for i in range(len(rows))]
+    names = [r["policy"] for r in rows]
+    for ax, k in zip(axes.flat, METRICS, strict=True):
+        ax.bar(
+            range(len(rows)),
+            [r[k] for r in rows],
+            yerr=[r[f"{k}_std"] for r in rows],
+            color=colors,
+            capsize=3,
+        )
+        ax.set_xticks(range(len(rows)), names, fontsize="small", rotation=15)
+        ax.set_title(k, fontsize="medium")
+    fig.tight_layout()
+    return fig
+
+
+def compare_policies(
+    scenario_path: str | Path,
+    policies: Sequence[str] = ("none", "load-balancing"),
+    seeds: int | Sequence[int] = 10,
+    out_dir: str | Path | None = None,
+    overrides: Sequence[str] = (),
+) -> list[dict[str, Any]]:
+    """Run ``scenario_path`` under each policy and seed; summarise and optionally write it.
+
+    Parameters
+    ----------
+    scenario_path : path
+        Scenario YAML file.
+    policies : sequence of str
+        Registry names of :data:`workshop_sim.sim.policy.POLICIES`.
+    seeds : int or sequence of int
+        A count ``K`` (the scenario's seed and the ``K - 1`` following) or the seeds.
+    out_dir : path, optional
+        If given, written atomically: ``compare.csv`` (one row per policy: ``policy``,
+        the means of :data:`METRICS`, then their ``_std``, ``runs`` and ``errors``),
+        ``runs.csv`` (one row per run, with ``error``), ``compare.json`` (the
+        same plus the resolved scenario and settings) and ``compare.png``.
+    overrides : sequence of str
+        ``KEY=VALUE`` scenario overrides, as ``--set``.
+
+    Returns
+    -------
+    list of dict
+        The rows of ``compare.csv``; each also carries its per-seed ``runs_detail``.
+    """
+    from workshop_sim.scenario.load import load_scenario
+    from workshop_sim.sim.policy import POLICIES
+
+    unknown = [p for p in policies if p not in POLICIES]
+    if unknown or not policies:
+        raise UserError(
+            f"--policies: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
+            f"choose from {', '.join(POLICIES)}"
+        )
+    base = load_scenario(scenario_path, list(overrides))
+    seeds = seed_list(base.seed, seeds)
+    runs = [run_one(scenario_path, p, s, overrides) for p in policies for s in seeds]
+    rows = summarise(runs, policies)
+    if out_dir is not None:
+        columns = [
+            "policy",
+            *METRICS,
+            *(f"{k}_std" for k in METRICS),
+            "runs",
+            "errors",
+        ]
+        with atomic_output_dir(out_dir) as tmp:
+            _write_csv(tmp / "compare.csv", rows, columns)
+            _write_csv(tmp / "runs.csv", runs, ["policy", "seed", *METRICS, "error"])
+            write_json(
+                tmp / "compare.json",
+                {
+                    "scenario": base.to_dict(),
+                    "policies": list(policies),
+                    "seeds": seeds,
+                    "overrides": list(overrides),
+                    "summary": rows,
+                    "change_vs_first_percent": relative_change(rows, policies[0]),
+                    "runs": runs,
+                },
+            )
+            draw_comparison(rows).savefig(tmp / "compare.png", dpi=110)
+    for row in rows:
+        row["runs_detail"] = [r for r in runs if r["policy"] == row["policy"]]
+    return rows
