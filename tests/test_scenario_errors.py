@@ -373,3 +373,31 @@ def test_schema_cli_prints_the_json_schema(capsys):
 def test_text_loader_error_names_the_given_filename():
     with pytest.raises(UserError, match=r"^mine\.yaml:1:1: name: required key is missing"):
         load_scenario_text("map: {grid: '.'}\n" + OK_TAIL, "mine.yaml")
+
+
+@pytest.mark.parametrize(
+    ("text", "overrides", "expected"),
+    [
+        (GRID3 + "agvs: [{id: A, start: [0, 0], speed: -1}]\n", [], "bad.yaml:3:38: agvs.0.speed"),
+        ("", [], "bad.yaml:1:1: document: the scenario is empty"),
+        (GRID3 + OK_TAIL, ["agvs.0.start=[5, 5]"], "--set:1:14: agvs.0.start: cell [5, 5] is off"),
+    ],
+    ids=["bad value", "empty file", "bad --set"],
+)
+def test_run_on_invalid_input_exits_2_and_writes_nothing(tmp_path, text, overrides, expected):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    sets = [arg for o in overrides for arg in ("--set", o)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "workshop_sim", "run", "bad.yaml", "--out", str(out), *sets],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(expected), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
