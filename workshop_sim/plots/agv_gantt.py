@@ -4,9 +4,9 @@ The states follow the rules of :mod:`workshop_sim.plots.derive`: *idle* is not
 assigned to any task; *moving* is any move in ``moves.csv`` (an idle AGV that
 moves aside to let another pass is moving too); *waiting* is a paired
 ``wait_start``/``wait_end``; *loaded*, drawn as a strip under the row, runs
-from the pickup to completion and needs the scenario's pickups from
-``metrics.json``.  A busy AGV that is neither moving nor waiting (e.g. at the
-instant of a pickup) is left blank.
+from the pickup to completion (known from the ``planned`` events' legs, or
+from the scenario's pickups in ``metrics.json``).  A busy AGV that is neither
+moving nor waiting (e.g. at the instant of a pickup) is left blank.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class AgvGanttArtists:
     counts : dict
         State -> AGV id -> number of bars.
     loaded_known : bool
-        Whether the pickups were known, so that the loaded state could be drawn.
+        Whether the legs or the pickups were known, so that loads could be drawn.
     """
 
     rows: list[str] = field(default_factory=list)
@@ -96,7 +96,8 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
     out["waiting"] = [
         (w.agv, w.t_start, w.t_end) for w in waits(results.events, results.moves, end)
     ]
-    return out, pickups is not None
+    legs = any(e.event == "planned" and "reason=" in e.detail for e in results.events)
+    return out, pickups is not None or legs
 
 
 def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = None):
@@ -150,9 +151,7 @@ def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = Non
         art.states[state] = coll
         handles.append(Patch(facecolor=color, label=state))
     if not loaded_known:
-        handles.append(
-            Patch(facecolor="none", edgecolor="none", label="loaded: unknown\n(no metrics.json)")
-        )
+        handles.append(Patch(facecolor="none", edgecolor="none", label="loaded: unknown"))
     end = results.end
     lo, hi = window if window is not None else (0.0, max(end, 1.0))
     ax.set_xlim(lo, hi)

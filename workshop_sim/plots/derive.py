@@ -12,15 +12,18 @@ matplotlib, so the rules are easy to test on their own:
 * **Waiting.** ``wait_start`` opens a wait of that AGV; the next ``wait_end``,
   ``replanned`` or ``wait_start`` of the same AGV closes it; a wait never
   closed ends at the AGV's next departure, else at the end of the trace.  The
-  cell waited for is the first ``ROW,COL`` in the event's detail, else the
-  destination of the AGV's next move.
+  cell waited for is ``cell=ROW,COL`` in the event's detail (or a bare
+  ``ROW,COL``); for a wait for a 2x2 block (``block=...``) or without a cell it
+  is the destination of the AGV's next move.
 * **Busy and idle.** An AGV is busy from ``assigned`` to ``completed`` of a
   task (to the end of the trace if never completed) and idle otherwise.
-* **Loaded.** A task with a pickup cell is loaded from the AGV's first arrival
-  at the pickup (or the assignment, if it is already there) to completion; a
-  task without a pickup is loaded from assignment.  Pickup cells come from the
-  resolved scenario in ``metrics.json``; without it the loaded state is
-  unknown and not drawn.
+* **Loaded.** A task is loaded from the moment its AGV plans the leg to the
+  dropoff (the ``planned`` event with ``reason=dropoff``, logged on arrival at
+  the pickup, or at assignment when there is no pickup) to completion.  When
+  the events carry no legs, the pickup cells of the resolved scenario in
+  ``metrics.json`` give it: the first arrival at the pickup (or the
+  assignment, if the AGV is already there, or there is no pickup).  With
+  neither, the loaded state is unknown and not drawn.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from workshop_sim.plots.time_windows import TimeWindow
 from workshop_sim.trace import Event, Move, read_events, read_moves
 
 _CELL_RE = re.compile(r"(-?\d+)\s*,\s*(-?\d+)")
+_KEYED_CELL_RE = re.compile(r"(?:^|\s)cell=(-?\d+),(-?\d+)")
 _EPS = 1e-9
 
 
@@ -232,7 +236,10 @@ class Wait:
 
 
 def _parse_cell(text: str) -> Cell | None:
-    match = _CELL_RE.search(text or "")
+    text = text or ""
+    match = _KEYED_CELL_RE.search(text)
+    if match is None and "=" not in text:
+        match = _CELL_RE.search(text)
     return (int(match.group(1)), int(match.group(2))) if match else None
 
 
@@ -299,7 +306,7 @@ def task_spans(
     pickups: Mapping[str, Cell | None] | None = None,
     end: float | None = None,
 ) -> list[TaskSpan]:
-    """Busy spans of every AGV, with the loading time when the pickups are known.
+    """Busy spans of every AGV, with the loading time when the legs or pickups are known.
 
     Examples
     --------
@@ -309,19 +316,30 @@ def task_spans(
     [TaskSpan(agv='A', task='J', t_assigned=0.0, t_completed=2.0, t_loaded=1.0, completed=True)]
     >>> task_spans(ev, mv)[0].t_loaded is None
     True
+    >>> leg = Event(1.0, "A", "J", "planned", "reason=dropoff to=0,2")
+    >>> task_spans([ev[0], leg, ev[1]], mv)[0].t_loaded
+    1.0
     """
     moves = list(moves)
     if end is None:
         end = trace_end(moves, events)
     per_agv = moves_by_agv(moves)
     assigned: dict[tuple[str, str], float] = {}
+    to_dropoff: dict[tuple[str, str], float] = {}
+    legs: dict[tuple[str, str, float], float | None] = {}
     spans: list[tuple[str, str, float, float, bool]] = []
     for e in sorted(events, key=lambda e: e.t):
         if e.event == "assigned" and e.agv:
             assigned[(e.agv, e.task)] = e.t
+            to_dropoff.pop((e.agv, e.task), None)
+        elif e.event == "planned" and "reason=dropoff" in e.detail:
+            to_dropoff.setdefault((e.agv, e.task), e.t)
         elif e.event == "completed" and (e.agv, e.task) in assigned:
             spans.append((e.agv, e.task, assigned.pop((e.agv, e.task)), e.t, True))
-    spans.extend((a, t, t0, max(end, t0), False) for (a, t), t0 in assigned.items())
+            legs[(e.agv, e.task, e.t)] = to_dropoff.pop((e.agv, e.task), None)
+    for (a, t), t0 in assigned.items():
+        spans.append((a, t, t0, max(end, t0), False))
+        legs[(a, t, max(end, t0))] = to_dropoff.get((a, t))
 
     def position_at(agv: str, t: float) -> Cell | None:
         ms = per_agv.get(agv, [])
@@ -332,8 +350,8 @@ def task_spans(
 
     out = []
     for agv, task, t0, t1, done in spans:
-        loaded: float | None = None
-        if pickups is not None and task in pickups:
+        loaded = legs.get((agv, task, t1))
+        if loaded is None and pickups is not None and task in pickups:
             pickup = pickups[task]
             if pickup is None or position_at(agv, t0) == pickup:
                 loaded = t0

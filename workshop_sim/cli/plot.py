@@ -1,0 +1,49 @@
+"""``workshop-sim plot``: redraw every picture of a results folder from its trace."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+# One parser for T0,T1 shared with ``run``, so both commands accept the same windows.
+from workshop_sim.cli.run import window_arg
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="redraw the Gantt charts, layout (and animation) of a results folder",
+        description="Redraw gantt.png, agv_gantt.png and layout.png (and, with --animate, "
+        "animation.gif) in a results folder, from its moves.csv and events.csv "
+        "(metrics.json, if present, adds the map, the stations and the loads).",
+    )
+    p.add_argument("results", type=Path, metavar="DIR", help="results folder written by run")
+    p.add_argument(
+        "--window", type=window_arg, default=None, metavar="T0,T1", help="zoom the Gantt charts"
+    )
+    p.add_argument(
+        "--gantt-all", action="store_true", help="a Gantt row for every cell, not only shared ones"
+    )
+    p.add_argument(
+        "--gantt-rows",
+        choices=("cell", "segment"),
+        default="cell",
+        help="rows of gantt.png: cells (default) or segments",
+    )
+    p.add_argument("--animate", action="store_true", help="also write animation.gif")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.plots import render_results
+
+    figs = render_results(
+        args.results,
+        window=args.window,
+        gantt_all=args.gantt_all,
+        animate=args.animate,
+        gantt_rows=args.gantt_rows,
+    )
+    for name in figs:
+        print(args.results / name)
+    return 0
