@@ -139,8 +139,9 @@ def test_rewritten_weights_steer_the_ants():
         data["balanced_length"] = data["length"] * (6.0 if u[0] == 1 or v[0] == 1 else 1.0)
     start, goal = (1, 0), (1, 7)
     plain = plan(graph, start, goal, "aco-simplify", rng=derive_rng(2), **SMALL)
+    # A weak heuristic (beta = 1) lets the pheromone, i.e. the weights, decide.
     steered = plan(
-        graph, start, goal, "aco-simplify", weight="balanced_length", rng=derive_rng(2), **SMALL
+        graph, start, goal, "aco-simplify", "balanced_length", rng=derive_rng(2), beta=1, **SMALL
     )
     assert plain.path == [(1, c) for c in range(8)]
     assert sum(1 for r, _ in steered.path if r == 1) == 2  # only start and goal
