@@ -69,6 +69,12 @@ CASES = [
         GRID3 + OK_TAIL + "planner: {algorithm: aco, ant: 3}\n",
         ["4:27: planner.ant: unknown key 'ant'; did you mean 'ants'?"],
     ),
+    (
+        "not a mapping",
+        GRID3 + "agvs: [5]\n",
+        ["3:8: agvs.0: expected a mapping (key: value), got 5"],
+    ),
+    ("a number as key", "1: x\n" + GRID3 + OK_TAIL, ["1:1: 1: unknown key 1; keys are text"]),
     ("missing name", "map: {grid: '...'}\n" + OK_TAIL, ["1:1: name: required key is missing"]),
     ("missing start", GRID3 + "agvs: [{id: A}]\n", ["3:8: agvs.0.start: required key is missing"]),
     (

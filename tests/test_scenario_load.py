@@ -209,3 +209,17 @@ def test_any_rectangular_grid_loads_with_an_agv_on_a_free_cell(rows):
     )
     assert s.grid.to_text() == grid.replace("#", "@")
     assert s.agvs[0].start == start
+
+
+def test_x_keys_hold_anchors_and_are_ignored():
+    s = load(
+        """
+        x-slow: &slow {speed: 0.5}
+        name: a
+        map: {grid: "..."}
+        agvs:
+          - {<<: *slow, id: A, start: [0, 0]}
+          - {<<: *slow, id: B, start: [0, 2]}
+        """
+    )
+    assert [a.speed for a in s.agvs] == [0.5, 0.5]

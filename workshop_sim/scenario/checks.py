@@ -322,7 +322,8 @@ class _Pass:
                 self.error(
                     ("fleet", "count"),
                     f"{d.fleet.count} AGVs need {d.fleet.count} home cells, "
-                    f"but only {len(homes)} {where}",
+                    f"but only {len(homes)} {where}"
+                    + ("" if d.fleet.homes is not None else "; give fleet.homes"),
                 )
             self.agv_ids = [f"{d.fleet.prefix}{k + 1}" for k in range(d.fleet.count)]
             for agv_id, (path, ref) in zip(self.agv_ids, homes, strict=False):

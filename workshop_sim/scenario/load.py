@@ -33,6 +33,9 @@ from workshop_sim.scenario.marks import OVERRIDE_FILE, MarkedDocument, apply_ove
 from workshop_sim.scenario.model import Scenario
 from workshop_sim.scenario.schema import ScenarioDoc
 
+#: Top-level keys with this prefix are ignored: they hold YAML anchors to reuse.
+EXTENSION = "x-"
+
 #: Top-level sections that are lists checked item by item.
 LIST_SECTIONS = ("stations", "agvs", "tasks")
 
@@ -90,7 +93,13 @@ def schema_problems(exc: ValidationError, marked: MarkedDocument) -> list[Diagno
         loc = tuple(err["loc"])
         kind = err["type"]
         msg = err["msg"].removeprefix("Value error, ")
-        if kind == "extra_forbidden":
+        if kind in ("model_type", "model_attributes_type", "dict_type"):
+            out.append(
+                marked.at(loc, f"expected a mapping (key: value), got {_short(err['input'])}")
+            )
+        elif kind == "invalid_key":
+            out.append(marked.at(loc, f"unknown key {loc[-1]!r}; keys are text", on_key=True))
+        elif kind == "extra_forbidden":
             model = _model_at(loc[:-1])
             allowed = [f.alias or n for n, f in model.model_fields.items()] if model else []
             out.append(
@@ -226,6 +235,8 @@ def check_text(
             )
         )
         return None, _problems_sorted(problems)
+    # "x-" keys hold YAML anchors for reuse elsewhere in the file (as in docker-compose).
+    data = {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith(EXTENSION))}
     present: Present | None = None
     try:
         doc = ScenarioDoc.model_validate(data)
