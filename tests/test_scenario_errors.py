@@ -407,3 +407,36 @@ def test_run_on_invalid_input_exits_2_and_writes_nothing(tmp_path, text, overrid
     assert "Traceback" not in proc.stderr
     assert proc.stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+FULL = (FIXTURES.parent / "scenarios" / "stations.yaml").read_text()
+FULL_KEYS = [
+    "name", "seed", "map", "map.file", "map.cell_size", "map.connectivity", "map.corner_cutting",
+    "stations", "stations.0", "stations.0.cell", "stations.1.kind", "fleet", "fleet.count",
+    "fleet.homes", "tasks", "tasks.0", "tasks.0.pickup", "tasks.1.dropoff", "tasks.1.agv",
+    "generated_tasks", "generated_tasks.rate", "generated_tasks.priority", "generated_tasks.from",
+    "generated_tasks.to.1", "planner.algorithm", "planner.ants", "coordination.policy",
+    "simulation.until", "agvs", "new_key", "map.grid",
+]  # fmt: skip
+JUNK = st.sampled_from(
+    ["null", "-1", "0", "2.5", "true", "text", "[0, 0]", "[9, 9]", "[1]", "[]", "{}", "W1",
+     "{a: 1}", "[[0, 0]]", "'..\\n.'", "[{id: X, start: P1}]", "1e9"]
+)  # fmt: skip
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(FULL_KEYS), JUNK), min_size=1, max_size=3))
+def test_any_override_gives_a_scenario_or_placed_diagnostics(sets):
+    overrides = [f"{k}={v}" for k, v in sets]
+    lines = FULL.count("\n") + 1
+    scenario, problems = check_text(FULL, "s.yaml", overrides, FIXTURES)
+    assert (scenario is None) == bool(problems)
+    for p in problems:
+        if p.file == "s.yaml":
+            assert 1 <= p.line <= lines
+        else:
+            assert p.file == "--set" and 1 <= p.line <= len(overrides)
+        assert p.col >= 1 and p.key and p.message
+    if scenario is not None:
+        cells = [a.start for a in scenario.agvs] + [t.dropoff for t in scenario.tasks]
+        assert all(scenario.grid.is_free(c) for c in cells)

@@ -317,7 +317,8 @@ class _Pass:
             else:
                 parking = [s.name for s in self.stations.values() if s.kind == "parking"]
                 homes = [(("fleet",), name) for name in parking]
-            if len(homes) < d.fleet.count:
+            parking_known = d.fleet.homes is not None or not self.present.incomplete("stations")
+            if len(homes) < d.fleet.count and parking_known:
                 where = "homes are given" if d.fleet.homes is not None else "parking stations exist"
                 self.error(
                     ("fleet", "count"),
