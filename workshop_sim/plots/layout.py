@@ -200,15 +200,25 @@ def draw_layout(results: Results):
         )
     art.conflict_cells = conflict_cells(results)
     if art.conflict_cells:
-        art.conflict_marks = ax.scatter(
-            [c for _r, c in art.conflict_cells],
-            [r for r, _c in art.conflict_cells],
-            s=260,
-            marker="s",
-            facecolors="none",
-            edgecolors="red",
-            linewidths=2.0,
-            zorder=6,
+        from matplotlib.collections import PolyCollection
+
+        # One cell-sized red square per conflict cell, whatever the zoom.
+        art.conflict_marks = ax.add_collection(
+            PolyCollection(
+                [
+                    [
+                        (c - 0.45, r - 0.45),
+                        (c + 0.45, r - 0.45),
+                        (c + 0.45, r + 0.45),
+                        (c - 0.45, r + 0.45),
+                    ]
+                    for r, c in art.conflict_cells
+                ],
+                facecolors=(1.0, 0.0, 0.0, 0.12),
+                edgecolors="red",
+                linewidths=1.8,
+                zorder=6,
+            )
         )
         handles.append(
             Line2D(

@@ -314,6 +314,8 @@ def draw_time_windows(
         lo, hi = 0.0, 1.0
     if window is not None:
         lo, hi = window
+    elif lo >= 0:
+        lo = 0.0  # whole runs start at 0 T, like the paper's figures
     pad = 0.0 if window is not None else 0.01 * max(hi - lo, 1.0)
     ax.set_xlim(lo - pad, hi + pad)
     ax.set_ylim(n - 0.5 if n else 0.5, -0.5)
