@@ -37,6 +37,7 @@ from workshop_sim.scenario.model import (
     TaskSpec,
 )
 from workshop_sim.scenario.schema import CellRef, ScenarioDoc
+from workshop_sim.seeding import derive_rng
 
 #: Policies accepted when the simulator does not publish its own registry.
 DEFAULT_POLICIES = ("none", "load-balancing")
@@ -224,8 +225,6 @@ class _Pass:
             r = m.random
             assert r is not None
             seed = self.doc.seed if r.seed is None else r.seed
-            from workshop_sim.seeding import derive_rng
-
             keep = [c for c in keep_free if 0 <= c[0] < r.rows and 0 <= c[1] < r.cols]
             self.grid = random_grid(
                 r.rows, r.cols, r.obstacle_density, derive_rng(seed, "map"), keep, **kwargs
@@ -315,7 +314,7 @@ class _Pass:
             if d.fleet.homes is not None:
                 homes = [(("fleet", "homes", k), h) for k, h in enumerate(d.fleet.homes)]
             else:
-                parking = [s.name for s in self.stations.values() if s.kind == "parking"]
+                parking = list(dict.fromkeys(s.name for s in d.stations if s.kind == "parking"))
                 homes = [(("fleet",), name) for name in parking]
             parking_known = d.fleet.homes is not None or not self.present.incomplete("stations")
             if len(homes) < d.fleet.count and parking_known:
@@ -382,9 +381,12 @@ class _Pass:
         elif g.horizon is not None and g.horizon <= g.start:
             self.error((*base, "horizon"), f"horizon {g.horizon} is not after start {g.start}")
             ok = False
-        elif g.horizon is not None and g.rate * (g.horizon - g.start) > MAX_GENERATED / 2:
+        elif g.horizon is not None and g.rate * (g.horizon - g.start) > MAX_GENERATED:
+            expected = g.rate * (g.horizon - g.start)
             self.error(
-                (*base, "horizon"), f"rate x horizon would generate over {MAX_GENERATED} jobs"
+                (*base, "horizon"),
+                f"rate x (horizon - start) means about {expected:.0f} jobs; "
+                f"at most {MAX_GENERATED} can be generated",
             )
             ok = False
         prio = g.priority
