@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ablation and args.target != "table2":
         raise UserError("--ablation applies to table2 only (it compares the rho schedules)")
 
-    from workshop_sim.experiments.reproduce import reproduce_table, target_met
+    from workshop_sim.experiments.reproduce import reproduce_table, verdict
 
     res = reproduce_table(
         args.target,
@@ -84,15 +84,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"first-best convergence, ours:  {ours}")
     print(f"first-best convergence, paper: {paper}")
     for c, paper_value in zip(res.spec.comparisons, res.spec.paper_average[n_var:], strict=True):
-        st = res.statistics[c.column]["first_best"]
-        p = st["wilcoxon_pairs"]["p_value"]
-        verdict = "met" if target_met(res.statistics[c.column]) else "NOT met"
         red = avg[c.column]
         red_text = f"{red:.2f}%" if math.isfinite(red) else "n/a"
-        print(
-            f"{c.column}: {red_text} (paper {paper_value:g}%), Wilcoxon p = {p:.2g}; "
-            f"target {verdict}"
-        )
+        print(f"{c.column}: {red_text} (paper {paper_value:g}%)")
+    for c in res.spec.all_comparisons:
+        print(f"  {verdict(res.statistics[c.column])}")
     print(f"wrote {out}")
     if res.errors:
         print(f"warning: {len(res.errors)} runs raised; see {out / (res.spec.name + '.md')}")

@@ -99,7 +99,11 @@ class Variant:
 
 @dataclass(frozen=True)
 class Comparison:
-    """A reduction column ``100 (1 - improved / baseline)`` of the paper."""
+    """``improved`` against ``baseline``: a paper column ``100 (1 - improved / baseline)``.
+
+    Comparisons the paper did not print (e.g. CACOS vs CACO) are labelled
+    ``"IMPROVED vs BASELINE"`` and get statistics but no CSV column.
+    """
 
     column: str
     baseline: str
@@ -117,6 +121,11 @@ class TableSpec:
     paper_columns: dict[str, tuple[float, ...]]
     paper_average: tuple[float, ...]
     figure: str
+    extra_comparisons: tuple[Comparison, ...] = ()
+
+    @property
+    def all_comparisons(self) -> tuple[Comparison, ...]:
+        return self.comparisons + self.extra_comparisons
 
 
 TABLE1 = TableSpec(
@@ -144,6 +153,7 @@ TABLE1 = TableSpec(
     },
     paper_average=(19.4, 12.73, 10.87, 43.97, 14.61),
     figure="fig5",
+    extra_comparisons=(Comparison("CACOS vs CACO", "CACO", "CACOS"),),
 )
 
 TABLE2 = TableSpec(
@@ -623,6 +633,40 @@ def target_met(comparison: Mapping[str, Any], alpha: float = 0.01) -> bool:
     return bool(fewer and not_longer)
 
 
+def verdict(comparison: Mapping[str, Any], alpha: float = 0.01) -> str:
+    """One sentence on convergence (first best) and length of ``improved`` against ``baseline``.
+
+    Examples
+    --------
+    >>> comp = {"baseline": "A", "improved": "B",
+    ...         "first_best": {"difference_mean_ci": [3.0, 1.0, 5.0],
+    ...                        "wilcoxon_pairs": {"p_value": 0.001}},
+    ...         "length_ratio": {"baseline_mean_ci": [1.02, 1.0, 1.04],
+    ...                          "improved_mean_ci": [1.01, 1.0, 1.02],
+    ...                          "wilcoxon_pairs": {"p_value": 0.2}}}
+    >>> v = verdict(comp)
+    >>> v.startswith("B converges sooner than A (first best, p = 0.0010) at equal or better")
+    True
+    >>> v.endswith("(1.0100 vs 1.0200, p = 0.2000): target met.")
+    True
+    """
+    conv, length = comparison["first_best"], comparison["length_ratio"]
+    p = conv["wilcoxon_pairs"]["p_value"]
+    diff = conv["difference_mean_ci"][0]
+    if p < alpha:
+        speed = "sooner than" if diff > 0 else "later than"
+    else:
+        speed = "not significantly sooner than"
+    b, i = length["baseline_mean_ci"][0], length["improved_mean_ci"][0]
+    shape = "equal or better" if i <= b + 1e-12 else "worse"
+    return (
+        f"{comparison['improved']} converges {speed} {comparison['baseline']} "
+        f"(first best, p = {_fmt_p(p)}) at {shape} mean length / optimum "
+        f"({i:.4f} vs {b:.4f}, p = {_fmt_p(length['wilcoxon_pairs']['p_value'])}): "
+        f"target {'met' if target_met(comparison, alpha) else 'not met'}."
+    )
+
+
 def paper_statistics(spec: TableSpec) -> list[dict[str, Any]]:
     """The same Wilcoxon test applied to the paper's own 15 rows (one run per map).
 
@@ -633,7 +677,7 @@ def paper_statistics(spec: TableSpec) -> list[dict[str, Any]]:
     ('MNCTACO', 'MNCTACOIPVC', True)
     """
     out = []
-    for c in spec.comparisons:
+    for c in spec.all_comparisons:
         t = paired_wilcoxon(spec.paper_columns[c.baseline], spec.paper_columns[c.improved])
         out.append({"baseline": c.baseline, "improved": c.improved, **t.__dict__})
     return out
@@ -746,12 +790,8 @@ def reproduce_table(
         c.column: compare_variants(
             runs, c.baseline, c.improved, derive_rng(root_seed, "reproduce", "bootstrap", c.column)
         )
-        for c in spec.comparisons
+        for c in spec.all_comparisons
     }
-    if table == "table1":
-        statistics["CACOS_vs_CACO"] = compare_variants(
-            runs, "CACO", "CACOS", derive_rng(root_seed, "reproduce", "bootstrap", "CACOS")
-        )
     result = TableResult(
         spec=spec,
         config=_config(spec, maps, seeds, root_seed, corner_cutting, iterations, ants, ablation),
@@ -855,7 +895,7 @@ def _summary(result: TableResult) -> dict[str, Any]:
         },
         "errors": [f"map {r.map} seed {r.seed} {r.variant}: {r.error}" for r in result.errors],
         "targets_met": {
-            c.column: target_met(result.statistics[c.column]) for c in result.spec.comparisons
+            c.column: target_met(result.statistics[c.column]) for c in result.spec.all_comparisons
         },
     }
 
@@ -971,7 +1011,7 @@ def render_markdown(result: TableResult) -> str:
     )
     rule = "corner cutting allowed" if cfg["corner_cutting"] else "no corner cutting"
     parts = [
-        f"# {spec.name.capitalize()}: {spec.title}",
+        f"# Table {spec.name.removeprefix('table')}: {spec.title}",
         "",
         f"{cfg['maps']} maps x {cfg['seeds']} seeds, root seed {cfg['root_seed']}, {rule}; "
         f"{cfg['map_size'][0]}x{cfg['map_size'][1]} maps, {cfg['obstacle_density']:.0%} obstacles, "
@@ -1052,7 +1092,7 @@ def _comparison_rows(name: str, comp: Mapping[str, Any]) -> list[list[str]]:
         red = e.get("reduction_ci")
         rows.append(
             [
-                f"{name}: {comp['improved']} vs {comp['baseline']}",
+                name if " vs " in name else f"{name}: {comp['improved']} vs {comp['baseline']}",
                 label,
                 f"{_fmt(b[0], digits)} [{_fmt(b[1], digits)}, {_fmt(b[2], digits)}]",
                 f"{_fmt(i[0], digits)} [{_fmt(i[1], digits)}, {_fmt(i[2], digits)}]",
@@ -1086,14 +1126,9 @@ def _statistics_markdown(result: TableResult) -> str:
     for name, comp in result.statistics.items():
         if name != "ablation":
             rows += _comparison_rows(name, comp)
-    verdicts = []
-    for c in result.spec.comparisons:
-        met = target_met(result.statistics[c.column])
-        verdicts.append(
-            f"- {c.column} ({c.improved} vs {c.baseline}): target "
-            f"{'**met**' if met else '**not met**'} (fewer first-best iterations with paired "
-            "p < 0.01 at equal or better mean length / optimum)."
-        )
+    verdicts = [
+        f"- {c.column}: {verdict(result.statistics[c.column])}" for c in result.spec.all_comparisons
+    ]
     paper = "; ".join(
         f"{s['improved']} vs {s['baseline']} p = {_fmt_p(s['p_value'])} (n={s['n']})"
         for s in paper_statistics(result.spec)
@@ -1105,6 +1140,9 @@ def _statistics_markdown(result: TableResult) -> str:
             'zero differences dropped. "improved lower / higher" counts map x seed pairs.',
             "",
             _md_table(_STATS_HEADER, rows),
+            "",
+            "Target: fewer first-best iterations with paired p < 0.01 (Wilcoxon over map x seed "
+            "pairs) at equal or better mean length / optimum.",
             "",
             *verdicts,
             "",
