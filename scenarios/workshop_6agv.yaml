@@ -1,0 +1,64 @@
+# An assembly workshop: a raw-material warehouse (the @ racks, west), eleven machines
+# (the 2x2 # blocks) in three rows, six AGVs parked along the east aisle, and 24 jobs released
+# every 2-4 T with mixed priorities (0 = urgent). Jobs move material warehouse ->
+# machine, finished parts machine -> warehouse, and semi-finished parts machine ->
+# machine. Pickups and dropoffs are the dock cells in front of each block:
+#   warehouse docks [1,2] [1,5] [4,3] [5,4] [8,2] [8,5]
+#   machines M1 [4,11]  M2 [4,16]  M3 [5,8]  M4 [5,13]  M5 [5,18]  M6 [8,9]
+#            M7 [8,14]  M8 [8,19]  M9 [12,9] M10 [12,14] M11 [12,19]
+name: workshop_6agv
+seed: 7
+map:
+  grid: |
+    ########################
+    #......................#
+    #.@@@@.....##...##.....#
+    #.@@@@.....##...##.....#
+    #......................#
+    #......................#
+    #.@@@@..##...##...##...#
+    #.@@@@..##...##...##...#
+    #......................#
+    #......................#
+    #.......##...##...##...#
+    #.......##...##...##...#
+    #......................#
+    ########################
+  cell_size: 1.0
+  connectivity: 8
+  corner_cutting: false
+agvs:
+  - {id: AGV1, start: [1, 22], speed: 1.0}
+  - {id: AGV2, start: [3, 22], speed: 1.0}
+  - {id: AGV3, start: [5, 22], speed: 1.0}
+  - {id: AGV4, start: [7, 22], speed: 1.0}
+  - {id: AGV5, start: [9, 22], speed: 1.0}
+  - {id: AGV6, start: [11, 22], speed: 1.0}
+tasks:
+  - {id: J01, pickup: [1, 2], dropoff: [4, 16], priority: 2, release: 0.0}
+  - {id: J02, pickup: [8, 9], dropoff: [5, 4], priority: 2, release: 2.0}
+  - {id: J03, pickup: [4, 11], dropoff: [8, 19], priority: 0, release: 6.0}
+  - {id: J04, pickup: [4, 3], dropoff: [12, 19], priority: 2, release: 8.0}
+  - {id: J05, pickup: [4, 11], dropoff: [5, 4], priority: 0, release: 12.0}
+  - {id: J06, pickup: [8, 19], dropoff: [12, 19], priority: 2, release: 14.0}
+  - {id: J07, pickup: [8, 5], dropoff: [5, 18], priority: 0, release: 18.0}
+  - {id: J08, pickup: [8, 9], dropoff: [4, 3], priority: 2, release: 20.0}
+  - {id: J09, pickup: [12, 14], dropoff: [5, 13], priority: 0, release: 24.0}
+  - {id: J10, pickup: [4, 3], dropoff: [12, 9], priority: 1, release: 26.0}
+  - {id: J11, pickup: [8, 19], dropoff: [4, 3], priority: 2, release: 30.0}
+  - {id: J12, pickup: [12, 14], dropoff: [12, 9], priority: 2, release: 32.0}
+  - {id: J13, pickup: [8, 5], dropoff: [12, 19], priority: 0, release: 36.0}
+  - {id: J14, pickup: [5, 8], dropoff: [1, 5], priority: 2, release: 38.0}
+  - {id: J15, pickup: [12, 9], dropoff: [8, 9], priority: 1, release: 42.0}
+  - {id: J16, pickup: [8, 5], dropoff: [8, 14], priority: 2, release: 44.0}
+  - {id: J17, pickup: [5, 8], dropoff: [5, 4], priority: 2, release: 48.0}
+  - {id: J18, pickup: [12, 9], dropoff: [12, 14], priority: 0, release: 50.0}
+  - {id: J19, pickup: [8, 2], dropoff: [8, 9], priority: 2, release: 54.0}
+  - {id: J20, pickup: [5, 13], dropoff: [1, 2], priority: 0, release: 56.0}
+  - {id: J21, pickup: [12, 19], dropoff: [12, 14], priority: 1, release: 60.0}
+  - {id: J22, pickup: [1, 5], dropoff: [4, 16], priority: 2, release: 62.0}
+  - {id: J23, pickup: [8, 19], dropoff: [1, 2], priority: 1, release: 66.0}
+  - {id: J24, pickup: [8, 9], dropoff: [12, 14], priority: 1, release: 68.0}
+planner: {algorithm: astar}
+coordination: {policy: none, window: 2.0}
+simulation: {until: 1000, replan_after: 3.0}

@@ -1,0 +1,106 @@
+"""The collision check: every kind of violation is caught, clean traces pass."""
+
+from __future__ import annotations
+
+import json
+
+from workshop_sim.check import check_results_dir, check_trace, holding_intervals
+from workshop_sim.cli import main
+from workshop_sim.grid import GridMap
+from workshop_sim.trace import Move, write_moves
+
+OPEN = GridMap.from_text("...\n...\n...")
+
+
+def mv(agv, src, dst, t0, t1, task="J"):
+    return Move(agv, task, src, dst, t0, t1)
+
+
+def test_clean_follow_the_leader_passes():
+    # B enters A's old cell exactly when A arrives in the next one: half-open intervals.
+    trace = [
+        mv("A", (0, 1), (0, 2), 0, 1),
+        mv("B", (0, 0), (0, 1), 1, 2),
+    ]
+    assert check_trace(trace, OPEN) == []
+
+
+def test_entering_a_cell_before_it_is_released_is_an_overlap():
+    trace = [
+        mv("A", (0, 1), (0, 2), 0, 1),
+        mv("B", (0, 0), (0, 1), 0.5, 1.5),
+    ]
+    assert check_trace(trace, OPEN) == ["cell 0,1: A holds it from -inf to 1, B from 0.5 to inf"]
+
+
+def test_swap_is_caught():
+    trace = [mv("A", (0, 0), (0, 1), 0, 1), mv("B", (0, 1), (0, 0), 0, 1)]
+    problems = check_trace(trace, OPEN)
+    assert len(problems) == 2 and all(p.startswith("cell 0,") for p in problems)
+
+
+def test_diagonal_crossing_of_one_block_is_caught():
+    trace = [mv("A", (0, 0), (1, 1), 0, 1.414214), mv("B", (0, 1), (1, 0), 0.5, 1.914214)]
+    assert check_trace(trace, OPEN) == ["block 0,0: A and B cross its diagonals at 0.5"]
+    later = [trace[0], mv("B", (0, 1), (1, 0), 1.414214, 2.828428)]
+    assert check_trace(later, OPEN) == []
+
+
+def test_obstacle_corner_contiguity_and_time_order():
+    grid = GridMap.from_text(".#\n..")
+    trace = [
+        mv("A", (0, 0), (0, 1), 0, 1),  # into the obstacle
+        mv("B", (1, 1), (0, 0), 0, 1.414214),  # cuts the blocked corner
+        mv("C", (1, 0), (1, 1), 5, 6),
+        mv("C", (0, 0), (1, 0), 7, 8),  # not contiguous
+        mv("D", (1, 0), (0, 0), 3, 3),  # arrives when it departs
+    ]
+    problems = check_trace(trace, grid, starts={"C": (1, 0), "D": (1, 0)})
+    text = "\n".join(problems)
+    assert "A 0,0->0,1 at 0: move into or out of an obstacle or off the map" in text
+    assert "B 1,1->0,0 at 0: illegal move (not adjacent, or cuts a blocked corner)" in text
+    assert "C 0,0->1,0 at 7: not contiguous, the AGV was at 1,1" in text
+    assert "D 1,0->0,0 at 3: arrives at 3, not after departing" in text
+
+
+def test_parked_agv_without_moves_is_held_all_run():
+    trace = [mv("A", (0, 0), (0, 1), 0, 1)]
+    assert check_trace(trace, OPEN, starts={"A": (0, 0), "P": (0, 1)}) == [
+        "cell 0,1: P holds it from -inf to inf, A from 0 to inf"
+    ]
+
+
+def test_holding_intervals():
+    trace = [mv("A", (0, 0), (0, 1), 0, 1), mv("A", (0, 1), (1, 1), 2, 3)]
+    assert holding_intervals(trace) == [
+        ((0, 0), float("-inf"), 1, "A"),
+        ((0, 1), 0, 3, "A"),
+        ((1, 1), 2, float("inf"), "A"),
+    ]
+
+
+def _results_dir(tmp_path, moves):
+    tmp_path.mkdir()
+    write_moves(tmp_path / "moves.csv", moves)
+    scenario = {
+        "map": {
+            "grid": OPEN.to_text(),
+            "cell_size": 1.0,
+            "connectivity": 8,
+            "corner_cutting": False,
+        },
+        "agvs": [{"id": "A", "start": [0, 0]}],
+    }
+    (tmp_path / "metrics.json").write_text(json.dumps({"scenario": scenario}))
+    return tmp_path
+
+
+def test_check_cli_exit_codes(tmp_path, capsys):
+    clean = _results_dir(tmp_path / "clean", [mv("A", (0, 0), (0, 1), 0, 1)])
+    assert main(["check", str(clean)]) == 0
+    bad = _results_dir(tmp_path / "bad", [mv("A", (0, 0), (0, 2), 0, 1)])
+    assert main(["check", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "A 0,0->0,2 at 0: illegal move" in out and "1 violation(s)" in out
+    assert check_results_dir(bad) != []
+    assert main(["check", str(tmp_path / "missing")]) == 2

@@ -1,0 +1,27 @@
+"""Every shipped scenario runs, completes all its tasks and passes the collision check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from workshop_sim.check import check_results_dir
+from workshop_sim.scenario.load import load_scenario
+from workshop_sim.sim import run_scenario
+
+SCENARIOS = sorted((Path(__file__).parent.parent / "scenarios").glob("*.yaml"))
+
+
+def test_scenarios_are_shipped():
+    assert len(SCENARIOS) >= 4
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_shipped_scenario_completes_and_is_clean(path, tmp_path):
+    scenario = load_scenario(path)
+    out = tmp_path / path.stem
+    result = run_scenario(scenario, out, plots=False)
+    assert result.metrics["unfinished_tasks"] == []
+    assert result.metrics["tasks_completed"] == len(scenario.tasks)
+    assert check_results_dir(out) == []

@@ -1,0 +1,177 @@
+"""The project's own collision check of a simulation trace (``workshop-sim check``).
+
+Holding rule: an AGV holds a cell from the moment it starts moving into it
+(``t_depart`` of the move into it) until it arrives at the next cell
+(``t_arrive`` of the move out of it); it holds its start cell from the start of
+the run and its last cell until the end.  Intervals are half-open, so one AGV
+may enter a cell at the very moment another arrives in the cell beyond it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from workshop_sim.errors import UserError
+from workshop_sim.grid import Cell, GridMap
+from workshop_sim.trace import Move, read_moves
+
+#: Times in moves.csv have 6 decimals; differences below this are rounding.
+EPS = 1e-6
+
+
+def _cell(c: Cell) -> str:
+    return f"{c[0]},{c[1]}"
+
+
+def _per_agv_problems(agv: str, moves: list[Move], grid: GridMap, start: Cell | None) -> list[str]:
+    problems = []
+    prev: Move | None = None
+    for m in moves:
+        where = f"{agv} {_cell(m.src)}->{_cell(m.dst)} at {m.t_depart:g}"
+        if not grid.step_allowed(m.src, m.dst):
+            if not (grid.is_free(m.src) and grid.is_free(m.dst)):
+                problems.append(f"{where}: move into or out of an obstacle or off the map")
+            else:
+                problems.append(f"{where}: illegal move (not adjacent, or cuts a blocked corner)")
+        if m.t_arrive <= m.t_depart:
+            problems.append(f"{where}: arrives at {m.t_arrive:g}, not after departing")
+        expected_src = prev.dst if prev is not None else start
+        if expected_src is not None and m.src != expected_src:
+            problems.append(f"{where}: not contiguous, the AGV was at {_cell(expected_src)}")
+        if prev is not None and m.t_depart < prev.t_arrive - EPS:
+            problems.append(f"{where}: departs before arriving at {_cell(prev.dst)}")
+        prev = m
+    return problems
+
+
+def holding_intervals(
+    moves: Sequence[Move], starts: Mapping[str, Cell] | None = None
+) -> list[tuple[Cell, float, float, str]]:
+    """Every ``(cell, t_from, t_to, agv)`` holding interval implied by ``moves``.
+
+    Examples
+    --------
+    >>> mv = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)]
+    >>> holding_intervals(mv)
+    [((0, 0), -inf, 1.0, 'A'), ((0, 1), 0.0, 2.0, 'A'), ((0, 2), 1.0, inf, 'A')]
+    """
+    by_agv: dict[str, list[Move]] = defaultdict(list)
+    for m in moves:
+        by_agv[m.agv].append(m)
+    out = []
+    for agv, own in by_agv.items():
+        own.sort(key=lambda m: m.t_depart)
+        out.append((own[0].src, -math.inf, own[0].t_arrive, agv))
+        for k, m in enumerate(own):
+            until = own[k + 1].t_arrive if k + 1 < len(own) else math.inf
+            out.append((m.dst, m.t_depart, until, agv))
+    for agv, cell in (starts or {}).items():
+        if agv not in by_agv:
+            out.append((tuple(cell), -math.inf, math.inf, agv))
+    return out
+
+
+def _overlaps(items: list[tuple[float, float, str, str]]) -> list[str]:
+    """Pairs of different AGVs whose half-open intervals overlap, by a sweep."""
+    items.sort()
+    problems = []
+    active: list[tuple[float, float, str, str]] = []
+    for item in items:
+        t0, _t1, agv, _what = item
+        active = [a for a in active if a[1] > t0 + EPS]
+        for a in active:
+            if a[2] != agv:
+                problems.append((a, item))
+        active.append(item)
+    return problems
+
+
+def check_trace(
+    moves: Sequence[Move], grid: GridMap, starts: Mapping[str, Cell] | None = None
+) -> list[str]:
+    """Every violation in a trace; an empty list means the trace is clean.
+
+    Checks, per AGV: moves are legal on ``grid`` (free cells, adjacent, the
+    corner rule), contiguous (each starts where the previous ended, the first
+    at ``starts[agv]`` if given), and ordered in time.  Between AGVs: no two
+    hold the same cell at overlapping times, and no two cross the two diagonals
+    of one 2x2 block at overlapping times.
+
+    Examples
+    --------
+    >>> g = GridMap.from_text("...\\n...")
+    >>> ok = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)]
+    >>> check_trace(ok, g)
+    []
+    >>> swap = ok + [Move("B", "K", (0, 1), (0, 0), 0.0, 1.0)]
+    >>> check_trace(swap, g)[0]
+    'cell 0,0: A holds it from -inf to 1, B from 0 to inf'
+    """
+    problems: list[str] = []
+    by_agv: dict[str, list[Move]] = defaultdict(list)
+    for m in moves:
+        by_agv[m.agv].append(m)
+    for agv, own in by_agv.items():
+        start = tuple(starts[agv]) if starts and agv in starts else None
+        problems.extend(_per_agv_problems(agv, own, grid, start))
+
+    per_cell: dict[Cell, list[tuple[float, float, str, str]]] = defaultdict(list)
+    for cell, t0, t1, agv in holding_intervals(moves, starts):
+        per_cell[cell].append((t0, t1, agv, ""))
+    for cell in sorted(per_cell):
+        for a, b in _overlaps(per_cell[cell]):
+            problems.append(
+                f"cell {_cell(cell)}: {a[2]} holds it from {a[0]:g} to {a[1]:g}, "
+                f"{b[2]} from {b[0]:g} to {b[1]:g}"
+            )
+
+    per_block: dict[Cell, list[tuple[float, float, str, str]]] = defaultdict(list)
+    for m in moves:
+        dr, dc = m.dst[0] - m.src[0], m.dst[1] - m.src[1]
+        if dr and dc:
+            block = (min(m.src[0], m.dst[0]), min(m.src[1], m.dst[1]))
+            per_block[block].append((m.t_depart, m.t_arrive, m.agv, "\\" if dr * dc > 0 else "/"))
+    for block in sorted(per_block):
+        for a, b in _overlaps(per_block[block]):
+            if a[3] != b[3]:
+                problems.append(
+                    f"block {_cell(block)}: {a[2]} and {b[2]} cross its diagonals at "
+                    f"{max(a[0], b[0]):g}"
+                )
+    return problems
+
+
+def grid_from_scenario_dict(data: Mapping) -> GridMap:
+    """The grid described by a resolved scenario's ``map`` entry (as in metrics.json)."""
+    m = data["map"]
+    return GridMap.from_text(
+        m["grid"],
+        cell_size=float(m.get("cell_size", 1.0)),
+        connectivity=int(m.get("connectivity", 8)),
+        corner_cutting=bool(m.get("corner_cutting", False)),
+    )
+
+
+def check_results_dir(path: str | Path) -> list[str]:
+    """Check ``moves.csv`` of a results folder against the map in its ``metrics.json``.
+
+    Raises :class:`~workshop_sim.errors.UserError` when the folder or its files
+    are missing or unreadable.
+    """
+    path = Path(path)
+    moves_path, metrics_path = path / "moves.csv", path / "metrics.json"
+    for p in (moves_path, metrics_path):
+        if not p.is_file():
+            raise UserError(f"{p}: no such file (is {path} a results folder of workshop-sim run?)")
+    try:
+        moves = read_moves(moves_path)
+        scenario = json.loads(metrics_path.read_text())["scenario"]
+        grid = grid_from_scenario_dict(scenario)
+        starts = {a["id"]: tuple(a["start"]) for a in scenario.get("agvs", [])}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{path}: cannot read results: {exc}") from None
+    return check_trace(moves, grid, starts)

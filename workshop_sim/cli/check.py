@@ -1,0 +1,31 @@
+"""``workshop-sim check``: the collision check of a results folder's moves.csv."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "check",
+        help="check a results folder's trace for collisions and illegal moves",
+        description="Check moves.csv of a results folder (map from its metrics.json): cell "
+        "overlaps between AGVs, diagonal crossings, contiguity, obstacles and the corner rule. "
+        "Exit 0 when clean, 1 listing the violations.",
+    )
+    p.add_argument("results", type=Path, help="results folder written by workshop-sim run")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.check import check_results_dir
+
+    problems = check_results_dir(args.results)
+    for problem in problems:
+        print(problem)
+    if problems:
+        print(f"{len(problems)} violation(s) in {args.results / 'moves.csv'}")
+        return 1
+    print(f"OK {args.results / 'moves.csv'}: no violations")
+    return 0

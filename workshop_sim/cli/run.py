@@ -1,0 +1,93 @@
+"""``workshop-sim run``: simulate a scenario file and write a results folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from workshop_sim.cli.common import add_set_option
+
+
+def window_arg(text: str) -> tuple[float, float]:
+    """Parse ``T0,T1`` into a time window; argparse reports a ValueError as a usage error."""
+    try:
+        t0, t1 = (float(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0,T1, got {text!r}") from None
+    if not t1 > t0:
+        raise argparse.ArgumentTypeError(f"window end must be after its start, got {text!r}")
+    return (t0, t1)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="simulate a scenario and write moves, events, metrics and plots",
+        description="Simulate a scenario YAML file. Writes moves.csv, events.csv, metrics.json, "
+        "run.json (and plots) into --out, atomically, and prints a summary.",
+    )
+    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
+    p.add_argument("--seed", type=int, default=None, help="root seed (default: the scenario's)")
+    add_set_option(p)
+    p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p.add_argument("--gantt-all", action="store_true", help="Gantt chart of every cell")
+    p.add_argument(
+        "--window", type=window_arg, default=None, metavar="T0,T1", help="plot only [T0, T1]"
+    )
+    p.add_argument("--animate", action="store_true", help="also write an animation")
+    p.set_defaults(func=run)
+
+
+def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
+    """The summary table printed after a run.
+
+    Examples
+    --------
+    >>> m = {"makespan": 3.0, "tasks_completed": 1, "tasks_total": 1, "conflicts": 0,
+    ...      "total_wait_time": 0.0, "max_wait_time": 0.0, "replans": 0, "deadlocks": 0,
+    ...      "total_distance": 3.0, "unfinished_tasks": [], "per_agv": {}}
+    >>> print(summary_lines(m, Path("out"))[1])
+    makespan          3.000 T
+    """
+    lines = [
+        f"results           {out}",
+        f"makespan          {metrics['makespan']:.3f} T",
+        f"tasks completed   {metrics['tasks_completed']} / {metrics['tasks_total']}",
+        f"conflicts         {metrics['conflicts']} (total wait {metrics['total_wait_time']:.3f} T, "
+        f"max {metrics['max_wait_time']:.3f} T)",
+        f"replans           {metrics['replans']}",
+        f"deadlocks         {metrics['deadlocks']}",
+        f"distance          {metrics['total_distance']:.3f} m",
+    ]
+    if metrics["unfinished_tasks"]:
+        lines.append(f"unfinished        {' '.join(metrics['unfinished_tasks'])}")
+    if metrics["per_agv"]:
+        lines.append("")
+        lines.append(f"{'agv':<10} {'tasks':>5} {'distance':>9} {'wait':>8} {'conflicts':>9}")
+        for agv, row in metrics["per_agv"].items():
+            lines.append(
+                f"{agv:<10} {row['tasks_completed']:>5} {row['distance']:>9.3f} "
+                f"{row['wait_time']:>8.3f} {row['conflicts']:>9}"
+            )
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.scenario.load import load_scenario
+    from workshop_sim.sim import run_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = args.out if args.out is not None else Path("results") / scenario.name
+    result = run_scenario(
+        scenario,
+        out,
+        seed=args.seed,
+        plots=not args.no_plots,
+        window=args.window,
+        gantt_all=args.gantt_all,
+        animate=args.animate,
+    )
+    print("\n".join(summary_lines(result.metrics, out)))
+    return 0

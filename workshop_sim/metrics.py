@@ -1,0 +1,121 @@
+"""Run metrics, derived only from the move and event lists of a trace.
+
+Definitions
+-----------
+makespan
+    Time the last task completed when all tasks completed; otherwise the time
+    the run ended (the ``simulation.until`` cap), so unfinished runs never look
+    faster than finished ones.
+total_wait_time, mean_wait_time, max_wait_time
+    Sum, mean and maximum over the individual waits (``wait_start`` to
+    ``wait_end``; a wait still open when the run ends lasts until the end).
+conflicts, replans, deadlocks, yields
+    Counts of ``wait_start``, ``replanned``, ``deadlock`` and ``yielded`` events.
+total_distance
+    Metres driven, summed over all moves.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from workshop_sim.grid import GridMap
+from workshop_sim.trace import Event, Move
+
+
+def wait_intervals(events: Iterable[Event], end_time: float) -> list[tuple[str, float, float]]:
+    """Every wait as ``(agv, start, end)``, pairing each AGV's wait_start with its wait_end.
+
+    Examples
+    --------
+    >>> ev = [Event(1.0, "A", "J", "wait_start"), Event(2.5, "A", "J", "wait_end"),
+    ...       Event(3.0, "B", "K", "wait_start")]
+    >>> wait_intervals(ev, end_time=4.0)
+    [('A', 1.0, 2.5), ('B', 3.0, 4.0)]
+    """
+    open_: dict[str, float] = {}
+    out = []
+    for e in events:
+        if e.event == "wait_start":
+            open_[e.agv] = e.t
+        elif e.event == "wait_end" and e.agv in open_:
+            out.append((e.agv, open_.pop(e.agv), e.t))
+    out.extend((agv, t0, end_time) for agv, t0 in open_.items())
+    return sorted(out, key=lambda w: (w[1], w[0]))
+
+
+def compute_metrics(
+    moves: Sequence[Move],
+    events: Sequence[Event],
+    grid: GridMap,
+    agv_ids: Sequence[str],
+    task_ids: Sequence[str],
+    end_time: float,
+) -> dict[str, Any]:
+    """The ``metrics.json`` figures (without the scenario and seed, which the runner adds).
+
+    Examples
+    --------
+    >>> g = GridMap.from_text("...")
+    >>> mv = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)]
+    >>> ev = [Event(2.0, "A", "J", "completed")]
+    >>> m = compute_metrics(mv, ev, g, ["A"], ["J"], end_time=2.0)
+    >>> m["makespan"], m["total_distance"], m["per_agv"]["A"]["tasks_completed"]
+    (2.0, 2.0, 1)
+    """
+    completed = {e.task: e for e in events if e.event == "completed"}
+    waits = wait_intervals(events, end_time)
+    durations = [t1 - t0 for _, t0, t1 in waits]
+    all_done = len(completed) == len(task_ids)
+    makespan = max((e.t for e in completed.values()), default=0.0) if all_done else end_time
+
+    kinds = Counter(e.event for e in events)
+    by_agv = Counter((e.event, e.agv) for e in events)
+    own_moves: dict[str, list[Move]] = defaultdict(list)
+    for m in moves:
+        own_moves[m.agv].append(m)
+    own_waits: dict[str, list[float]] = defaultdict(list)
+    for a, t0, t1 in waits:
+        own_waits[a].append(t1 - t0)
+    done_by = Counter(e.agv for e in completed.values())
+
+    per_agv: dict[str, dict[str, Any]] = {}
+    for agv in agv_ids:
+        own = own_moves[agv]
+        per_agv[agv] = {
+            "tasks_completed": done_by[agv],
+            "distance": sum(grid.step_length(m.src, m.dst) for m in own),
+            "moves": len(own),
+            "driving_time": sum(m.t_arrive - m.t_depart for m in own),
+            "wait_time": sum(own_waits[agv]),
+            "conflicts": len(own_waits[agv]),
+            "replans": by_agv["replanned", agv],
+            "yields": by_agv["yielded", agv],
+        }
+    tasks: dict[str, dict[str, Any]] = {}
+    for tid in task_ids:
+        tasks[tid] = {"released": None, "assigned": None, "agv": None, "completed": None}
+    for e in events:
+        if e.task in tasks and e.event in ("released", "assigned", "completed"):
+            tasks[e.task][e.event] = e.t
+            if e.event == "assigned":
+                tasks[e.task]["agv"] = e.agv
+    return {
+        "makespan": makespan,
+        "end_time": end_time,
+        "tasks_total": len(task_ids),
+        "tasks_completed": len(completed),
+        "unfinished_tasks": [t for t in task_ids if t not in completed],
+        "total_wait_time": sum(durations),
+        "mean_wait_time": sum(durations) / len(durations) if durations else 0.0,
+        "max_wait_time": max(durations, default=0.0),
+        "conflicts": len(durations),
+        "replans": kinds["replanned"],
+        "deadlocks": kinds["deadlock"],
+        "yields": kinds["yielded"],
+        "total_distance": sum(grid.step_length(m.src, m.dst) for m in moves),
+        "per_agv": per_agv,
+        "tasks": tasks,
+    }

@@ -1,0 +1,110 @@
+"""Deadlock detection on the wait-for graph, and its resolution.
+
+An edge ``A -> B`` of the wait-for graph means AGV ``A`` waits for a cell that
+``B`` holds.  Each AGV waits for at most one cell and each cell has at most one
+holder, so the graph is a set of chains, and a cycle can only form when a new
+wait begins.  :meth:`DeadlockResolver.on_wait` is called at that moment and
+follows the chain from the new waiter; a cycle is found the moment it forms.
+
+Resolution: the lowest-priority AGV in the cycle (largest ``(task priority,
+AGV index)``) gives way.  It re-plans with the cells held by every other AGV
+blocked; where that finds no route, it backs off to a vacant neighbour that is
+not held by the cycle, preferring one off the others' routes, and then pauses
+briefly so that the same cycle does not re-form at once.  If it can do
+neither, the next-lowest AGV is tried.  Every deadlock and its resolution is
+logged as a ``deadlock`` event.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import TYPE_CHECKING
+
+from workshop_sim.sim.agv import busy_routes, retreat_route
+from workshop_sim.sim.workshop import fmt_cell
+
+if TYPE_CHECKING:
+    from workshop_sim.sim.agv import Agv, Outcome
+    from workshop_sim.sim.workshop import Workshop
+
+
+def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
+    """The wait-for cycle through ``agv``, starting at ``agv``, or None."""
+    chain = [agv]
+    cur = agv
+    while cur.waiting_for is not None:
+        nxt = ws.holder(cur.waiting_for)
+        if nxt is None:
+            return None
+        if nxt is agv:
+            return chain
+        if nxt in chain:
+            return None
+        chain.append(nxt)
+        cur = nxt
+    return None
+
+
+class DeadlockResolver:
+    """Detects wait-for cycles when a wait begins and tells one AGV to give way."""
+
+    def __init__(self, workshop: Workshop) -> None:
+        self.ws = workshop
+        self.detected = 0
+        self.unresolved = 0
+
+    def on_wait(self, agv: Agv) -> Outcome:
+        """Check the new wait of ``agv``; returns the action if ``agv`` itself must give way."""
+        cycle = find_cycle(self.ws, agv)
+        if cycle is None:
+            return None
+        self.detected += 1
+        names = ">".join(a.id for a in [*cycle, cycle[0]])
+        ranked = sorted(cycle, key=lambda a: a.key, reverse=True)
+        for victim, action in itertools.chain(
+            ((v, self.resolution(v, cycle)) for v in ranked),
+            ((v, self.step_back(v, cycle)) for v in ranked),
+        ):
+            if action is None:
+                continue
+            if victim is not agv and not victim.interrupt_wait(action):
+                continue
+            kind, arg = action
+            where = fmt_cell(arg[1]) if kind == "replan" else fmt_cell(arg[0][-1])
+            self.ws.log(
+                victim.id,
+                victim.task_id,
+                "deadlock",
+                f"cycle={names} victim={victim.id} action={kind} via={where}",
+            )
+            return action if victim is agv else None
+        self.unresolved += 1
+        self.ws.log(agv.id, agv.task_id, "deadlock", f"cycle={names} action=none")
+        return None
+
+    def resolution(self, victim: Agv, cycle: list[Agv]) -> Outcome:
+        """How ``victim`` alone clears ``cycle``: a route around the others' cells,
+        ``("replan", path)``, or a retreat off their routes, ``("backoff", (path, others))``."""
+        ws = self.ws
+        others = [a for a in cycle if a is not victim]
+        if victim.goal is not None and victim.goal != victim.cell:
+            result = victim.propose(victim.goal, ws.cells_held_by_others(victim))
+            if result.success and len(result.path) > 1 and result.path[1] != victim.waiting_for:
+                return ("replan", result.path)
+        strict = {c for a in others for c in (*a.route, *a.held)}
+        path = retreat_route(ws, victim, strict, busy_routes(ws, victim), fallback=True)
+        return ("backoff", (path, others, "deadlock")) if path else None
+
+    def step_back(self, victim: Agv, cycle: list[Agv]) -> Outcome:
+        """Last resort: ``victim`` steps to any vacant neighbour not held by the cycle."""
+        ws = self.ws
+        cycle_cells = {c for a in cycle for c in a.held}
+        routes = {c for a in cycle if a is not victim for c in a.route}
+        options = [
+            n for n in ws.graph.neighbors(victim.cell) if n not in cycle_cells and ws.is_vacant(n)
+        ]
+        if not options:
+            return None
+        goal = victim.goal or victim.cell
+        best = min(options, key=lambda n: (n in routes, ws.grid.octile(n, goal), n))
+        return ("backoff", ([victim.cell, best], [a for a in cycle if a is not victim], "deadlock"))

@@ -1,0 +1,93 @@
+"""The planner service: every route an AGV drives comes from here.
+
+It wraps :func:`workshop_sim.planning.plan`, hides cells that must be avoided
+(cells held by other AGVs when re-planning), gives every call its own
+reproducible random stream and keeps count of plans and their CPU time.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Collection
+from typing import Any
+
+import networkx as nx
+
+from workshop_sim.grid import Cell
+from workshop_sim.planning import PlanResult, get_planner
+from workshop_sim.planning.base import Weight
+from workshop_sim.seeding import derive_rng
+
+
+class PlannerService:
+    """Plans routes on ``graph`` with the planner registered as ``algorithm``.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The workshop's grid graph (its current weights are used).
+    algorithm : str
+        Planner registry name (``"astar"``, ``"aco-improved"``, ...).
+    params : dict
+        Keyword parameters for the planner (ACO ants, iterations, ...).
+    seed : int
+        Root seed; call ``k`` for AGV ``a`` uses ``derive_rng(seed, "plan", a, k)``.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> svc = PlannerService(GridMap.from_text("...\\n...").to_graph(), "astar", {}, seed=1)
+    >>> svc.plan("AGV1", (0, 0), (0, 2), blocked={(0, 1)}).path
+    [(0, 0), (1, 1), (0, 2)]
+    >>> svc.plans
+    1
+    """
+
+    def __init__(self, graph: nx.Graph, algorithm: str, params: dict[str, Any], seed: int) -> None:
+        self.graph = graph
+        self.algorithm = algorithm
+        self.params = dict(params)
+        self.seed = seed
+        self._planner = get_planner(algorithm)
+        self.plans = 0
+        self.failures = 0
+        self.cpu_time = 0.0
+        self._calls: dict[str, int] = {}
+
+    def plan(
+        self,
+        agv_id: str,
+        start: Cell,
+        goal: Cell,
+        weight: Weight = "length",
+        blocked: Collection[Cell] = (),
+    ) -> PlanResult:
+        """A route from ``start`` to ``goal`` that avoids the ``blocked`` cells."""
+        k = self._calls.get(agv_id, 0)
+        self._calls[agv_id] = k + 1
+        graph = self.graph
+        hidden = [c for c in blocked if c != start and c != goal and c in graph]
+        if hidden:
+            graph = nx.restricted_view(graph, hidden, [])
+        t0 = time.process_time()
+        result = self._planner(
+            graph,
+            start,
+            goal,
+            weight=weight,
+            rng=derive_rng(self.seed, "plan", agv_id, k),
+            **self.params,
+        )
+        self.cpu_time += time.process_time() - t0
+        self.plans += 1
+        self.failures += not result.success
+        return result
+
+    def stats(self) -> dict[str, Any]:
+        """Plan count, failures and CPU seconds (timings: for ``run.json`` only)."""
+        return {
+            "algorithm": self.algorithm,
+            "plans": self.plans,
+            "failures": self.failures,
+            "cpu_time_s": self.cpu_time,
+        }

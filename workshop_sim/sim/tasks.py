@@ -1,0 +1,96 @@
+"""Task release and assignment.
+
+A release process puts each task into a ``simpy.PriorityStore`` at its
+release time, keyed ``(priority, release, declaration order)`` so that lower
+priority numbers come first and ties go first-in, first-out.  Whenever tasks
+are released or an AGV parks, the dispatcher hands the most urgent released
+tasks to idle AGVs: the nearest idle AGV (octile distance to the task's first
+stop, then AGV index) wins, and a task with a fixed ``agv`` waits for that AGV
+while less urgent tasks may go to others.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Generator, Sequence
+from typing import TYPE_CHECKING, Any
+
+import simpy
+
+from workshop_sim.sim.workshop import fmt_cell
+
+if TYPE_CHECKING:
+    from workshop_sim.scenario.model import TaskSpec
+    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.workshop import Workshop
+
+
+class Dispatcher:
+    """Releases tasks and assigns them to parked AGVs.
+
+    Attributes
+    ----------
+    store : simpy.PriorityStore
+        Released tasks not yet assigned, as ``PriorityItem(key, task)``.
+    done : simpy.Event
+        Succeeds when every task is completed.
+    completed_ids : list of str
+        Task ids in completion order.
+    """
+
+    def __init__(self, workshop: Workshop, tasks: Sequence[TaskSpec]) -> None:
+        self.ws = workshop
+        self.tasks = list(tasks)
+        self.store = simpy.PriorityStore(workshop.env)
+        self.done = workshop.env.event()
+        self.completed_ids: list[str] = []
+        if not self.tasks:
+            self.done.succeed()
+        workshop.env.process(self._release())
+
+    def _release(self) -> Generator[simpy.Event, Any, None]:
+        env = self.ws.env
+        order = sorted(range(len(self.tasks)), key=lambda i: (self.tasks[i].release, i))
+        for pos, i in enumerate(order):
+            task = self.tasks[i]
+            if task.release > env.now:
+                yield env.timeout(task.release - env.now)
+            self.ws.log("", task.id, "released", f"priority={task.priority}")
+            self.store.put(simpy.PriorityItem((task.priority, task.release, i), task))
+            last_of_batch = pos + 1 == len(order) or self.tasks[order[pos + 1]].release > env.now
+            if last_of_batch:
+                self.assign()
+
+    def assign(self) -> None:
+        """Give the most urgent released tasks to idle AGVs (called on every change)."""
+        idle = [a for a in self.ws.agvs if a.state == "idle" and not a.wake.triggered]
+        if not idle or not self.store.items:
+            return
+        for item in sorted(self.store.items):
+            task = item.item
+            candidates = idle if task.agv is None else [a for a in idle if a.id == task.agv]
+            if not candidates:
+                continue
+            first = tuple(task.pickup if task.pickup is not None else task.dropoff)
+            agv = min(candidates, key=lambda a: (self.ws.grid.octile(a.cell, first), a.index))
+            self._take(item)
+            idle.remove(agv)
+            self.ws.log(
+                agv.id,
+                task.id,
+                "assigned",
+                f"from={fmt_cell(agv.cell)} distance={self.ws.grid.octile(agv.cell, first):.6f}",
+            )
+            agv.wake.succeed(("task", task))
+            if not idle:
+                break
+
+    def _take(self, item: simpy.PriorityItem) -> None:
+        # The store is a heap; removing an arbitrary item needs a re-heapify.
+        self.store.items.remove(item)
+        heapq.heapify(self.store.items)
+
+    def completed(self, task: TaskSpec, agv: Agv) -> None:
+        self.completed_ids.append(task.id)
+        if len(self.completed_ids) == len(self.tasks) and not self.done.triggered:
+            self.done.succeed()

@@ -1,0 +1,157 @@
+"""The workshop: a SimPy environment whose free cells are resources.
+
+Every free cell is a ``simpy.PriorityResource`` of capacity 1 and every 2x2
+block of cells has one more resource that diagonal moves through that block
+take, so two AGVs never cross the two diagonals of a block at the same time.
+The workshop owns the shared state that AGVs, the dispatcher, the deadlock
+detector and coordination policies read, and the one event and move log.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import simpy
+
+from workshop_sim.grid import Cell, GridMap
+from workshop_sim.sim.planner_service import PlannerService
+from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.record_points import RecordPoints
+from workshop_sim.trace import Event, Move
+
+if TYPE_CHECKING:
+    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.tasks import Dispatcher
+
+
+class CountingEnvironment(simpy.Environment):
+    """A ``simpy.Environment`` that counts the events it processes (for benchmarks)."""
+
+    def __init__(self, initial_time: float = 0) -> None:
+        super().__init__(initial_time)
+        self.processed = 0
+
+    def step(self) -> None:
+        self.processed += 1
+        super().step()
+
+
+def block_of(a: Cell, b: Cell) -> Cell:
+    """The upper-left cell of the 2x2 block that the diagonal move ``a -> b`` crosses.
+
+    Examples
+    --------
+    >>> block_of((3, 4), (2, 5))
+    (2, 4)
+    """
+    return (min(a[0], b[0]), min(a[1], b[1]))
+
+
+class Workshop:
+    """Shared state of one simulation run.
+
+    Parameters
+    ----------
+    grid : GridMap
+        The floor.
+    planner : PlannerService
+        Where AGVs get their routes.
+    policy : Policy
+        Coordination policy consulted before every plan.
+    window : float
+        Record-point window ``W`` in T.
+    replan_after : float
+        How long (T) a blocked AGV waits before re-planning.
+
+    Attributes
+    ----------
+    env : CountingEnvironment
+    graph : networkx.Graph
+        The planner's graph (policies may add weight attributes to it).
+    cells : dict
+        ``cell -> simpy.PriorityResource``.
+    agvs : list of Agv
+        In declaration order; the index is the tie-breaking part of priority.
+    events, moves : list
+        The trace, appended to where things happen.
+    schedules : dict
+        ``agv id -> [(cell, t_arrive), ...]`` of each AGV's latest plan.
+    """
+
+    def __init__(
+        self,
+        grid: GridMap,
+        planner: PlannerService,
+        policy: Policy,
+        window: float = 2.0,
+        replan_after: float = 3.0,
+        backoff_delay: float = 1.0,
+    ) -> None:
+        self.env = CountingEnvironment()
+        self.grid = grid
+        self.graph = planner.graph
+        self.planner = planner
+        self.policy = policy
+        self.window = window
+        self.replan_after = replan_after
+        self.backoff_delay = backoff_delay
+        self.record_points = RecordPoints(window)
+        self.cells: dict[Cell, simpy.PriorityResource] = {
+            c: simpy.PriorityResource(self.env, capacity=1) for c in self.graph.nodes
+        }
+        self._blocks: dict[Cell, simpy.PriorityResource] = {}
+        self.agvs: list[Agv] = []
+        self.by_id: dict[str, Agv] = {}
+        self.dispatcher: Dispatcher | None = None
+        self.events: list[Event] = []
+        self.moves: list[Move] = []
+        self.schedules: dict[str, list[tuple[Cell, float]]] = {}
+
+    # -- state that AGVs and policies read ------------------------------------
+    @property
+    def now(self) -> float:
+        return self.env.now
+
+    def block(self, a: Cell, b: Cell) -> simpy.PriorityResource:
+        """The resource of the 2x2 block crossed by the diagonal move ``a -> b``."""
+        key = block_of(a, b)
+        res = self._blocks.get(key)
+        if res is None:
+            res = self._blocks[key] = simpy.PriorityResource(self.env, capacity=1)
+        return res
+
+    def holder(self, cell: Cell) -> Agv | None:
+        """The AGV holding ``cell`` (standing on it or moving into or out of it)."""
+        users = self.cells[cell].users
+        return users[0].agv if users else None
+
+    def is_vacant(self, cell: Cell) -> bool:
+        """Whether nobody holds or has requested ``cell``."""
+        res = self.cells[cell]
+        return not res.users and not res.queue
+
+    def held_cells(self) -> dict[Cell, str]:
+        """``cell -> agv id`` for every cell currently held."""
+        out = {}
+        for agv in self.agvs:
+            for cell in agv.held:
+                out[cell] = agv.id
+        return out
+
+    def cells_held_by_others(self, agv: Agv) -> set[Cell]:
+        return {c for other in self.agvs if other is not agv for c in other.held}
+
+    # -- the trace --------------------------------------------------------------
+    def log(self, agv: str, task: str, event: str, detail: str = "") -> None:
+        self.events.append(Event(self.env.now, agv, task, event, detail))
+
+
+def fmt_cell(cell: Cell) -> str:
+    """A cell as ``r,c`` in event details.
+
+    Examples
+    --------
+    >>> fmt_cell((2, 5))
+    '2,5'
+    """
+    return f"{cell[0]},{cell[1]}"
