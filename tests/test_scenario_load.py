@@ -223,3 +223,36 @@ def test_x_keys_hold_anchors_and_are_ignored():
         """
     )
     assert [a.speed for a in s.agvs] == [0.5, 0.5]
+
+
+DOC = (ROOT / "docs" / "scenarios.md").read_text()
+
+
+def test_the_documented_example_loads_like_the_fixture():
+    example = DOC.split("```yaml\n", 1)[1].split("```", 1)[0]
+    s = load_scenario_text(example, "docs/scenarios.md")
+    fixture = load_scenario(FIXTURES / "stations.yaml")
+    assert s.grid.to_text() == fixture.grid.to_text()
+    assert (s.stations, s.agvs, s.tasks) == (fixture.stations, fixture.agvs, fixture.tasks)
+
+
+def _schema_keys(schema, node, prefix=""):
+    props = node.get("properties", {})
+    for key, sub in props.items():
+        yield prefix + key
+        for ref in [sub, *sub.get("anyOf", []), sub.get("items", {})]:
+            if "$ref" in ref:
+                yield from _schema_keys(schema, schema["$defs"][ref["$ref"].split("/")[-1]], "")
+            if "items" in ref and "$ref" in ref["items"]:
+                name = ref["items"]["$ref"].split("/")[-1]
+                yield from _schema_keys(schema, schema["$defs"][name], "")
+
+
+def test_every_schema_key_is_documented():
+    from workshop_sim.scenario.schema import json_schema
+
+    schema = json_schema()
+    keys = set(_schema_keys(schema, schema))
+    assert {"obstacle_density", "homes", "rho_schedule", "from", "replan_after"} <= keys
+    undocumented = sorted(k for k in keys if f"`{k}`" not in DOC)
+    assert undocumented == []
