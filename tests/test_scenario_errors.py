@@ -346,7 +346,10 @@ def test_validate_cli_exit_codes(tmp_path, bad_file, capsys):
     good = tmp_path / "good.yaml"
     good.write_text(GRID3 + OK_TAIL)
     assert main(["validate", str(good)]) == 0
-    assert capsys.readouterr().out.startswith("OK x: 1x3 map, 0 stations, 1 AGVs, 0 tasks")
+    assert capsys.readouterr().out.startswith(f"{good}: OK x: 1x3 map, 0 stations, 1 AGVs, 0 tasks")
+    assert main(["validate", str(good), str(bad_file), str(good)]) == 2
+    out, err = capsys.readouterr()
+    assert out.count(": OK x:") == 2 and err.count("agvs.0.speed") == 1
     assert main(["validate", str(bad_file)]) == 2
     err = capsys.readouterr().err
     assert err == f"{bad_file}:3:38: agvs.0.speed: input should be greater than 0, got -1\n"

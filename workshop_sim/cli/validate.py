@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -17,10 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "validate",
         help="check a scenario file",
-        description="Check a scenario file and print every problem as "
-        "FILE:LINE:COL: dotted.key: message (exit 2), or a one-line summary (exit 0).",
+        description="Check scenario files and print every problem as "
+        "FILE:LINE:COL: dotted.key: message (exit 2), or one summary line per file (exit 0).",
     )
-    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument("scenarios", nargs="+", type=Path, metavar="FILE", help="scenario YAML file(s)")
     add_set_option(p)
     p.set_defaults(func=run)
 
@@ -43,9 +42,15 @@ def summary(scenario: Scenario) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from workshop_sim.errors import UserError
     from workshop_sim.scenario.load import load_scenario
 
-    # A UserError carries every problem; main() prints them and exits 2.
-    scenario = load_scenario(args.scenario, args.overrides)
-    print(summary(scenario), file=sys.stdout)
+    problems: list[str] = []
+    for path in args.scenarios:
+        try:
+            print(f"{path}: {summary(load_scenario(path, args.overrides))}")
+        except UserError as exc:
+            problems += exc.messages
+    if problems:
+        raise UserError(problems)  # main() prints them and exits 2
     return 0
