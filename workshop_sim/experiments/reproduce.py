@@ -283,6 +283,11 @@ class Run:
         return self.length / self.optimum_length if self.success else math.nan
 
     @property
+    def found_optimum(self) -> bool:
+        """Whether the run's path is as short as A*'s (up to rounding)."""
+        return self.success and self.length <= self.optimum_length * (1.0 + 1e-9)
+
+    @property
     def dead_ant_rate(self) -> float:
         """Share of all ant walks (ants x iterations) that died in a dead end."""
         return self.dead_ants / self.ant_steps if self.ant_steps else math.nan
@@ -456,6 +461,7 @@ def table_columns(variants: Sequence[Variant], comparisons: Sequence[Comparison]
         cols += [
             f"{v.column}_last_change",
             f"{v.column}_length_ratio",
+            f"{v.column}_optimum_rate",
             f"{v.column}_success_rate",
             f"{v.column}_dead_ant_rate",
             f"{v.column}_ms_per_iteration",
@@ -500,6 +506,7 @@ def table_rows(
             row[v.column] = _nanmean(r.first_best for r in rs)
             row[f"{v.column}_last_change"] = _nanmean(r.last_change for r in rs)
             row[f"{v.column}_length_ratio"] = _nanmean(r.length_ratio for r in rs)
+            row[f"{v.column}_optimum_rate"] = _nanmean(float(r.found_optimum) for r in rs)
             row[f"{v.column}_success_rate"] = _nanmean(float(r.success) for r in rs)
             row[f"{v.column}_dead_ant_rate"] = _nanmean(r.dead_ant_rate for r in rs)
             row[f"{v.column}_ms_per_iteration"] = _nanmean(r.ms_per_iteration for r in rs)
@@ -546,6 +553,7 @@ RUN_COLUMNS = (
     "length",
     "optimum_length",
     "length_ratio",
+    "found_optimum",
     "first_best",
     "last_change",
     "dead_ants",
@@ -1041,6 +1049,7 @@ def render_markdown(result: TableResult) -> str:
                 "Variant",
                 "last change",
                 "length / optimum",
+                "optimum found",
                 "success",
                 "dead ants",
                 "ms / iteration",
@@ -1050,6 +1059,7 @@ def render_markdown(result: TableResult) -> str:
                     c,
                     _fmt(result.rows[-1][f"{c}_last_change"]),
                     _fmt(result.rows[-1][f"{c}_length_ratio"], 4),
+                    _fmt(100 * result.rows[-1][f"{c}_optimum_rate"], 1, percent=True),
                     _fmt(100 * result.rows[-1][f"{c}_success_rate"], 1, percent=True),
                     _fmt(100 * result.rows[-1][f"{c}_dead_ant_rate"], 2, percent=True),
                     _fmt(result.rows[-1][f"{c}_ms_per_iteration"]),
@@ -1079,7 +1089,7 @@ def render_markdown(result: TableResult) -> str:
     return "\n".join(parts)
 
 
-def _comparison_rows(name: str, comp: Mapping[str, Any]) -> list[list[str]]:
+def _comparison_rows(label: str, comp: Mapping[str, Any]) -> list[list[str]]:
     rows = []
     for metric, label in (
         ("first_best", "first best"),
@@ -1092,7 +1102,7 @@ def _comparison_rows(name: str, comp: Mapping[str, Any]) -> list[list[str]]:
         red = e.get("reduction_ci")
         rows.append(
             [
-                name if " vs " in name else f"{name}: {comp['improved']} vs {comp['baseline']}",
+                label,
                 label,
                 f"{_fmt(b[0], digits)} [{_fmt(b[1], digits)}, {_fmt(b[2], digits)}]",
                 f"{_fmt(i[0], digits)} [{_fmt(i[1], digits)}, {_fmt(i[2], digits)}]",
@@ -1125,7 +1135,8 @@ def _statistics_markdown(result: TableResult) -> str:
     rows = []
     for name, comp in result.statistics.items():
         if name != "ablation":
-            rows += _comparison_rows(name, comp)
+            label = name if " vs " in name else f"{name}: {comp['improved']} vs {comp['baseline']}"
+            rows += _comparison_rows(label, comp)
     verdicts = [
         f"- {c.column}: {verdict(result.statistics[c.column])}" for c in result.spec.all_comparisons
     ]
@@ -1164,8 +1175,8 @@ def _ablation_markdown(result: TableResult) -> str:
             + [_fmt(row[f"{c}_length_ratio"], 4) for c in cols]
         )
     rows = []
-    for name, comp in result.statistics["ablation"].items():
-        rows += _comparison_rows(name, comp)
+    for comp in result.statistics["ablation"].values():
+        rows += _comparison_rows(f"{comp['improved']} vs {comp['baseline']}", comp)
     return "\n".join(
         [
             "## Ablation: rho schedules of the adaptive colony",
@@ -1179,5 +1190,7 @@ def _ablation_markdown(result: TableResult) -> str:
             ),
             "",
             _md_table(_STATS_HEADER, rows),
+            "",
+            *(f"- {verdict(comp)}" for comp in result.statistics["ablation"].values()),
         ]
     )
