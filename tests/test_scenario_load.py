@@ -256,3 +256,14 @@ def test_every_schema_key_is_documented():
     assert {"obstacle_density", "homes", "rho_schedule", "from", "replan_after"} <= keys
     undocumented = sorted(k for k in keys if f"`{k}`" not in DOC)
     assert undocumented == []
+
+
+def test_a_scenario_with_stations_fleet_and_generated_jobs_runs_clean():
+    from workshop_sim.check import check_trace
+    from workshop_sim.sim import simulate
+
+    s = load_scenario(FIXTURES / "stations.yaml", overrides=["generated_tasks.count=12"])
+    result = simulate(s)
+    assert result.metrics["tasks_total"] == 14
+    assert result.metrics["tasks_completed"] == 14
+    assert check_trace(result.moves, s.grid, {a.id: a.start for a in s.agvs}) == []
