@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+from pydantic.fields import FieldInfo
 
 from workshop_sim.errors import Diagnostic, UserError
 from workshop_sim.scenario.checks import Present, did_you_mean, resolve
@@ -48,6 +49,11 @@ def _short(value: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _fields(model: type[BaseModel]) -> dict[str, FieldInfo]:
+    """A model's fields by the key users write (the alias, e.g. ``from``)."""
+    return {f.alias or name: f for name, f in model.model_fields.items()}
+
+
 def _model_at(loc: Sequence[str | int]) -> type[BaseModel] | None:
     """The schema model that validates the mapping at ``loc`` (to list its keys)."""
     ann: Any = ScenarioDoc
@@ -58,7 +64,7 @@ def _model_at(loc: Sequence[str | int]) -> type[BaseModel] | None:
         if isinstance(part, int):
             ann = typing.get_args(ann)[0]
             continue
-        fields = {f.alias or name: f for name, f in ann.model_fields.items()}
+        fields = _fields(ann)
         if part not in fields:
             return None
         ann = fields[part].annotation
@@ -101,7 +107,7 @@ def schema_problems(exc: ValidationError, marked: MarkedDocument) -> list[Diagno
             out.append(marked.at(loc, f"unknown key {loc[-1]!r}; keys are text", on_key=True))
         elif kind == "extra_forbidden":
             model = _model_at(loc[:-1])
-            allowed = [f.alias or n for n, f in model.model_fields.items()] if model else []
+            allowed = list(_fields(model)) if model else []
             out.append(
                 marked.at(
                     loc,
@@ -129,8 +135,7 @@ def _prunable(loc: tuple[str | int, ...], kind: str) -> bool:
     model = _model_at(loc[:-1])
     if model is None or not isinstance(loc[-1], str):
         return False
-    fields = {f.alias or n: f for n, f in model.model_fields.items()}
-    f = fields.get(loc[-1])
+    f = _fields(model).get(loc[-1])
     return (
         f is not None
         and not f.is_required()
