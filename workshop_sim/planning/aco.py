@@ -314,11 +314,14 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
     ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
     every per-ant lookup is a single ``take`` on a flat array.  Cells walked
     in step ``i`` go to row ``2i + 1`` (``2i + 2`` for the second half of a
-    double step) of ``trail``, column ``a``; unused entries stay -1.
+    double step) of ``trail``, column ``a``; unused entries stay -1.  Without
+    simplification the walked route is the deposited one, so its edge ids
+    (``etrail``) and length (``dist``) are recorded while walking and the
+    whole deposit is a few array operations.
     """
     n, n_edges = tables.n, tables.n_edges
     nbr = tables.nbr
-    nbr_flat, eid_flat = nbr.ravel(), tables.eid.ravel()
+    nbr_flat, eid_flat, elen_flat = nbr.ravel(), tables.eid.ravel(), tables.elen.ravel()
     s, g = tables.index[start], tables.index[goal]
     cand_eta = (tables.eta**beta)[nbr]  # eta[n] = 0 makes missing neighbours weightless
     if var.double_step:
@@ -327,6 +330,7 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         far_flat = nbr[nbr, dirs].ravel()
         far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
         far_eid = tables.eid[nbr, dirs].ravel()
+        far_len = tables.elen[nbr, dirs].ravel()
     tau = np.full(n_edges + 1, float(tau0))
     tau[n_edges] = 0.0
     stride = n + 1
@@ -334,6 +338,10 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
     first_slot = every * stride
     free = np.empty(ants * stride, dtype=bool)
     trail = np.full((2 * n + 3, ants), -1, dtype=np.intp)
+    record = not var.simplify
+    if record:
+        etrail = np.full_like(trail, n_edges)
+        dist = np.zeros(ants)
     rows_used = 1
     routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = {}
     history: list[float] = []
@@ -352,6 +360,9 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         free[first_slot + s] = False
         trail[1:rows_used] = -1
         trail[0] = s
+        if record:
+            etrail[1:rows_used] = n_edges
+            dist.fill(0.0)
         act, slot, here = every, first_slot, np.full(ants, s)
         arrived: list[np.ndarray] = []
         row = 1
@@ -381,6 +392,9 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             nxt = nbr_flat.take(flat)
             free[slot + nxt] = False
             trail[row, act] = nxt
+            if record:
+                etrail[row, act] = eid_flat.take(flat)
+                dist[act] += elen_flat.take(flat)
             if var.double_step:
                 far = jump.take(flat)
                 ok = free.take(slot + far)
@@ -388,6 +402,10 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
                     twice, far_ok = act[ok], far[ok]
                     free[slot[ok] + far_ok] = False
                     trail[row + 1, twice] = far_ok
+                    if record:
+                        flat_ok = flat[ok]
+                        etrail[row + 1, twice] = far_eid.take(flat_ok)
+                        dist[twice] += far_len.take(flat_ok)
                     nxt = np.where(ok, far, nxt)
                     double_total += twice.size
                 row += 2
@@ -400,29 +418,42 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
                 keep = ~done
                 act, slot, here = act[keep], slot[keep], here[keep]
         rows_used = row
-        lengths: list[float] = []
-        edge_ids: list[np.ndarray] = []
-        for a in np.sort(np.concatenate(arrived)).tolist() if arrived else []:
-            walked = trail[:row, a]
-            walked = walked[walked >= 0]
-            key = walked.tobytes()
-            route = routes.get(key)
-            if route is None:
-                route = routes[key] = _route(tables, walked.tolist(), var.simplify)
-            lengths.append(route[0])
-            edge_ids.append(route[1])
-            if route[0] < best_len:
-                best_len, best_route = route[0], route[2]
-        arrived_total += len(lengths)
-        history.append(min(lengths, default=math.inf))
-        if lengths:
-            # Eqs. 3-5.  With no arrival nothing is updated: evaporating anyway would wear the
-            # initial pheromone down until the first route found dwarfed everything else.
-            tau *= 1.0 - rho
-            deposit = np.repeat(q / np.maximum(lengths, 1e-12), [len(e) for e in edge_ids])
-            tau[:n_edges] += np.bincount(
-                np.concatenate(edge_ids), weights=deposit, minlength=n_edges
-            )
+        done_ants = np.sort(np.concatenate(arrived)) if arrived else every[:0]
+        arrived_total += done_ants.size
+        if not done_ants.size:
+            # No arrival, no update: evaporating anyway would wear the initial pheromone
+            # down until the first route found dwarfed everything else.
+            history.append(math.inf)
+            continue
+        if record:
+            lengths = dist[done_ants]
+            edge_ids = etrail[:row, done_ants]  # sentinel ids land on tau[n_edges], then dropped
+            best = int(lengths.argmin())
+            if lengths[best] < best_len:
+                walked = trail[:row, done_ants[best]]
+                best_len = float(lengths[best])
+                best_route = [tables.cells[i] for i in walked[walked >= 0].tolist()]
+            deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
+        else:
+            routes_now = []
+            for a in done_ants.tolist():
+                walked = trail[:row, a]
+                walked = walked[walked >= 0]
+                key = walked.tobytes()
+                route = routes.get(key)
+                if route is None:
+                    route = routes[key] = _route(tables, walked.tolist(), var.simplify)
+                routes_now.append(route)
+                if route[0] < best_len:
+                    best_len, best_route = route[0], route[2]
+            lengths = np.array([r[0] for r in routes_now])
+            edge_ids = np.concatenate([r[1] for r in routes_now])
+            deposit = np.repeat(q / np.maximum(lengths, 1e-12), [r[1].size for r in routes_now])
+        history.append(float(lengths.min()))
+        # Eqs. 3-5: evaporation, then Q / L on every segment of every arrived ant's route.
+        tau *= 1.0 - rho
+        tau += np.bincount(edge_ids.ravel(), weights=deposit.ravel(), minlength=n_edges + 1)
+        tau[n_edges] = 0.0
     return history, best_route, (dead_total, arrived_total, double_total)
 
 
