@@ -662,13 +662,13 @@ def verdict(comparison: Mapping[str, Any], alpha: float = 0.01) -> str:
     p = conv["wilcoxon_pairs"]["p_value"]
     diff = conv["difference_mean_ci"][0]
     if p < alpha:
-        speed = "sooner than" if diff > 0 else "later than"
+        speed = "converges sooner than" if diff > 0 else "converges later than"
     else:
-        speed = "not significantly sooner than"
+        speed = "converges neither significantly sooner nor later than"
     b, i = length["baseline_mean_ci"][0], length["improved_mean_ci"][0]
     shape = "equal or better" if i <= b + 1e-12 else "worse"
     return (
-        f"{comparison['improved']} converges {speed} {comparison['baseline']} "
+        f"{comparison['improved']} {speed} {comparison['baseline']} "
         f"(first best, p = {_fmt_p(p)}) at {shape} mean length / optimum "
         f"({i:.4f} vs {b:.4f}, p = {_fmt_p(length['wilcoxon_pairs']['p_value'])}): "
         f"target {'met' if target_met(comparison, alpha) else 'not met'}."
