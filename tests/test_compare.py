@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -22,6 +23,7 @@ from workshop_sim.scenario.load import load_scenario
 from workshop_sim.scenario.model import AgvSpec, CoordinationSpec, Scenario, TaskSpec
 from workshop_sim.sim import RecordPoints, simulate
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy, remaining_passages
+from workshop_sim.trace import Move
 
 PAPER = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"
 
@@ -82,34 +84,55 @@ def test_remaining_passages_follow_the_agv_or_fall_back_to_the_clock():
     assert remaining_passages(plan, [(0, 2)], moving=False, now=5.0) == []
 
 
-def test_policy_sees_recorded_and_planned_traffic_of_others_only():
+def test_policy_sees_driven_moving_and_planned_traffic_of_others_only():
     grid = GridMap.from_text(".....")
     rp = RecordPoints(window=2.0)
-    rp.record((0, 0), (0, 1), "B", 0.5)  # within [now - W, now) = [-0.5, 1.5)
-    rp.record((0, 3), (0, 4), "A", 1.0)  # the planning AGV's own: ignored
+    moves = [
+        Move("A", "J", (0, 3), (0, 4), 0.2, 1.2),  # the planning AGV's own: ignored
+        Move("B", "K", (0, 0), (0, 1), 0.5, 1.5),  # within [now - W, now) = [-0.5, 1.5)
+    ]
+    for m in moves:
+        rp.record(m.src, m.dst, m.agv, m.t_depart)
+    rp.record((0, 3), (0, 2), "C", 1.0)  # C is driving along it right now
     ws = SimpleNamespace(
         graph=grid.to_graph(),
         window=2.0,
         record_points=rp,
-        schedules={"B": [((0, 1), 1.5), ((0, 2), 2.5)], "A": [((0, 4), 1.5)]},
-        by_id={
-            "B": SimpleNamespace(state="busy", route=[(0, 1), (0, 2)], held=[(0, 1)]),
-            "A": SimpleNamespace(state="busy", route=[(0, 4)], held=[(0, 4)]),
+        moves=moves,
+        schedules={
+            "A": [((0, 4), 1.2)],
+            "B": [((0, 1), 1.5), ((0, 2), 2.5)],
+            "C": [((0, 3), 1.0), ((0, 2), 2.0)],
         },
-        held_cells=lambda: {(0, 1): "B", (0, 4): "A"},
+        by_id={
+            "A": SimpleNamespace(state="busy", route=[(0, 4)], held=[(0, 4)]),
+            "B": SimpleNamespace(state="busy", route=[(0, 1), (0, 2)], held=[(0, 1)]),
+            "C": SimpleNamespace(state="busy", route=[(0, 3), (0, 2)], held=[(0, 3), (0, 2)]),
+        },
+        held_cells=lambda: {(0, 4): "A", (0, 1): "B", (0, 3): "C", (0, 2): "C"},
     )
     policy = LoadBalancingPolicy(CoordinationSpec(policy="load-balancing"))
-    assert policy.traffic(ws, "A", 1.5) == {"B": [((0, 0), (0, 1), 0.5), ((0, 1), (0, 2), 1.5)]}
+    assert policy.traffic(ws, "A", 1.5) == {
+        "B": [((0, 0), (0, 1), 0.5), ((0, 1), (0, 2), 1.5)],
+        "C": [((0, 3), (0, 2), 1.0)],
+    }
     assert policy.plan_weight(ws, "A", 1.5) == "balanced_length"
     lengths = {(u, v): round(d["balanced_length"], 4) for u, v, d in ws.graph.edges(data=True)}
-    # B's first window [0.5, 2.5) holds both its passages (n/N = 1/2), its second
-    # [1.5, 3.5) only one (1/1); A's held cell (0,4) does not count against A's plan.
+    # By hand, (M, m, n, N) per passage; cells held by A, the planner, do not count:
+    #   B on 0,0-0,1 at 0.5: (2, 1, 1, 2)  (0,2) held by C   -> e^(1/2) e^(1/2)
+    #   B on 0,1-0,2 at 1.5: (3, 2, 1, 1)  (0,2), (0,3) by C -> e^(2/3) e
+    #   C on 0,2-0,3 at 1.0: (3, 1, 1, 1)  (0,1) held by B   -> e^(1/3) e
     assert lengths == {
-        ((0, 0), (0, 1)): 1.6487,
-        ((0, 1), (0, 2)): 2.7183,
-        ((0, 2), (0, 3)): 1.0,
+        ((0, 0), (0, 1)): round(math.e, 4),
+        ((0, 1), (0, 2)): round(math.exp(5 / 3), 4),
+        ((0, 2), (0, 3)): round(math.exp(4 / 3), 4),
         ((0, 3), (0, 4)): 1.0,
     }
+    # The next plan rewrites only what changed: with no traffic every edge is back to 1.
+    ws.moves, ws.schedules, ws.record_points = [], {}, RecordPoints(2.0)
+    ws.held_cells = dict
+    policy.plan_weight(ws, "A", 10.0)
+    assert all(d["balanced_length"] == 1.0 for _, _, d in ws.graph.edges(data=True))
 
 
 @st.composite

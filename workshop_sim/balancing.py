@@ -23,6 +23,7 @@ writes them to the edge attribute ``balanced_length``, never over ``length``.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections import defaultdict
@@ -159,6 +160,7 @@ def balanced_lengths(
     window: float = 2.0,
     weight: Weight = "length",
     occupied: Mapping[Cell, Hashable] | Iterable[Cell] = (),
+    ranges: dict[Segment, frozenset[Segment]] | None = None,
 ) -> dict[Segment, BalancedSegment]:
     """Rewrite the lengths of the segments the scheduled AGVs pass (Section VI, Steps 4–5).
 
@@ -178,6 +180,9 @@ def balanced_lengths(
     occupied : mapping or iterable of cells, optional
         Cells that are impassable right now, e.g. held by parked AGVs.  A mapping
         gives each cell's holder, whose own passages ignore it.
+    ranges : dict, optional
+        A cache of :func:`preset_range` by segment, filled as needed; a caller
+        that balances the same graph many times passes the same dict.
 
     Returns
     -------
@@ -225,26 +230,47 @@ def balanced_lengths(
                 raise ValueError(f"{agv}: no segment {u}-{v} in the graph")
             passages.append((agv, segment_key(u, v), u, v, float(t)))
 
+    # Time-sorted entries with parallel time lists, so each window is two bisections.
     by_agv: dict[Hashable, list[tuple[float, Segment]]] = defaultdict(list)
     by_segment: dict[Segment, list[tuple[float, Hashable]]] = defaultdict(list)
     for agv, seg, _u, _v, t in passages:
         by_agv[agv].append((t, seg))
         by_segment[seg].append((t, agv))
+    for table in (by_agv, by_segment):
+        for entries in table.values():
+            entries.sort(key=lambda e: e[0])
+    agv_times = {a: [e[0] for e in es] for a, es in by_agv.items()}
+    seg_times = {s: [e[0] for e in es] for s, es in by_segment.items()}
+    if ranges is None:
+        ranges = {}
+
+    def used_by_other(s: Segment, agv: Hashable, lo: float, hi: float) -> bool:
+        times = seg_times[s]
+        entries = by_segment[s]
+        for k in range(bisect.bisect_left(times, lo), bisect.bisect_left(times, hi)):
+            if entries[k][1] != agv:
+                return True
+        return False
+
+    def held_by_other(s: Segment, agv: Hashable) -> bool:
+        a, b = s
+        return (a in holders and holders[a] != agv) or (b in holders and holders[b] != agv)
 
     factors: dict[Segment, list[PassageFactors]] = defaultdict(list)
     for agv, seg, u, v, t in passages:
         lo, hi = t, t + window
-        mine = [s for ts, s in by_agv[agv] if lo <= ts < hi]
-        near = preset_range(graph, u, v)
+        times = agv_times[agv]
+        mine = by_agv[agv][bisect.bisect_left(times, lo) : bisect.bisect_left(times, hi)]
+        near = ranges.get(seg)
+        if near is None:
+            near = ranges[seg] = frozenset(preset_range(graph, u, v))
         m = sum(
             1
             for s in near
-            if any(c in holders and holders[c] != agv for c in s)
-            or any(a != agv and lo <= ts < hi for ts, a in by_segment.get(s, ()))
+            if held_by_other(s, agv) or (s in seg_times and used_by_other(s, agv, lo, hi))
         )
-        factors[seg].append(
-            PassageFactors(agv=agv, time=t, M=len(near), m=m, n=mine.count(seg), N=len(mine))
-        )
+        n = sum(1 for _ts, s in mine if s == seg)
+        factors[seg].append(PassageFactors(agv=agv, time=t, M=len(near), m=m, n=n, N=len(mine)))
 
     result = {}
     for seg, fs in factors.items():
@@ -258,12 +284,20 @@ def apply_balanced_lengths(
     lengths: Mapping[Segment, BalancedSegment | float],
     attr: str = BALANCED_ATTR,
     weight: Weight = "length",
+    only: Iterable[Segment] | None = None,
 ) -> None:
     """Write ``lengths`` to the edge attribute ``attr`` of every edge of ``graph``.
 
     Edges missing from ``lengths`` get their ``weight`` (the geometric length by
     default), so a planner on ``attr`` sees the whole network.  The ``length``
-    attribute itself is never changed.
+    attribute itself is never changed.  ``only`` limits the rewrite to the
+    listed segments (and those in ``lengths``), for a caller that knows which
+    edges its previous call touched.
+
+    When every value is at least the geometric length (always so for the
+    balancer's output) the graph attribute ``min_weight_ratio[attr] = 1.0``
+    tells A* that its heuristic needs no scaling, so that it does not scan every
+    edge on each plan.
 
     Examples
     --------
@@ -273,13 +307,29 @@ def apply_balanced_lengths(
     >>> apply_balanced_lengths(g, {((0, 0), (0, 1)): 2.5})
     >>> [(d["length"], d["balanced_length"]) for _, _, d in g.edges(data=True)]
     [(1.0, 2.5), (1.0, 1.0)]
+    >>> apply_balanced_lengths(g, {}, only=[((0, 0), (0, 1))])
+    >>> g.edges[(0, 0), (0, 1)]["balanced_length"]
+    1.0
     """
     if attr == "length":
         raise ValueError("the geometric 'length' attribute is never overwritten")
     wf = weight_function(graph, weight)
-    for u, v, data in graph.edges(data=True):
+    if only is None:
+        edges = graph.edges(data=True)
+    else:
+        keys = set(only) | set(lengths)
+        edges = [(u, v, graph.edges[u, v]) for u, v in keys]
+    never_shorter = weight == "length"
+    for u, v, data in edges:
+        base = float(wf(u, v, data))
         value = lengths.get(segment_key(u, v))
         if value is None:
-            data[attr] = float(wf(u, v, data))
+            data[attr] = base
         else:
             data[attr] = float(value.L if isinstance(value, BalancedSegment) else value)
+            never_shorter = never_shorter and data[attr] >= base
+    hints = graph.graph.setdefault("min_weight_ratio", {})
+    if not never_shorter:
+        hints.pop(attr, None)
+    elif only is None:
+        hints[attr] = 1.0

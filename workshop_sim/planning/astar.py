@@ -11,9 +11,17 @@ from workshop_sim.planning.base import PlanResult, Weight, path_length, weight_f
 
 
 def _min_weight_ratio(graph: nx.Graph, weight: Weight) -> float:
-    """Smallest ``weight / length`` over all edges, so the heuristic never overestimates."""
+    """Smallest ``weight / length`` over all edges, so the heuristic never overestimates.
+
+    A module that rewrites a weight attribute may record a known lower bound in
+    ``graph.graph["min_weight_ratio"][name]``, which saves the scan over every edge.
+    """
     if weight == "length":
         return 1.0
+    if isinstance(weight, str):
+        known = graph.graph.get("min_weight_ratio", {}).get(weight)
+        if known is not None:
+            return known
     wf = weight_function(graph, weight)
     ratio = math.inf
     for u, v, data in graph.edges(data=True):

@@ -4,7 +4,8 @@ Right before an AGV plans, :class:`LoadBalancingPolicy` gathers what the
 other AGVs are doing around now and hands it to
 :func:`workshop_sim.balancing.balanced_lengths`:
 
-* the **record points' actual passages** entered within ``[now - W, now)``;
+* the **actual passages** entered within ``[now - W, now)`` (the trace, and the
+  record point of a segment an AGV is driving along right now);
 * the **planned schedules** of the AGVs already dispatched, from where each
   AGV is now to the end of its route.  A delayed AGV is later than its plan
   says, so its remaining times are shifted by the delay, and never start
@@ -86,32 +87,54 @@ class LoadBalancingPolicy(Policy):
     def __init__(self, spec=None) -> None:
         super().__init__(spec)
         self.last_table: dict = {}
+        self._graph = None
+        self._ranges: dict = {}
 
     def traffic(self, workshop: Workshop, agv_id: str, now: float) -> dict[str, list[Passage]]:
-        """Other AGVs' passages around ``now``: recorded in ``[now - W, now)`` and planned."""
-        window = workshop.window
+        """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
+
+        Finished moves come from the trace, newest first (it is appended on
+        arrival, so the scan stops at the first arrival before ``now - W``); a
+        move in progress comes from its segment's record point.
+        """
+        lo = now - workshop.window
         out: dict[str, list[Passage]] = defaultdict(list)
-        rp = workshop.record_points
-        for a, b in rp.segments():
-            for agv, t in rp.passages(a, b, now - window, window):
-                if agv != agv_id and t < now:
-                    out[agv].append((a, b, t))
+        for move in reversed(workshop.moves):
+            if move.t_arrive < lo:
+                break
+            if move.agv != agv_id and lo <= move.t_depart < now:
+                out[move.agv].append((move.src, move.dst, move.t_depart))
         for other, schedule in workshop.schedules.items():
-            if other == agv_id:
-                continue
             agv = workshop.by_id.get(other)
-            if agv is None or agv.state == "idle":
+            if other == agv_id or agv is None or agv.state == "idle":
                 continue
-            out[other].extend(remaining_passages(schedule, list(agv.route), len(agv.held) > 1, now))
+            route = list(agv.route)
+            moving = len(agv.held) > 1 and len(route) > 1
+            if moving:
+                a, b = route[0], route[1]
+                out[other].extend(
+                    (a, b, t)
+                    for who, t in workshop.record_points.passages(a, b, lo, now - lo)
+                    if who == other
+                )
+            out[other].extend(remaining_passages(schedule, route, moving, now))
         return {a: sorted(ps, key=lambda p: p[2]) for a, ps in sorted(out.items())}
 
     def plan_weight(self, workshop: Workshop, agv_id: str, now: float) -> str:
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
+        previous = self.last_table if self._graph is workshop.graph else None
+        if previous is None:
+            self._ranges = {}
         self.last_table = balanced_lengths(
             workshop.graph,
             self.traffic(workshop, agv_id, now),
             window=workshop.window,
             occupied=held,
+            ranges=self._ranges,
         )
-        apply_balanced_lengths(workshop.graph, self.last_table)
+        # Only the edges this or the previous call touched change (all on the first call).
+        apply_balanced_lengths(
+            workshop.graph, self.last_table, only=None if previous is None else previous
+        )
+        self._graph = workshop.graph
         return BALANCED_ATTR
