@@ -18,7 +18,7 @@ import networkx as nx
 import numpy as np
 
 from workshop_sim.grid import Cell
-from workshop_sim.planning.aco import GOAL_ETA, VARIANTS
+from workshop_sim.planning.aco import GOAL_ETA, PAPER_PARAMETERS, VARIANTS
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 from workshop_sim.planning.rho import rho_schedule as make_schedule
 from workshop_sim.planning.rho import rho_values
@@ -32,25 +32,23 @@ def reference_colony(
     variant: str = "aco-improved",
     weight: Weight = "length",
     rng: np.random.Generator | None = None,
-    *,
-    ants: int = 50,
-    iterations: int = 140,
-    alpha: float = 1.0,
-    beta: float = 7.0,
-    rho: float = 0.4,
-    q: float = 1.0,
-    rho_max: float = 0.9,
-    rho_min: float = 0.1,
     rho_schedule: str | None = None,
-    tau0: float = 1.0,
+    **params: float,
 ) -> PlanResult:
-    """The colony, one ant at a time (same parameters as the package's ``colony``)."""
+    """The colony, one ant at a time (same parameters and defaults as the package's ``colony``)."""
+    unknown = set(params) - set(PAPER_PARAMETERS)
+    if unknown:
+        raise TypeError(f"unknown parameters {sorted(unknown)}")
+    p = {**PAPER_PARAMETERS, **params}
+    ants, alpha, beta, q, tau0 = (p[k] for k in ("ants", "alpha", "beta", "q", "tau0"))
     var = VARIANTS[variant]
     rng = np.random.default_rng(0) if rng is None else rng
     wf = weight_function(graph, weight)
     rhos = rho_values(
-        make_schedule(rho_schedule or var.schedule, rho=rho, rho_max=rho_max, rho_min=rho_min),
-        iterations,
+        make_schedule(
+            rho_schedule or var.schedule, rho=p["rho"], rho_max=p["rho_max"], rho_min=p["rho_min"]
+        ),
+        p["iterations"],
     )
 
     def key(a: Cell, b: Cell) -> tuple[Cell, Cell]:

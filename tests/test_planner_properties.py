@@ -36,7 +36,7 @@ def _balanced(graph, seed):
 
 
 @pytest.mark.parametrize("planner", list(PLANNERS))
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=grid_and_ends(), seed=st.integers(0, 2**16), weighted=st.booleans())
 def test_every_returned_path_is_valid_and_honestly_measured(planner, case, seed, weighted):
     grid, start, goal = case
@@ -57,6 +57,9 @@ def test_every_returned_path_is_valid_and_honestly_measured(planner, case, seed,
     assert r.path[0] == start and r.path[-1] == goal
     assert r.length == pytest.approx(path_length(graph, r.path, weight))
     assert len(set(r.path)) == len(r.path)
+    if planner in ("aco-simplify", "aco-improved"):
+        # The returned route is already a fixpoint of Algorithm 2 under the same weight.
+        assert simplify_path(graph, r.path, weight) == r.path
 
 
 @settings(max_examples=60, deadline=None)

@@ -19,6 +19,7 @@ pheromone, the two convergence figures) are explained in ``docs/algorithms.md``.
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import math
 import time
@@ -39,19 +40,6 @@ DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
 
 #: Heuristic of the goal cell itself, against at most 1 for any other cell (``eta = 1 / cells``).
 GOAL_ETA = 10.0
-
-#: Paper defaults (Section IV.B and eq. 6).
-DEFAULTS: dict[str, float] = {
-    "ants": 50,
-    "iterations": 140,
-    "alpha": 1.0,
-    "beta": 7.0,
-    "rho": 0.4,
-    "q": 1.0,
-    "rho_max": 0.9,
-    "rho_min": 0.1,
-    "tau0": 1.0,
-}
 
 
 @dataclass(frozen=True)
@@ -292,6 +280,14 @@ def colony(
         return PlanResult([], math.inf, False, var.name, history, stats)
     length = sum(tables.segment_length(a, b) for a, b in itertools.pairwise(best_path))
     return PlanResult(best_path, length, True, var.name, history, stats)
+
+
+#: The colony's keyword defaults: the paper's parameters (Section IV.B, eq. 6) plus tau0.
+PAPER_PARAMETERS: dict[str, float | int] = {
+    name: p.default
+    for name, p in inspect.signature(colony).parameters.items()
+    if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "rho_schedule"
+}
 
 
 def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
