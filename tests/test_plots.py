@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
+from PIL import Image
 
+from workshop_sim.cli import main
+from workshop_sim.errors import UserError
+from workshop_sim.plots import render_results
+from workshop_sim.plots.agv_gantt import agv_states
+from workshop_sim.plots.animate import MAX_FRAMES
+from workshop_sim.plots.derive import load_results
+from workshop_sim.plots.gantt import draw_gantt
+from workshop_sim.plots.layout import draw_layout, results_grid
 from workshop_sim.plots.style import agv_colors
 from workshop_sim.plots.time_windows import Overlap, draw_time_windows, find_overlaps
 
@@ -88,8 +100,8 @@ def _brute_overlaps(windows):
     for i, (r, a, s, e) in enumerate(windows):
         for r2, a2, s2, e2 in windows[i + 1 :]:
             if r == r2 and a != a2 and min(e, e2) - max(s, s2) > 1e-9:
-                out.append((r, frozenset((a, a2)), max(s, s2), min(e, e2)))
-    return sorted(out, key=repr)
+                out.append((r, tuple(sorted((a, a2))), max(s, s2), min(e, e2)))
+    return sorted(out)
 
 
 windows_strategy = st.lists(
@@ -107,6 +119,164 @@ windows_strategy = st.lists(
 @given(windows_strategy)
 def test_sweep_matches_brute_force(windows):
     found = [
-        (o.row, frozenset((o.agv_a, o.agv_b)), o.t_start, o.t_end) for o in find_overlaps(windows)
+        (o.row, tuple(sorted((o.agv_a, o.agv_b))), o.t_start, o.t_end)
+        for o in find_overlaps(windows)
     ]
-    assert sorted(found, key=repr) == _brute_overlaps(windows)
+    assert sorted(found) == _brute_overlaps(windows)
+
+
+# -- pictures of a results folder ---------------------------------------------------------
+
+TINY = Path(__file__).parent / "data" / "results_tiny"
+PNGS = ("gantt.png", "agv_gantt.png", "layout.png")
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    dest = tmp_path / "tiny"
+    shutil.copytree(TINY, dest)
+    return dest
+
+
+def test_render_results_tiny_content(tiny):
+    figs = render_results(tiny)
+    assert sorted(figs) == sorted(PNGS)
+    assert all((tiny / name).stat().st_size > 0 for name in PNGS)
+
+    gantt = figs["gantt.png"].chart_artists
+    assert gantt.rows == ["2,2", "2,4", "0,2"]  # the cells two AGVs used, by first use
+    assert gantt.bars_per_row == {"2,2": 2, "2,4": 2, "0,2": 2}
+    assert gantt.waits_per_row == {"2,2": 0, "2,4": 0, "0,2": 1}
+    # AGV2 waits 1 T..3 T for cell 0,2, which AGV1 holds from 1 T to 3 T.
+    assert gantt.overlaps == [Overlap("0,2", "AGV1", "AGV2", 1.0, 3.0, "wait")]
+    assert len(gantt.overlap_patches.get_paths()) == 1
+
+    agv = figs["agv_gantt.png"].chart_artists
+    assert agv.rows == ["AGV1", "AGV2", "AGV3"]
+    assert agv.counts["moving"] == {"AGV1": 6, "AGV2": 2, "AGV3": 4}
+    assert agv.counts["waiting"] == {"AGV2": 1}
+    assert agv.counts["idle"] == {"AGV1": 1, "AGV2": 1, "AGV3": 2}
+    assert agv.loaded_known
+    loaded = agv.states["loaded"].get_paths()
+    assert len(loaded) == 4  # J1 from its pickup at 2 T, J2, J3 and J4 from assignment
+
+    layout = figs["layout.png"].chart_artists
+    assert sorted(layout.routes) == ["AGV1", "AGV2", "AGV3"]
+    assert layout.conflict_cells == [(0, 2)]
+    assert len(layout.stations) == 2
+
+
+def test_agv_states_follow_the_documented_rules(tiny):
+    states, known = agv_states(load_results(tiny))
+    assert known
+    assert sorted(states["loaded"]) == [
+        ("AGV1", 2.0, 4.0),
+        ("AGV1", 5.0, 7.0),
+        ("AGV2", 0.0, 4.0),
+        ("AGV3", 2.0, 6.0),
+    ]
+    assert states["waiting"] == [("AGV2", 1.0, 3.0)]
+    assert sorted(states["idle"]) == [
+        ("AGV1", 4.0, 5.0),
+        ("AGV2", 4.0, 7.0),
+        ("AGV3", 0.0, 2.0),
+        ("AGV3", 6.0, 7.0),
+    ]
+
+
+def test_gantt_all_window_and_segments(tiny):
+    results = load_results(tiny)
+    every = draw_gantt(results, gantt_all=True).chart_artists
+    assert len(every.rows) == 12  # every cell any AGV stood on
+    assert every.n_bars == 15  # one hold per cell visit: 12 moves + the 3 start cells
+
+    zoom = draw_gantt(results, window=(4.5, 7.0)).chart_artists
+    assert zoom.rows == ["0,2", "2,2", "2,4"] and zoom.overlaps == []
+    assert zoom.bars_per_row == {"2,2": 1, "2,4": 1, "0,2": 1}
+
+    segments = draw_gantt(results, by="segment", gantt_all=True).chart_artists
+    assert segments.n_bars == 12 and segments.waits_per_row == dict.fromkeys(segments.rows, 0)
+    assert draw_gantt(results, by="segment").chart_artists.rows == []  # no segment is shared
+
+
+def test_row_cap_keeps_the_conflict_rows(tiny):
+    art = draw_gantt(load_results(tiny), max_rows=1).chart_artists
+    assert art.rows == ["0,2"]
+    assert len(art.overlaps) == 1
+
+
+def test_plot_cli_reproduces_the_pngs(tiny, tmp_path):
+    render_results(tiny)
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny, copy)
+    for name in PNGS:
+        (copy / name).unlink()
+    assert main(["plot", str(copy)]) == 0
+    for name in PNGS:
+        assert (copy / name).read_bytes() == (tiny / name).read_bytes(), name
+
+
+def test_plot_cli_from_the_two_csv_files_alone(tiny, capsys):
+    (tiny / "metrics.json").unlink()
+    assert main(["plot", str(tiny), "--window", "0,3", "--animate"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert [Path(p).name for p in printed] == [*PNGS, "animation.gif"]
+    with Image.open(tiny / "animation.gif") as gif:
+        assert 2 <= gif.n_frames <= MAX_FRAMES
+
+
+def test_layout_without_map_infers_the_extent(tiny):
+    (tiny / "metrics.json").unlink()
+    results = load_results(tiny)
+    grid, real = results_grid(results)
+    assert (grid.shape, real) == ((3, 5), False)
+    assert draw_layout(results).chart_artists.conflict_cells == [(0, 2)]
+
+
+@pytest.mark.parametrize(
+    ("make_bad", "message"),
+    [
+        (lambda d: shutil.rmtree(d), "not a results folder (no such directory)"),
+        (lambda d: (d / "events.csv").unlink(), "not a results folder (missing events.csv)"),
+        (lambda d: (d / "moves.csv").write_text("a,b\n"), "moves.csv:1: expected columns"),
+        (lambda d: (d / "metrics.json").write_text("{"), "metrics.json:1:2:"),
+    ],
+)
+def test_plot_cli_bad_folder_exits_2_with_one_line(tiny, capsys, make_bad, message):
+    make_bad(tiny)
+    assert main(["plot", str(tiny)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_bad_window_is_a_user_error(tiny):
+    with pytest.raises(UserError, match="T0 < T1"):
+        render_results(tiny, window=(3.0, 3.0))
+
+
+def test_simulated_run_draws_its_waits_and_never_a_collision(tmp_path):
+    from workshop_sim.grid import GridMap
+    from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
+    from workshop_sim.sim import run_scenario
+
+    # Two AGVs cross the same column of a corridor; the less urgent one waits.
+    grid = GridMap.from_text(".....\n.....\n.....")
+    scenario = Scenario(
+        "cross",
+        grid,
+        (AgvSpec("AGV1", (1, 0)), AgvSpec("AGV2", (0, 2))),
+        (
+            TaskSpec("J1", dropoff=(1, 4), priority=0, agv="AGV1"),
+            TaskSpec("J2", dropoff=(2, 2), priority=1, agv="AGV2"),
+        ),
+    )
+    out = tmp_path / "run"
+    result = run_scenario(scenario, out)
+    assert all((out / name).is_file() for name in PNGS)
+    results = load_results(out)
+    every = draw_gantt(results, gantt_all=True).chart_artists
+    assert [o for o in every.overlaps if o.kind == "overlap"] == []
+    n_waits = sum(e.event == "wait_start" for e in result.events)
+    assert len([o for o in every.overlaps if o.kind == "wait"]) <= n_waits
+    states, _ = agv_states(results)
+    assert len(states["moving"]) == len(result.moves)

@@ -30,6 +30,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="cell",
         help="rows of gantt.png: cells (default) or segments",
     )
+    p.add_argument(
+        "--max-rows",
+        type=int,
+        default=60,
+        metavar="N",
+        help="at most N rows in gantt.png, most conflicts first (default 60; 0: all)",
+    )
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
     p.set_defaults(func=run)
 
@@ -43,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
         gantt_all=args.gantt_all,
         animate=args.animate,
         gantt_rows=args.gantt_rows,
+        max_rows=args.max_rows or None,
     )
     for name in figs:
         print(args.results / name)

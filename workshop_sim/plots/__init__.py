@@ -69,6 +69,7 @@ def render_results(
     animate: bool = False,
     *,
     gantt_rows: str = "cell",
+    max_rows: int | None = 60,
     dpi: int = 100,
 ) -> dict[str, Any]:
     """Draw every picture of a results folder and write it into that folder.
@@ -89,6 +90,9 @@ def render_results(
         Also write ``animation.gif``.
     gantt_rows : {"cell", "segment"}, optional
         Rows of ``gantt.png``: cells (default) or undirected segments.
+    max_rows : int or None, optional
+        At most this many rows in ``gantt.png`` (default 60, those with the
+        most conflicts); ``None`` for all.  Ignored with ``gantt_all``.
     dpi : int, optional
         Resolution of the PNGs.
 
@@ -126,7 +130,9 @@ def render_results(
     results = load_results(results_dir)
     root = Path(results_dir)
     figs: dict[str, Any] = {
-        "gantt.png": draw_gantt(results, by=gantt_rows, gantt_all=gantt_all, window=zoom),
+        "gantt.png": draw_gantt(
+            results, by=gantt_rows, gantt_all=gantt_all, window=zoom, max_rows=max_rows
+        ),
         "agv_gantt.png": draw_agv_gantt(results, window=zoom),
         "layout.png": draw_layout(results),
     }

@@ -18,8 +18,14 @@ from workshop_sim.plots.derive import (
     wait_windows,
     waits,
 )
-from workshop_sim.plots.style import agv_colors, plural, rows_figsize
-from workshop_sim.plots.time_windows import TimeWindow, clip_windows, draw_time_windows, order_rows
+from workshop_sim.plots.style import agv_colors, natural_key, plural, rows_figsize
+from workshop_sim.plots.time_windows import (
+    TimeWindow,
+    clip_windows,
+    draw_time_windows,
+    find_overlaps,
+    order_rows,
+)
 
 #: ``by`` -> (row axis label, noun used in titles).
 ROW_KINDS = {
@@ -65,12 +71,49 @@ def gantt_windows(
     return windows, wait_list
 
 
+#: Default bound on the rows of ``gantt.png`` (beyond it bars become slivers).
+MAX_ROWS = 60
+
+
+def pick_rows(
+    windows: list[TimeWindow], wait_list: list[TimeWindow], max_rows: int | None
+) -> list[str]:
+    """The rows to draw: all of them, or the ``max_rows`` most telling ones.
+
+    Rows rank by the conflicts marked on them, then by how many AGVs use them,
+    then by how many windows they hold; the result is in chart order (first use).
+
+    Examples
+    --------
+    >>> w = [("a", "X", 0, 1), ("b", "X", 1, 2), ("b", "Y", 3, 4), ("c", "X", 5, 6)]
+    >>> pick_rows(w, [("c", "Y", 5, 6)], max_rows=2)
+    ['b', 'c']
+    >>> pick_rows(w, [], max_rows=None)
+    ['a', 'b', 'c']
+    """
+    rows = order_rows(windows + wait_list)
+    if max_rows is None or len(rows) <= max_rows:
+        return rows
+    conflicts: dict[str, int] = dict.fromkeys(rows, 0)
+    for o in find_overlaps(windows) + find_overlaps(windows, others=wait_list):
+        conflicts[o.row] += 1
+    agvs: dict[str, set[str]] = {r: set() for r in rows}
+    count: dict[str, int] = dict.fromkeys(rows, 0)
+    for r, a, _t0, _t1 in windows + wait_list:
+        agvs[r].add(a)
+        count[r] += 1
+    ranked = sorted(rows, key=lambda r: (-conflicts[r], -len(agvs[r]), -count[r], natural_key(r)))
+    keep = set(ranked[:max_rows])
+    return [r for r in rows if r in keep]
+
+
 def draw_gantt(
     results: Results,
     *,
     by: str = "cell",
     gantt_all: bool = False,
     window: tuple[float, float] | None = None,
+    max_rows: int | None = MAX_ROWS,
 ):
     """Draw the time-window chart of a run on a new figure.
 
@@ -84,6 +127,9 @@ def draw_gantt(
         One row for every cell or segment used, not only those used by more than one AGV.
     window : (t0, t1), optional
         Zoom on this stretch of time.
+    max_rows : int or None, optional
+        Draw at most this many rows (default 60), chosen by :func:`pick_rows`;
+        ``None`` draws every row.  Ignored with ``gantt_all``.
 
     Returns
     -------
@@ -106,10 +152,15 @@ def draw_gantt(
     from matplotlib.figure import Figure
 
     windows, wait_list = gantt_windows(results, by, gantt_all)
-    shown = windows + wait_list
     if window is not None:
-        shown = clip_windows(shown, window)
-    n_rows = len(order_rows(shown))
+        windows, wait_list = clip_windows(windows, window), clip_windows(wait_list, window)
+    available = len(order_rows(windows + wait_list))
+    rows = pick_rows(windows, wait_list, None if gantt_all else max_rows)
+    if len(rows) < available:
+        keep = set(rows)
+        windows = [w for w in windows if w[0] in keep]
+        wait_list = [w for w in wait_list if w[0] in keep]
+    n_rows = len(rows)
     fig = Figure(figsize=rows_figsize(n_rows), layout="constrained")
     ax = fig.add_subplot()
     ylabel, noun = ROW_KINDS[by]
@@ -122,6 +173,8 @@ def draw_gantt(
         ylabel=ylabel,
     )
     scope = f"every {noun} used" if gantt_all else f"{noun}s used by more than one AGV"
+    if n_rows < available:
+        scope = f"{n_rows} of {available} {scope} (most conflicts first)"
     zoom = f", {window[0]:g} T to {window[1]:g} T" if window is not None else ""
     ax.set_title(
         f"Time windows of {scope}{zoom}: {plural(n_rows, 'row')}, "

@@ -7,6 +7,7 @@ happens to meet them.
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Iterable
 
@@ -16,6 +17,7 @@ ROW_HEIGHT = 0.28
 MAX_ROW_LABELS = 60
 
 
+@functools.lru_cache(maxsize=1 << 16)  # row labels and AGV ids repeat a lot in big traces
 def natural_key(text: str) -> tuple:
     """Sort key that orders embedded numbers numerically: ``AGV2`` before ``AGV10``.
 

@@ -15,6 +15,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from workshop_sim.plots.style import agv_colors, legend_outside, natural_key, thin_labels
 
 #: ``(row_label, agv, t_start, t_end)``.
@@ -160,13 +162,14 @@ def order_rows(windows: Iterable[TimeWindow]) -> list[str]:
     return sorted(first, key=lambda r: (first[r], natural_key(r)))
 
 
-def _rects(spans: Sequence[tuple[float, float, float]], height: float, shift: float = 0.0) -> list:
-    # (t0, t1, y) -> rectangle vertices, the input PolyCollection wants.
-    h = height / 2
-    return [
-        [(t0, y + shift - h), (t1, y + shift - h), (t1, y + shift + h), (t0, y + shift + h)]
-        for t0, t1, y in spans
-    ]
+def _rects(
+    spans: Sequence[tuple[float, float, float]], height: float, shift: float = 0.0
+) -> np.ndarray:
+    # (t0, t1, y) -> an (n, 4, 2) array of rectangle corners: PolyCollection's fast path.
+    a = np.asarray(spans, dtype=float).reshape(-1, 3)
+    t0, t1, y = a[:, 0], a[:, 1], a[:, 2] + shift
+    lo, hi = y - height / 2, y + height / 2
+    return np.stack([np.column_stack(p) for p in ((t0, lo), (t1, lo), (t1, hi), (t0, hi))], axis=1)
 
 
 def draw_time_windows(
@@ -260,6 +263,8 @@ def draw_time_windows(
     for r, a, t0, t1 in data:
         spans[a].append((t0, t1, y_of[r]))
         art.bars_per_row[r] += 1
+    # Outlines help on a few bars and turn thousands of thin ones black.
+    edge = 0.3 if len(data) <= 600 else 0.0
     for a in agvs:
         if not spans[a]:
             continue
@@ -267,7 +272,7 @@ def draw_time_windows(
             _rects(spans[a], hold_h, hold_shift),
             facecolors=[palette[a]],
             edgecolors="black",
-            linewidths=0.3,
+            linewidths=edge,
             label=a,
             zorder=2,
         )
