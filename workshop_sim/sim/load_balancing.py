@@ -95,7 +95,7 @@ class LoadBalancingPolicy(Policy):
 
         Finished moves come from the trace, newest first (it is appended on
         arrival, so the scan stops at the first arrival before ``now - W``); a
-        move in progress comes from its segment's record point.
+        move in progress is the AGV's latest passage in its segment's record point.
         """
         lo = now - workshop.window
         out: dict[str, list[Passage]] = defaultdict(list)
@@ -111,12 +111,14 @@ class LoadBalancingPolicy(Policy):
             route = list(agv.route)
             moving = len(agv.held) > 1 and len(route) > 1
             if moving:
+                # Its latest passage of the segment it is on (entered at or before now).
                 a, b = route[0], route[1]
-                out[other].extend(
-                    (a, b, t)
-                    for who, t in workshop.record_points.passages(a, b, lo, now - lo)
-                    if who == other
+                t = next(
+                    (t for who, t in reversed(workshop.record_points.log(a, b)) if who == other),
+                    None,
                 )
+                if t is not None and t >= lo:
+                    out[other].append((a, b, t))
             out[other].extend(remaining_passages(schedule, route, moving, now))
         return {a: sorted(ps, key=lambda p: p[2]) for a, ps in sorted(out.items())}
 
