@@ -117,7 +117,7 @@ class Agv:
                 self.task = None
             else:
                 self.state = "yielding"
-                yield from self.move_aside(arg)
+                yield from self.move_aside(*arg)
 
     def serve(self, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
         """Drive to the pickup (if any), then to the dropoff; completed on arrival."""
@@ -126,6 +126,11 @@ class Agv:
         yield from self.drive(tuple(task.dropoff), "dropoff")
         self.ws.log(self.id, task.id, "completed", f"at={fmt_cell(self.cell)}")
         self.ws.dispatcher.completed(task, self)
+
+    @property
+    def giving_way(self) -> bool:
+        """Whether this AGV has been told to abandon its wait and has not yet done so."""
+        return self._interrupted
 
     def interrupt_wait(self, action: Outcome) -> bool:
         """Make this AGV abandon its pending cell request and do ``action``.
@@ -140,10 +145,16 @@ class Agv:
         self.process.interrupt(action)
         return True
 
-    def ask_to_yield(self, waiter: Agv) -> None:
-        """Ask a parked AGV to move out of ``waiter``'s way (ignored unless parked)."""
+    def ask_to_yield(self, waiter: Agv, avoid: set[Cell] | None = None) -> None:
+        """Ask a parked AGV to move out of ``waiter``'s way (ignored unless parked).
+
+        It moves to a cell outside ``avoid``, by default ``waiter``'s remaining
+        route.  An AGV pausing after a back-off ends its pause instead.
+        """
         if self.state == "idle" and not self.wake.triggered:
-            self.wake.succeed(("yield", waiter))
+            if avoid is None:
+                avoid = set(waiter.route) | set(waiter.held)
+            self.wake.succeed(("yield", (waiter, avoid)))
         elif self.state == "pausing" and not self._pause.triggered:
             self._pause.succeed()
 
@@ -210,6 +221,20 @@ class Agv:
                 path = self.plan_route(goal, "replanned", "backoff")
             else:
                 path = self.plan_route(goal, "replanned", "timeout", avoid_others=True)
+
+    def _let_out(self, waiter: Agv, exit_cells: set[Cell], parked: set[Cell]) -> bool:
+        # The waiter stands in this AGV's only way out: it backs off if it can
+        # (returns True), otherwise parked AGVs in its way are asked to move first.
+        ws = self.ws
+        away = retreat_route(ws, waiter, exit_cells, busy_routes(ws, waiter), fallback=True)
+        if away:
+            return waiter.interrupt_wait(("backoff", (away, [self], f"let-out-{self.id}")))
+        away = retreat_route(ws, waiter, exit_cells, busy_routes(ws, waiter), True, parked)
+        for cell in away[1:]:
+            holder = ws.holder(cell)
+            if holder is not None:
+                holder.ask_to_yield(waiter, exit_cells | set(away))
+        return False
 
     def step(self, nxt: Cell) -> Generator[simpy.Event, Any, Outcome]:
         """Move one segment to the neighbouring cell ``nxt``; None on success."""
@@ -335,38 +360,48 @@ class Agv:
             if not any(c in o.route for o in others if o.state != "idle" for c in vacated):
                 break
 
-    def move_aside(self, waiter: Agv) -> Generator[simpy.Event, Any, None]:
-        """Leave this parking cell for a nearby vacant cell off ``waiter``'s remaining route.
+    def move_aside(self, waiter: Agv, avoid: set[Cell]) -> Generator[simpy.Event, Any, None]:
+        """Leave this parking cell for a nearby vacant cell outside ``avoid``.
 
-        A cell off every busy AGV's route is preferred.  When every way out
-        passes through ``waiter`` itself (a parked AGV at the end of a dead
-        end), the waiter is told to back off first; when other parked AGVs box
-        this one in, they are asked to move aside too.  After
-        :data:`ASIDE_ATTEMPTS` tries it gives up (the waiter re-plans).
+        A cell off every busy AGV's route is preferred.  When the way out is
+        blocked, the blockers are asked to make room: parked AGVs on the way
+        out move aside too, and when the way out passes through ``waiter``
+        itself (a parked AGV at the end of a dead end), the waiter backs off
+        first, having parked AGVs in its own way moved if need be.  After
+        :data:`ASIDE_ATTEMPTS` tries, ``backoff_delay`` apart, it gives up (the
+        waiter re-plans after ``replan_after``).
         """
         ws = self.ws
-        strict = set(waiter.route) | set(waiter.held)
+        strict = set(avoid)
         path: list[Cell] = []
+        key = waiter.key
         for attempt in range(ASIDE_ATTEMPTS):
             if attempt:
                 yield ws.env.timeout(ws.backoff_delay)
             path = retreat_route(ws, self, strict, busy_routes(ws, self), fallback=True)
             if len(path) >= 2:
                 break
+            parked = {c for a in ws.agvs if a is not self and a.state == "idle" for c in a.held}
             exit_path = retreat_route(
-                ws, self, strict, busy_routes(ws, self), True, passable=set(waiter.held)
+                ws, self, strict, busy_routes(ws, self), True, parked | set(waiter.held)
             )
-            if len(exit_path) >= 2 and waiter.waiting_for in self.held:
-                away = retreat_route(
-                    ws, waiter, set(exit_path), busy_routes(ws, waiter), fallback=True
-                )
-                if away:
-                    waiter.interrupt_wait(("backoff", (away, [self], f"let-out-{self.id}")))
-                self.route = exit_path
-            for n in ws.graph.neighbors(self.cell):
-                holder = ws.holder(n)
+            if len(exit_path) < 2:
+                continue
+            self.route = exit_path
+            for cell in exit_path[1:]:
+                holder = ws.holder(cell)
                 if holder is not None and holder is not waiter:
-                    holder.ask_to_yield(self)
+                    holder.ask_to_yield(self, strict | set(exit_path))
+            if (
+                waiter.waiting_for in self.held
+                and set(exit_path) & set(waiter.held)
+                and self._let_out(waiter, set(exit_path), parked)
+            ):
+                # Queue for the waiter's cell at once, ahead of everyone, so that
+                # nobody else slips into the gap it leaves.
+                path = exit_path
+                key = (-math.inf, self.index)
+                break
         else:
             self.route = [self.cell]
             return
@@ -376,7 +411,7 @@ class Agv:
             "yielded",
             f"reason=parked for={waiter.id} from={fmt_cell(self.cell)} to={fmt_cell(path[-1])}",
         )
-        self.yield_key = waiter.key
+        self.yield_key = key
         self.goal = path[-1]
         self.route = path
         try:

@@ -18,6 +18,7 @@ logged as a ``deadlock`` event.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from workshop_sim.sim.agv import busy_routes, retreat_route
@@ -29,12 +30,16 @@ if TYPE_CHECKING:
 
 
 def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
-    """The wait-for cycle through ``agv``, starting at ``agv``, or None."""
+    """The wait-for cycle through ``agv``, starting at ``agv``, or None.
+
+    An AGV already told to give way is about to cancel its wait, so it
+    breaks the chain.
+    """
     chain = [agv]
     cur = agv
     while cur.waiting_for is not None:
         nxt = ws.holder(cur.waiting_for)
-        if nxt is None:
+        if nxt is None or nxt.giving_way:
             return None
         if nxt is agv:
             return chain
@@ -64,6 +69,7 @@ class DeadlockResolver:
         for victim, action in itertools.chain(
             ((v, self.resolution(v, cycle)) for v in ranked),
             ((v, self.step_back(v, cycle)) for v in ranked),
+            self.make_room(ranked),
         ):
             if action is None:
                 continue
@@ -94,6 +100,24 @@ class DeadlockResolver:
         strict = {c for a in others for c in (*a.route, *a.held)}
         path = retreat_route(ws, victim, strict, busy_routes(ws, victim), fallback=True)
         return ("backoff", (path, others, "deadlock")) if path else None
+
+    def make_room(self, ranked: list[Agv]) -> Iterator[tuple[Agv, Outcome]]:
+        """Gridlock: no AGV of the cycle can move, because AGVs queued behind them
+        fill every free neighbour.  One of those backs off instead, so that a
+        cycle member can step back when the cycle is detected again (its next
+        wait after ``replan_after``)."""
+        ws = self.ws
+        cycle_cells = {c for a in ranked for c in a.held}
+        for member in ranked:
+            for n in ws.graph.neighbors(member.cell):
+                blocker = ws.holder(n)
+                if blocker is None or blocker in ranked:
+                    continue
+                path = retreat_route(
+                    ws, blocker, cycle_cells | {n}, busy_routes(ws, blocker), fallback=True
+                )
+                if path:
+                    yield blocker, ("backoff", (path, [member], "deadlock"))
 
     def step_back(self, victim: Agv, cycle: list[Agv]) -> Outcome:
         """Last resort: ``victim`` steps to any vacant neighbour not held by the cycle."""
