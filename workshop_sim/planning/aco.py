@@ -363,21 +363,16 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         arrived: list[np.ndarray] = []
         row = 1
         while act.size:
-            cand = nbr.take(here, axis=0)
             w = weight.take(here, axis=0)
-            w *= free.take(slot[:, None] + cand)
+            w *= free.take(slot[:, None] + nbr.take(here, axis=0))
             cum = w.cumsum(axis=1)
             total = cum[:, -1]
             if not total.all():
                 live = total > 0.0
                 dead_total += act.size - int(np.count_nonzero(live))
                 act, slot, here, cum, total = (
-                    act[live],
-                    slot[live],
-                    here[live],
-                    cum[live],
-                    total[live],
-                )
+                    act[live], slot[live], here[live], cum[live], total[live]
+                )  # fmt: skip
                 if not act.size:
                     break
             # u < total, so the first slot with cum > u exists and has a positive weight.
@@ -408,8 +403,8 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             else:
                 row += 1
             here = nxt
-            done = nxt == g
-            if done.any():
+            if g in nxt:
+                done = nxt == g
                 arrived.append(act[done])
                 keep = ~done
                 act, slot, here = act[keep], slot[keep], here[keep]
