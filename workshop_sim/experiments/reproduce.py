@@ -430,11 +430,17 @@ def run_protocol(
                 results[unit.map_index, unit.seed_index] = _run_unit(unit)
                 bar.update(len(variants))
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            pool = ProcessPoolExecutor(max_workers=jobs)
+            try:
                 futures = {pool.submit(_run_unit, u): (u.map_index, u.seed_index) for u in units}
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
                     bar.update(len(variants))
+            except BaseException:
+                # Ctrl-C or a crash: drop the queued pairs instead of finishing them first.
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
     return [run for key in sorted(results) for run in results[key]]
 
 

@@ -31,6 +31,9 @@ class PairedTest:
         Two-sided p-value (1.0 when every difference is zero).
     median_difference : float
         Median of ``a - b`` over the complete pairs.
+    log10_p_value : float
+        ``log10(p_value)``, which keeps tiny p-values readable where JSON rounds
+        floats to a few decimals.
     """
 
     n: int
@@ -38,6 +41,7 @@ class PairedTest:
     statistic: float
     p_value: float
     median_difference: float
+    log10_p_value: float = 0.0
 
 
 def complete_pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -76,9 +80,11 @@ def paired_wilcoxon(a: Sequence[float], b: Sequence[float]) -> PairedTest:
     n_nonzero = int(np.count_nonzero(d))
     median = float(np.median(d)) if d.size else math.nan
     if n_nonzero == 0:
-        return PairedTest(int(d.size), 0, math.nan, 1.0, median)
+        return PairedTest(int(d.size), 0, math.nan, 1.0, median, 0.0)
     res = stats.wilcoxon(x, y, zero_method="wilcox", alternative="two-sided")
-    return PairedTest(int(d.size), n_nonzero, float(res.statistic), float(res.pvalue), median)
+    p = float(res.pvalue)
+    log_p = math.log10(p) if p > 0 else -math.inf
+    return PairedTest(int(d.size), n_nonzero, float(res.statistic), p, median, log_p)
 
 
 def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:
