@@ -153,7 +153,7 @@ def test_render_results_tiny_content(tiny):
 
     agv = figs["agv_gantt.png"].chart_artists
     assert agv.rows == ["AGV1", "AGV2", "AGV3"]
-    assert agv.counts["moving"] == {"AGV1": 6, "AGV2": 2, "AGV3": 4}
+    assert agv.counts["moving"] == {"AGV1": 2, "AGV2": 2, "AGV3": 1}  # uninterrupted stretches
     assert agv.counts["waiting"] == {"AGV2": 1}
     assert agv.counts["idle"] == {"AGV1": 1, "AGV2": 1, "AGV3": 2}
     assert agv.loaded_known
@@ -279,4 +279,5 @@ def test_simulated_run_draws_its_waits_and_never_a_collision(tmp_path):
     n_waits = sum(e.event == "wait_start" for e in result.events)
     assert len([o for o in every.overlaps if o.kind == "wait"]) <= n_waits
     states, _ = agv_states(results)
-    assert len(states["moving"]) == len(result.moves)
+    moving = sum(t1 - t0 for _a, t0, t1 in states["moving"])
+    assert moving == pytest.approx(sum(m.t_arrive - m.t_depart for m in result.moves))

@@ -2,7 +2,8 @@
 
 The states follow the rules of :mod:`workshop_sim.plots.derive`: *idle* is not
 assigned to any task; *moving* is any move in ``moves.csv`` (an idle AGV that
-moves aside to let another pass is moving too); *waiting* is a paired
+moves aside to let another pass is moving too), one bar per uninterrupted
+stretch of moves; *waiting* is a paired
 ``wait_start``/``wait_end``; *loaded*, drawn as a strip under the row, runs
 from the pickup to completion (known from the ``planned`` events' legs, or
 from the scenario's pickups in ``metrics.json``).  A busy AGV that is neither
@@ -12,12 +13,20 @@ moving nor waiting (e.g. at the instant of a pickup) is left blank.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from workshop_sim.plots.derive import Results, task_spans, waits
-from workshop_sim.plots.style import agv_colors, legend_outside, plural, rows_figsize, thin_labels
-from workshop_sim.plots.time_windows import clip_windows
+from workshop_sim.plots.style import (
+    agv_colors,
+    legend_outside,
+    natural_key,
+    plural,
+    rows_figsize,
+    thin_labels,
+)
+from workshop_sim.plots.time_windows import EPS, clip_windows, rect_vertices
 
 #: State -> (colour, bar height, offset from the row centre; y grows downwards).
 STATES = {
@@ -65,6 +74,23 @@ def _complement(
     return out
 
 
+def merge_touching(spans: Iterable[tuple[str, float, float]]) -> list[tuple[str, float, float]]:
+    """Join each AGV's back-to-back or overlapping spans: one bar per uninterrupted stretch.
+
+    Examples
+    --------
+    >>> merge_touching([("A", 0.0, 1.0), ("B", 0.0, 1.0), ("A", 1.0, 2.0), ("A", 3.0, 4.0)])
+    [('A', 0.0, 2.0), ('A', 3.0, 4.0), ('B', 0.0, 1.0)]
+    """
+    out: list[tuple[str, float, float]] = []
+    for agv, t0, t1 in sorted(spans, key=lambda s: (natural_key(s[0]), s[1], s[2])):
+        if out and out[-1][0] == agv and t0 <= out[-1][2] + EPS:
+            out[-1] = (agv, out[-1][1], max(out[-1][2], t1))
+        else:
+            out.append((agv, t0, t1))
+    return out
+
+
 def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float]]], bool]:
     """State intervals per state: ``{state: [(agv, t0, t1), ...]}`` and whether loads are known.
 
@@ -92,7 +118,7 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
             out["loaded"].append((s.agv, s.t_loaded, s.t_completed))
     for agv in results.agvs:
         out["idle"].extend((agv, a, b) for a, b in _complement(busy[agv], 0.0, end))
-    out["moving"] = [(m.agv, m.t_depart, m.t_arrive) for m in results.moves]
+    out["moving"] = merge_touching((m.agv, m.t_depart, m.t_arrive) for m in results.moves)
     out["waiting"] = [
         (w.agv, w.t_start, w.t_end) for w in waits(results.events, results.moves, end)
     ]
@@ -140,12 +166,7 @@ def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = Non
             art.counts[state][agv] = art.counts[state].get(agv, 0) + 1
         if not spans:
             continue
-        h = height / 2
-        verts = [
-            [(t0, y + shift - h), (t1, y + shift - h), (t1, y + shift + h), (t0, y + shift + h)]
-            for agv, t0, t1 in spans
-            for y in (y_of[agv],)
-        ]
+        verts = rect_vertices([(t0, t1, y_of[agv]) for agv, t0, t1 in spans], height, shift)
         coll = PolyCollection(verts, facecolors=color, edgecolors="none", zorder=2)
         ax.add_collection(coll)
         art.states[state] = coll

@@ -122,19 +122,22 @@ def find_overlaps(
     [Overlap(row='3,4', agv_a='AGV1', agv_b='AGV2', t_start=1.0, t_end=5.0, kind='wait')]
     """
     cross = others is not None
-    by_row: dict[str, list[tuple[float, float, str, bool]]] = defaultdict(list)
+    # (t0, agv, t1, is_other): plain tuple order sorts by start, ties by id.
+    by_row: dict[str, list[tuple[float, str, float, bool]]] = defaultdict(list)
     for row, agv, t0, t1 in windows:
-        by_row[row].append((float(t0), float(t1), agv, False))
+        by_row[row].append((float(t0), agv, float(t1), False))
     for row, agv, t0, t1 in others or ():
-        by_row[row].append((float(t0), float(t1), agv, True))
+        by_row[row].append((float(t0), agv, float(t1), True))
     out: list[Overlap] = []
     for row in sorted(by_row, key=natural_key):
-        active: list[tuple[float, float, str, bool]] = []
-        for t0, t1, agv, is_other in sorted(
-            by_row[row], key=lambda w: (w[0], natural_key(w[2]), w[1], w[3])
-        ):
-            active = [w for w in active if w[1] > t0 + EPS]
-            for _a0, a1, other, other_is_other in active:
+        items = by_row[row]
+        if len(items) < 2:
+            continue
+        items.sort()
+        active: list[tuple[float, str, float, bool]] = []
+        for t0, agv, t1, is_other in items:
+            active = [w for w in active if w[2] > t0 + EPS]
+            for _a0, other, a1, other_is_other in active:
                 end = min(a1, t1)
                 if other == agv or end - t0 <= EPS:
                     continue
@@ -143,7 +146,7 @@ def find_overlaps(
                 elif is_other != other_is_other:
                     holder, waiter = (agv, other) if other_is_other else (other, agv)
                     out.append(Overlap(row, holder, waiter, t0, end, "wait"))
-            active.append((t0, t1, agv, is_other))
+            active.append((t0, agv, t1, is_other))
     return out
 
 
@@ -162,10 +165,18 @@ def order_rows(windows: Iterable[TimeWindow]) -> list[str]:
     return sorted(first, key=lambda r: (first[r], natural_key(r)))
 
 
-def _rects(
+def rect_vertices(
     spans: Sequence[tuple[float, float, float]], height: float, shift: float = 0.0
 ) -> np.ndarray:
-    # (t0, t1, y) -> an (n, 4, 2) array of rectangle corners: PolyCollection's fast path.
+    """Corners of one bar per ``(t0, t1, y)``, ``height`` tall and centred ``shift`` below ``y``.
+
+    An ``(n, 4, 2)`` array, the fastest input of ``PolyCollection``.
+
+    Examples
+    --------
+    >>> rect_vertices([(0.0, 2.0, 1.0)], 0.5).tolist()
+    [[[0.0, 0.75], [2.0, 0.75], [2.0, 1.25], [0.0, 1.25]]]
+    """
     a = np.asarray(spans, dtype=float).reshape(-1, 3)
     t0, t1, y = a[:, 0], a[:, 1], a[:, 2] + shift
     lo, hi = y - height / 2, y + height / 2
@@ -269,7 +280,7 @@ def draw_time_windows(
         if not spans[a]:
             continue
         coll = PolyCollection(
-            _rects(spans[a], hold_h, hold_shift),
+            rect_vertices(spans[a], hold_h, hold_shift),
             facecolors=[palette[a]],
             edgecolors="black",
             linewidths=edge,
@@ -284,7 +295,7 @@ def draw_time_windows(
         art.waits_per_row[r] += 1
     for a in sorted(wait_spans, key=natural_key):
         coll = PolyCollection(
-            _rects(wait_spans[a], 0.22, 0.26),
+            rect_vertices(wait_spans[a], 0.22, 0.26),
             facecolors="white",
             edgecolors=[palette[a]],
             linewidths=1.2,
@@ -301,7 +312,7 @@ def draw_time_windows(
             art.overlaps += find_overlaps(data, others=wait_data)
         if art.overlaps:
             patch = PolyCollection(
-                _rects([(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps], 1.0),
+                rect_vertices([(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps], 1.0),
                 facecolors=[(1.0, 0.0, 0.0, 0.08)],
                 edgecolors="red",
                 linewidths=0.8,
