@@ -107,3 +107,19 @@ def test_subprocess_has_no_traceback(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stdout == ""
+
+
+POCKET = "type octile\nheight 4\nwidth 10\nmap\n..........\n.@@@@@@@@.\n........@.\n@@@@@@@@@.\n"
+
+
+def test_a_colony_that_finds_nothing_reports_it(capsys, tmp_path):
+    # One ant, one iteration: the greedy ant runs into the dead end on the right and dies.
+    path = _write(tmp_path, POCKET)
+    argv = ["--map", path, "--start", "2,3", "--goal", "3,9", "--planner", "aco"]
+    code, report = run_json(capsys, *argv, "--ants", "1", "--iterations", "1")
+    assert code == 1
+    assert report["success"] is False and report["path"] == [] and report["length"] is None
+    assert report["dead_ants"] == 1 and report["best_length_per_iteration"] == [None]
+    assert report["optimal_length"] == 17.0
+    assert main(["plan", *argv, "--ants", "1", "--iterations", "1"]) == 1
+    assert "none found" in capsys.readouterr().out
