@@ -1,0 +1,42 @@
+"""docs/cli.md is the argparse help of the current code."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from workshop_sim.cli import COMMANDS, build_parser
+from workshop_sim.cli.docs import cli_markdown, main
+
+CLI_MD = Path(__file__).parents[1] / "docs" / "cli.md"
+
+
+def test_cli_md_is_current():
+    assert CLI_MD.read_text() == cli_markdown(), (
+        "docs/cli.md is out of date: run python -m workshop_sim.cli.docs docs/cli.md"
+    )
+
+
+def test_every_registered_command_has_a_section():
+    text = cli_markdown()
+    parser = build_parser()
+    registered = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(registered.choices) == [c for c in COMMANDS if c in registered.choices]
+    for name in registered.choices:
+        assert f"## `workshop-sim {name}`" in text
+
+
+def test_help_width_does_not_depend_on_the_terminal(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "40")
+    narrow = cli_markdown()
+    monkeypatch.setenv("COLUMNS", "250")
+    assert cli_markdown() == narrow
+
+
+def test_check_mode(tmp_path, capsys):
+    stale = tmp_path / "cli.md"
+    stale.write_text("old\n")
+    assert main([str(stale), "--check"]) == 1
+    assert "out of date" in capsys.readouterr().out
+    assert main([str(stale)]) == 0
+    assert main([str(stale), "--check"]) == 0
