@@ -40,3 +40,16 @@ def test_check_mode(tmp_path, capsys):
     assert "out of date" in capsys.readouterr().out
     assert main([str(stale)]) == 0
     assert main([str(stale), "--check"]) == 0
+
+
+def _quickstart(text: str) -> str:
+    # The first fenced block after the "## Quickstart" heading.
+    section = text.split("## Quickstart", 1)[1]
+    return section.split("```", 2)[1]
+
+
+def test_index_quickstart_is_the_readme_quickstart():
+    root = Path(__file__).parents[1]
+    readme = (root / "README.md").read_text()
+    index = (root / "docs" / "index.md").read_text()
+    assert _quickstart(index) == _quickstart(readme)
