@@ -222,19 +222,38 @@ class Agv:
             else:
                 path = self.plan_route(goal, "replanned", "timeout", avoid_others=True)
 
-    def _let_out(self, waiter: Agv, exit_cells: set[Cell], parked: set[Cell]) -> bool:
-        # The waiter stands in this AGV's only way out: it backs off if it can
-        # (returns True), otherwise parked AGVs in its way are asked to move first.
+    def _let_out(self, blockers: list[Agv], exit_path: list[Cell]) -> bool:
+        """Tell the waiting ``blockers`` (farthest out first) to back off ``exit_path``.
+
+        Each gets a retreat off the way out to a distinct cell, through cells
+        that are vacant or held by blockers farther out (they move first).
+        Nobody is told anything unless every blocker has such a retreat.
+        """
         ws = self.ws
-        away = retreat_route(ws, waiter, exit_cells, busy_routes(ws, waiter), fallback=True)
-        if away:
-            return waiter.interrupt_wait(("backoff", (away, [self], f"let-out-{self.id}")))
-        away = retreat_route(ws, waiter, exit_cells, busy_routes(ws, waiter), True, parked)
-        for cell in away[1:]:
-            holder = ws.holder(cell)
-            if holder is not None:
-                holder.ask_to_yield(waiter, exit_cells | set(away))
-        return False
+        exit_cells = set(exit_path)
+        reserved: set[Cell] = set()
+        ahead: set[Cell] = set()
+        plans = []
+        for blocker in blockers:
+            route = retreat_route(
+                ws,
+                blocker,
+                exit_cells | reserved,
+                busy_routes(ws, blocker),
+                True,
+                passable=ahead - reserved,
+                closed=reserved,
+            )
+            if not route:
+                return False
+            reserved.add(route[-1])
+            ahead.update(blocker.held)
+            plans.append((blocker, route))
+        sent = False
+        for blocker, route in plans:
+            action = ("backoff", (route, [self], f"let-out-{self.id}"))
+            sent = blocker.interrupt_wait(action) or sent
+        return sent
 
     def step(self, nxt: Cell) -> Generator[simpy.Event, Any, Outcome]:
         """Move one segment to the neighbouring cell ``nxt``; None on success."""
@@ -364,10 +383,10 @@ class Agv:
         """Leave this parking cell for a nearby vacant cell outside ``avoid``.
 
         A cell off every busy AGV's route is preferred.  When the way out is
-        blocked, the blockers are asked to make room: parked AGVs on the way
-        out move aside too, and when the way out passes through ``waiter``
-        itself (a parked AGV at the end of a dead end), the waiter backs off
-        first, having parked AGVs in its own way moved if need be.  After
+        blocked (a parked AGV at the end of a dead end), the blockers make
+        room: parked AGVs on the way out move aside too, and AGVs queued on it
+        (the waiter, and those behind it) back off, the farthest first, while
+        this AGV queues for the first cell out ahead of everyone.  After
         :data:`ASIDE_ATTEMPTS` tries, ``backoff_delay`` apart, it gives up (the
         waiter re-plans after ``replan_after``).
         """
@@ -382,23 +401,27 @@ class Agv:
             if len(path) >= 2:
                 break
             parked = {c for a in ws.agvs if a is not self and a.state == "idle" for c in a.held}
+            queued = {
+                c: a
+                for a in ws.agvs
+                if a is not self and a.waiting_for is not None and not a.giving_way
+                for c in a.held
+            }
             exit_path = retreat_route(
-                ws, self, strict, busy_routes(ws, self), True, parked | set(waiter.held)
+                ws, self, strict, busy_routes(ws, self), True, parked | set(queued)
             )
             if len(exit_path) < 2:
                 continue
             self.route = exit_path
             for cell in exit_path[1:]:
                 holder = ws.holder(cell)
-                if holder is not None and holder is not waiter:
+                if holder is not None and cell not in queued:
                     holder.ask_to_yield(self, strict | set(exit_path))
-            if (
-                waiter.waiting_for in self.held
-                and set(exit_path) & set(waiter.held)
-                and self._let_out(waiter, set(exit_path), parked)
-            ):
-                # Queue for the waiter's cell at once, ahead of everyone, so that
-                # nobody else slips into the gap it leaves.
+            # AGVs queued on the way out back off, the farthest first.
+            blockers = list(dict.fromkeys(queued[c] for c in exit_path[:0:-1] if c in queued))
+            if blockers and self._let_out(blockers, exit_path):
+                # Queue for the first cell out at once, ahead of everyone, so
+                # that nobody else slips into the gap the blockers leave.
                 path = exit_path
                 key = (-math.inf, self.index)
                 break
@@ -440,13 +463,15 @@ def retreat_route(
     soft: set[Cell],
     fallback: bool,
     passable: set[Cell] | frozenset[Cell] = frozenset(),
+    closed: set[Cell] | frozenset[Cell] = frozenset(),
 ) -> list[Cell]:
     """Shortest route (in moves) through vacant cells to a cell not in ``strict``.
 
     A target outside ``soft`` as well is preferred; without one, the nearest
     cell outside ``strict`` is taken only when ``fallback`` is true.  Cells in
-    ``passable`` count as vacant.  Returns ``[]`` when there is no such cell
-    within :data:`ASIDE_SEARCH_LIMIT` cells.
+    ``passable`` count as vacant and cells in ``closed`` are never entered.
+    Returns ``[]`` when there is no such cell within :data:`ASIDE_SEARCH_LIMIT`
+    cells.
     """
     parent: dict[Cell, Cell | None] = {agv.cell: None}
     queue = deque([agv.cell])
@@ -461,7 +486,7 @@ def retreat_route(
             if second is None:
                 second = cell
         for n in ws.graph.neighbors(cell):
-            if n not in parent and (n in passable or ws.holder(n) is None):
+            if n not in parent and n not in closed and (n in passable or ws.holder(n) is None):
                 parent[n] = cell
                 queue.append(n)
     if target is None and fallback:

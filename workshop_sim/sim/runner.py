@@ -91,6 +91,7 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     _basic_checks(scenario)
     seed = scenario.seed if seed is None else int(seed)
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     try:
         planner = PlannerService(
             scenario.grid.to_graph(), scenario.planner.algorithm, scenario.planner.params, seed
@@ -120,6 +121,7 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     ws.env.process(cap())
     ws.env.run(until=ws.dispatcher.done)
     wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
 
     metrics = compute_metrics(
         ws.moves,
@@ -136,9 +138,10 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     run_info = {
         "version": __version__,
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
         "planner": stats,
         "simpy_events": ws.env.processed,
-        "simpy_events_per_s": ws.env.processed / wall if wall > 0 else None,
+        "simpy_events_per_cpu_s": ws.env.processed / cpu if cpu > 0 else None,
         "deadlocks_unresolved": ws.deadlocks.unresolved,
     }
     return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)

@@ -1,0 +1,109 @@
+"""Benchmark of the SimPy workshop: 10, 25, 50 and 100 AGVs with 10 jobs each.
+
+Map ``tests/data/warehouse-10-20-10-2-1.map`` (63 x 161, 8-connected), planner
+A*, seeded.  AGVs start on distinct random free cells of the largest connected
+region; each job has a random pickup and dropoff there, and the jobs arrive in
+waves of one job per AGV every 20 T, with priorities 0-2 and no fixed AGV.
+
+For every fleet size it reports the wall and CPU time, the SimPy events
+processed and their rate per CPU second, the plans made and the planner's share
+of the CPU time, and the outcome (tasks completed, conflicts, deadlocks).
+Growth is reported as ratios against the 10-AGV run made side by side in the
+same process: the ratio of CPU times (CPU, because other processes may share the
+machine), the ratio of events, and the CPU per event relative to the baseline
+(1.0 means the cost grows linearly in events).
+
+Run from the repository root::
+
+    python benchmarks/bench_sim.py            # 10 25 50 100
+    python benchmarks/bench_sim.py --fleets 10 25
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import networkx as nx
+
+from workshop_sim.movingai import read_map
+from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
+from workshop_sim.seeding import derive_rng
+from workshop_sim.sim import simulate
+
+MAP = Path(__file__).parents[1] / "tests/data/warehouse-10-20-10-2-1.map"
+
+
+def fleet_scenario(agvs: int, jobs_per_agv: int = 10, seed: int = 1) -> Scenario:
+    """``agvs`` AGVs and ``jobs_per_agv * agvs`` pickup-and-dropoff jobs on the warehouse map."""
+    grid = read_map(MAP)
+    free = sorted(max(nx.connected_components(grid.to_graph()), key=len))
+    rng = derive_rng(seed, "bench-sim", agvs)
+    starts = rng.choice(len(free), size=agvs, replace=False)
+    fleet = tuple(AgvSpec(f"AGV{i + 1}", free[k]) for i, k in enumerate(starts))
+    jobs = agvs * jobs_per_agv
+    stops = rng.choice(len(free), size=(jobs, 2))
+    tasks = tuple(
+        TaskSpec(
+            f"J{j + 1}",
+            pickup=free[stops[j, 0]],
+            dropoff=free[stops[j, 1]],
+            priority=int(rng.integers(0, 3)),
+            release=20.0 * (j // agvs),
+        )
+        for j in range(jobs)
+    )
+    return Scenario(
+        f"bench-{agvs}",
+        grid,
+        fleet,
+        tasks,
+        seed=seed,
+        simulation=SimulationSpec(until=1e6, replan_after=3.0),
+    )
+
+
+def measure(agvs: int) -> dict:
+    result = simulate(fleet_scenario(agvs))
+    info, m = result.run_info, result.metrics
+    return {
+        "agvs": agvs,
+        "wall_s": info["wall_time_s"],
+        "cpu_s": info["cpu_time_s"],
+        "events": info["simpy_events"],
+        "events_per_s": info["simpy_events_per_cpu_s"],
+        "plans": info["planner"]["plans"],
+        "planner_share": info["planner"]["cpu_time_s"] / info["cpu_time_s"],
+        "completed": f"{m['tasks_completed']}/{m['tasks_total']}",
+        "makespan": m["makespan"],
+        "conflicts": m["conflicts"],
+        "deadlocks": m["deadlocks"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fleets", type=int, nargs="+", default=[10, 25, 50, 100])
+    args = parser.parse_args()
+    rows = [measure(n) for n in args.fleets]
+    base = rows[0]
+    print(
+        "| AGVs | jobs | wall (s) | CPU (s) | SimPy events | events per CPU s | plans | "
+        "planner share of CPU | completed | makespan (T) | conflicts | deadlocks | "
+        "CPU ratio | event ratio | CPU per event ratio |"
+    )
+    print("|" + "---|" * 15)
+    for r in rows:
+        cpu_ratio = r["cpu_s"] / base["cpu_s"]
+        event_ratio = r["events"] / base["events"]
+        print(
+            f"| {r['agvs']} | {10 * r['agvs']} | {r['wall_s']:.2f} | {r['cpu_s']:.2f} | "
+            f"{r['events']} | {r['events_per_s']:.0f} | {r['plans']} | "
+            f"{r['planner_share']:.0%} | {r['completed']} | {r['makespan']:.1f} | "
+            f"{r['conflicts']} | {r['deadlocks']} | {cpu_ratio:.2f} | {event_ratio:.2f} | "
+            f"{cpu_ratio / event_ratio:.2f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
