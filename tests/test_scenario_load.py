@@ -267,3 +267,20 @@ def test_a_scenario_with_stations_fleet_and_generated_jobs_runs_clean():
     assert result.metrics["tasks_total"] == 14
     assert result.metrics["tasks_completed"] == 14
     assert check_trace(result.moves, s.grid, {a.id: a.start for a in s.agvs}) == []
+
+
+@pytest.mark.parametrize("source", ["fixture", "basic"])
+def test_the_resolved_dict_saved_with_results_loads_back_to_the_same_scenario(source):
+    import yaml
+
+    s = load_scenario(FIXTURES / "stations.yaml") if source == "fixture" else load(BASIC)
+    again = load_scenario_text(yaml.safe_dump(s.to_dict(), sort_keys=False), "resolved.yaml")
+    assert again.grid.to_text() == s.grid.to_text()
+    assert (again.grid.cell_size, again.grid.connectivity, again.grid.corner_cutting) == (
+        s.grid.cell_size,
+        s.grid.connectivity,
+        s.grid.corner_cutting,
+    )
+    for part in ("name", "seed", "stations", "agvs", "tasks", "planner", "coordination"):
+        assert getattr(again, part) == getattr(s, part), part
+    assert again.simulation == s.simulation
