@@ -131,7 +131,7 @@ def draw_stations(ax, stations: list[dict[str, Any]], *, labels: bool = True) ->
 
 
 def layout_figsize(grid: GridMap) -> tuple[float, float]:
-    """Figure size keeping cells square, with room for the legend on the right.
+    """Figure size keeping cells square, at most about 12 x 9 inches of map, legend to the right.
 
     Examples
     --------
@@ -139,8 +139,8 @@ def layout_figsize(grid: GridMap) -> tuple[float, float]:
     True
     """
     rows, cols = grid.shape
-    scale = 8.0 / max(rows, cols)
-    return (round(max(4.0, cols * scale) + 2.5, 2), round(max(3.0, rows * scale) + 0.8, 2))
+    scale = min(12.0 / cols, 9.0 / rows, 0.8)
+    return (round(max(4.0, cols * scale) + 2.5, 2), round(max(4.0, rows * scale) + 0.9, 2))
 
 
 def draw_layout(results: Results):

@@ -86,8 +86,9 @@ def thin_labels(n_rows: int, max_labels: int = MAX_ROW_LABELS) -> int:
 
 
 def legend_outside(ax, handles, title: str | None = None):
-    """A legend to the right of the axes, in as many columns as keep it within the figure."""
-    ncol = 1 if len(handles) <= 25 else 2
+    """A legend right of the axes, in as many columns as keep it within the figure height."""
+    per_column = max(4, int((ax.figure.get_figheight() - 0.7) / 0.2))
+    ncol = -(-len(handles) // per_column)
     return ax.legend(
         handles=handles,
         title=title,
