@@ -14,7 +14,7 @@ drawn and saved (PNG, 100 dpi) ``--repeat`` times and the median reported:
 
 Run from the repository root::
 
-    python benchmarks/bench_plots.py --repeat 3
+    python benchmarks/bench_plots.py --repeat 3 --baseline-repeat 1
 """
 
 from __future__ import annotations
@@ -101,6 +101,7 @@ def main() -> None:
     ap.add_argument("--agvs", type=int, default=20)
     ap.add_argument("--jobs", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline-repeat", type=int, default=1, help="the baseline is slow")
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-plots-"))
@@ -139,7 +140,9 @@ def main() -> None:
         f"| **both Gantt charts** | **{sum(t[0] for t in gantts):.2f}** | "
         f"{sum(t[1] for t in gantts):.2f} |"
     )
-    bw, bc, _ = timed(lambda: baseline_gantt_all(results, out / "baseline.png"), args.repeat)
+    bw, bc, _ = timed(
+        lambda: baseline_gantt_all(results, out / "baseline.png"), args.baseline_repeat
+    )
     print(f"| baseline: --gantt-all one barh per bar | {bw:.2f} | {bc:.2f} |")
     print()
     print(
