@@ -839,6 +839,42 @@ def reproduce_table(
     return result
 
 
+#: Modules whose source decides the numbers of a reproduction.
+FINGERPRINT_MODULES = (
+    "workshop_sim.grid",
+    "workshop_sim.seeding",
+    "workshop_sim.planning.base",
+    "workshop_sim.planning.astar",
+    "workshop_sim.planning.aco",
+    "workshop_sim.planning.simplify",
+    "workshop_sim.planning.rho",
+    "workshop_sim.experiments.reproduce",
+    "workshop_sim.experiments.stats",
+)
+
+
+def code_fingerprint(modules: Sequence[str] = FINGERPRINT_MODULES) -> str:
+    """A short SHA-256 of the source of ``modules``: which code produced a set of numbers.
+
+    Two reproductions with the same arguments and the same fingerprint give the
+    same numbers; a different fingerprint explains why they may not.
+
+    Examples
+    --------
+    >>> len(code_fingerprint()), code_fingerprint() == code_fingerprint()
+    (16, True)
+    """
+    import hashlib
+    import importlib
+    import inspect
+
+    digest = hashlib.sha256()
+    for name in modules:
+        digest.update(name.encode())
+        digest.update(inspect.getsource(importlib.import_module(name)).encode())
+    return digest.hexdigest()[:16]
+
+
 def _config(spec, maps, seeds, root_seed, corner_cutting, iterations, ants, ablation):
     variants = spec.variants + (ABLATION if ablation else ())
     return {
@@ -858,6 +894,7 @@ def _config(spec, maps, seeds, root_seed, corner_cutting, iterations, ants, abla
         "iterations": iterations,
         "params": PAPER_PARAMS,
         "ablation": ablation,
+        "code_fingerprint": code_fingerprint(),
         "variants": {
             v.column: {"planner": v.planner, "params": dict(v.params), "description": v.description}
             for v in variants
@@ -1033,6 +1070,7 @@ def render_markdown(result: TableResult) -> str:
         f"(x, y) {tuple(cfg['paper_start_xy'])} and {tuple(cfg['paper_goal_xy'])}; "
         f"{cfg['ants']} ants, {cfg['iterations']} iterations, alpha {PAPER_PARAMS['alpha']:g}, "
         f"beta {PAPER_PARAMS['beta']:g}, rho {PAPER_PARAMS['rho']:g}.",
+        f"Code fingerprint `{cfg['code_fingerprint']}`. "
         f"Maps redrawn because the goal was unreachable: {result.total_redraws} "
         f"(per map: {', '.join(str(m.redraws) for m in result.maps)}).",
         "",
