@@ -136,38 +136,34 @@ def test_policy_sees_driven_moving_and_planned_traffic_of_others_only():
 
 
 @st.composite
-def small_scenarios(draw):
-    rows, cols = draw(st.integers(3, 6)), draw(st.integers(3, 6))
-    rng = np.random.default_rng(draw(st.integers(0, 2**16)))
-    grid = GridMap(rng.random((rows, cols)) < 0.15)
-    free = grid.free_cells()
-    graph = grid.to_graph()
-    import networkx as nx
-
-    comp = max(nx.connected_components(graph), key=len)
-    cells = sorted(comp)
-    n_agv = min(draw(st.integers(2, 3)), len(cells) - 1)
-    if n_agv < 2 or len(free) < 4:
-        return None
-    picks = rng.permutation(len(cells))
-    agvs = tuple(AgvSpec(f"AGV{i}", cells[picks[i]]) for i in range(n_agv))
-    tasks = tuple(
-        TaskSpec(
-            f"J{k}",
-            dropoff=cells[int(rng.integers(len(cells)))],
-            priority=int(k % 2),
-            release=float(k),
+def open_floors(draw):
+    """An obstacle-free floor, so every instance is solvable, with 2-3 AGVs and 1-4 jobs."""
+    rows, cols = draw(st.integers(3, 6)), draw(st.integers(4, 6))
+    grid = GridMap(np.zeros((rows, cols), dtype=bool))
+    cells = grid.free_cells()
+    starts = draw(st.lists(st.sampled_from(cells), min_size=2, max_size=3, unique=True))
+    jobs = draw(
+        st.lists(
+            st.tuples(st.sampled_from(cells), st.integers(0, 2), st.integers(0, 4)),
+            min_size=1,
+            max_size=4,
         )
-        for k in range(draw(st.integers(1, 4)))
     )
-    return Scenario("prop", grid, agvs, tasks, coordination=CoordinationSpec("load-balancing"))
+    return Scenario(
+        "open",
+        grid,
+        tuple(AgvSpec(f"AGV{i}", c) for i, c in enumerate(starts)),
+        tuple(
+            TaskSpec(f"J{k}", dropoff=c, priority=p, release=float(t))
+            for k, (c, p, t) in enumerate(jobs)
+        ),
+        coordination=CoordinationSpec("load-balancing"),
+    )
 
 
-@settings(max_examples=15, deadline=None)
-@given(small_scenarios())
+@settings(max_examples=25, deadline=None)
+@given(open_floors())
 def test_load_balancing_runs_end_complete_and_are_collision_free(scenario):
-    if scenario is None:
-        return
     result = simulate(scenario, seed=3)
     assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
     assert result.metrics["tasks_completed"] == len(scenario.tasks)

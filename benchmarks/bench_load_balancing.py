@@ -1,0 +1,73 @@
+"""Cost and effect of the ``load-balancing`` policy against ``none``, side by side.
+
+Same fleets as ``bench_sim.py`` (its :func:`fleet_scenario`: the warehouse map,
+A*, 10 jobs per AGV, seeded).  For each fleet size both policies run in the same
+process on the same scenario; reported are the wall times and their ratio
+(load-balancing / none), the plans made, the mean balancer cost per plan
+(wall time difference over plans), and the outcome of each policy.
+
+Run from the repository root::
+
+    python benchmarks/bench_load_balancing.py              # 10 25 50
+    python benchmarks/bench_load_balancing.py --fleets 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from bench_sim import fleet_scenario
+
+from workshop_sim.scenario.model import CoordinationSpec
+from workshop_sim.sim import simulate
+
+OUTCOME = ("makespan", "total_wait_time", "conflicts", "deadlocks", "total_distance")
+
+
+def run(agvs: int) -> dict[str, dict]:
+    base = fleet_scenario(agvs)
+    out = {}
+    for policy in ("none", "load-balancing"):
+        scenario = dataclasses.replace(base, coordination=CoordinationSpec(policy=policy))
+        t0 = time.perf_counter()
+        result = simulate(scenario)
+        wall = time.perf_counter() - t0
+        out[policy] = {
+            "wall": wall,
+            "plans": result.run_info["planner"]["plans"],
+            **{k: result.metrics[k] for k in OUTCOME},
+            "done": f"{result.metrics['tasks_completed']}/{result.metrics['tasks_total']}",
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fleets", type=int, nargs="+", default=[10, 25, 50])
+    args = parser.parse_args()
+    print(
+        "| AGVs | policy | wall (s) | ratio | plans | ms/plan extra | makespan | wait | "
+        "conflicts | deadlocks | distance | done |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for agvs in args.fleets:
+        res = run(agvs)
+        none = res["none"]
+        for policy, r in res.items():
+            ratio = r["wall"] / none["wall"]
+            extra = (r["wall"] - none["wall"]) / r["plans"] * 1000 if policy != "none" else 0.0
+            print(
+                f"| {agvs} | {policy} | {r['wall']:.2f} | {ratio:.2f} | {r['plans']} | "
+                f"{extra:.1f} | {r['makespan']:.1f} | {r['total_wait_time']:.1f} | "
+                f"{r['conflicts']} | {r['deadlocks']} | {r['total_distance']:.0f} | {r['done']} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
