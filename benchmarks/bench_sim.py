@@ -11,7 +11,9 @@ of the CPU time, and the outcome (tasks completed, conflicts, deadlocks).
 Growth is reported as ratios against the 10-AGV run made side by side in the
 same process: the ratio of CPU times (CPU, because other processes may share the
 machine), the ratio of events, and the CPU per event relative to the baseline
-(1.0 means the cost grows linearly in events).
+(1.0 means the cost grows linearly in events).  That last ratio is split into
+its causes: plans per event (congestion makes AGVs re-plan more often), planner
+CPU per plan, and the CPU per event of everything but the planner.
 
 Run from the repository root::
 
@@ -73,6 +75,7 @@ def measure(agvs: int) -> dict:
         "events": info["simpy_events"],
         "events_per_s": info["simpy_events_per_cpu_s"],
         "plans": info["planner"]["plans"],
+        "planner_s": info["planner"]["cpu_time_s"],
         "planner_share": info["planner"]["cpu_time_s"] / info["cpu_time_s"],
         "completed": f"{m['tasks_completed']}/{m['tasks_total']}",
         "makespan": m["makespan"],
@@ -90,10 +93,16 @@ def main() -> None:
     print(
         "| AGVs | jobs | wall (s) | CPU (s) | SimPy events | events per CPU s | plans | "
         "planner share of CPU | completed | makespan (T) | conflicts | deadlocks | "
-        "CPU ratio | event ratio | CPU per event ratio |"
+        "CPU ratio | event ratio | CPU per event ratio | plans per event ratio | "
+        "planner CPU per plan ratio | other CPU per event ratio |"
     )
-    print("|" + "---|" * 15)
+    print("|" + "---|" * 18)
+
+    def per(r: dict, a: str, b: str) -> float:
+        return r[a] / r[b]
+
     for r in rows:
+        r["other_s"] = r["cpu_s"] - r["planner_s"]
         cpu_ratio = r["cpu_s"] / base["cpu_s"]
         event_ratio = r["events"] / base["events"]
         print(
@@ -101,7 +110,10 @@ def main() -> None:
             f"{r['events']} | {r['events_per_s']:.0f} | {r['plans']} | "
             f"{r['planner_share']:.0%} | {r['completed']} | {r['makespan']:.1f} | "
             f"{r['conflicts']} | {r['deadlocks']} | {cpu_ratio:.2f} | {event_ratio:.2f} | "
-            f"{cpu_ratio / event_ratio:.2f} |"
+            f"{cpu_ratio / event_ratio:.2f} | "
+            f"{per(r, 'plans', 'events') / per(base, 'plans', 'events'):.2f} | "
+            f"{per(r, 'planner_s', 'plans') / per(base, 'planner_s', 'plans'):.2f} | "
+            f"{per(r, 'other_s', 'events') / per(base, 'other_s', 'events'):.2f} |"
         )
 
 

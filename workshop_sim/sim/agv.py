@@ -29,7 +29,8 @@ if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec
     from workshop_sim.sim.workshop import Workshop
 
-#: What a failed step returns: ("timeout", None), ("replan", path) or ("backoff", cell).
+#: What a failed step returns: ("timeout", None), ("replan", path) or
+#: ("backoff", (path, others, reason)); the resolver also uses ("ask", (waiter, avoid)).
 Outcome = tuple[str, Any] | None
 
 #: Cells a parked AGV explores at most when looking for a place to move aside to.
@@ -145,18 +146,22 @@ class Agv:
         self.process.interrupt(action)
         return True
 
-    def ask_to_yield(self, waiter: Agv, avoid: set[Cell] | None = None) -> None:
-        """Ask a parked AGV to move out of ``waiter``'s way (ignored unless parked).
+    def ask_to_yield(self, waiter: Agv, avoid: set[Cell] | None = None) -> bool:
+        """Ask a parked AGV to move out of ``waiter``'s way; returns whether it was asked.
 
         It moves to a cell outside ``avoid``, by default ``waiter``'s remaining
-        route.  An AGV pausing after a back-off ends its pause instead.
+        route.  An AGV pausing after a back-off ends its pause instead; any
+        other AGV ignores the request.
         """
         if self.state == "idle" and not self.wake.triggered:
             if avoid is None:
                 avoid = set(waiter.route) | set(waiter.held)
             self.wake.succeed(("yield", (waiter, avoid)))
-        elif self.state == "pausing" and not self._pause.triggered:
+            return True
+        if self.state == "pausing" and not self._pause.triggered:
             self._pause.succeed()
+            return True
+        return False
 
     # -- planning ---------------------------------------------------------------------
     def propose(self, goal: Cell, blocked: set[Cell] | Sequence[Cell] = ()) -> PlanResult:
@@ -221,6 +226,34 @@ class Agv:
                 path = self.plan_route(goal, "replanned", "backoff")
             else:
                 path = self.plan_route(goal, "replanned", "timeout", avoid_others=True)
+
+    def _way_out(
+        self, strict: set[Cell], parked: set[Cell], queued: dict[Cell, Agv]
+    ) -> list[Cell] | None:
+        """A way out through parked and queued AGVs whose queued ones were told to back off.
+
+        Each first step is tried in turn (a way out may exist on one side
+        only).  Parked AGVs on a way out are asked to move aside in any case.
+        """
+        ws = self.ws
+        first_steps = list(ws.graph.neighbors(self.cell))
+        for first in first_steps:
+            others = set(first_steps) - {first}
+            exit_path = retreat_route(
+                ws, self, strict, busy_routes(ws, self), True, parked | set(queued), others
+            )
+            if len(exit_path) < 2:
+                continue
+            self.route = exit_path
+            for cell in exit_path[1:]:
+                holder = ws.holder(cell)
+                if holder is not None and cell not in queued:
+                    holder.ask_to_yield(self, strict | set(exit_path))
+            # AGVs queued on the way out back off, the farthest first.
+            blockers = list(dict.fromkeys(queued[c] for c in exit_path[:0:-1] if c in queued))
+            if blockers and self._let_out(blockers, exit_path):
+                return exit_path
+        return None
 
     def _let_out(self, blockers: list[Agv], exit_path: list[Cell]) -> bool:
         """Tell the waiting ``blockers`` (farthest out first) to back off ``exit_path``.
@@ -407,19 +440,8 @@ class Agv:
                 if a is not self and a.waiting_for is not None and not a.giving_way
                 for c in a.held
             }
-            exit_path = retreat_route(
-                ws, self, strict, busy_routes(ws, self), True, parked | set(queued)
-            )
-            if len(exit_path) < 2:
-                continue
-            self.route = exit_path
-            for cell in exit_path[1:]:
-                holder = ws.holder(cell)
-                if holder is not None and cell not in queued:
-                    holder.ask_to_yield(self, strict | set(exit_path))
-            # AGVs queued on the way out back off, the farthest first.
-            blockers = list(dict.fromkeys(queued[c] for c in exit_path[:0:-1] if c in queued))
-            if blockers and self._let_out(blockers, exit_path):
+            exit_path = self._way_out(strict, parked, queued)
+            if exit_path is not None:
                 # Queue for the first cell out at once, ahead of everyone, so
                 # that nobody else slips into the gap the blockers leave.
                 path = exit_path

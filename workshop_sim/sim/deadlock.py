@@ -73,10 +73,15 @@ class DeadlockResolver:
         ):
             if action is None:
                 continue
-            if victim is not agv and not victim.interrupt_wait(action):
-                continue
             kind, arg = action
-            where = fmt_cell(arg[1]) if kind == "replan" else fmt_cell(arg[0][-1])
+            if kind == "ask":
+                if not victim.ask_to_yield(*arg):
+                    continue
+                where = fmt_cell(victim.cell)
+            elif victim is not agv and not victim.interrupt_wait(action):
+                continue
+            else:
+                where = fmt_cell(arg[1]) if kind == "replan" else fmt_cell(arg[0][-1])
             self.ws.log(
                 victim.id,
                 victim.task_id,
@@ -102,16 +107,21 @@ class DeadlockResolver:
         return ("backoff", (path, others, "deadlock")) if path else None
 
     def make_room(self, ranked: list[Agv]) -> Iterator[tuple[Agv, Outcome]]:
-        """Gridlock: no AGV of the cycle can move, because AGVs queued behind them
-        fill every free neighbour.  One of those backs off instead, so that a
-        cycle member can step back when the cycle is detected again (its next
-        wait after ``replan_after``)."""
+        """Gridlock: no AGV of the cycle can move, because other AGVs fill every
+        free neighbour.  One of those makes room instead — a parked one moves
+        aside (``("ask", ...)``), a pausing one ends its pause, a queued one
+        backs off — so that a cycle member can step back when the cycle is
+        detected again (its next wait after ``replan_after``)."""
         ws = self.ws
         cycle_cells = {c for a in ranked for c in a.held}
+        needed = cycle_cells | {c for a in ranked for c in a.route}
         for member in ranked:
             for n in ws.graph.neighbors(member.cell):
                 blocker = ws.holder(n)
                 if blocker is None or blocker in ranked:
+                    continue
+                if blocker.state in ("idle", "pausing"):
+                    yield blocker, ("ask", (member, needed))
                     continue
                 path = retreat_route(
                     ws, blocker, cycle_cells | {n}, busy_routes(ws, blocker), fallback=True
