@@ -133,8 +133,9 @@ def main() -> None:
     for name, fn in cases.items():
         timing[name] = timed(fn, args.repeat)
         fig = timing[name][2]
-        rows = len(getattr(fig.chart_artists, "rows", []) or [])
-        print(f"| {name} ({rows} rows) | {timing[name][0]:.2f} | {timing[name][1]:.2f} |")
+        rows = getattr(fig.chart_artists, "rows", None)
+        label = f"{name} ({len(rows)} rows)" if rows is not None else name
+        print(f"| {label} | {timing[name][0]:.2f} | {timing[name][1]:.2f} |")
     gantts = [timing[k] for k in ("gantt.png (shared cells, <= 60 rows)", "agv_gantt.png")]
     print(
         f"| **both Gantt charts** | **{sum(t[0] for t in gantts):.2f}** | "
