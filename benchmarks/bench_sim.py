@@ -18,7 +18,11 @@ CPU per plan, and the CPU per event of everything but the planner.
 Run from the repository root::
 
     python benchmarks/bench_sim.py            # 10 25 50 100
-    python benchmarks/bench_sim.py --fleets 10 25
+    python benchmarks/bench_sim.py --fleets 10 25 --repeat 1
+
+Small fleets (up to 25 AGVs) are run ``--repeat`` times (default 3) and the run
+with the least CPU time is kept, because a one-second baseline is easily
+disturbed by other processes.
 """
 
 from __future__ import annotations
@@ -65,8 +69,12 @@ def fleet_scenario(agvs: int, jobs_per_agv: int = 10, seed: int = 1) -> Scenario
     )
 
 
-def measure(agvs: int) -> dict:
-    result = simulate(fleet_scenario(agvs))
+def measure(agvs: int, repeat: int = 1) -> dict:
+    """One fleet size; with ``repeat`` > 1 the run with the least CPU time is kept."""
+    scenario = fleet_scenario(agvs)
+    result = min(
+        (simulate(scenario) for _ in range(repeat)), key=lambda r: r.run_info["cpu_time_s"]
+    )
     info, m = result.run_info, result.metrics
     return {
         "agvs": agvs,
@@ -87,8 +95,11 @@ def measure(agvs: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fleets", type=int, nargs="+", default=[10, 25, 50, 100])
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="runs per fleet size up to 25 AGVs (least CPU kept)"
+    )
     args = parser.parse_args()
-    rows = [measure(n) for n in args.fleets]
+    rows = [measure(n, args.repeat if n <= 25 else 1) for n in args.fleets]
     base = rows[0]
     print(
         "| AGVs | jobs | wall (s) | CPU (s) | SimPy events | events per CPU s | plans | "

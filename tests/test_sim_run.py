@@ -76,3 +76,10 @@ def test_invalid_scenario_exits_2_and_writes_nothing(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(out)]) == 2
     assert "bad.yaml:3:" in capsys.readouterr().err
     assert not out.exists() and list(tmp_path.iterdir()) == [bad]
+
+
+def test_run_draws_the_pictures_into_the_results_folder(tmp_path):
+    scenario = load_scenario(SCENARIOS / "corridor_passing_bay.yaml")
+    run_scenario(scenario, tmp_path / "out", window=(0.0, 10.0))
+    assert (tmp_path / "out" / "gantt.png").is_file()
+    assert (tmp_path / "out" / "agv_gantt.png").is_file()
