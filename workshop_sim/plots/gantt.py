@@ -181,6 +181,7 @@ def draw_gantt(
         f"{plural(len(art.overlaps), 'conflict')} marked"
     )
     if n_rows == 0:
-        ax.texts[-1].set_text(f"no {noun} used by more than one AGV")
+        what = "used" if gantt_all else "used by more than one AGV"
+        ax.texts[-1].set_text(f"no {noun} {what}" + (" in this window" if window else ""))
     fig.chart_artists = art
     return fig
