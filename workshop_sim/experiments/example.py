@@ -25,9 +25,10 @@ from workshop_sim.balancing import (
 from workshop_sim.errors import UserError
 from workshop_sim.experiments.paper_layout import label
 from workshop_sim.grid import Cell, GridMap
-from workshop_sim.planning import plan
+from workshop_sim.planning import path_length, plan
 from workshop_sim.results import atomic_output_dir, write_json
 from workshop_sim.seeding import derive_rng
+from workshop_sim.sim.record_points import segment_key
 from workshop_sim.trace import Move
 
 #: The shipped scenario of the example, next to the package in a source checkout.
@@ -159,10 +160,10 @@ def run_example(
 
     table4 = []
     preset = {}
-    for a, b, _t in lead.passages():
+    for a, b, t in lead.passages():
         preset[paper_segment(a, b)] = sorted(paper_segment(*s) for s in preset_range(graph, a, b))
-        seg = table[tuple(sorted((a, b)))]
-        (p,) = seg.passages
+        seg = table[segment_key(a, b)]
+        p = next(p for p in seg.passages if p.time == t)
         table4.append(
             {
                 "segment": paper_segment(a, b),
@@ -184,8 +185,8 @@ def run_example(
         "before": _routes_json(before),
         "after": _routes_json(after),
         "lengths": {
-            "before": {a: _route_length(grid, s) for a, s in before.items()},
-            "after": {a: _route_length(grid, s) for a, s in after.items()},
+            "before": {a: path_length(graph, s.path) for a, s in before.items()},
+            "after": {a: path_length(graph, s.path) for a, s in after.items()},
         },
         "conflicts_before": conflicts(before),
         "conflicts_after": conflicts(after),
@@ -194,11 +195,7 @@ def run_example(
     }
 
 
-def _route_length(grid: GridMap, s: Schedule) -> float:
-    return sum(grid.step_length(a, b) for a, b in zip(s.path, s.path[1:], strict=False))
-
-
-def _route_text(entry: dict[str, Any]) -> str:
+def _route_text(entry: dict[str, Any]) -> tuple[str, str]:
     return "-".join(entry["path"]), "-".join(f"{t:.1f}T" for t in entry["times"])
 
 
