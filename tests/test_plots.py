@@ -16,11 +16,12 @@ from workshop_sim.errors import UserError
 from workshop_sim.plots import render_results
 from workshop_sim.plots.agv_gantt import agv_states
 from workshop_sim.plots.animate import MAX_FRAMES
-from workshop_sim.plots.derive import load_results
+from workshop_sim.plots.derive import cell_windows, load_results, positions_at, routes
 from workshop_sim.plots.gantt import draw_gantt
 from workshop_sim.plots.layout import draw_layout, results_grid
 from workshop_sim.plots.style import agv_colors
 from workshop_sim.plots.time_windows import Overlap, draw_time_windows, find_overlaps
+from workshop_sim.trace import Move
 
 # The paper's Table 3: AGV#1 and AGV#2 both use A45-A46, 2.4 T..3 T at once.
 TABLE3 = [
@@ -281,3 +282,44 @@ def test_simulated_run_draws_its_waits_and_never_a_collision(tmp_path):
     states, _ = agv_states(results)
     moving = sum(t1 - t0 for _a, t0, t1 in states["moving"])
     assert moving == pytest.approx(sum(m.t_arrive - m.t_depart for m in result.moves))
+
+
+# -- trace-derived intervals: properties on random contiguous traces -------------------------
+
+STEPS = [(0, 1), (1, 0), (0, -1), (-1, 0), (1, 1)]
+
+
+@st.composite
+def random_traces(draw):
+    moves = []
+    for i in range(draw(st.integers(1, 3))):
+        cell = (draw(st.integers(0, 5)), draw(st.integers(0, 5)))
+        t = float(draw(st.integers(0, 3)))
+        for _ in range(draw(st.integers(1, 8))):
+            dr, dc = draw(st.sampled_from(STEPS))
+            t0 = t + draw(st.sampled_from([0.0, 0.0, 0.5, 2.0]))  # back to back, or a pause
+            t1 = t0 + draw(st.sampled_from([1.0, 1.5]))
+            nxt = (cell[0] + dr, cell[1] + dc)
+            moves.append(Move(f"AGV{i + 1}", "J", cell, nxt, t0, t1))
+            cell, t = nxt, t1
+    return sorted(moves, key=lambda m: m.t_depart)
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_traces())
+def test_holds_cover_each_agvs_time_and_positions_follow_moves(moves):
+    end = max(m.t_arrive for m in moves) + 1.0
+    holds = cell_windows(moves, end)
+    agvs = sorted({m.agv for m in moves})
+    assert len(holds) == len(moves) + len(agvs)  # every cell visit once, the start cell too
+    for agv in agvs:
+        spans = sorted((t0, t1) for _r, a, t0, t1 in holds if a == agv)
+        assert spans[0][0] == 0.0 and max(t1 for _t0, t1 in spans) == end
+        reach = 0.0
+        for t0, t1 in spans:  # no gap: the AGV always holds some cell
+            assert t0 <= reach + 1e-9 and t0 <= t1
+            reach = max(reach, t1)
+    pos = positions_at(moves, agvs, [m.t_arrive for m in moves])
+    for j, m in enumerate(moves):
+        assert pos[agvs.index(m.agv), j].tolist() == [float(m.dst[0]), float(m.dst[1])]
+    assert sum(len(cells) - 1 for cells in routes(moves).values()) == len(moves)
