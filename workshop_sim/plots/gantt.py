@@ -175,10 +175,11 @@ def draw_gantt(
     scope = f"every {noun} used" if gantt_all else f"{noun}s used by more than one AGV"
     if n_rows < available:
         scope = f"{n_rows} of {available} {scope} (most conflicts first)"
-    zoom = f", {window[0]:g} T to {window[1]:g} T" if window is not None else ""
+    zoom = f"{window[0]:g} T to {window[1]:g} T, " if window is not None else ""
     ax.set_title(
-        f"Time windows of {scope}{zoom}: {plural(n_rows, 'row')}, "
-        f"{plural(len(art.overlaps), 'conflict')} marked"
+        f"Time windows of {scope}\n{zoom}{plural(n_rows, 'row')}, "
+        f"{plural(len(art.overlaps), 'conflict')} marked",
+        fontsize="medium",
     )
     if n_rows == 0:
         what = "used" if gantt_all else "used by more than one AGV"
