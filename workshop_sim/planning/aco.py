@@ -1,14 +1,14 @@
 """Ant colony optimisation on the grid graph: one colony, five configurations.
 
-=============== ============== ================= ======================
-planner         simplification double step       default rho schedule
-=============== ============== ================= ======================
-``aco``         no             no                constant (eqs. 1-5)
-``aco-simplify`` Algorithm 2   no                constant
-``aco-step``    no             Algorithm 1       constant
-``aco-adaptive`` no            no                falling (eq. 6)
-``aco-improved`` Algorithm 2   Algorithm 1       falling (eq. 6)
-=============== ============== ================= ======================
+================ ============== ============= ======================
+planner          simplification double step   default rho schedule
+================ ============== ============= ======================
+``aco``          no             no            constant (eqs. 1-5)
+``aco-simplify`` Algorithm 2    no            constant
+``aco-step``     no             Algorithm 1   constant
+``aco-adaptive`` no             no            falling (eq. 6)
+``aco-improved`` Algorithm 2    Algorithm 1   falling (eq. 6)
+================ ============== ============= ======================
 
 The colony is vectorised over the ants: flat tables built once per call
 (:class:`ColonyTables`: neighbour, edge-length, edge-id and heuristic arrays)
@@ -262,7 +262,7 @@ def colony(
     )
     rhos = rho_values(schedule, iterations)
     if start not in graph or goal not in graph:
-        return PlanResult.failure(var.name, dead_ants=0, ants_arrived=0)
+        return PlanResult([], math.inf, False, var.name, [], _stats(0, 0, 0, [], rhos, 0.0))
     if start == goal:
         return PlanResult(
             [start], 0.0, True, var.name, [0.0] * iterations,
@@ -308,9 +308,10 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
 
     Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
     ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
-    every per-ant lookup is a single ``take`` on a flat array.  Cells walked
-    in step ``i`` go to row ``2i + 1`` (``2i + 2`` for the second half of a
-    double step) of ``trail``, column ``a``; unused entries stay -1.  Without
+    every per-ant lookup is a single ``take`` on a flat array.  The cells an
+    ant walks go down its column of ``trail`` (one row per step, two with the
+    double step, whose second row stays -1 when the ant does not jump); rows
+    after the ant stopped stay -1 too.  Without
     simplification the walked route is the deposited one, so its edge ids
     (``etrail``) and length (``dist``) are recorded while walking and the
     whole deposit is a few array operations.
