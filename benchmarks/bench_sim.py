@@ -20,6 +20,13 @@ Run from the repository root::
     python benchmarks/bench_sim.py            # 10 25 50 100
     python benchmarks/bench_sim.py --fleets 10 25 --repeat 1
 
+``--stress RUNS`` runs RUNS random small workshops (6x6 to 8x8, 15-25 %
+obstacles, 3-6 AGVs, random jobs) per family instead and reports how many
+complete all their jobs within 400 T and how many traces fail the collision
+check::
+
+    python benchmarks/bench_sim.py --stress 1000
+
 Small fleets (up to 25 AGVs) are run ``--repeat`` times (default 3) and the run
 with the least CPU time is kept, because a one-second baseline is easily
 disturbed by other processes.
@@ -32,6 +39,8 @@ from pathlib import Path
 
 import networkx as nx
 
+from workshop_sim.check import check_trace
+from workshop_sim.grid import random_grid
 from workshop_sim.movingai import read_map
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 from workshop_sim.seeding import derive_rng
@@ -69,6 +78,69 @@ def fleet_scenario(agvs: int, jobs_per_agv: int = 10, seed: int = 1) -> Scenario
     )
 
 
+#: Stress families: (rows, cols, obstacle density, AGVs, jobs, connectivity).
+STRESS = (
+    (6, 6, 0.15, 3, 4, 8),
+    (6, 6, 0.20, 4, 6, 8),
+    (8, 8, 0.20, 6, 10, 8),
+    (6, 6, 0.25, 5, 8, 4),
+)
+
+
+def random_workshop(
+    seed: int, rows: int, cols: int, density: float, agvs: int, jobs: int, connectivity: int
+) -> Scenario | None:
+    """A random small workshop (None when its largest free region is too small)."""
+    rng = derive_rng(seed, "stress", rows, cols, agvs)
+    grid = random_grid(rows, cols, density, rng, connectivity=connectivity)
+    free = sorted(max(nx.connected_components(grid.to_graph()), key=len))
+    if len(free) < agvs + 3:
+        return None
+    starts = rng.choice(len(free), size=agvs, replace=False)
+    tasks = []
+    for j in range(jobs):
+        pickup = free[rng.integers(len(free))] if rng.random() < 0.5 else None
+        tasks.append(
+            TaskSpec(
+                f"J{j}",
+                dropoff=free[rng.integers(len(free))],
+                pickup=pickup,
+                priority=int(rng.integers(3)),
+                release=float(rng.integers(0, 6)),
+            )
+        )
+    return Scenario(
+        "stress",
+        grid,
+        tuple(AgvSpec(f"A{i}", free[k]) for i, k in enumerate(starts)),
+        tuple(tasks),
+        seed=seed,
+        simulation=SimulationSpec(until=400.0),
+    )
+
+
+def stress(runs: int) -> None:
+    """Completion and collision rates of random small workshops, per family."""
+    print("| map | obstacles | AGVs | jobs | connectivity | runs | all jobs done | collisions |")
+    print("|---|---|---|---|---|---|---|---|")
+    for family in STRESS:
+        done = collisions = total = 0
+        for seed in range(runs):
+            scenario = random_workshop(seed, *family)
+            if scenario is None:
+                continue
+            result = simulate(scenario)
+            starts = {a.id: a.start for a in scenario.agvs}
+            total += 1
+            done += not result.metrics["unfinished_tasks"]
+            collisions += bool(check_trace(result.moves, scenario.grid, starts))
+        rows, cols, density, agvs, jobs, connectivity = family
+        print(
+            f"| {rows}x{cols} | {density:.0%} | {agvs} | {jobs} | {connectivity} | {total} | "
+            f"{done / total:.2%} | {collisions} |"
+        )
+
+
 def measure(agvs: int, repeat: int = 1) -> dict:
     """One fleet size; with ``repeat`` > 1 the run with the least CPU time is kept."""
     scenario = fleet_scenario(agvs)
@@ -98,7 +170,17 @@ def main() -> None:
     parser.add_argument(
         "--repeat", type=int, default=3, help="runs per fleet size up to 25 AGVs (least CPU kept)"
     )
+    parser.add_argument(
+        "--stress",
+        type=int,
+        default=0,
+        metavar="RUNS",
+        help="instead: RUNS random small workshops per stress family",
+    )
     args = parser.parse_args()
+    if args.stress:
+        stress(args.stress)
+        return
     rows = [measure(n, args.repeat if n <= 25 else 1) for n in args.fleets]
     base = rows[0]
     print(
