@@ -308,38 +308,35 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
 
     Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
     ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
-    every per-ant lookup is a single ``take`` on a flat array.  The cells an
-    ant walks go down its column of ``trail`` (one row per step, two with the
-    double step, whose second row stays -1 when the ant does not jump); rows
-    after the ant stopped stay -1 too.  Without
-    simplification the walked route is the deposited one, so its edge ids
-    (``etrail``) and length (``dist``) are recorded while walking and the
-    whole deposit is a few array operations.
+    every per-ant lookup is a single ``take`` on a flat array.  A move is
+    recorded as its flat table index ``cell * 8 + direction``: column ``a`` of
+    ``moves`` lists ant ``a``'s moves (one row per step, two with the double
+    step), and unused entries hold ``no_move``, the sentinel row, whose
+    neighbour is ``n``, edge id ``E`` and length 0.  The walked cells, edge ids
+    and lengths are then single array lookups after the iteration.
     """
     n, n_edges = tables.n, tables.n_edges
     nbr = tables.nbr
-    nbr_flat, eid_flat, elen_flat = nbr.ravel(), tables.eid.ravel(), tables.elen.ravel()
+    nbr_flat, eid_flat = nbr.ravel(), tables.eid.ravel()
+    no_move = 8 * n
+    move_len = tables.elen.ravel().copy()
+    move_len[no_move:] = 0.0
     s, g = tables.index[start], tables.index[goal]
     cand_eta = (tables.eta**beta)[nbr]  # eta[n] = 0 makes missing neighbours weightless
     if var.double_step:
-        # Continuing in direction k after the step c -> nbr[c, k]: far cell and its segment.
+        # Continuing in direction k after the move c -> nbr[c, k]: far cell and its segment.
         dirs = np.arange(8)
         far_flat = nbr[nbr, dirs].ravel()
         far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
         far_eid = tables.eid[nbr, dirs].ravel()
-        far_len = tables.elen[nbr, dirs].ravel()
     tau = np.full(n_edges + 1, float(tau0))
     tau[n_edges] = 0.0
     stride = n + 1
     every = np.arange(ants)
     first_slot = every * stride
     free = np.empty(ants * stride, dtype=bool)
-    trail = np.full((2 * n + 3, ants), -1, dtype=np.intp)
-    record = not var.simplify
-    if record:
-        etrail = np.full_like(trail, n_edges)
-        dist = np.zeros(ants)
-    rows_used = 1
+    moves = np.full((2 * n + 2, ants), no_move, dtype=np.intp)
+    rows_used = 0
     routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = {}
     history: list[float] = []
     best_len, best_route = math.inf, None
@@ -355,14 +352,10 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         free.fill(True)
         free[first_slot + n] = False
         free[first_slot + s] = False
-        trail[1:rows_used] = -1
-        trail[0] = s
-        if record:
-            etrail[1:rows_used] = n_edges
-            dist.fill(0.0)
+        moves[:rows_used] = no_move
         act, slot, here = every, first_slot, np.full(ants, s)
         arrived: list[np.ndarray] = []
-        row = 1
+        row = 0
         while act.size:
             w = weight.take(here, axis=0)
             w *= free.take(slot[:, None] + nbr.take(here, axis=0))
@@ -383,21 +376,14 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             flat += (cum > u[:, None]).argmax(axis=1)
             nxt = nbr_flat.take(flat)
             free[slot + nxt] = False
-            trail[row, act] = nxt
-            if record:
-                etrail[row, act] = eid_flat.take(flat)
-                dist[act] += elen_flat.take(flat)
+            moves[row, act] = flat
             if var.double_step:
                 far = jump.take(flat)
                 ok = free.take(slot + far)
                 if ok.any():
                     twice, far_ok = act[ok], far[ok]
                     free[slot[ok] + far_ok] = False
-                    trail[row + 1, twice] = far_ok
-                    if record:
-                        flat_ok = flat[ok]
-                        etrail[row + 1, twice] = far_eid.take(flat_ok)
-                        dist[twice] += far_len.take(flat_ok)
+                    moves[row + 1, twice] = nxt[ok] * 8 + (flat[ok] & 7)
                     nxt = np.where(ok, far, nxt)
                     double_total += twice.size
                 row += 2
@@ -417,24 +403,26 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             # down until the first route found dwarfed everything else.
             history.append(math.inf)
             continue
-        if record:
-            lengths = dist[done_ants]
-            edge_ids = etrail[:row, done_ants]  # sentinel ids land on tau[n_edges], then dropped
+        walked = moves[:row, done_ants]
+        if not var.simplify:
+            # The walked routes are the deposited ones: no Python per ant at all.
+            lengths = move_len[walked].sum(axis=0)
+            edge_ids = eid_flat[walked]  # no_move gives edge id E: tau[E] is reset below
             best = int(lengths.argmin())
             if lengths[best] < best_len:
-                walked = trail[:row, done_ants[best]]
                 best_len = float(lengths[best])
-                best_route = [tables.cells[i] for i in walked[walked >= 0].tolist()]
+                best_route = _cells(tables, s, walked[:, best], no_move)
             deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
         else:
             routes_now = []
-            for a in done_ants.tolist():
-                walked = trail[:row, a]
-                walked = walked[walked >= 0]
-                key = walked.tobytes()
+            for column in walked.T:
+                key = column.tobytes()
                 route = routes.get(key)
                 if route is None:
-                    route = routes[key] = _route(tables, walked.tolist(), var.simplify)
+                    cells = simplify_cells(
+                        _cells(tables, s, column, no_move), tables.segment_length
+                    )
+                    route = routes[key] = _measured(tables, cells)
                 routes_now.append(route)
                 if route[0] < best_len:
                     best_len, best_route = route[0], route[2]
@@ -449,13 +437,16 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
     return history, best_route, (dead_total, arrived_total, double_total)
 
 
-def _route(tables: ColonyTables, walked: list[int], simplify: bool):
-    """(length, edge ids, cells) of one walked route, simplified first if asked."""
-    cells = [tables.cells[i] for i in walked]
-    if simplify:
-        cells = simplify_cells(cells, tables.segment_length)
+def _measured(tables: ColonyTables, cells: list[Cell]) -> tuple[float, np.ndarray, list[Cell]]:
+    """(length under the weight, edge ids, cells) of a route."""
     segs = [tables.segments[ab] for ab in itertools.pairwise(cells)]
     return sum(w for _, w in segs), np.array([e for e, _ in segs], dtype=np.intp), cells
+
+
+def _cells(tables: ColonyTables, start: int, moves: np.ndarray, no_move: int) -> list[Cell]:
+    """The cells of the route that leaves cell index ``start`` with ``moves``."""
+    reached = tables.nbr.ravel()[moves[moves != no_move]]
+    return [tables.cells[start], *(tables.cells[i] for i in reached.tolist())]
 
 
 def _variant_function(name: str):
