@@ -36,7 +36,7 @@ def _balanced(graph, seed):
 
 
 @pytest.mark.parametrize("planner", list(PLANNERS))
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(case=grid_and_ends(), seed=st.integers(0, 2**16), weighted=st.booleans())
 def test_every_returned_path_is_valid_and_honestly_measured(planner, case, seed, weighted):
     grid, start, goal = case
@@ -75,3 +75,17 @@ def test_simplification_keeps_routes_valid_and_never_longer(case, seed):
     assert out[0] == start and out[-1] == goal
     assert path_length(graph, out) <= path_length(graph, walk.path) + 1e-9
     assert simplify_path(graph, out) == out
+
+
+@pytest.mark.parametrize("planner", [p for p in PLANNERS if p != "astar"])
+@settings(max_examples=20, deadline=None)
+@given(case=grid_and_ends(), seed=st.integers(0, 2**16))
+def test_same_seed_same_colony(planner, case, seed):
+    grid, start, goal = case
+    graph = grid.to_graph()
+    a, b = (
+        plan(graph, start, goal, planner, rng=derive_rng(seed), ants=5, iterations=3)
+        for _ in range(2)
+    )
+    a.stats.pop("ms_per_iteration"), b.stats.pop("ms_per_iteration")
+    assert a == b
