@@ -2,9 +2,10 @@
 
 Same fleets as ``bench_sim.py`` (its :func:`fleet_scenario`: the warehouse map,
 A*, 10 jobs per AGV, seeded).  For each fleet size both policies run in the same
-process on the same scenario; reported are the wall times and their ratio
-(load-balancing / none), the plans made, the mean balancer cost per plan
-(wall time difference over plans), and the outcome of each policy.
+process on the same scenario; reported are the CPU times (process time, which a
+busy machine does not inflate) and their ratio (load-balancing / none), the
+plans made, the mean balancer cost per plan (CPU time difference over plans),
+and the outcome of each policy.
 
 Run from the repository root::
 
@@ -35,9 +36,9 @@ def run(agvs: int) -> dict[str, dict]:
     out = {}
     for policy in ("none", "load-balancing"):
         scenario = dataclasses.replace(base, coordination=CoordinationSpec(policy=policy))
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = simulate(scenario)
-        wall = time.perf_counter() - t0
+        wall = time.process_time() - t0
         out[policy] = {
             "wall": wall,
             "plans": result.run_info["planner"]["plans"],
@@ -52,7 +53,7 @@ def main() -> None:
     parser.add_argument("--fleets", type=int, nargs="+", default=[10, 25, 50])
     args = parser.parse_args()
     print(
-        "| AGVs | policy | wall (s) | ratio | plans | ms/plan extra | makespan | wait | "
+        "| AGVs | policy | CPU (s) | ratio | plans | ms/plan extra | makespan | wait | "
         "conflicts | deadlocks | distance | done |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")

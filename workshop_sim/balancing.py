@@ -244,17 +244,12 @@ def balanced_lengths(
     if ranges is None:
         ranges = {}
 
-    def used_by_other(s: Segment, agv: Hashable, lo: float, hi: float) -> bool:
-        times = seg_times[s]
-        entries = by_segment[s]
-        for k in range(bisect.bisect_left(times, lo), bisect.bisect_left(times, hi)):
-            if entries[k][1] != agv:
-                return True
-        return False
-
-    def held_by_other(s: Segment, agv: Hashable) -> bool:
-        a, b = s
-        return (a in holders and holders[a] != agv) or (b in holders and holders[b] != agv)
+    # Who holds an endpoint of each segment touching an occupied cell.
+    held_by: dict[Segment, set[Hashable]] = defaultdict(set)
+    for c, holder in holders.items():
+        if c in graph:
+            for b in graph[c]:
+                held_by[segment_key(c, b)].add(holder)
 
     factors: dict[Segment, list[PassageFactors]] = defaultdict(list)
     for agv, seg, u, v, t in passages:
@@ -264,11 +259,19 @@ def balanced_lengths(
         near = ranges.get(seg)
         if near is None:
             near = ranges[seg] = frozenset(preset_range(graph, u, v))
-        m = sum(
-            1
-            for s in near
-            if held_by_other(s, agv) or (s in seg_times and used_by_other(s, agv, lo, hi))
-        )
+        m = 0
+        for s in near:
+            hs = held_by.get(s)
+            if hs is not None and (len(hs) > 1 or agv not in hs):
+                m += 1
+                continue
+            ts = seg_times.get(s)
+            if ts is not None:
+                entries = by_segment[s]
+                for k in range(bisect.bisect_left(ts, lo), bisect.bisect_left(ts, hi)):
+                    if entries[k][1] != agv:
+                        m += 1
+                        break
         n = sum(1 for _ts, s in mine if s == seg)
         factors[seg].append(PassageFactors(agv=agv, time=t, M=len(near), m=m, n=n, N=len(mine)))
 
