@@ -30,29 +30,42 @@ from workshop_sim.planning.base import Weight, weight_function
 SegmentLength = Callable[[Cell, Cell], float | None]
 
 
-def _replacement(a: Cell, b: Cell, c: Cell, seg: SegmentLength, on_path) -> list[Cell] | None:
-    """What ``b`` becomes (``[]`` dropped, ``[m]`` moved), or ``None`` if no case fires."""
-    d1 = (b[0] - a[0], b[1] - a[1])
-    d2 = (c[0] - b[0], c[1] - b[1])
+def _classify(d1: Cell, d2: Cell) -> Cell | None:
+    """For legs ``d1``, ``d2``: ``(0, 0)`` if ``b`` may be dropped, the midpoint offset from
+    ``a`` for a kink, or ``None`` when no case applies (straight on, or a 135° turn)."""
     sr, sc = d1[0] + d2[0], d1[1] + d2[1]
     if max(abs(sr), abs(sc)) == 1:
-        # detour (sum orthogonal) or corner (sum diagonal): a and c are neighbours.
-        direct = seg(a, c)
-        if direct is None:
-            return None
-        old = seg(a, b) + seg(b, c)  # type: ignore[operator]
-        return [] if direct < old else None
+        return (0, 0)  # detour (sum orthogonal) or corner (sum diagonal): a, c are neighbours
     if (abs(sr), abs(sc)) in ((2, 0), (0, 2)) and d1[0] and d1[1]:
-        # kink: two diagonal legs at 90 degrees; go straight through the midpoint.
-        m = (a[0] + sr // 2, a[1] + sc // 2)
+        return (sr // 2, sc // 2)  # kink: two diagonal legs at 90 degrees
+    return None
+
+
+_UNIT = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
+
+#: ``(dr1, dc1, dr2, dc2) -> case`` for the turns that can simplify, so that the
+#: common triples (straight runs, wide turns) cost one dictionary miss.
+_CASES: dict[tuple[int, int, int, int], Cell] = {
+    (*d1, *d2): case for d1 in _UNIT for d2 in _UNIT if (case := _classify(d1, d2)) is not None
+}
+
+
+def _replacement(
+    a: Cell, b: Cell, c: Cell, case: Cell, seg: SegmentLength, on_path
+) -> list[Cell] | None:
+    """What ``b`` becomes (``[]`` dropped, ``[m]`` moved), or ``None`` if the case cannot fire."""
+    if case == (0, 0):
+        new: list[Cell] = []
+        parts = [seg(a, c)]
+    else:
+        m = (a[0] + case[0], a[1] + case[1])
         if on_path(m):
             return None
-        first, second = seg(a, m), seg(m, c)
-        if first is None or second is None:
-            return None
-        old = seg(a, b) + seg(b, c)  # type: ignore[operator]
-        return [m] if first + second < old else None
-    return None
+        new = [m]
+        parts = [seg(a, m), seg(m, c)]
+    if None in parts:
+        return None
+    return new if sum(parts) < seg(a, b) + seg(b, c) else None  # type: ignore[operator]
 
 
 def simplify_cells(path: Sequence[Cell], seg: SegmentLength) -> list[Cell]:
@@ -91,7 +104,9 @@ def simplify_cells(path: Sequence[Cell], seg: SegmentLength) -> list[Cell]:
         changed = False
         i = 0
         while i + 2 < len(p):
-            new = _replacement(p[i], p[i + 1], p[i + 2], seg, on_path)
+            a, b, c = p[i], p[i + 1], p[i + 2]
+            case = _CASES.get((b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]))
+            new = None if case is None else _replacement(a, b, c, case, seg, on_path)
             if new is None:
                 i += 1
                 continue
