@@ -262,3 +262,39 @@ def test_four_way_crossing_deadlock_is_resolved():
     ]
     assert r.metrics["deadlocks"] == 1
     assert r.metrics["tasks_completed"] == 4
+
+
+def test_parked_agv_in_a_dead_end_is_let_out_by_the_waiter_backing_off():
+    # B is parked in the dead-end corner A must reach: A backs off to (1, 3), B leaves
+    # (queued ahead of everyone, and patient enough even with replan_after = 1 T).
+    s = scenario(
+        ".....\n....#\n.....\n.....",
+        [("A", (0, 0)), ("B", (0, 4))],
+        [dict(id="J", dropoff=(0, 4), agv="A")],
+        connectivity=4,
+        replan_after=1.0,
+    )
+    r = run(s)
+    assert log(r) == [
+        "0.000  J released priority=0",
+        "0.000 A J assigned from=0,0 distance=4.000000",
+        "0.000 A J planned reason=dropoff to=0,4 cells=5 length=4.000000",
+        "3.000 A J wait_start cell=0,4 holder=B",
+        "3.000 B  yielded reason=parked for=A from=0,4 to=0,2",
+        "3.000 B  wait_start cell=0,3 holder=A",
+        "3.000 A J wait_end cell=0,4 waited=0.000000 outcome=backoff",
+        "3.000 A J yielded reason=let-out-B from=0,3 to=1,3",
+        "4.000 B  wait_end cell=0,3 waited=1.000000 outcome=granted",
+        "6.000 A J replanned reason=backoff to=0,4 cells=3 length=2.000000",
+        "8.000 A J completed at=0,4",
+    ]
+    assert moves(r) == [
+        "A 0,0->0,1 0-1",
+        "A 0,1->0,2 1-2",
+        "A 0,2->0,3 2-3",
+        "A 0,3->1,3 3-4",
+        "B 0,4->0,3 4-5",
+        "B 0,3->0,2 5-6",
+        "A 1,3->0,3 6-7",
+        "A 0,3->0,4 7-8",
+    ]

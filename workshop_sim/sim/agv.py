@@ -21,7 +21,7 @@ import simpy
 
 from workshop_sim.errors import UserError
 from workshop_sim.grid import Cell
-from workshop_sim.planning import PlanResult
+from workshop_sim.planning import PlanResult, path_length
 from workshop_sim.sim.workshop import block_of, fmt_cell
 from workshop_sim.trace import Move
 
@@ -84,6 +84,7 @@ class Agv:
         self.wake = workshop.env.event()
         self._pause = workshop.env.event()
         self._wait_req: simpy.Event | None = None
+        self._patience: float | None = None
         self._interrupted = False
         self.process = workshop.env.process(self.run())
 
@@ -286,6 +287,11 @@ class Agv:
         for blocker, route in plans:
             action = ("backoff", (route, [self], f"let-out-{self.id}"))
             sent = blocker.interrupt_wait(action) or sent
+        if sent:
+            # Wait for the way out as long as the slowest retreat takes, and then some.
+            self._patience = ws.replan_after + max(
+                path_length(ws.graph, route) / blocker.speed for blocker, route in plans
+            )
         return sent
 
     def step(self, nxt: Cell) -> Generator[simpy.Event, Any, Outcome]:
@@ -338,7 +344,7 @@ class Agv:
         action = ws.deadlocks.on_wait(self)
         if action is None:
             try:
-                yield req | env.timeout(ws.replan_after)
+                yield req | env.timeout(self._patience or ws.replan_after)
             except simpy.Interrupt as interrupt:
                 action = interrupt.cause
             self._interrupted = False
@@ -449,6 +455,7 @@ class Agv:
                 break
         else:
             self.route = [self.cell]
+            self._patience = None
             return
         ws.log(
             self.id,
@@ -466,6 +473,7 @@ class Agv:
                 self.route = self.route[1:]
         finally:
             self.yield_key = None
+            self._patience = None
 
 
 def busy_routes(ws: Workshop, agv: Agv) -> set[Cell]:
