@@ -21,6 +21,7 @@ from workshop_sim.trace import Event, Move
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.deadlock import DeadlockResolver
     from workshop_sim.sim.tasks import Dispatcher
 
 
@@ -103,6 +104,7 @@ class Workshop:
         self.agvs: list[Agv] = []
         self.by_id: dict[str, Agv] = {}
         self.dispatcher: Dispatcher | None = None
+        self.deadlocks: DeadlockResolver | None = None
         self.events: list[Event] = []
         self.moves: list[Move] = []
         self.schedules: dict[str, list[tuple[Cell, float]]] = {}
