@@ -4,8 +4,8 @@ Same fleets as ``bench_sim.py`` (its :func:`fleet_scenario`: the warehouse map,
 A*, 10 jobs per AGV, seeded).  For each fleet size both policies run in the same
 process on the same scenario; reported are the CPU times (process time, which a
 busy machine does not inflate) and their ratio (load-balancing / none), the
-plans made, the mean balancer cost per plan (CPU time difference over plans),
-and the outcome of each policy.
+plans made and the planner's CPU per plan, the mean extra cost per plan of the
+policy (CPU time difference over plans), and the outcome of each policy.
 
 Run from the repository root::
 
@@ -42,6 +42,9 @@ def run(agvs: int) -> dict[str, dict]:
         out[policy] = {
             "wall": wall,
             "plans": result.run_info["planner"]["plans"],
+            "plan_ms": 1000
+            * result.run_info["planner"]["cpu_time_s"]
+            / max(1, result.run_info["planner"]["plans"]),
             **{k: result.metrics[k] for k in OUTCOME},
             "done": f"{result.metrics['tasks_completed']}/{result.metrics['tasks_total']}",
         }
@@ -53,10 +56,10 @@ def main() -> None:
     parser.add_argument("--fleets", type=int, nargs="+", default=[10, 25, 50])
     args = parser.parse_args()
     print(
-        "| AGVs | policy | CPU (s) | ratio | plans | ms/plan extra | makespan | wait | "
-        "conflicts | deadlocks | distance | done |"
+        "| AGVs | policy | CPU (s) | ratio | plans | planner ms/plan | extra ms/plan | "
+        "makespan | wait | conflicts | deadlocks | distance | done |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for agvs in args.fleets:
         res = run(agvs)
         none = res["none"]
@@ -65,8 +68,9 @@ def main() -> None:
             extra = (r["wall"] - none["wall"]) / r["plans"] * 1000 if policy != "none" else 0.0
             print(
                 f"| {agvs} | {policy} | {r['wall']:.2f} | {ratio:.2f} | {r['plans']} | "
-                f"{extra:.1f} | {r['makespan']:.1f} | {r['total_wait_time']:.1f} | "
-                f"{r['conflicts']} | {r['deadlocks']} | {r['total_distance']:.0f} | {r['done']} |"
+                f"{r['plan_ms']:.1f} | {extra:.1f} | {r['makespan']:.1f} | "
+                f"{r['total_wait_time']:.1f} | {r['conflicts']} | {r['deadlocks']} | "
+                f"{r['total_distance']:.0f} | {r['done']} |"
             )
 
 
