@@ -161,7 +161,7 @@ def open_floors(draw):
     )
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(open_floors())
 def test_load_balancing_runs_end_complete_and_are_collision_free(scenario):
     result = simulate(scenario, seed=3)
