@@ -18,7 +18,7 @@ import networkx as nx
 import numpy as np
 
 from workshop_sim.grid import Cell
-from workshop_sim.planning.aco import GOAL_ETA, PAPER_PARAMETERS, VARIANTS
+from workshop_sim.planning.aco import GOAL_ETA, PAPER_PARAMETERS, PHEROMONE_RTOL, VARIANTS
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 from workshop_sim.planning.rho import rho_schedule as make_schedule
 from workshop_sim.planning.rho import rho_values
@@ -91,7 +91,7 @@ def reference_colony(
                         far not in visited
                         and far in graph.adj[nxt]
                         and seg(nxt, far) is not None
-                        and tau[key(nxt, far)] >= tau[key(cur, nxt)]
+                        and tau[key(nxt, far)] >= tau[key(cur, nxt)] * (1.0 - PHEROMONE_RTOL)
                     ):
                         path.append(far)
                         visited.add(far)

@@ -38,6 +38,10 @@ from workshop_sim.seeding import derive_rng
 #: Direction index of each unit offset, in the order of :data:`workshop_sim.grid.OFFSETS_8`.
 DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
 
+#: Relative tolerance of the double step's pheromone test: segments whose pheromone is equal in
+#: exact arithmetic must compare equal whatever order their deposits were summed in.
+PHEROMONE_RTOL = 1e-9
+
 #: Heuristic of the goal cell itself, against at most 1 for any other cell (``eta = 1 / cells``).
 GOAL_ETA = 10.0
 
@@ -348,7 +352,7 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             weight **= alpha
         weight *= cand_eta
         if var.double_step:
-            jump = np.where(tau[far_eid] >= tau[eid_flat], far_flat, n)
+            jump = np.where(tau[far_eid] >= tau[eid_flat] * (1.0 - PHEROMONE_RTOL), far_flat, n)
         free.fill(True)
         free[first_slot + n] = False
         free[first_slot + s] = False
