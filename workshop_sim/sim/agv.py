@@ -226,7 +226,23 @@ class Agv:
                 yield from self.back_off(*arg)
                 path = self.plan_route(goal, "replanned", "backoff")
             else:
-                path = self.plan_route(goal, "replanned", "timeout", avoid_others=True)
+                path = self.replan_after_timeout(goal, path)
+
+    def replan_after_timeout(self, goal: Cell, path: list[Cell]) -> list[Cell]:
+        """Re-plan around the cells held by others, if the detour is worth it.
+
+        A detour is taken only when it is at most ``replan_after * speed``
+        metres longer than the route being waited on (about what another wait
+        would cost); otherwise the AGV re-plans on the free map, which usually
+        means it keeps waiting for the same cell.  Without this rule two AGVs
+        can chase each other around a pillar for ever, each detouring in turn.
+        """
+        around = self.propose(goal, self.ws.cells_held_by_others(self))
+        if around.success and len(around.path) > 1:
+            extra = path_length(self.ws.graph, around.path) - path_length(self.ws.graph, path)
+            if extra <= self.ws.replan_after * self.speed:
+                return self.adopt(around.path, "replanned", "timeout-around")
+        return self.plan_route(goal, "replanned", "timeout")
 
     def _way_out(
         self, strict: set[Cell], parked: set[Cell], queued: dict[Cell, Agv]
