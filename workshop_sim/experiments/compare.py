@@ -161,7 +161,7 @@ def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str
             w.writerow([f"{r[c]:.6f}" if isinstance(r[c], float) else r[c] for c in columns])
 
 
-def draw_comparison(rows: Sequence[dict[str, Any]]):
+def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):
     """Bar chart, one panel per metric, one bar per policy with its standard deviation."""
     import matplotlib
 
@@ -183,6 +183,8 @@ def draw_comparison(rows: Sequence[dict[str, Any]]):
         )
         ax.set_xticks(range(len(rows)), names, fontsize="small", rotation=15)
         ax.set_title(k, fontsize="medium")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     return fig
 
@@ -253,7 +255,8 @@ def compare_policies(
                     "runs": runs,
                 },
             )
-            draw_comparison(rows).savefig(tmp / "compare.png", dpi=110)
+            title = f"{base.name}: means over {len(seeds)} seeds, error bars 1 standard deviation"
+            draw_comparison(rows, title).savefig(tmp / "compare.png", dpi=110)
     for row in rows:
         row["runs_detail"] = [r for r in runs if r["policy"] == row["policy"]]
     return rows
