@@ -75,6 +75,14 @@ CASES = [
         ["3:8: agvs.0: expected a mapping (key: value), got 5"],
     ),
     ("a number as key", "1: x\n" + GRID3 + OK_TAIL, ["1:1: 1: unknown key 1; keys are text"]),
+    (
+        "negative seeds",
+        "name: x\nseed: -1\nmap: {random: {rows: 2, cols: 2, seed: -2}}\n" + OK_TAIL,
+        [
+            "2:7: seed: input should be greater than or equal to 0, got -1",
+            "3:40: map.random.seed: input should be greater than or equal to 0, got -2",
+        ],
+    ),
     ("missing name", "map: {grid: '...'}\n" + OK_TAIL, ["1:1: name: required key is missing"]),
     ("missing start", GRID3 + "agvs: [{id: A}]\n", ["3:8: agvs.0.start: required key is missing"]),
     (

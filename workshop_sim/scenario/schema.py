@@ -66,7 +66,7 @@ class RandomMapDoc(_Section):
     rows: Annotated[int, Field(ge=1, description="number of rows")]
     cols: Annotated[int, Field(ge=1, description="number of columns")]
     obstacle_density: Annotated[float, Field(ge=0, le=1)] = 0.2
-    seed: int | None = Field(
+    seed: Annotated[int, Field(ge=0)] | None = Field(
         default=None, description="seed of the map; defaults to the scenario seed"
     )
 
@@ -247,7 +247,7 @@ class ScenarioDoc(_Section):
 
     name: Annotated[str, Field(min_length=1)]
     description: str | None = None
-    seed: int = Field(default=0, description="root seed of every random stream in the run")
+    seed: int = Field(default=0, ge=0, description="root seed of every random stream in the run")
     map: MapDoc
     stations: list[StationDoc] = Field(default_factory=list)
     agvs: list[AgvDoc] | None = Field(default=None, description="give agvs or fleet")
