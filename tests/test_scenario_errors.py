@@ -83,6 +83,16 @@ CASES = [
             "3:40: map.random.seed: input should be greater than or equal to 0, got -2",
         ],
     ),
+    (
+        "infinite and NaN numbers",
+        GRID3
+        + OK_TAIL
+        + "simulation: {until: .inf}\ntasks: [{id: J, dropoff: [0, 1], priority: .nan}]\n",
+        [
+            "4:21: simulation.until: input should be a finite number",
+            "5:44: tasks.0.priority: input should be a finite number",
+        ],
+    ),
     ("missing name", "map: {grid: '...'}\n" + OK_TAIL, ["1:1: name: required key is missing"]),
     ("missing start", GRID3 + "agvs: [{id: A}]\n", ["3:8: agvs.0.start: required key is missing"]),
     (

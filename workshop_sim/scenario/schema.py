@@ -6,8 +6,8 @@ map, station names, ids, reachability) is checked afterwards by
 :mod:`workshop_sim.scenario.checks`, and :mod:`workshop_sim.scenario.load`
 turns the result into the resolved :class:`~workshop_sim.scenario.model.Scenario`.
 
-Every model is strict (``"1.5"`` is not a number, ``true`` is not an integer)
-and forbids unknown keys.
+Every model is strict (``"1.5"`` is not a number, ``true`` is not an integer,
+``.inf`` and ``.nan`` are not accepted) and forbids unknown keys.
 """
 
 from __future__ import annotations
@@ -57,7 +57,10 @@ Positive = Annotated[float, Field(gt=0)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, populate_by_name=True)
+    # allow_inf_nan=False: `until: .inf` would let a run never end, and NaN compares false.
+    model_config = ConfigDict(
+        extra="forbid", strict=True, populate_by_name=True, allow_inf_nan=False
+    )
 
 
 class RandomMapDoc(_Section):
@@ -242,6 +245,7 @@ class ScenarioDoc(_Section):
         extra="forbid",
         strict=True,
         populate_by_name=True,
+        allow_inf_nan=False,
         title="workshop-sim scenario",
     )
 
