@@ -30,5 +30,6 @@ tasks:
   - {id: J1, dropoff: [3, 7], priority: 0, release: 0.0, agv: AGV1}
   - {id: J2, dropoff: [5, 8], priority: 1, release: 0.0, agv: AGV2}
 planner: {algorithm: astar}
+# policy none shows Table 3's conflict; --set coordination.policy=load-balancing gives Table 5.
 coordination: {policy: none, window: 2.0}
 simulation: {until: 100, replan_after: 3.0}
