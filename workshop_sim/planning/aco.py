@@ -333,6 +333,7 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         far_flat = nbr[nbr, dirs].ravel()
         far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
         far_eid = tables.eid[nbr, dirs].ravel()
+        again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
     tau = np.full(n_edges + 1, float(tau0))
     tau[n_edges] = 0.0
     stride = n + 1
@@ -387,7 +388,7 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
                 if ok.any():
                     twice, far_ok = act[ok], far[ok]
                     free[slot[ok] + far_ok] = False
-                    moves[row + 1, twice] = nxt[ok] * 8 + (flat[ok] & 7)
+                    moves[row + 1, twice] = again.take(flat[ok])
                     nxt = np.where(ok, far, nxt)
                     double_total += twice.size
                 row += 2
@@ -418,21 +419,31 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
                 best_route = _cells(tables, s, walked[:, best], no_move)
             deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
         else:
-            routes_now = []
-            for column in walked.T:
-                key = column.tobytes()
+            # Many ants walk the same route: group them, then simplify each new route once.
+            walked = np.ascontiguousarray(walked.T)
+            size = walked.shape[1] * walked.itemsize
+            flat_bytes = walked.tobytes()
+            ants_on: dict[bytes, int] = {}
+            for i in range(0, len(flat_bytes), size):
+                key = flat_bytes[i : i + size]
+                ants_on[key] = ants_on.get(key, 0) + 1
+            lengths, edge_ids, deposit = [], [], []
+            for key, count in ants_on.items():
                 route = routes.get(key)
                 if route is None:
+                    column = np.frombuffer(key, dtype=walked.dtype)
                     cells = simplify_cells(
                         _cells(tables, s, column, no_move), tables.segment_length
                     )
                     route = routes[key] = _measured(tables, cells)
-                routes_now.append(route)
                 if route[0] < best_len:
                     best_len, best_route = route[0], route[2]
-            lengths = np.array([r[0] for r in routes_now])
-            edge_ids = np.concatenate([r[1] for r in routes_now])
-            deposit = np.repeat(q / np.maximum(lengths, 1e-12), [r[1].size for r in routes_now])
+                lengths.append(route[0])
+                edge_ids.append(route[1])
+                deposit.append(np.full(route[1].size, count * q / max(route[0], 1e-12)))
+            lengths = np.array(lengths)
+            edge_ids = np.concatenate(edge_ids)
+            deposit = np.concatenate(deposit)
         history.append(float(lengths.min()))
         # Eqs. 3-5: evaporation, then Q / L on every segment of every arrived ant's route.
         tau *= 1.0 - rho
