@@ -35,6 +35,7 @@ import numpy as np
 
 from workshop_sim.experiments.stats import (
     bootstrap_reduction_ci,
+    complete_pairs,
     mean_ci,
     paired_wilcoxon,
     reduction,
@@ -618,19 +619,13 @@ def compare_variants(
             "difference_mean_ci": list(mean_ci(np.subtract(xm, ym))),
             "wilcoxon_pairs": pairs.__dict__,
             "wilcoxon_maps": by_map.__dict__,
-            "improved_lower_in": int(np.sum(np.less(*_finite(y, x)))),
-            "improved_higher_in": int(np.sum(np.greater(*_finite(y, x)))),
+            "improved_lower_in": int(np.sum(np.less(*complete_pairs(y, x)))),
+            "improved_higher_in": int(np.sum(np.greater(*complete_pairs(y, x)))),
         }
         if metric != "length_ratio":
             entry["reduction_ci"] = list(bootstrap_reduction_ci(xm, ym, rng))
         out[metric] = entry
     return out
-
-
-def _finite(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    keep = np.isfinite(x) & np.isfinite(y)
-    return x[keep], y[keep]
 
 
 def target_met(comparison: Mapping[str, Any], alpha: float = 0.01) -> bool:

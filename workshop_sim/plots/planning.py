@@ -25,29 +25,6 @@ def _pyplot():
     return plt
 
 
-def _draw_map(ax, grid: GridMap) -> None:
-    """Obstacles black, free cells white, cell centres on integer (col, row) coordinates."""
-    ax.imshow(
-        grid.blocked,
-        cmap="gray_r",
-        vmin=0,
-        vmax=1.6,
-        origin="upper",
-        extent=(-0.5, grid.cols - 0.5, grid.rows - 0.5, -0.5),
-        interpolation="nearest",
-    )
-    from matplotlib.ticker import MaxNLocator
-
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xticks(np.arange(-0.5, grid.cols, 1), minor=True)
-    ax.set_yticks(np.arange(-0.5, grid.rows, 1), minor=True)
-    ax.grid(which="minor", color="0.8", linewidth=0.4)
-    ax.tick_params(which="minor", length=0)
-    ax.set_xlabel("col")
-    ax.set_ylabel("row")
-
-
 def _paths_figure(
     grid: GridMap,
     paths: Mapping[str, Sequence[Cell]],
@@ -57,11 +34,13 @@ def _paths_figure(
     optimum: float | None,
     suptitle: str,
 ):
+    from workshop_sim.plots.layout import draw_map
+
     plt = _pyplot()
     n = max(1, len(paths))
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.6), squeeze=False)
     for ax, (label, path) in zip(axes[0], paths.items(), strict=False):
-        _draw_map(ax, grid)
+        draw_map(ax, grid)
         if path:
             rows, cols = zip(*path, strict=True)
             ax.plot(cols, rows, "-o", color="tab:blue", linewidth=2, markersize=3)
