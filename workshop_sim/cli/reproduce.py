@@ -25,20 +25,40 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="reproduce the paper's Tables 1 and 2 or its worked example",
         description=(
             "Reproduce the paper's Table 1 (CACO, CACOS, CACOIS) or Table 2 (MNCTACO, "
-            "MNCTACOIPVC) on random 20x20 maps with 30%% obstacles, with several seeds per map "
+            "MNCTACOIPVC) on random 20x20 maps with 30% obstacles, with several seeds per map "
             "and paired statistics; or the worked multi-AGV example (target 'example')."
         ),
     )
     p.add_argument("target", choices=TARGETS, help="what to reproduce")
-    p.add_argument("--maps", type=_positive, default=15, help="random maps (paper: 15)")
-    p.add_argument("--seeds", type=_positive, default=10, help="seeds per map and variant")
-    p.add_argument("--seed", type=int, default=0, help="root seed of maps and ants (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default results/TARGET)")
+    p.add_argument(
+        "--maps", type=_positive, default=15, metavar="N", help="random maps (paper: 15)"
+    )
+    p.add_argument(
+        "--seeds", type=_positive, default=10, metavar="N", help="seeds per map and variant"
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="ROOT", help="root seed of maps and ants (default 0)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default results/TARGET)",
+    )
     p.add_argument(
         "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
     )
-    p.add_argument("--jobs", type=_positive, default=1, help="worker processes (same results)")
-    p.add_argument("--iterations", type=_positive, default=140, help="ACO iterations (paper: 140)")
+    p.add_argument(
+        "--jobs", type=_positive, default=1, metavar="N", help="worker processes (same results)"
+    )
+    p.add_argument(
+        "--iterations",
+        type=_positive,
+        default=140,
+        metavar="K",
+        help="ACO iterations (paper: 140)",
+    )
     p.add_argument(
         "--ablation", action="store_true", help="table2: also compare the four rho schedules"
     )
