@@ -8,9 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from workshop_sim.cli import main
 from workshop_sim.experiments import reproduce as rp
+from workshop_sim.experiments import stats
 from workshop_sim.grid import GridMap
 from workshop_sim.planning import path_problems
 
@@ -236,3 +239,25 @@ def test_cli_rejects_ablation_for_table1(tmp_path, capsys):
     assert main(["reproduce", "table1", "--ablation", "--out", str(tmp_path / "x")]) == 2
     assert "--ablation" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@settings(max_examples=15, deadline=None)
+@given(root=st.integers(0, 2**32 - 1), index=st.integers(1, 40), cc=st.booleans())
+def test_every_protocol_map_has_a_route_between_free_start_and_goal(root, index, cc):
+    m = rp.draw_map(index, root_seed=root, corner_cutting=cc)
+    assert m.grid.is_free(rp.START) and m.grid.is_free(rp.GOAL)
+    graph = m.grid.to_graph()
+    assert path_problems(graph, m.optimum_path) == []
+    assert m.optimum_path[0] == rp.START and m.optimum_path[-1] == rp.GOAL
+    assert m.redraws >= 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(pairs=st.lists(st.tuples(st.integers(1, 140), st.integers(1, 140)), min_size=1, max_size=30))
+def test_paired_wilcoxon_is_symmetric_and_a_probability(pairs):
+    a, b = zip(*pairs, strict=True)
+    ab, ba = stats.paired_wilcoxon(a, b), stats.paired_wilcoxon(b, a)
+    assert 0.0 <= ab.p_value <= 1.0
+    assert ab.p_value == pytest.approx(ba.p_value)
+    assert ab.median_difference == -ba.median_difference
+    assert ab.n == len(pairs) and ab.n_nonzero == sum(x != y for x, y in pairs)
