@@ -155,6 +155,9 @@ def test_markdown_shows_paper_average_and_statistics(table1):
     assert "**Average value (paper)** | 19.40 | 12.73 | 10.87 | 43.97% | 14.61%" in md
     assert "Average value (ours)" in md
     assert "Wilcoxon" in md and "95% CI" in md
+    for label in ("RPC1: CACOIS vs CACO", "RPNCT2: CACOIS vs CACOS", "CACOS vs CACO"):
+        for metric in ("first best", "last change", "length / optimum"):
+            assert f"| {label} | {metric} |" in md
     assert "last change" in md and "redrawn" in md
 
 
@@ -211,7 +214,10 @@ def test_table2_with_ablation(table2):
     assert list(abl[0])[1:5] == ["constant", "falling", "literal", "rising"]
     # The falling schedule is MNCTACOIPVC itself: the same run, reported twice.
     assert [r["falling"] for r in abl] == [r["MNCTACOIPVC"] for r in rows]
-    assert "Ablation: rho schedules" in (out / "table2.md").read_text()
+    md = (out / "table2.md").read_text()
+    assert "Ablation: rho schedules" in md
+    for schedule in ("falling", "literal", "rising"):
+        assert f"| {schedule} vs constant | first best |" in md
 
 
 def test_a_raising_planner_is_recorded_not_fatal():

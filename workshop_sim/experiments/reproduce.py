@@ -1130,7 +1130,7 @@ def render_markdown(result: TableResult) -> str:
 
 def _comparison_rows(label: str, comp: Mapping[str, Any]) -> list[list[str]]:
     rows = []
-    for metric, label in (
+    for metric, metric_label in (
         ("first_best", "first best"),
         ("last_change", "last change"),
         ("length_ratio", "length / optimum"),
@@ -1142,7 +1142,7 @@ def _comparison_rows(label: str, comp: Mapping[str, Any]) -> list[list[str]]:
         rows.append(
             [
                 label,
-                label,
+                metric_label,
                 f"{_fmt(b[0], digits)} [{_fmt(b[1], digits)}, {_fmt(b[2], digits)}]",
                 f"{_fmt(i[0], digits)} [{_fmt(i[1], digits)}, {_fmt(i[2], digits)}]",
                 f"{_fmt(d[0], digits)} [{_fmt(d[1], digits)}, {_fmt(d[2], digits)}]",
