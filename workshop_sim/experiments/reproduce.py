@@ -271,7 +271,7 @@ class Run:
     first_best: float
     last_change: float
     dead_ants: int
-    ant_steps: int
+    ant_walks: int
     ms_per_iteration: float
     cpu_ms_per_iteration: float
     error: str = ""
@@ -291,7 +291,7 @@ class Run:
     @property
     def dead_ant_rate(self) -> float:
         """Share of all ant walks (ants x iterations) that died in a dead end."""
-        return self.dead_ants / self.ant_steps if self.ant_steps else math.nan
+        return self.dead_ants / self.ant_walks if self.ant_walks else math.nan
 
 
 @dataclass(frozen=True)
@@ -368,7 +368,7 @@ def _run_unit(unit: _Unit) -> list[Run]:
             first_best=_iteration(stats, "convergence_iteration_first_best"),
             last_change=_iteration(stats, "convergence_iteration_last_change"),
             dead_ants=int(stats.get("dead_ants", 0)),
-            ant_steps=unit.ants * unit.iterations,
+            ant_walks=unit.ants * unit.iterations,
             ms_per_iteration=1000.0 * wall / unit.iterations,
             cpu_ms_per_iteration=1000.0 * cpu / unit.iterations,
             error=error,
