@@ -158,8 +158,7 @@ class ColonyTables:
         coords = np.array(cells, dtype=float).reshape(n, 2)
         dist = np.hypot(coords[:, 0] - goal[0], coords[:, 1] - goal[1])
         eta = np.zeros(n + 1)
-        with np.errstate(divide="ignore"):
-            eta[:n] = np.where(dist > 0, 1.0 / np.where(dist > 0, dist, 1.0), GOAL_ETA)
+        eta[:n] = np.where(dist > 0, 1.0 / np.where(dist > 0, dist, 1.0), GOAL_ETA)
         return cls(cells, index, nbr, elen, eid, eta, segments)
 
 
