@@ -52,7 +52,7 @@ def workshops(draw):
     )
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(workshops())
 def test_random_workshops_terminate_clean_and_complete(scenario):
     result = simulate(scenario)
