@@ -5,6 +5,8 @@ Reports, for each variant with the paper's parameters (50 ants, 140 iterations):
 * the route length over the A* optimum (median, share of maps where the
   optimum was found, maps where no ant ever arrived);
 * the time of one run (median wall-clock and CPU seconds);
+* for the double-step variants, one row per ``--step-guards`` setting
+  (``paper`` is the literal Algorithm 1, the default ``reinforced`` the product's);
 * the speed-up over the per-ant-loop reference in ``reference_aco.py``, run
   side by side in this process on the same maps (median of per-map CPU-time
   ratios; CPU time because other processes may share the machine).
@@ -77,25 +79,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference-maps", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--step-guards", default="reinforced,paper")
     parser.add_argument("--json", type=Path, help="also write the figures to this file")
     args = parser.parse_args(argv)
     variants = args.variants.split(",")
     maps = benchmark_maps(args.maps, args.seed)
+    guards = args.step_guards.split(",")
+    runs = [
+        (name, guard)
+        for name in variants
+        for guard in (guards if VARIANTS[name].double_step else guards[:1])
+    ]
     report: dict[str, dict] = {}
-    for name in variants:
+    for name, guard in runs:
         ratios, walls, cpus, speedups, ref_ratios = [], [], [], [], []
         for i, (m, graph, optimum) in enumerate(maps):
+            # The same stream for every guard: the rows differ by the guard only.
             rng = derive_rng(args.seed, "bench-aco", m, name)
-            r, wall, cpu = timed(plan, graph, START, GOAL, name, rng=rng)
+            r, wall, cpu = timed(plan, graph, START, GOAL, name, rng=rng, step_guard=guard)
             ratios.append(r.length / optimum)
             walls.append(wall)
             cpus.append(cpu)
             if i < args.reference_maps:
                 rng = derive_rng(args.seed, "bench-aco", m, name)
-                ref, _, ref_cpu = timed(reference_colony, graph, START, GOAL, name, rng=rng)
+                ref, _, ref_cpu = timed(
+                    reference_colony, graph, START, GOAL, name, rng=rng, step_guard=guard
+                )
                 speedups.append(ref_cpu / cpu)
                 ref_ratios.append(ref.length / optimum)
-        report[name] = {
+        label = f"{name} [{guard}]" if VARIANTS[name].double_step else name
+        report[label] = {
             **summarise(ratios),
             "median_wall_s": statistics.median(walls),
             "median_cpu_s": statistics.median(cpus),

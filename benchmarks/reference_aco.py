@@ -18,7 +18,13 @@ import networkx as nx
 import numpy as np
 
 from workshop_sim.grid import Cell
-from workshop_sim.planning.aco import GOAL_ETA, PAPER_PARAMETERS, PHEROMONE_RTOL, VARIANTS
+from workshop_sim.planning.aco import (
+    GOAL_ETA,
+    PAPER_PARAMETERS,
+    PHEROMONE_RTOL,
+    VARIANTS,
+    _step_guards,
+)
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 from workshop_sim.planning.rho import rho_schedule as make_schedule
 from workshop_sim.planning.rho import rho_values
@@ -33,6 +39,7 @@ def reference_colony(
     weight: Weight = "length",
     rng: np.random.Generator | None = None,
     rho_schedule: str | None = None,
+    step_guard: str = "reinforced",
     **params: float,
 ) -> PlanResult:
     """The colony, one ant at a time (same parameters and defaults as the package's ``colony``)."""
@@ -42,6 +49,7 @@ def reference_colony(
     p = {**PAPER_PARAMETERS, **params}
     ants, alpha, beta, q, tau0 = (p[k] for k in ("ants", "alpha", "beta", "q", "tau0"))
     var = VARIANTS[variant]
+    guards = _step_guards(step_guard)
     rng = np.random.default_rng(0) if rng is None else rng
     wf = weight_function(graph, weight)
     rhos = rho_values(
@@ -61,6 +69,25 @@ def reference_colony(
     def eta(cell: Cell) -> float:
         d = math.hypot(cell[0] - goal[0], cell[1] - goal[1])
         return GOAL_ETA if d == 0 else 1.0 / d
+
+    def may_jump(cur: Cell, mid: Cell, far: Cell, visited: set[Cell]) -> bool:
+        if far in visited or far not in graph.adj[mid] or seg(mid, far) is None:
+            return False
+        new, last = tau[key(mid, far)], tau[key(cur, mid)]
+        if "reinforced" in guards:
+            if not new > last * (1.0 + PHEROMONE_RTOL):
+                return False
+        elif not new >= last * (1.0 - PHEROMONE_RTOL):
+            return False
+        if "closer" in guards and not eta(far) > eta(mid):
+            return False
+        return (
+            "lookahead" not in guards
+            or far == goal
+            or any(
+                v not in visited and v != mid and seg(far, v) is not None for v in graph.adj[far]
+            )
+        )
 
     tau = {key(a, b): tau0 for a, b in graph.edges if seg(a, b) is not None}
     history: list[float] = []
@@ -87,12 +114,7 @@ def reference_colony(
                 visited.add(nxt)
                 if var.double_step and nxt != goal:
                     far = (2 * nxt[0] - cur[0], 2 * nxt[1] - cur[1])
-                    if (
-                        far not in visited
-                        and far in graph.adj[nxt]
-                        and seg(nxt, far) is not None
-                        and tau[key(nxt, far)] >= tau[key(cur, nxt)] * (1.0 - PHEROMONE_RTOL)
-                    ):
+                    if may_jump(cur, nxt, far, visited):
                         path.append(far)
                         visited.add(far)
                         nxt = far

@@ -79,7 +79,10 @@ def test_rho_schedule_can_be_overridden():
 
 def test_double_step_moves_twice_along_a_straight_corridor():
     corridor = GridMap(np.zeros((1, 7), dtype=bool)).to_graph()
-    r = plan(corridor, (0, 0), (0, 6), "aco-step", rng=derive_rng(0), ants=1, iterations=1)
+    r = plan(
+        corridor, (0, 0), (0, 6), "aco-step", rng=derive_rng(0), ants=1, iterations=1,
+        step_guard="paper",
+    )  # fmt: skip
     # Steps 0->1 (+2), 2->3 (+4), 4->5 (+6): three single steps, each followed by a double step.
     assert r.stats["double_steps"] == 3
     assert r.path == [(0, c) for c in range(7)]
@@ -193,3 +196,151 @@ def test_bad_parameters_raise(params):
     graph = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
     with pytest.raises(ValueError):
         plan(graph, (0, 0), (1, 1), "aco", **params)
+
+
+# Results of the literal Algorithm 1 computed before the step guards existed (commit cad687e) on
+# the benchmark's maps: ``step_guard="paper"`` must keep reproducing them bit for bit.
+BENCH_START, BENCH_GOAL = (17, 2), (2, 16)
+PINNED_PAPER = {
+    (0, "aco-improved"): (
+        30.899494936611667,
+        292,
+        61014,
+        "17,2 17,3 17,4 16,5 16,6 16,7 16,8 15,8 14,9 14,10 13,10 13,11 13,12 13,13 12,14 11,14 "
+        "10,15 10,16 10,17 9,18 9,19 8,19 7,19 6,18 5,18 4,18 3,17 3,16 2,16",
+    ),
+    (1, "aco-improved"): (
+        25.48528137423857,
+        135,
+        52296,
+        "17,2 16,2 15,2 14,2 13,3 12,4 12,5 12,6 11,7 10,7 10,8 10,9 10,10 9,10 8,10 7,10 6,10 "
+        "5,11 4,12 3,12 3,13 3,14 3,15 2,16",
+    ),
+    (1, "aco-step"): (
+        26.656854249492383,
+        558,
+        51056,
+        "17,2 16,2 15,2 14,2 13,2 13,3 12,3 11,3 10,3 9,3 8,3 7,4 7,5 7,6 6,6 5,6 5,7 5,8 5,9 "
+        "5,10 4,11 3,12 3,13 3,14 3,15 2,16",
+    ),
+    # Every ant dies on this map under the literal rule: the run fails.
+    (3, "aco-improved"): (math.inf, 7000, 40415, ""),
+}
+
+
+def _bench_graph(m):
+    from workshop_sim.grid import random_grid
+
+    keep = [BENCH_START, BENCH_GOAL]
+    return random_grid(20, 20, 0.3, derive_rng(0, "bench-map", m), keep_free=keep).to_graph()
+
+
+@pytest.mark.parametrize("case", list(PINNED_PAPER))
+def test_paper_step_guard_reproduces_the_pinned_results(case):
+    m, planner = case
+    length, dead, double, cells = PINNED_PAPER[case]
+    r = plan(
+        _bench_graph(m),
+        BENCH_START,
+        BENCH_GOAL,
+        planner,
+        rng=derive_rng(7, m, planner),
+        step_guard="paper",
+    )
+    path = [tuple(int(x) for x in c.split(",")) for c in cells.split()]
+    assert (r.path, r.length, r.success) == (path, length, bool(path))
+    assert (r.stats["dead_ants"], r.stats["double_steps"]) == (dead, double)
+
+
+# From the start the only move is east to (0, 1); straight on, (0, 2) is a dead end (its diagonal
+# to (1, 1) cuts the blocked corner (1, 2)), so the literal double step kills every ant there.
+TRAP = "...#\n#.##\n#..."
+
+
+def test_literal_double_step_jumps_into_a_dead_end():
+    graph = GridMap.from_text(TRAP).to_graph()
+    r = plan(
+        graph,
+        (0, 0),
+        (2, 3),
+        "aco-step",
+        rng=derive_rng(0),
+        ants=10,
+        iterations=3,
+        step_guard="paper",
+    )
+    assert not r.success
+    assert r.stats["dead_ants"] == r.stats["double_steps"] == 30
+
+
+@pytest.mark.parametrize("guard", ["reinforced", "lookahead", "reinforced+lookahead"])
+def test_step_guards_keep_ants_out_of_the_dead_end(guard):
+    graph = GridMap.from_text(TRAP).to_graph()
+    r = plan(
+        graph,
+        (0, 0),
+        (2, 3),
+        "aco-step",
+        rng=derive_rng(0),
+        ants=10,
+        iterations=3,
+        step_guard=guard,
+    )
+    assert r.success and not path_problems(graph, r.path)
+    assert r.path == [(0, 0), (0, 1), (1, 1), (2, 1), (2, 2), (2, 3)]
+    if guard == "lookahead":
+        # No jump ever lands on (0, 2): the ants that die there went by a single step.
+        assert r.stats["double_steps"] > 0
+        assert r.stats["dead_ants"] < 30
+
+
+def test_reinforced_guard_needs_pheromone_evidence():
+    # Uniform pheromone in the first iteration: the paper's ">=" test passes, the strict one not.
+    corridor = GridMap(np.zeros((1, 7), dtype=bool)).to_graph()
+    run = {
+        guard: plan(
+            corridor,
+            (0, 0),
+            (0, 6),
+            "aco-step",
+            rng=derive_rng(0),
+            ants=1,
+            iterations=1,
+            step_guard=guard,
+        )
+        for guard in ("paper", "reinforced")
+    }
+    assert run["paper"].stats["double_steps"] == 3
+    assert run["reinforced"].stats["double_steps"] == 0
+    assert run["paper"].path == run["reinforced"].path == [(0, c) for c in range(7)]
+
+
+def test_closer_guard_never_jumps_away_from_the_goal():
+    # A U-shaped corridor: the ants must first walk east, away from the goal, then back west.
+    # Every move has one candidate, so the walk is the same whatever the random numbers.
+    graph = GridMap.from_text("......\n#####.\n......").to_graph()
+    route = [(0, c) for c in range(6)] + [(1, 5)] + [(2, c) for c in range(5, -1, -1)]
+    run = {
+        guard: plan(
+            graph,
+            (0, 0),
+            (2, 0),
+            "aco-step",
+            rng=derive_rng(0),
+            ants=1,
+            iterations=1,
+            step_guard=guard,
+        )
+        for guard in ("paper", "closer")
+    }
+    assert run["paper"].path == run["closer"].path == route
+    # paper: 2 jumps east, 1 south, 2 west; closer: only the 3 that approach the goal.
+    assert run["paper"].stats["double_steps"] == 5
+    assert run["closer"].stats["double_steps"] == 3
+
+
+@pytest.mark.parametrize("guard", ["", "paper+closer", "sideways"])
+def test_unknown_step_guard_raises(guard):
+    graph = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
+    with pytest.raises(ValueError, match="step_guard"):
+        plan(graph, (0, 0), (1, 1), "aco-step", step_guard=guard)

@@ -89,3 +89,26 @@ def test_same_seed_same_colony(planner, case, seed):
     )
     a.stats.pop("ms_per_iteration"), b.stats.pop("ms_per_iteration")
     assert a == b
+
+
+@pytest.mark.parametrize("planner", ["aco-step", "aco-improved"])
+@settings(max_examples=40, deadline=None)
+@given(
+    case=grid_and_ends(),
+    seed=st.integers(0, 2**16),
+    guard=st.sampled_from(
+        ["paper", "reinforced", "lookahead", "closer", "reinforced+lookahead+closer"]
+    ),
+)
+def test_every_step_guard_gives_valid_routes(planner, case, seed, guard):
+    grid, start, goal = case
+    graph = grid.to_graph()
+    r = plan(
+        graph, start, goal, planner, rng=derive_rng(seed), ants=6, iterations=4, step_guard=guard
+    )
+    if not r.success:
+        assert r.path == [] and r.stats["ants_arrived"] == 0
+        return
+    assert path_problems(graph, r.path) == []
+    assert r.path[0] == start and r.path[-1] == goal
+    assert r.length == pytest.approx(path_length(graph, r.path))

@@ -42,6 +42,10 @@ DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
 #: exact arithmetic must compare equal whatever order their deposits were summed in.
 PHEROMONE_RTOL = 1e-9
 
+#: Extra conditions for the double step's second move, combinable with ``+`` (see :func:`colony`
+#: and ``docs/algorithms.md``); ``"paper"`` alone is the literal Algorithm 1.
+STEP_GUARDS = ("reinforced", "lookahead", "closer")
+
 #: Heuristic of the goal cell itself, against at most 1 for any other cell (``eta = 1 / cells``).
 GOAL_ETA = 10.0
 
@@ -200,6 +204,7 @@ def colony(
     rho_min: float = 0.1,
     rho_schedule: str | None = None,
     tau0: float = 1.0,
+    step_guard: str = "reinforced",
 ) -> PlanResult:
     """Run the ant colony configured as ``variant`` from ``start`` to ``goal``.
 
@@ -210,7 +215,9 @@ def colony(
     goal.  An ant with no unvisited neighbour dies and deposits nothing.  With
     the double step (Algorithm 1) an ant that has just moved in direction ``d``
     moves once more in ``d`` if that segment is an edge, its far cell is
-    unvisited and its pheromone is not below that of the segment just walked.
+    unvisited and its pheromone is not below that of the segment just walked
+    (``step_guard="paper"``); by default it must be strictly above
+    (``"reinforced"``), see ``step_guard``.
     With simplification (Algorithm 2, to a fixpoint) every arrived ant's route
     is simplified before its length ``L`` is taken.  The iteration closes with
     ``tau = (1 - rho_t) * tau + sum(Q / L)`` over the arrived ants' segments
@@ -236,6 +243,15 @@ def colony(
         Overrides the variant's schedule (see :mod:`workshop_sim.planning.rho`).
     tau0 : float
         Initial pheromone on every segment (default 1).
+    step_guard : str
+        Safeguard of the double step's second move: ``"paper"`` (the literal
+        Algorithm 1; use it to reproduce the paper's tables) or one or more of
+        these joined by ``+``: ``"reinforced"`` (default) needs the far segment
+        to carry strictly more pheromone than the one just walked, so uniform
+        pheromone (no evidence yet) never triggers a jump; ``"lookahead"`` needs
+        the far cell to be the goal or to have an unvisited neighbour;
+        ``"closer"`` needs the far cell to be nearer the goal (larger ``eta``)
+        than the middle cell.  Variants without the double step ignore it.
 
     Returns
     -------
@@ -260,6 +276,7 @@ def colony(
         raise ValueError(f"ants and iterations must be at least 1, got {ants} and {iterations}")
     if not tau0 > 0:
         raise ValueError(f"tau0 must be positive, got {tau0}")
+    guards = _step_guards(step_guard)
     schedule = make_schedule(
         rho_schedule or var.schedule, rho=rho, rho_max=rho_max, rho_min=rho_min
     )
@@ -275,7 +292,7 @@ def colony(
     tables = ColonyTables.build(graph, goal, weight)
     t_start = time.perf_counter()
     history, best_path, counts = _run(
-        tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0
+        tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0, guards
     )
     elapsed_ms = 1000.0 * (time.perf_counter() - t_start) / iterations
     stats = _stats(*counts, history, rhos, elapsed_ms)
@@ -289,8 +306,25 @@ def colony(
 PAPER_PARAMETERS: dict[str, float | int] = {
     name: p.default
     for name, p in inspect.signature(colony).parameters.items()
-    if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "rho_schedule"
+    if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("rho_schedule", "step_guard")
 }
+
+
+def _step_guards(step_guard: str) -> frozenset[str]:
+    """The set of guards named by ``step_guard`` (empty for ``"paper"``).
+
+    Examples
+    --------
+    >>> sorted(_step_guards("closer+lookahead")), _step_guards("paper")
+    (['closer', 'lookahead'], frozenset())
+    """
+    parts = frozenset(step_guard.split("+"))
+    if step_guard != "paper" and not parts <= set(STEP_GUARDS):
+        raise ValueError(
+            f"step_guard must be 'paper' or a '+'-joined combination of {', '.join(STEP_GUARDS)}, "
+            f"got {step_guard!r}"
+        )
+    return frozenset() if step_guard == "paper" else parts
 
 
 def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
@@ -306,7 +340,7 @@ def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
     }
 
 
-def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
+def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0, guards):
     """The iterations; returns (history, best route or None, (dead, arrived, double steps)).
 
     Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
@@ -333,6 +367,13 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
         far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
         far_eid = tables.eid[nbr, dirs].ravel()
         again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
+        if "closer" in guards:
+            # Static: a jump that does not bring the ant nearer the goal is never taken.
+            far_flat[tables.eta[far_flat] <= tables.eta[nbr_flat]] = n
+        lookahead = "lookahead" in guards
+        # The paper's ">=" always holds while the pheromone is uniform; "reinforced" asks for
+        # evidence. Either way the tolerance makes exactly equal sums compare equal.
+        strict = "reinforced" in guards
     tau = np.full(n_edges + 1, float(tau0))
     tau[n_edges] = 0.0
     stride = n + 1
@@ -352,7 +393,10 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             weight **= alpha
         weight *= cand_eta
         if var.double_step:
-            jump = np.where(tau[far_eid] >= tau[eid_flat] * (1.0 - PHEROMONE_RTOL), far_flat, n)
+            if strict:
+                jump = np.where(tau[far_eid] > tau[eid_flat] * (1.0 + PHEROMONE_RTOL), far_flat, n)
+            else:
+                jump = np.where(tau[far_eid] >= tau[eid_flat] * (1.0 - PHEROMONE_RTOL), far_flat, n)
         free.fill(True)
         free[first_slot + n] = False
         free[first_slot + s] = False
@@ -384,6 +428,13 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0):
             if var.double_step:
                 far = jump.take(flat)
                 ok = free.take(slot + far)
+                if lookahead and ok.any():
+                    # The middle cell is already taken, so a free neighbour of the far cell is
+                    # a way on; the goal needs none.  Only ants that passed the test are checked.
+                    idx = np.flatnonzero(ok)
+                    f = far[idx]
+                    onward = free.take(slot[idx, None] + nbr.take(f, axis=0)).any(axis=1)
+                    ok[idx] = onward | (f == g)
                 if ok.any():
                     twice, far_ok = act[ok], far[ok]
                     free[slot[ok] + far_ok] = False
