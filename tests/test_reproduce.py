@@ -241,10 +241,22 @@ def test_cli_reproduce(tmp_path, capsys):
     assert (out / "table2.csv").exists()
 
 
-def test_cli_rejects_ablation_for_table1(tmp_path, capsys):
-    assert main(["reproduce", "table1", "--ablation", "--out", str(tmp_path / "x")]) == 2
-    assert "--ablation" in capsys.readouterr().err
-    assert not (tmp_path / "x").exists()
+def test_cli_rejects_bad_counts(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "table1", "--maps", "0"])
+    assert exc.value.code == 2
+    assert "positive integer" in capsys.readouterr().err
+
+
+def test_table1_ablation_compares_double_step_guards(tmp_path):
+    out = tmp_path / "t1a"
+    rp.reproduce_table("table1", maps=1, seeds=1, iterations=10, ablation=True, out_dir=out)
+    rows = read_csv(out / "table1.csv")
+    abl = read_csv(out / "table1_ablation.csv")
+    assert list(abl[0])[1:5] == ["paper", "reinforced", "lookahead", "closer"]
+    # CACOIS is the paper's literal Algorithm 1: the ablation's baseline, the same run.
+    assert [r["paper"] for r in abl] == [r["CACOIS"] for r in rows]
+    assert "Ablation: double-step guards of CACOIS" in (out / "table1.md").read_text()
 
 
 @settings(max_examples=15, deadline=None)

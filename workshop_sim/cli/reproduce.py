@@ -60,14 +60,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="ACO iterations (paper: 140)",
     )
     p.add_argument(
-        "--ablation", action="store_true", help="table2: also compare the four rho schedules"
+        "--ablation",
+        action="store_true",
+        help="also compare the double-step guards (table1) or the four rho schedules (table2)",
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.errors import UserError
-
     out = args.out if args.out is not None else Path("results") / args.target
     if args.target == "example":
         from workshop_sim.experiments.example import reproduce_example
@@ -75,8 +75,6 @@ def run(args: argparse.Namespace) -> int:
         reproduce_example(out)
         print(f"wrote {out}")
         return 0
-    if args.ablation and args.target != "table2":
-        raise UserError("--ablation applies to table2 only (it compares the rho schedules)")
 
     from workshop_sim.experiments.reproduce import reproduce_table, verdict
 

@@ -123,6 +123,10 @@ class TableSpec:
     paper_average: tuple[float, ...]
     figure: str
     extra_comparisons: tuple[Comparison, ...] = ()
+    #: ``ablation=True``: more configurations, compared with ``ablation_baseline``.
+    ablation: tuple[Variant, ...] = ()
+    ablation_baseline: str = ""
+    ablation_title: str = ""
 
     @property
     def all_comparisons(self) -> tuple[Comparison, ...]:
@@ -135,12 +139,13 @@ TABLE1 = TableSpec(
     variants=(
         Variant("CACO", "aco", (), "classic ACO (eqs. 1-5)"),
         Variant("CACOS", "aco-simplify", (), "classic + path simplification (Alg. 2)"),
-        # Step + simplification without eq. 6 is the improved colony with a constant rho.
+        # Step + simplification without eq. 6 is the improved colony with a constant rho;
+        # the double step's test is the paper's literal one, not the colony's default guard.
         Variant(
             "CACOIS",
             "aco-improved",
-            (("rho_schedule", "constant"),),
-            "adaptive step length (Alg. 1) + simplification (Alg. 2), constant rho 0.4",
+            (("rho_schedule", "constant"), ("step_guard", "paper")),
+            "adaptive step length (Alg. 1 as printed) + simplification (Alg. 2), constant rho 0.4",
         ),
     ),
     comparisons=(
@@ -155,6 +160,17 @@ TABLE1 = TableSpec(
     paper_average=(19.4, 12.73, 10.87, 43.97, 14.61),
     figure="fig5",
     extra_comparisons=(Comparison("CACOS vs CACO", "CACO", "CACOS"),),
+    ablation=tuple(
+        Variant(
+            guard,
+            "aco-improved",
+            (("rho_schedule", "constant"), ("step_guard", guard)),
+            f"CACOIS with step_guard={guard!r}",
+        )
+        for guard in ("paper", "reinforced", "lookahead", "closer")
+    ),
+    ablation_baseline="paper",
+    ablation_title="double-step guards of CACOIS",
 )
 
 TABLE2 = TableSpec(
@@ -170,6 +186,12 @@ TABLE2 = TableSpec(
         ),
     ),
     comparisons=(Comparison("RPMNCT", "MNCTACO", "MNCTACOIPVC"),),
+    ablation=tuple(
+        Variant(name, "aco-adaptive", (("rho_schedule", name),), f"adaptive colony, {name} rho")
+        for name in ("constant", "falling", "literal", "rising")
+    ),
+    ablation_baseline="constant",
+    ablation_title="rho schedules of the adaptive colony",
     paper_columns={
         "MNCTACO": (18, 19, 18, 24, 16, 14, 18, 23, 15, 17, 20, 14, 17, 20, 22),
         "MNCTACOIPVC": (7, 7, 7, 9, 12, 5, 6, 8, 8, 8, 6, 5, 7, 7, 10),
@@ -179,14 +201,6 @@ TABLE2 = TableSpec(
 )
 
 TABLES: dict[str, TableSpec] = {"table1": TABLE1, "table2": TABLE2}
-
-#: ``--ablation`` of Table 2: the adaptive colony under each rho schedule.
-ABLATION: tuple[Variant, ...] = tuple(
-    Variant(name, "aco-adaptive", (("rho_schedule", name),), f"adaptive colony, {name} rho")
-    for name in ("constant", "falling", "literal", "rising")
-)
-ABLATION_BASELINE = "constant"
-
 
 # -- maps ---------------------------------------------------------------------------
 
@@ -754,7 +768,9 @@ def reproduce_table(
     iterations, ants : int
         Colony size and length (the paper: 140 and 50).
     ablation : bool
-        Table 2 only: also run the adaptive colony under the constant, falling,
+        Also run the table's ablation: Table 1, CACOIS under each double-step
+        guard of the colony (``paper``, ``reinforced``, ``lookahead``,
+        ``closer``); Table 2, the adaptive colony under the constant, falling,
         literal and rising rho schedules.
     progress : bool or None
         tqdm progress bar; ``None`` shows it only when stderr is a terminal.
@@ -775,12 +791,10 @@ def reproduce_table(
         raise ValueError(f"unknown table {table!r}; choose from {', '.join(TABLES)}")
     if maps < 1 or seeds < 1 or iterations < 1 or ants < 1 or jobs < 1:
         raise ValueError("maps, seeds, iterations, ants and jobs must all be at least 1")
-    if ablation and table != "table2":
-        raise ValueError("--ablation applies to table2 (the rho schedules)")
     spec = TABLES[table]
     t0 = time.perf_counter()
     protocol_maps = draw_maps(maps, root_seed, corner_cutting)
-    variants = spec.variants + (ABLATION if ablation else ())
+    variants = spec.variants + (spec.ablation if ablation else ())
     runs = run_protocol(
         protocol_maps,
         variants,
@@ -813,12 +827,12 @@ def reproduce_table(
     )
     if ablation:
         abl_comparisons = tuple(
-            Comparison(f"RP_{v.column}", ABLATION_BASELINE, v.column)
-            for v in ABLATION
-            if v.column != ABLATION_BASELINE
+            Comparison(f"RP_{v.column}", spec.ablation_baseline, v.column)
+            for v in spec.ablation
+            if v.column != spec.ablation_baseline
         )
-        result.ablation_columns = table_columns(ABLATION, abl_comparisons)
-        result.ablation_rows = table_rows(runs, protocol_maps, ABLATION, abl_comparisons)
+        result.ablation_columns = table_columns(spec.ablation, abl_comparisons)
+        result.ablation_rows = table_rows(runs, protocol_maps, spec.ablation, abl_comparisons)
         statistics["ablation"] = {
             c.improved: compare_variants(
                 runs,
@@ -871,7 +885,7 @@ def code_fingerprint(modules: Sequence[str] = FINGERPRINT_MODULES) -> str:
 
 
 def _config(spec, maps, seeds, root_seed, corner_cutting, iterations, ants, ablation):
-    variants = spec.variants + (ABLATION if ablation else ())
+    variants = spec.variants + (spec.ablation if ablation else ())
     return {
         "table": spec.name,
         "maps": maps,
@@ -1202,8 +1216,9 @@ def _statistics_markdown(result: TableResult) -> str:
 
 
 def _ablation_markdown(result: TableResult) -> str:
-    cols = [v.column for v in ABLATION]
-    comps = [f"RP_{c}" for c in cols if c != ABLATION_BASELINE]
+    spec = result.spec
+    cols = [v.column for v in spec.ablation]
+    comps = [f"RP_{c}" for c in cols if c != spec.ablation_baseline]
     body = []
     for row in result.ablation_rows:
         label = str(row["No."])
@@ -1218,10 +1233,12 @@ def _ablation_markdown(result: TableResult) -> str:
         rows += _comparison_rows(f"{comp['improved']} vs {comp['baseline']}", comp)
     return "\n".join(
         [
-            "## Ablation: rho schedules of the adaptive colony",
+            f"## Ablation: {spec.ablation_title}",
             "",
             "First-best convergence iteration (mean over seeds) and length / optimum per "
-            f"schedule; reductions are against `{ABLATION_BASELINE}`.",
+            f"configuration; reductions are against `{spec.ablation_baseline}`.",
+            "",
+            "; ".join(f"**{v.column}** = {v.description}" for v in spec.ablation) + ".",
             "",
             _md_table(
                 ["No.", *cols, *comps, *(f"{c} length/opt" for c in cols)],
