@@ -10,10 +10,15 @@ planner          simplification double step   default rho schedule
 ``aco-improved`` Algorithm 2    Algorithm 1   falling (eq. 6)
 ================ ============== ============= ======================
 
+The double step takes a ``step_guard``: ``"paper"`` is the literal Algorithm 1
+(for reproducing the paper's tables), the default ``"reinforced"`` only jumps
+along a segment with strictly more pheromone than the one just walked, which
+keeps greedy ants from jumping into dead ends while the pheromone is uniform.
+
 The colony is vectorised over the ants: flat tables built once per call
 (:class:`ColonyTables`: neighbour, edge-length, edge-id and heuristic arrays)
 let one numpy expression move every walking ant by one step.  The decisions
-the paper leaves open (heuristic, dead ants, the double-step rule, the initial
+the paper leaves open (heuristic, dead ants, the double-step rule and its guard, the initial
 pheromone, the two convergence figures) are explained in ``docs/algorithms.md``.
 """
 
