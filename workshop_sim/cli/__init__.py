@@ -51,6 +51,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         for message in exc.messages:
             print(message, file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `head`) went away; stop quietly, as Unix tools do.
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

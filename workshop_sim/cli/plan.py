@@ -22,6 +22,11 @@ ACO_OPTIONS = {
     "--rho-min": ("rho_min", float, "adaptive rho lower end (paper: 0.1)"),
     "--rho-schedule": ("rho_schedule", str, "constant | falling | literal | rising"),
     "--tau0": ("tau0", float, "initial pheromone on every segment"),
+    "--step-guard": (
+        "step_guard",
+        str,
+        "double-step rule: paper | reinforced (default) | lookahead | closer, '+'-joined",
+    ),
 }
 
 

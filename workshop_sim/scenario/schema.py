@@ -202,6 +202,15 @@ class PlannerDoc(_Section):
     rho_min: Annotated[float, Field(ge=0, le=1)] | None = None
     rho_schedule: Literal["constant", "falling", "literal", "rising"] | None = None
     tau0: Positive | None = None
+    step_guard: (
+        Annotated[
+            str,
+            Field(
+                pattern=r"^(paper|(reinforced|lookahead|closer)(\+(reinforced|lookahead|closer))*)$"
+            ),
+        ]
+        | None
+    ) = None
 
     def params(self) -> dict[str, Any]:
         """The parameters that were given, as planner keyword arguments.
