@@ -41,7 +41,7 @@ EXTENSION = "x-"
 LIST_SECTIONS = ("stations", "agvs", "tasks")
 
 #: Error types whose message benefits from showing the value that was given.
-_SHOW_INPUT = ("_type", "literal_error", "greater_than", "less_than")
+_SHOW_INPUT = ("_type", "literal_error", "greater_than", "less_than", "pattern")
 
 
 def _short(value: Any, limit: int = 40) -> str:
