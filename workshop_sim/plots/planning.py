@@ -1,15 +1,16 @@
 """The paper's planning figures: paths on a map and convergence (Figs. 5, 7), rho (Fig. 6).
 
 Every function returns a matplotlib ``Figure`` drawn on the Agg backend; the
-caller saves or closes it.  Figs. 5 and 7 share one drawing routine each and
-differ only in their titles, since they show the same things for Table 1 and
-Table 2 variants.
+caller saves or closes it.  Figs. 5 and 7 show the same things for the Table 1
+and the Table 2 variants, so they are one drawing routine each
+(:func:`paths_figure`, :func:`convergence_figure`) with the table in the title.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from functools import partial
 
 import numpy as np
 
@@ -25,15 +26,47 @@ def _pyplot():
     return plt
 
 
-def _paths_figure(
+def paths_figure(
     grid: GridMap,
     paths: Mapping[str, Sequence[Cell]],
     start: Cell,
     goal: Cell,
-    lengths: Mapping[str, float] | None,
-    optimum: float | None,
-    suptitle: str,
+    lengths: Mapping[str, float] | None = None,
+    optimum: float | None = None,
+    *,
+    table: int = 1,
 ):
+    """Figs. 5 (a–c) and 7 (a, b): one map with the path of each variant, one panel per variant.
+
+    Parameters
+    ----------
+    grid : GridMap
+        The map.
+    paths : mapping of label to list of cells
+        E.g. ``{"CACO": [...], "CACOS": [...], "CACOIS": [...]}``; an empty path is drawn as
+        "no path found".
+    start, goal : cell
+        Marked on every panel.
+    lengths : mapping of label to float, optional
+        Path lengths for the panel titles.
+    optimum : float, optional
+        A* length, to show each length as a multiple of it.
+    table : int
+        The paper's table whose variants these are (1: Fig. 5, 2: Fig. 7), for the title.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap(np.zeros((3, 3), dtype=bool))
+    >>> fig = fig5_paths(g, {"CACO": [(0, 0), (1, 1), (2, 2)], "CACOS": []}, (0, 0), (2, 2))
+    >>> len(fig.axes)
+    2
+    >>> g = GridMap(np.zeros((2, 2), dtype=bool))
+    >>> fig = fig7_paths(g, {"MNCTACO": [(0, 0), (1, 1)]}, (0, 0), (1, 1))
+    >>> len(fig.axes), fig.get_suptitle()
+    (1, 'Table 2 variants on map 1 (seed 1)')
+    """
     from workshop_sim.plots.layout import draw_map
 
     plt = _pyplot()
@@ -56,17 +89,40 @@ def _paths_figure(
             title += "\nno path found"
         ax.set_title(title, fontsize="medium")
     axes[0][0].legend(loc="lower right", fontsize="small")
-    fig.suptitle(suptitle)
+    fig.suptitle(f"Table {table} variants on map 1 (seed 1)")
     fig.tight_layout()
     return fig
 
 
-def _convergence_figure(
+def convergence_figure(
     histories: Mapping[str, Sequence[float]],
-    optimum: float | None,
-    mean_ratio: Mapping[str, Sequence[float]] | None,
-    suptitle: str,
+    optimum: float | None = None,
+    mean_ratio: Mapping[str, Sequence[float]] | None = None,
+    *,
+    table: int = 1,
 ):
+    """Figs. 5 (d) and 7 (c): best length per iteration of one run per variant, and the mean.
+
+    Parameters
+    ----------
+    histories : mapping of label to sequence of float
+        Iteration-best lengths (``inf`` where no ant arrived), e.g. ``PlanResult.history``.
+    optimum : float, optional
+        A* length, drawn as a dotted line.
+    mean_ratio : mapping of label to sequence of float, optional
+        Mean best-so-far / optimum per iteration over many runs; adds a second panel.
+    table : int
+        The paper's table whose variants these are (1: Fig. 5, 2: Fig. 7), for the title.
+
+    Examples
+    --------
+    >>> fig = fig5_convergence({"CACO": [30.0, 28.0, float("inf"), 28.0]}, optimum=27.0,
+    ...                        mean_ratio={"CACO": [1.2, 1.1, 1.05, 1.04]})
+    >>> len(fig.axes)
+    2
+    >>> len(fig7_convergence({"MNCTACO": [5.0, 4.0]}).axes)
+    1
+    """
     plt = _pyplot()
     ncols = 2 if mean_ratio else 1
     fig, axes = plt.subplots(1, ncols, figsize=(6.0 * ncols, 4.2), squeeze=False)
@@ -104,111 +160,16 @@ def _convergence_figure(
         ax.set_ylabel("best so far / optimum")
         ax.set_title("mean over all maps x seeds", fontsize="medium")
         ax.legend(fontsize="small")
-    fig.suptitle(suptitle)
+    fig.suptitle(f"Convergence, Table {table} variants")
     fig.tight_layout()
     return fig
 
 
-def fig5_paths(
-    grid: GridMap,
-    paths: Mapping[str, Sequence[Cell]],
-    start: Cell,
-    goal: Cell,
-    lengths: Mapping[str, float] | None = None,
-    optimum: float | None = None,
-):
-    """Fig. 5 (a–c): one map with the path of each Table 1 variant, one panel per variant.
-
-    Parameters
-    ----------
-    grid : GridMap
-        The map.
-    paths : mapping of label to list of cells
-        E.g. ``{"CACO": [...], "CACOS": [...], "CACOIS": [...]}``; an empty path is drawn as
-        "no path found".
-    start, goal : cell
-        Marked on every panel.
-    lengths : mapping of label to float, optional
-        Path lengths for the panel titles.
-    optimum : float, optional
-        A* length, to show each length as a multiple of it.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
-    >>> g = GridMap(np.zeros((3, 3), dtype=bool))
-    >>> fig = fig5_paths(g, {"CACO": [(0, 0), (1, 1), (2, 2)], "CACOS": []}, (0, 0), (2, 2))
-    >>> len(fig.axes)
-    2
-    """
-    return _paths_figure(
-        grid, paths, start, goal, lengths, optimum, "Table 1 variants on map 1 (seed 1)"
-    )
-
-
-def fig5_convergence(
-    histories: Mapping[str, Sequence[float]],
-    optimum: float | None = None,
-    mean_ratio: Mapping[str, Sequence[float]] | None = None,
-):
-    """Fig. 5 (d): best length per iteration of one run per variant, and the mean over all runs.
-
-    Parameters
-    ----------
-    histories : mapping of label to sequence of float
-        Iteration-best lengths (``inf`` where no ant arrived), e.g. ``PlanResult.history``.
-    optimum : float, optional
-        A* length, drawn as a dotted line.
-    mean_ratio : mapping of label to sequence of float, optional
-        Mean best-so-far / optimum per iteration over many runs; adds a second panel.
-
-    Examples
-    --------
-    >>> fig = fig5_convergence({"CACO": [30.0, 28.0, float("inf"), 28.0]}, optimum=27.0,
-    ...                        mean_ratio={"CACO": [1.2, 1.1, 1.05, 1.04]})
-    >>> len(fig.axes)
-    2
-    """
-    return _convergence_figure(histories, optimum, mean_ratio, "Convergence, Table 1 variants")
-
-
-def fig7_paths(
-    grid: GridMap,
-    paths: Mapping[str, Sequence[Cell]],
-    start: Cell,
-    goal: Cell,
-    lengths: Mapping[str, float] | None = None,
-    optimum: float | None = None,
-):
-    """Fig. 7 (a, b): as :func:`fig5_paths`, for the Table 2 variants.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
-    >>> g = GridMap(np.zeros((2, 2), dtype=bool))
-    >>> len(fig7_paths(g, {"MNCTACO": [(0, 0), (1, 1)]}, (0, 0), (1, 1)).axes)
-    1
-    """
-    return _paths_figure(
-        grid, paths, start, goal, lengths, optimum, "Table 2 variants on map 1 (seed 1)"
-    )
-
-
-def fig7_convergence(
-    histories: Mapping[str, Sequence[float]],
-    optimum: float | None = None,
-    mean_ratio: Mapping[str, Sequence[float]] | None = None,
-):
-    """Fig. 7 (c): as :func:`fig5_convergence`, for the Table 2 variants.
-
-    Examples
-    --------
-    >>> len(fig7_convergence({"MNCTACO": [5.0, 4.0]}).axes)
-    1
-    """
-    return _convergence_figure(histories, optimum, mean_ratio, "Convergence, Table 2 variants")
+#: The paper's names: Fig. 5 shows the Table 1 variants, Fig. 7 the same for Table 2.
+fig5_paths = partial(paths_figure, table=1)
+fig5_convergence = partial(convergence_figure, table=1)
+fig7_paths = partial(paths_figure, table=2)
+fig7_convergence = partial(convergence_figure, table=2)
 
 
 def fig6_rho(
