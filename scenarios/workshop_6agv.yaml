@@ -27,6 +27,30 @@ map:
   cell_size: 1.0
   connectivity: 8
   corner_cutting: false
+stations:  # named for the layout plot; the jobs below still give cells
+  - {name: W1, cell: [1, 2], kind: warehouse}
+  - {name: W2, cell: [1, 5], kind: warehouse}
+  - {name: W3, cell: [4, 3], kind: warehouse}
+  - {name: W4, cell: [5, 4], kind: warehouse}
+  - {name: W5, cell: [8, 2], kind: warehouse}
+  - {name: W6, cell: [8, 5], kind: warehouse}
+  - {name: M1, cell: [4, 11]}
+  - {name: M2, cell: [4, 16]}
+  - {name: M3, cell: [5, 8]}
+  - {name: M4, cell: [5, 13]}
+  - {name: M5, cell: [5, 18]}
+  - {name: M6, cell: [8, 9]}
+  - {name: M7, cell: [8, 14]}
+  - {name: M8, cell: [8, 19]}
+  - {name: M9, cell: [12, 9]}
+  - {name: M10, cell: [12, 14]}
+  - {name: M11, cell: [12, 19]}
+  - {name: P1, cell: [1, 22], kind: parking}
+  - {name: P2, cell: [3, 22], kind: parking}
+  - {name: P3, cell: [5, 22], kind: parking}
+  - {name: P4, cell: [7, 22], kind: parking}
+  - {name: P5, cell: [9, 22], kind: parking}
+  - {name: P6, cell: [11, 22], kind: parking}
 agvs:
   - {id: AGV1, start: [1, 22], speed: 1.0}
   - {id: AGV2, start: [3, 22], speed: 1.0}
