@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-# One parser for T0,T1 shared with ``run``, so both commands accept the same windows.
-from workshop_sim.cli.run import window_arg
+from workshop_sim.cli.common import window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -6,18 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.cli.common import add_set_option
-
-
-def window_arg(text: str) -> tuple[float, float]:
-    """Parse ``T0,T1`` into a time window; argparse reports a ValueError as a usage error."""
-    try:
-        t0, t1 = (float(p) for p in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected T0,T1, got {text!r}") from None
-    if not t1 > t0:
-        raise argparse.ArgumentTypeError(f"window end must be after its start, got {text!r}")
-    return (t0, t1)
+from workshop_sim.cli.common import add_set_option, window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
