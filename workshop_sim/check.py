@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from workshop_sim.errors import UserError
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.grid import Cell, GridMap, diagonal_block
 from workshop_sim.trace import Move, read_moves
 
 #: Times in moves.csv have 6 decimals; differences below this are rounding.
@@ -133,7 +133,7 @@ def check_trace(
     for m in moves:
         dr, dc = m.dst[0] - m.src[0], m.dst[1] - m.src[1]
         if dr and dc:
-            block = (min(m.src[0], m.dst[0]), min(m.src[1], m.dst[1]))
+            block = diagonal_block(m.src, m.dst)
             per_block[block].append((m.t_depart, m.t_arrive, m.agv, "\\" if dr * dc > 0 else "/"))
     for block in sorted(per_block):
         for a, b in _overlaps(per_block[block]):

@@ -25,6 +25,38 @@ OFFSETS_8: tuple[Cell, ...] = ORTHOGONAL + DIAGONAL
 SQRT2 = math.sqrt(2.0)
 
 
+def octile_distance(
+    a: Sequence[int], b: Sequence[int], cell_size: float = 1.0, connectivity: int = 8
+) -> float:
+    """Shortest obstacle-free distance in metres between two cells on an open grid.
+
+    Octile distance when 8-connected, Manhattan distance when 4-connected; a
+    lower bound of the route length on any map, hence an admissible heuristic.
+
+    Examples
+    --------
+    >>> round(octile_distance((0, 0), (2, 3)), 4)
+    3.8284
+    >>> octile_distance((0, 0), (2, 3), connectivity=4)
+    5.0
+    """
+    dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+    if connectivity == 4:
+        return cell_size * (dr + dc)
+    return cell_size * (max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
+
+
+def diagonal_block(a: Sequence[int], b: Sequence[int]) -> Cell:
+    """The upper-left cell of the 2x2 block that the diagonal move ``a -> b`` crosses.
+
+    Examples
+    --------
+    >>> diagonal_block((3, 4), (2, 5))
+    (2, 4)
+    """
+    return (min(a[0], b[0]), min(a[1], b[1]))
+
+
 @dataclass(frozen=True)
 class GridMap:
     """A rectangular occupancy grid.
@@ -134,10 +166,7 @@ class GridMap:
 
     def octile(self, a: Sequence[int], b: Sequence[int]) -> float:
         """Octile distance (8-connected) or Manhattan distance (4-connected) in metres."""
-        dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
-        if self.connectivity == 4:
-            return self.cell_size * (dr + dc)
-        return self.cell_size * (max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
+        return octile_distance(a, b, self.cell_size, self.connectivity)
 
     def edges(self) -> Iterator[tuple[Cell, Cell, float]]:
         """Each undirected legal move once, as ``(a, b, length)``."""

@@ -6,7 +6,7 @@ import math
 
 import networkx as nx
 
-from workshop_sim.grid import SQRT2, Cell
+from workshop_sim.grid import Cell, octile_distance
 from workshop_sim.planning.base import PlanResult, Weight, path_length, weight_function
 
 
@@ -34,13 +34,10 @@ def _min_weight_ratio(graph: nx.Graph, weight: Weight) -> float:
 def octile_heuristic(graph: nx.Graph, goal: Cell, scale: float = 1.0):
     """Admissible distance-to-goal estimate for an 8- or 4-connected grid graph."""
     cell = graph.graph.get("cell_size", 1.0) * scale
-    four = graph.graph.get("connectivity", 8) == 4
+    connectivity = graph.graph.get("connectivity", 8)
 
     def h(u: Cell, _v: Cell | None = None) -> float:
-        dr, dc = abs(u[0] - goal[0]), abs(u[1] - goal[1])
-        if four:
-            return cell * (dr + dc)
-        return cell * (max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
+        return octile_distance(u, goal, cell, connectivity)
 
     return h
 

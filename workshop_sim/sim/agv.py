@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Any
 import simpy
 
 from workshop_sim.errors import UserError
-from workshop_sim.grid import Cell
+from workshop_sim.grid import Cell, diagonal_block
 from workshop_sim.planning import PlanResult, path_length
-from workshop_sim.sim.workshop import block_of, fmt_cell
+from workshop_sim.sim.workshop import fmt_cell
 from workshop_sim.trace import Move
 
 if TYPE_CHECKING:
@@ -388,7 +388,7 @@ class Agv:
         ws = self.ws
         t0 = ws.now
         user = ws.block(src, nxt).users[0]
-        block = fmt_cell(block_of(src, nxt))
+        block = fmt_cell(diagonal_block(src, nxt))
         ws.log(self.id, self.task_id, "wait_start", f"block={block} holder={user.agv.id}")
         yield req
         ws.log(

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import simpy
 
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.grid import Cell, GridMap, diagonal_block
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.policy import Policy
 from workshop_sim.sim.record_points import RecordPoints
@@ -35,17 +35,6 @@ class CountingEnvironment(simpy.Environment):
     def step(self) -> None:
         self.processed += 1
         super().step()
-
-
-def block_of(a: Cell, b: Cell) -> Cell:
-    """The upper-left cell of the 2x2 block that the diagonal move ``a -> b`` crosses.
-
-    Examples
-    --------
-    >>> block_of((3, 4), (2, 5))
-    (2, 4)
-    """
-    return (min(a[0], b[0]), min(a[1], b[1]))
 
 
 class Workshop:
@@ -116,7 +105,7 @@ class Workshop:
 
     def block(self, a: Cell, b: Cell) -> simpy.PriorityResource:
         """The resource of the 2x2 block crossed by the diagonal move ``a -> b``."""
-        key = block_of(a, b)
+        key = diagonal_block(a, b)
         res = self._blocks.get(key)
         if res is None:
             res = self._blocks[key] = simpy.PriorityResource(self.env, capacity=1)
