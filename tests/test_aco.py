@@ -294,22 +294,27 @@ def test_step_guards_keep_ants_out_of_the_dead_end(guard):
         assert r.stats["dead_ants"] < 30
 
 
-def test_reinforced_guard_needs_pheromone_evidence():
-    # Uniform pheromone in the first iteration: the paper's ">=" test passes, the strict one not.
-    corridor = GridMap(np.zeros((1, 7), dtype=bool)).to_graph()
-    run = {
+def _one_ant_per_guard(graph, start, goal, guards):
+    """One ant, one iteration of ``aco-step`` under each guard, on the same random numbers."""
+    return {
         guard: plan(
-            corridor,
-            (0, 0),
-            (0, 6),
+            graph,
+            start,
+            goal,
             "aco-step",
             rng=derive_rng(0),
             ants=1,
             iterations=1,
             step_guard=guard,
         )
-        for guard in ("paper", "reinforced")
+        for guard in guards
     }
+
+
+def test_reinforced_guard_needs_pheromone_evidence():
+    # Uniform pheromone in the first iteration: the paper's ">=" test passes, the strict one not.
+    corridor = GridMap(np.zeros((1, 7), dtype=bool)).to_graph()
+    run = _one_ant_per_guard(corridor, (0, 0), (0, 6), ("paper", "reinforced"))
     assert run["paper"].stats["double_steps"] == 3
     assert run["reinforced"].stats["double_steps"] == 0
     assert run["paper"].path == run["reinforced"].path == [(0, c) for c in range(7)]
@@ -320,19 +325,7 @@ def test_closer_guard_never_jumps_away_from_the_goal():
     # Every move has one candidate, so the walk is the same whatever the random numbers.
     graph = GridMap.from_text("......\n#####.\n......").to_graph()
     route = [(0, c) for c in range(6)] + [(1, 5)] + [(2, c) for c in range(5, -1, -1)]
-    run = {
-        guard: plan(
-            graph,
-            (0, 0),
-            (2, 0),
-            "aco-step",
-            rng=derive_rng(0),
-            ants=1,
-            iterations=1,
-            step_guard=guard,
-        )
-        for guard in ("paper", "closer")
-    }
+    run = _one_ant_per_guard(graph, (0, 0), (2, 0), ("paper", "closer"))
     assert run["paper"].path == run["closer"].path == route
     # paper: 2 jumps east, 1 south, 2 west; closer: only the 3 that approach the goal.
     assert run["paper"].stats["double_steps"] == 5
