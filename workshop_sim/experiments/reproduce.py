@@ -30,7 +30,7 @@ output folder).  This module draws the maps and runs the whole reproduction.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -242,12 +242,7 @@ def reproduce_table(
     )
     columns = table_columns(spec.variants, spec.comparisons)
     rows = table_rows(runs, protocol_maps, spec.variants, spec.comparisons)
-    statistics: dict[str, Any] = {
-        c.column: compare_variants(
-            runs, c.baseline, c.improved, derive_rng(root_seed, "reproduce", "bootstrap", c.column)
-        )
-        for c in spec.all_comparisons
-    }
+    statistics: dict[str, Any] = _statistics(runs, spec.all_comparisons, root_seed, "column")
     result = TableResult(
         spec=spec,
         config=_config(spec, maps, seeds, root_seed, corner_cutting, iterations, ants, ablation),
@@ -266,19 +261,32 @@ def reproduce_table(
         )
         result.ablation_columns = table_columns(spec.ablation, abl_comparisons)
         result.ablation_rows = table_rows(runs, protocol_maps, spec.ablation, abl_comparisons)
-        statistics["ablation"] = {
-            c.improved: compare_variants(
-                runs,
-                c.baseline,
-                c.improved,
-                derive_rng(root_seed, "reproduce", "bootstrap", "ablation", c.improved),
-            )
-            for c in abl_comparisons
-        }
+        statistics["ablation"] = _statistics(
+            runs, abl_comparisons, root_seed, "improved", "ablation"
+        )
     result.elapsed_s = time.perf_counter() - t0
     if out_dir is not None:
         write_table_outputs(result, out_dir)
     return result
+
+
+def _statistics(
+    runs: Sequence[Run], comparisons: Iterable[Comparison], root_seed: int, key: str, *stream: str
+) -> dict[str, Any]:
+    """Paired statistics per comparison, keyed by its ``key`` attribute.
+
+    Each comparison's bootstrap draws from its own stream, named after that key, so adding
+    a comparison leaves the others' intervals unchanged.
+    """
+    return {
+        getattr(c, key): compare_variants(
+            runs,
+            c.baseline,
+            c.improved,
+            derive_rng(root_seed, "reproduce", "bootstrap", *stream, getattr(c, key)),
+        )
+        for c in comparisons
+    }
 
 
 #: Modules whose source decides the numbers (and files) of a reproduction.
