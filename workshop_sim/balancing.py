@@ -34,7 +34,7 @@ import networkx as nx
 
 from workshop_sim.grid import Cell, GridMap
 from workshop_sim.planning.base import Weight, weight_function
-from workshop_sim.sim.record_points import Segment, segment_key
+from workshop_sim.segment import Segment, segment_key
 
 #: Edge attribute the balancer's lengths are written to.
 BALANCED_ATTR = "balanced_length"
@@ -187,7 +187,7 @@ def balanced_lengths(
     Returns
     -------
     dict
-        Canonical segment (see :func:`workshop_sim.sim.record_points.segment_key`)
+        Canonical segment (see :func:`workshop_sim.segment.segment_key`)
         -> :class:`BalancedSegment`, for every segment that some passage enters.
         Every other segment keeps its length.
 

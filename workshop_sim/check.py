@@ -1,37 +1,32 @@
 """The project's own collision check of a simulation trace (``workshop-sim check``).
 
-Holding rule: an AGV holds a cell from the moment it starts moving into it
-(``t_depart`` of the move into it) until it arrives at the next cell
-(``t_arrive`` of the move out of it); it holds its start cell from the start of
-the run and its last cell until the end.  Intervals are half-open, so one AGV
-may enter a cell at the very moment another arrives in the cell beyond it.
+Cells are held by the holding rule of :mod:`workshop_sim.trace`
+(:func:`~workshop_sim.trace.holding_intervals`): from the departure of the move
+into a cell until the arrival of the move out of it, half-open, the start cell
+from the start of the run and the last cell until the end.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from workshop_sim.cell import format_cell
 from workshop_sim.errors import UserError
 from workshop_sim.grid import Cell, GridMap, diagonal_block
-from workshop_sim.trace import Move, read_moves
+from workshop_sim.trace import Move, holding_intervals, read_moves
 
 #: Times in moves.csv have 6 decimals; differences below this are rounding.
 EPS = 1e-6
-
-
-def _cell(c: Cell) -> str:
-    return f"{c[0]},{c[1]}"
 
 
 def _per_agv_problems(agv: str, moves: list[Move], grid: GridMap, start: Cell | None) -> list[str]:
     problems = []
     prev: Move | None = None
     for m in moves:
-        where = f"{agv} {_cell(m.src)}->{_cell(m.dst)} at {m.t_depart:g}"
+        where = f"{agv} {format_cell(m.src)}->{format_cell(m.dst)} at {m.t_depart:g}"
         if not grid.step_allowed(m.src, m.dst):
             if not (grid.is_free(m.src) and grid.is_free(m.dst)):
                 problems.append(f"{where}: move into or out of an obstacle or off the map")
@@ -41,38 +36,11 @@ def _per_agv_problems(agv: str, moves: list[Move], grid: GridMap, start: Cell | 
             problems.append(f"{where}: arrives at {m.t_arrive:g}, not after departing")
         expected_src = prev.dst if prev is not None else start
         if expected_src is not None and m.src != expected_src:
-            problems.append(f"{where}: not contiguous, the AGV was at {_cell(expected_src)}")
+            problems.append(f"{where}: not contiguous, the AGV was at {format_cell(expected_src)}")
         if prev is not None and m.t_depart < prev.t_arrive - EPS:
-            problems.append(f"{where}: departs before arriving at {_cell(prev.dst)}")
+            problems.append(f"{where}: departs before arriving at {format_cell(prev.dst)}")
         prev = m
     return problems
-
-
-def holding_intervals(
-    moves: Sequence[Move], starts: Mapping[str, Cell] | None = None
-) -> list[tuple[Cell, float, float, str]]:
-    """Every ``(cell, t_from, t_to, agv)`` holding interval implied by ``moves``.
-
-    Examples
-    --------
-    >>> mv = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)]
-    >>> holding_intervals(mv)
-    [((0, 0), -inf, 1.0, 'A'), ((0, 1), 0.0, 2.0, 'A'), ((0, 2), 1.0, inf, 'A')]
-    """
-    by_agv: dict[str, list[Move]] = defaultdict(list)
-    for m in moves:
-        by_agv[m.agv].append(m)
-    out = []
-    for agv, own in by_agv.items():
-        own.sort(key=lambda m: m.t_depart)
-        out.append((own[0].src, -math.inf, own[0].t_arrive, agv))
-        for k, m in enumerate(own):
-            until = own[k + 1].t_arrive if k + 1 < len(own) else math.inf
-            out.append((m.dst, m.t_depart, until, agv))
-    for agv, cell in (starts or {}).items():
-        if agv not in by_agv:
-            out.append((tuple(cell), -math.inf, math.inf, agv))
-    return out
 
 
 def _overlaps(items: list[tuple[float, float, str, str]]) -> list[str]:
@@ -125,7 +93,7 @@ def check_trace(
     for cell in sorted(per_cell):
         for a, b in _overlaps(per_cell[cell]):
             problems.append(
-                f"cell {_cell(cell)}: {a[2]} holds it from {a[0]:g} to {a[1]:g}, "
+                f"cell {format_cell(cell)}: {a[2]} holds it from {a[0]:g} to {a[1]:g}, "
                 f"{b[2]} from {b[0]:g} to {b[1]:g}"
             )
 
@@ -139,7 +107,7 @@ def check_trace(
         for a, b in _overlaps(per_block[block]):
             if a[3] != b[3]:
                 problems.append(
-                    f"block {_cell(block)}: {a[2]} and {b[2]} cross its diagonals at "
+                    f"block {format_cell(block)}: {a[2]} and {b[2]} cross its diagonals at "
                     f"{max(a[0], b[0]):g}"
                 )
     return problems

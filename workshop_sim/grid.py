@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-Cell = tuple[int, int]
+from workshop_sim.cell import Cell
 
 #: The four orthogonal offsets, then the four diagonal ones.
 ORTHOGONAL: tuple[Cell, ...] = ((-1, 0), (0, 1), (1, 0), (0, -1))

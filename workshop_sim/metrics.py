@@ -7,10 +7,13 @@ makespan
     the run ended (the ``simulation.until`` cap), so unfinished runs never look
     faster than finished ones.
 total_wait_time, mean_wait_time, max_wait_time
-    Sum, mean and maximum over the individual waits (``wait_start`` to
+    Sum, mean and maximum over the individual waits, paired by
+    :func:`workshop_sim.trace.waits` (``wait_start`` to the AGV's next
     ``wait_end``; a wait still open when the run ends lasts until the end).
-conflicts, replans, deadlocks, yields
-    Counts of ``wait_start``, ``replanned``, ``deadlock`` and ``yielded`` events.
+conflicts
+    The number of those waits.
+replans, deadlocks, yields
+    Counts of ``replanned``, ``deadlock`` and ``yielded`` events.
 total_distance
     Metres driven, summed over all moves.
 """
@@ -18,32 +21,11 @@ total_distance
 from __future__ import annotations
 
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from workshop_sim.grid import GridMap
-from workshop_sim.trace import Event, Move
-
-
-def wait_intervals(events: Iterable[Event], end_time: float) -> list[tuple[str, float, float]]:
-    """Every wait as ``(agv, start, end)``, pairing each AGV's wait_start with its wait_end.
-
-    Examples
-    --------
-    >>> ev = [Event(1.0, "A", "J", "wait_start"), Event(2.5, "A", "J", "wait_end"),
-    ...       Event(3.0, "B", "K", "wait_start")]
-    >>> wait_intervals(ev, end_time=4.0)
-    [('A', 1.0, 2.5), ('B', 3.0, 4.0)]
-    """
-    open_: dict[str, float] = {}
-    out = []
-    for e in events:
-        if e.event == "wait_start":
-            open_[e.agv] = e.t
-        elif e.event == "wait_end" and e.agv in open_:
-            out.append((e.agv, open_.pop(e.agv), e.t))
-    out.extend((agv, t0, end_time) for agv, t0 in open_.items())
-    return sorted(out, key=lambda w: (w[1], w[0]))
+from workshop_sim.trace import Event, Move, waits
 
 
 def compute_metrics(
@@ -66,8 +48,8 @@ def compute_metrics(
     (2.0, 2.0, 1)
     """
     completed = {e.task: e for e in events if e.event == "completed"}
-    waits = wait_intervals(events, end_time)
-    durations = [t1 - t0 for _, t0, t1 in waits]
+    wait_list = waits(events, end_time)
+    durations = [w.t_end - w.t_start for w in wait_list]
     all_done = len(completed) == len(task_ids)
     makespan = max((e.t for e in completed.values()), default=0.0) if all_done else end_time
 
@@ -77,8 +59,8 @@ def compute_metrics(
     for m in moves:
         own_moves[m.agv].append(m)
     own_waits: dict[str, list[float]] = defaultdict(list)
-    for a, t0, t1 in waits:
-        own_waits[a].append(t1 - t0)
+    for w in wait_list:
+        own_waits[w.agv].append(w.t_end - w.t_start)
     done_by = Counter(e.agv for e in completed.values())
 
     per_agv: dict[str, dict[str, Any]] = {}

@@ -28,7 +28,7 @@ from workshop_sim.grid import Cell, GridMap
 from workshop_sim.planning import path_length, plan
 from workshop_sim.results import atomic_output_dir, write_json
 from workshop_sim.seeding import derive_rng
-from workshop_sim.sim.record_points import segment_key
+from workshop_sim.segment import segment_key
 from workshop_sim.trace import Move
 
 #: The shipped scenario of the example, next to the package in a source checkout.

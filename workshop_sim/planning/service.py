@@ -7,8 +7,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from workshop_sim.cell import Cell, format_cell
 from workshop_sim.errors import UserError
-from workshop_sim.grid import Cell
 from workshop_sim.movingai import MapFormatError, read_map
 from workshop_sim.planning import get_planner
 from workshop_sim.planning.astar import astar
@@ -49,11 +49,11 @@ def plan_on_map(
     for name, cell in (("start", start), ("goal", goal)):
         if not grid.in_bounds(cell):
             raise UserError(
-                f"{map_path}: {name} cell {cell[0]},{cell[1]} is off the "
+                f"{map_path}: {name} cell {format_cell(cell)} is off the "
                 f"{grid.rows}x{grid.cols} map"
             )
         if not grid.is_free(cell):
-            raise UserError(f"{map_path}: {name} cell {cell[0]},{cell[1]} is an obstacle")
+            raise UserError(f"{map_path}: {name} cell {format_cell(cell)} is an obstacle")
     try:
         planner_fn = get_planner(planner)
     except ValueError as exc:
@@ -62,7 +62,7 @@ def plan_on_map(
     optimum = astar(graph, start, goal)
     if not optimum.success:
         raise UserError(
-            f"{map_path}: goal {goal[0]},{goal[1]} is unreachable from start {start[0]},{start[1]}"
+            f"{map_path}: goal {format_cell(goal)} is unreachable from start {format_cell(start)}"
         )
     t0 = time.perf_counter()
     try:

@@ -122,7 +122,7 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
     out["waiting"] = [
         (w.agv, w.t_start, w.t_end) for w in waits(results.events, results.moves, end)
     ]
-    legs = any(e.event == "planned" and "reason=" in e.detail for e in results.events)
+    legs = any(e.event == "planned" and "reason" in e.fields for e in results.events)
     return out, pickups is not None or legs
 
 

@@ -3,18 +3,15 @@
 Everything here is plain Python on :mod:`workshop_sim.trace` records, with no
 matplotlib, so the rules are easy to test on their own:
 
-* **Holding a cell.** An AGV holds a cell from the moment it starts moving into
-  it until it arrives at the next cell (the simulator's and the collision
-  check's rule).  Its start cell is held from 0 T, its last cell until the end
-  of the trace.
+* **Holding a cell** and **waiting** follow the rules of
+  :mod:`workshop_sim.trace` (:func:`~workshop_sim.trace.holding_intervals`,
+  :func:`~workshop_sim.trace.waits`), the ones the collision check and
+  ``metrics.json`` use; a hold starts at 0 T at the earliest and ends at the
+  end of the trace at the latest.  The cell a wait is drawn on is the cell
+  waited for; for a wait for a 2x2 block (or one that names no cell) it is the
+  destination of the AGV's next move.
 * **Using a segment.** A move from ``a`` to ``b`` uses the undirected segment
   ``a-b`` from departure to arrival, whatever the direction.
-* **Waiting.** ``wait_start`` opens a wait of that AGV; the next ``wait_end``,
-  ``replanned`` or ``wait_start`` of the same AGV closes it; a wait never
-  closed ends at the AGV's next departure, else at the end of the trace.  The
-  cell waited for is ``cell=ROW,COL`` in the event's detail (or a bare
-  ``ROW,COL``); for a wait for a 2x2 block (``block=...``) or without a cell it
-  is the destination of the AGV's next move.
 * **Busy and idle.** An AGV is busy from ``assigned`` to ``completed`` of a
   task (to the end of the trace if never completed) and idle otherwise.
 * **Loaded.** A task is loaded from the moment its AGV plans the leg to the
@@ -29,22 +26,30 @@ matplotlib, so the rules are easy to test on their own:
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import json
-import re
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from workshop_sim.cell import Cell, format_cell
 from workshop_sim.errors import UserError
-from workshop_sim.grid import Cell
 from workshop_sim.plots.style import natural_key
 from workshop_sim.plots.time_windows import TimeWindow
-from workshop_sim.trace import Event, Move, read_events, read_moves
+from workshop_sim.segment import format_segment
+from workshop_sim.trace import (
+    Event,
+    Move,
+    Wait,
+    holding_intervals,
+    moves_by_agv,
+    read_events,
+    read_moves,
+)
+from workshop_sim.trace import waits as paired_waits
 
-_CELL_RE = re.compile(r"(-?\d+)\s*,\s*(-?\d+)")
-_KEYED_CELL_RE = re.compile(r"(?:^|\s)cell=(-?\d+),(-?\d+)")
 _EPS = 1e-9
 
 
@@ -123,29 +128,6 @@ def load_results(results_dir: str | Path) -> Results:
     return Results(root, moves, events, metrics)
 
 
-def cell_label(cell: Sequence[int]) -> str:
-    """Row label of a cell.
-
-    Examples
-    --------
-    >>> cell_label((3, 4))
-    '3,4'
-    """
-    return f"{cell[0]},{cell[1]}"
-
-
-def segment_label(a: Sequence[int], b: Sequence[int]) -> str:
-    """Row label of the undirected segment between two cells, smaller cell first.
-
-    Examples
-    --------
-    >>> segment_label((2, 3), (1, 3)) == segment_label((1, 3), (2, 3)) == "1,3-2,3"
-    True
-    """
-    lo, hi = sorted((tuple(a), tuple(b)))
-    return f"{cell_label(lo)}-{cell_label(hi)}"
-
-
 def trace_end(
     moves: Iterable[Move], events: Iterable[Event] = (), makespan: float | None = None
 ) -> float:
@@ -162,16 +144,8 @@ def trace_end(
     return max(times, default=0.0)
 
 
-def moves_by_agv(moves: Iterable[Move]) -> dict[str, list[Move]]:
-    """Each AGV's moves in time order (the trace is ordered by time, not by AGV)."""
-    out: dict[str, list[Move]] = defaultdict(list)
-    for m in moves:
-        out[m.agv].append(m)
-    return {a: sorted(ms, key=lambda m: (m.t_depart, m.t_arrive)) for a, ms in out.items()}
-
-
 def cell_windows(moves: Iterable[Move], end: float | None = None) -> list[TimeWindow]:
-    """Holding intervals ``(cell_label, agv, t_from, t_to)`` of every cell an AGV occupied.
+    """Holding intervals ``(cell, agv, t_from, t_to)`` of every cell an AGV occupied.
 
     Examples
     --------
@@ -181,33 +155,22 @@ def cell_windows(moves: Iterable[Move], end: float | None = None) -> list[TimeWi
     ...               Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)], end=5.0)
     [('0,0', 'A', 0.0, 1.0), ('0,1', 'A', 0.0, 2.0), ('0,2', 'A', 1.0, 5.0)]
     """
-    per_agv = moves_by_agv(moves)
+    moves = list(moves)
     if end is None:
-        end = trace_end(m for ms in per_agv.values() for m in ms)
-    out: list[TimeWindow] = []
-    for agv, ms in per_agv.items():
-        held_since = 0.0
-        held = ms[0].src
-        for m in ms:
-            if m.src != held:
-                # A gap in the trace (it should not happen): close the old hold there.
-                out.append((cell_label(held), agv, held_since, m.t_depart))
-                held_since = m.t_depart
-            out.append((cell_label(m.src), agv, held_since, m.t_arrive))
-            held, held_since = m.dst, m.t_depart
-        out.append((cell_label(held), agv, held_since, max(end, held_since)))
-    return out
+        end = trace_end(moves)
+    holds = holding_intervals(moves, since=0.0, until=end)
+    return [(format_cell(h.cell), h.agv, h.t_from, h.t_to) for h in holds]
 
 
 def segment_windows(moves: Iterable[Move]) -> list[TimeWindow]:
-    """``(segment_label, agv, t_depart, t_arrive)`` for every move.
+    """``(segment, agv, t_depart, t_arrive)`` for every move.
 
     Examples
     --------
     >>> segment_windows([Move("A", "J", (0, 1), (0, 0), 0.0, 1.0)])
     [('0,0-0,1', 'A', 0.0, 1.0)]
     """
-    return [(segment_label(m.src, m.dst), m.agv, m.t_depart, m.t_arrive) for m in moves]
+    return [(format_segment(m.src, m.dst), m.agv, m.t_depart, m.t_arrive) for m in moves]
 
 
 def used_by_several(windows: Iterable[TimeWindow]) -> set[str]:
@@ -224,68 +187,42 @@ def used_by_several(windows: Iterable[TimeWindow]) -> set[str]:
     return {row for row, who in agvs.items() if len(who) > 1}
 
 
-@dataclass(frozen=True)
-class Wait:
-    """An AGV standing still, blocked, from ``t_start`` to ``t_end``; ``cell`` is what it wanted."""
-
-    agv: str
-    task: str
-    t_start: float
-    t_end: float
-    cell: Cell | None = None
-
-
-def _parse_cell(text: str) -> Cell | None:
-    text = text or ""
-    match = _KEYED_CELL_RE.search(text)
-    if match is None and "=" not in text:
-        match = _CELL_RE.search(text)
-    return (int(match.group(1)), int(match.group(2))) if match else None
-
-
 def waits(events: Iterable[Event], moves: Iterable[Move], end: float | None = None) -> list[Wait]:
-    """The waits of every AGV, paired from ``wait_start`` with the rule of the module docstring.
+    """The waits of every AGV (:func:`workshop_sim.trace.waits`), each with the cell it wanted.
+
+    A wait that names no cell (a wait for a 2x2 block) gets the destination of
+    the AGV's next move.  Waits come by start time, AGVs in natural order.
 
     Examples
     --------
-    >>> ev = [Event(1.0, "A", "J", "wait_start", "0,2"), Event(3.0, "A", "J", "wait_end", "")]
+    >>> ev = [Event(1.0, "A", "J", "wait_start", "cell=0,2 holder=B"),
+    ...       Event(3.0, "A", "J", "wait_end", "cell=0,2 waited=2.000000 outcome=granted")]
     >>> waits(ev, [])
-    [Wait(agv='A', task='J', t_start=1.0, t_end=3.0, cell=(0, 2))]
+    [Wait(agv='A', task='J', t_start=1.0, t_end=3.0, cell=(0, 2), block=None)]
+    >>> ev = [Event(0.0, "B", "K", "wait_start", "block=0,0 holder=A")]
+    >>> waits(ev, [Move("B", "K", (0, 1), (1, 0), 1.0, 2.4)])[0].cell
+    (1, 0)
     """
     moves = list(moves)
-    per_agv = moves_by_agv(moves)
     if end is None:
         end = trace_end(moves, [])
-    out: list[Wait] = []
-    open_: dict[str, Event] = {}
-
+    per_agv = moves_by_agv(moves)
     departs = {a: [m.t_depart for m in ms] for a, ms in per_agv.items()}
 
-    def next_move(agv: str, t: float) -> Move | None:
-        i = bisect.bisect_left(departs.get(agv, []), t - _EPS)
-        return per_agv[agv][i] if i < len(departs.get(agv, [])) else None
+    def wanted(w: Wait) -> Wait:
+        if w.cell is not None:
+            return w
+        i = bisect.bisect_left(departs.get(w.agv, []), w.t_start - _EPS)
+        nxt = per_agv[w.agv][i] if i < len(departs.get(w.agv, [])) else None
+        return dataclasses.replace(w, cell=nxt.dst) if nxt is not None else w
 
-    def close(start: Event, t_end: float) -> None:
-        cell = _parse_cell(start.detail)
-        if cell is None:
-            nxt = next_move(start.agv, start.t)
-            cell = nxt.dst if nxt is not None else None
-        out.append(Wait(start.agv, start.task, start.t, max(t_end, start.t), cell))
-
-    for e in sorted(events, key=lambda e: e.t):
-        if e.event in ("wait_end", "replanned", "wait_start") and e.agv in open_:
-            close(open_.pop(e.agv), e.t)
-        if e.event == "wait_start":
-            open_[e.agv] = e
-    for agv, start in open_.items():
-        nxt = next_move(agv, start.t)
-        close(start, nxt.t_depart if nxt is not None else max(end, start.t))
+    out = [wanted(w) for w in paired_waits(events, end)]
     return sorted(out, key=lambda w: (w.t_start, natural_key(w.agv)))
 
 
 def wait_windows(wait_list: Iterable[Wait]) -> list[TimeWindow]:
     """Waits as windows on the row of the cell waited for; waits with no known cell are left out."""
-    return [(cell_label(w.cell), w.agv, w.t_start, w.t_end) for w in wait_list if w.cell]
+    return [(format_cell(w.cell), w.agv, w.t_start, w.t_end) for w in wait_list if w.cell]
 
 
 @dataclass(frozen=True)
@@ -332,7 +269,7 @@ def task_spans(
         if e.event == "assigned" and e.agv:
             assigned[(e.agv, e.task)] = e.t
             to_dropoff.pop((e.agv, e.task), None)
-        elif e.event == "planned" and "reason=dropoff" in e.detail:
+        elif e.event == "planned" and e.fields.get("reason") == "dropoff":
             to_dropoff.setdefault((e.agv, e.task), e.t)
         elif e.event == "completed" and (e.agv, e.task) in assigned:
             spans.append((e.agv, e.task, assigned.pop((e.agv, e.task)), e.t, True))

@@ -144,7 +144,8 @@ def draw_gantt(
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0),
     ...                         Move("A", "J", (0, 1), (0, 2), 1.0, 2.0),
     ...                         Move("B", "K", (1, 1), (0, 1), 2.0, 3.0)],
-    ...             [Event(1.5, "B", "K", "wait_start", "0,1"), Event(2.0, "B", "K", "wait_end")])
+    ...             [Event(1.5, "B", "K", "wait_start", "cell=0,1"),
+    ...              Event(2.0, "B", "K", "wait_end")])
     >>> art = draw_gantt(r).chart_artists
     >>> art.rows, art.n_bars, [(o.kind, o.t_start, o.t_end) for o in art.overlaps]
     (['0,1'], 2, [('wait', 1.5, 2.0)])

@@ -62,7 +62,7 @@ def conflict_cells(results: Results) -> list[Cell]:
     --------
     >>> from pathlib import Path
     >>> from workshop_sim.trace import Event
-    >>> conflict_cells(Results(Path("."), [], [Event(1.0, "A", "J", "wait_start", "2,3")]))
+    >>> conflict_cells(Results(Path("."), [], [Event(1.0, "A", "J", "wait_start", "cell=2,3")]))
     [(2, 3)]
     """
     end = results.end

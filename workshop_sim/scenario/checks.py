@@ -13,8 +13,6 @@ never stops at the first one.
 from __future__ import annotations
 
 import difflib
-import importlib
-import importlib.util
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +20,7 @@ from typing import Any
 
 import networkx as nx
 
+from workshop_sim.cell import format_cell_yaml
 from workshop_sim.errors import Diagnostic
 from workshop_sim.grid import Cell, GridMap, random_grid
 from workshop_sim.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
@@ -38,9 +37,6 @@ from workshop_sim.scenario.model import (
 )
 from workshop_sim.scenario.schema import CellRef, ScenarioDoc
 from workshop_sim.seeding import derive_rng
-
-#: Policies accepted when the simulator does not publish its own registry.
-DEFAULT_POLICIES = ("none", "load-balancing")
 
 #: Characters of an inline ``map.grid``: the MovingAI ones plus ``#`` for blocked.
 GRID_FREE = FREE_CHARS
@@ -67,30 +63,6 @@ def did_you_mean(word: str, choices: Iterable[str]) -> str:
         return ""
     shown = ", ".join(choices[:12]) + (", ..." if len(choices) > 12 else "")
     return f"; choose from: {shown}"
-
-
-def policy_names() -> tuple[str, ...]:
-    """Coordination policies the simulator knows (``workshop_sim.sim.policy.POLICIES`` if present).
-
-    Examples
-    --------
-    >>> "none" in policy_names()
-    True
-    """
-    name = "workshop_sim.sim.policy"
-    try:
-        if importlib.util.find_spec(name) is not None:
-            policies = getattr(importlib.import_module(name), "POLICIES", None)
-            if policies:
-                return tuple(policies)
-    except ImportError:
-        pass
-    return DEFAULT_POLICIES
-
-
-def fmt_cell(cell: Sequence[int]) -> str:
-    """A cell as users write it: ``[row, col]``."""
-    return f"[{cell[0]}, {cell[1]}]"
 
 
 @dataclass
@@ -170,12 +142,12 @@ class _Pass:
         if not grid.in_bounds(cell):
             self.error(
                 path,
-                f"cell {fmt_cell(cell)} is off the {grid.rows}x{grid.cols} map "
+                f"cell {format_cell_yaml(cell)} is off the {grid.rows}x{grid.cols} map "
                 f"(rows 0..{grid.rows - 1}, cols 0..{grid.cols - 1})",
             )
             return False
         if not grid.is_free(cell):
-            self.error(path, f"cell {fmt_cell(cell)} is an obstacle")
+            self.error(path, f"cell {format_cell_yaml(cell)} is an obstacle")
             return False
         return True
 
@@ -349,7 +321,8 @@ class _Pass:
             if agv.start in first:
                 self.error(
                     path,
-                    f"{agv.id} starts on {fmt_cell(agv.start)}, where {first[agv.start].id} is",
+                    f"{agv.id} starts on {format_cell_yaml(agv.start)}, "
+                    f"where {first[agv.start].id} is",
                 )
             else:
                 first[agv.start] = agv
@@ -442,7 +415,7 @@ class _Pass:
         for task in tasks:
             if task.agv is not None and task.agv in start_of:
                 reach = {component[start_of[task.agv]]}
-                who = f"{task.agv}'s start {fmt_cell(start_of[task.agv])}"
+                who = f"{task.agv}'s start {format_cell_yaml(start_of[task.agv])}"
             else:
                 reach = fleet
                 who = "any AGV start"
@@ -452,12 +425,12 @@ class _Pass:
             if path is None:
                 continue  # generated jobs are checked through their choices below
             if component[first] not in reach:
-                self.error(path, f"{key} {fmt_cell(first)} cannot be reached from {who}")
+                self.error(path, f"{key} {format_cell_yaml(first)} cannot be reached from {who}")
             elif component[task.dropoff] != component[first] and task.pickup is not None:
                 self.error(
                     where(task, "dropoff") or path,
-                    f"dropoff {fmt_cell(task.dropoff)} cannot be reached from pickup "
-                    f"{fmt_cell(first)}",
+                    f"dropoff {format_cell_yaml(task.dropoff)} cannot be reached from pickup "
+                    f"{format_cell_yaml(first)}",
                 )
         g = self.doc.generated_tasks
         if g is not None:
@@ -467,7 +440,7 @@ class _Pass:
                     if cell is not None and component.get(cell) not in fleet:
                         self.error(
                             ("generated_tasks", key, k),
-                            f"cell {fmt_cell(cell)} cannot be reached from any AGV start",
+                            f"cell {format_cell_yaml(cell)} cannot be reached from any AGV start",
                         )
 
     def _quiet_cell(self, ref: CellRef) -> Cell | None:
@@ -479,6 +452,7 @@ class _Pass:
 
     def check_names(self) -> None:
         from workshop_sim.planning import PLANNERS
+        from workshop_sim.sim.policy import POLICIES
 
         algorithm = self.doc.planner.algorithm
         if algorithm not in PLANNERS:
@@ -487,11 +461,10 @@ class _Pass:
                 f"unknown planner {algorithm!r}" + did_you_mean(algorithm, PLANNERS),
             )
         policy = self.doc.coordination.policy
-        known = policy_names()
-        if policy not in known:
+        if policy not in POLICIES:
             self.error(
                 ("coordination", "policy"),
-                f"unknown policy {policy!r}" + did_you_mean(policy, known),
+                f"unknown policy {policy!r}" + did_you_mean(policy, POLICIES),
             )
 
 

@@ -12,19 +12,7 @@ import bisect
 from collections import defaultdict
 
 from workshop_sim.grid import Cell
-
-Segment = tuple[Cell, Cell]
-
-
-def segment_key(a: Cell, b: Cell) -> Segment:
-    """The undirected key of the segment between ``a`` and ``b``.
-
-    Examples
-    --------
-    >>> segment_key((0, 1), (0, 0))
-    ((0, 0), (0, 1))
-    """
-    return (a, b) if a <= b else (b, a)
+from workshop_sim.segment import Segment, segment_key
 
 
 class RecordPoints:
