@@ -83,6 +83,15 @@ tasks:
   - {id: J22, pickup: [1, 5], dropoff: [4, 16], priority: 2, release: 62.0}
   - {id: J23, pickup: [8, 19], dropoff: [1, 2], priority: 1, release: 66.0}
   - {id: J24, pickup: [8, 9], dropoff: [12, 14], priority: 1, release: 68.0}
-planner: {algorithm: astar}
-coordination: {policy: none, window: 2.0}
+# The paper's system: the improved ACO (Algorithm 1's adaptive step, Algorithm 2's simplification,
+# eq. 6's adaptive volatilisation) with the paper's parameters, and load-balancing coordination
+# (eqs. 7-9) over record points with a 2 T window. The full colony fits this 22x12 floor: the run
+# takes about 2 s of CPU, so nothing is tuned down.
+# The exact reference and the uncoordinated baseline are one --set away:
+#   workshop-sim run scenarios/workshop_6agv.yaml --set planner.algorithm=astar
+#   workshop-sim run scenarios/workshop_6agv.yaml --set coordination.policy=none
+# and `workshop-sim compare scenarios/workshop_6agv.yaml --policies none,load-balancing` puts the
+# two policies side by side.
+planner: {algorithm: aco-improved, ants: 50, iterations: 140, alpha: 1.0, beta: 7.0, rho: 0.4}
+coordination: {policy: load-balancing, window: 2.0}
 simulation: {until: 1000, replan_after: 3.0}

@@ -36,11 +36,17 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
     --------
     >>> m = {"makespan": 3.0, "tasks_completed": 1, "tasks_total": 1, "conflicts": 0,
     ...      "total_wait_time": 0.0, "max_wait_time": 0.0, "replans": 0, "deadlocks": 0,
-    ...      "total_distance": 3.0, "unfinished_tasks": [], "per_agv": {}}
-    >>> print(summary_lines(m, Path("out"))[1])
+    ...      "total_distance": 3.0, "unfinished_tasks": [], "per_agv": {}, "seed": 7,
+    ...      "scenario": {"planner": {"algorithm": "astar"},
+    ...                   "coordination": {"policy": "none", "window": 2.0}}}
+    >>> for line in summary_lines(m, Path("out"))[:3]:
+    ...     print(line)
+    configuration     planner astar, policy none (window 2 T), seed 7
+    results           out
     makespan          3.000 T
     """
     lines = [
+        f"configuration     {configuration_line(metrics)}",
         f"results           {out}",
         f"makespan          {metrics['makespan']:.3f} T",
         f"tasks completed   {metrics['tasks_completed']} / {metrics['tasks_total']}",
@@ -61,6 +67,23 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
                 f"{row['wait_time']:>8.3f} {row['conflicts']:>9}"
             )
     return lines
+
+
+def configuration_line(metrics: dict[str, Any]) -> str:
+    """What produced the numbers: the planner, the coordination policy and the root seed.
+
+    Examples
+    --------
+    >>> configuration_line({"seed": 3, "scenario": {"planner": {"algorithm": "aco-improved"},
+    ...     "coordination": {"policy": "load-balancing", "window": 2.0}}})
+    'planner aco-improved, policy load-balancing (window 2 T), seed 3'
+    """
+    scenario = metrics["scenario"]
+    coordination = scenario["coordination"]
+    return (
+        f"planner {scenario['planner']['algorithm']}, policy {coordination['policy']} "
+        f"(window {coordination['window']:g} T), seed {metrics['seed']}"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
