@@ -41,8 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from workshop_sim.metrics import wait_intervals
-from workshop_sim.trace import Event, Move
+from workshop_sim.trace import Event, Move, waits
 
 #: Throughput is reported per this many T.
 THROUGHPUT_PER = 1000.0
@@ -190,8 +189,8 @@ def utilisation(
     owner = {e.task: e.agv for e in events if e.event == "assigned"}
     for task, t0 in serving.items():
         active[owner[task]].append((t0, end_time))
-    for agv, t0, t1 in wait_intervals(events, end_time):
-        active[agv].append((t0, t1))
+    for w in waits(events, end_time):
+        active[w.agv].append((w.t_start, w.t_end))
     out = {}
     for agv in agv_ids:
         motion = merged(moving[agv])
