@@ -36,9 +36,9 @@ from workshop_sim.plots.gantt import draw_gantt, gantt_windows
 from workshop_sim.plots.layout import draw_layout
 from workshop_sim.plots.style import agv_colors, rows_figsize
 from workshop_sim.plots.time_windows import order_rows
+from workshop_sim.run import run_scenario
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 from workshop_sim.seeding import derive_rng
-from workshop_sim.sim import run_scenario
 
 MAP = Path(__file__).parents[1] / "tests/data/warehouse-10-20-10-2-1.map"
 

@@ -74,7 +74,7 @@ def cases():
 
 
 def hashes() -> dict[str, dict[str, str]]:
-    from workshop_sim.sim import run_scenario
+    from workshop_sim.run import run_scenario
 
     out: dict[str, dict[str, str]] = {}
     with tempfile.TemporaryDirectory() as tmp:

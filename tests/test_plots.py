@@ -257,8 +257,8 @@ def test_bad_window_is_a_user_error(tiny):
 
 def test_simulated_run_draws_its_waits_and_never_a_collision(tmp_path):
     from workshop_sim.grid import GridMap
+    from workshop_sim.run import run_scenario
     from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
-    from workshop_sim.sim import run_scenario
 
     # Two AGVs cross the same column of a corridor; the less urgent one waits.
     grid = GridMap.from_text(".....\n.....\n.....")

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from workshop_sim.check import check_results_dir
+from workshop_sim.run import run_scenario
 from workshop_sim.scenario.load import load_scenario
-from workshop_sim.sim import run_scenario
 
 SCENARIOS = sorted((Path(__file__).parent.parent / "scenarios").glob("*.yaml"))
 

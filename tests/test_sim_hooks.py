@@ -6,7 +6,7 @@ import pytest
 
 from workshop_sim.errors import UserError
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import POLICIES, Policy, make_policy, simulate
+from workshop_sim.sim import Policy, make_policy, simulate
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.record_points import RecordPoints
 from workshop_sim.sim.testing import event_lines, tiny_scenario
@@ -35,20 +35,10 @@ def test_simulation_logs_every_segment_entry():
         def on_planned(self, workshop, agv_id, route, times):
             seen["workshop"] = workshop
 
-    POLICIES["spy"] = Spy
-    try:
-        simulate(_with_policy(s, "spy"))
-    finally:
-        del POLICIES["spy"]
+    simulate(s, policy=Spy())
     rp = seen["workshop"].record_points
     assert rp.log((0, 0), (0, 1)) == [("A", 0.0)]
     assert rp.log((0, 2), (0, 1)) == [("A", 1.0)]
-
-
-def _with_policy(scenario, name):
-    from dataclasses import replace
-
-    return replace(scenario, coordination=CoordinationSpec(policy=name))
 
 
 def test_policy_is_asked_for_the_weight_and_told_the_schedule():
@@ -68,12 +58,8 @@ def test_policy_is_asked_for_the_weight_and_told_the_schedule():
             calls.append(("planned", agv_id, list(route), [round(t, 3) for t in times]))
             assert workshop.schedules[agv_id] == list(zip(route, times, strict=True))
 
-    POLICIES["detour"] = Detour
-    try:
-        s = tiny_scenario("...\n...\n...", [("A", (1, 0))], [dict(id="J", dropoff=(1, 2))])
-        r = simulate(_with_policy(s, "detour"))
-    finally:
-        del POLICIES["detour"]
+    s = tiny_scenario("...\n...\n...", [("A", (1, 0))], [dict(id="J", dropoff=(1, 2))])
+    r = simulate(s, policy=Detour())
     assert calls[0] == ("weight", "A", 0.0, {(1, 0): "A"})
     kind, agv, route, times = calls[1]
     assert (kind, agv) == ("planned", "A") and (1, 1) not in route

@@ -87,8 +87,8 @@ def configuration_line(metrics: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from workshop_sim.run import run_scenario
     from workshop_sim.scenario.load import load_scenario
-    from workshop_sim.sim import run_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     out = args.out if args.out is not None else Path("results") / scenario.name

@@ -203,7 +203,7 @@ def compare_policies(
     scenario_path : path
         Scenario YAML file.
     policies : sequence of str
-        Registry names of :data:`workshop_sim.sim.policy.POLICIES`.
+        Registry names of :data:`workshop_sim.sim.policies.POLICIES`.
     seeds : int or sequence of int
         A count ``K`` (the scenario's seed and the ``K - 1`` following) or the seeds.
     out_dir : path, optional
@@ -220,7 +220,7 @@ def compare_policies(
         The rows of ``compare.csv``; each also carries its per-seed ``runs_detail``.
     """
     from workshop_sim.scenario.load import load_scenario
-    from workshop_sim.sim.policy import POLICIES
+    from workshop_sim.sim import POLICIES
 
     unknown = [p for p in policies if p not in POLICIES]
     if unknown or not policies:

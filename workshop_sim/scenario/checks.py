@@ -530,7 +530,9 @@ def resolve(
         seed=doc.seed,
         planner=PlannerSpec(doc.planner.algorithm, doc.planner.params()),
         coordination=CoordinationSpec(doc.coordination.policy, doc.coordination.window),
-        simulation=SimulationSpec(doc.simulation.until, doc.simulation.replan_after),
+        simulation=SimulationSpec(
+            doc.simulation.until, doc.simulation.replan_after, doc.simulation.backoff_delay
+        ),
         stations=stations,
     )
     return scenario, []

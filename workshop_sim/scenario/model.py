@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from workshop_sim.errors import UserError
 from workshop_sim.grid import Cell, GridMap
 
 
@@ -64,12 +65,30 @@ class CoordinationSpec:
     window: float = 2.0
 
 
+#: ``simulation.backoff_delay`` when a scenario does not set it.
+DEFAULT_BACKOFF_DELAY = 1.0
+
+
 @dataclass(frozen=True)
 class SimulationSpec:
-    """Time cap ``until`` (T) and how long a blocked AGV waits before re-planning."""
+    """Time cap ``until`` (T), how long a blocked AGV waits before re-planning, and
+    ``backoff_delay``: how long (T) an AGV pauses after backing off, and how far
+    apart a boxed-in parked AGV's attempts to move aside are."""
 
     until: float = 1000.0
     replan_after: float = 3.0
+    backoff_delay: float = DEFAULT_BACKOFF_DELAY
+
+    def to_dict(self) -> dict[str, float]:
+        """As saved with every result; ``backoff_delay`` only when it is not the default.
+
+        Leaving the default out keeps ``metrics.json`` of every earlier scenario
+        byte-identical.
+        """
+        out = asdict(self)
+        if self.backoff_delay == DEFAULT_BACKOFF_DELAY:
+            del out["backoff_delay"]
+        return out
 
 
 @dataclass(frozen=True)
@@ -95,6 +114,64 @@ class Scenario:
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     stations: tuple[Station, ...] = ()
 
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise :class:`~workshop_sim.errors.UserError` listing why this scenario cannot run.
+
+        The loader reports the same problems with file positions before it
+        builds a Scenario; this protects scenarios built in Python, once, when
+        they are built.
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> Scenario("bad", GridMap.from_text("..#"), (AgvSpec("A", (0, 2)),), ())
+        Traceback (most recent call last):
+        ...
+        workshop_sim.errors.UserError: agvs.A.start: cell (0, 2) is not a free cell
+        """
+        problems = [*self._agv_problems(), *self._task_problems()]
+        sim = self.simulation
+        for key in ("replan_after", "until", "backoff_delay"):
+            if not getattr(sim, key) > 0:
+                problems.append(f"simulation.{key}: must be positive")
+        if problems:
+            raise UserError(problems)
+
+    def _agv_problems(self) -> list[str]:
+        problems = []
+        ids = [a.id for a in self.agvs]
+        if len(set(ids)) != len(ids):
+            problems.append("agvs: duplicate AGV ids")
+        first: dict[Cell, str] = {}
+        for a in self.agvs:
+            if not self.grid.is_free(a.start):
+                problems.append(f"agvs.{a.id}.start: cell {a.start} is not a free cell")
+            elif tuple(a.start) in first:
+                r, c = a.start
+                problems.append(
+                    f"agvs: {a.id} and {first[tuple(a.start)]} both start in cell {r},{c}"
+                )
+            else:
+                first[tuple(a.start)] = a.id
+            if not a.speed > 0:
+                problems.append(f"agvs.{a.id}.speed: must be positive")
+        return problems
+
+    def _task_problems(self) -> list[str]:
+        problems = []
+        ids = {a.id for a in self.agvs}
+        for t in self.tasks:
+            for name in ("pickup", "dropoff"):
+                cell = getattr(t, name)
+                if cell is not None and not self.grid.is_free(cell):
+                    problems.append(f"tasks.{t.id}.{name}: cell {cell} is not a free cell")
+            if t.agv is not None and t.agv not in ids:
+                problems.append(f"tasks.{t.id}.agv: unknown AGV {t.agv!r}")
+        return problems
+
     def to_dict(self) -> dict[str, Any]:
         """The resolved scenario as plain data, saved with every result."""
 
@@ -119,5 +196,5 @@ class Scenario:
             "tasks": [cells(asdict(t)) for t in self.tasks],
             "planner": {"algorithm": self.planner.algorithm, **self.planner.params},
             "coordination": asdict(self.coordination),
-            "simulation": asdict(self.simulation),
+            "simulation": self.simulation.to_dict(),
         }

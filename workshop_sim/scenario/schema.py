@@ -237,6 +237,10 @@ class SimulationDoc(_Section):
     replan_after: Positive = Field(
         default=3.0, description="wait (T) before a blocked AGV re-plans"
     )
+    backoff_delay: Positive = Field(
+        default=1.0,
+        description="pause (T) after a back-off, and between a parked AGV's tries to move aside",
+    )
 
 
 class ScenarioDoc(_Section):

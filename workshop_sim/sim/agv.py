@@ -7,41 +7,93 @@ AGV index)``, lower first), holds both cells while it moves for
 cannot be granted at once is a conflict: the AGV waits until it is granted,
 until ``replan_after`` T have passed (it then re-plans around the cells held by
 others), or until the deadlock resolver tells it to give way.
+
+What the AGV is doing is an :class:`~workshop_sim.sim.agv_state.AgvState`;
+what it is told and what its waits end with are the typed messages of
+:mod:`workshop_sim.sim.messages`.  The state machine is drawn in
+``docs/simulation.md``.
 """
 
 from __future__ import annotations
 
 import itertools
+import logging
 import math
-from collections import deque
-from collections.abc import Generator, Sequence
+from collections.abc import Generator, Sequence, Set
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from workshop_sim.errors import UserError
 from workshop_sim.grid import Cell, diagonal_block
 from workshop_sim.planning import PlanResult, path_length
+from workshop_sim.sim.agv_state import AgvState
+from workshop_sim.sim.fleet import busy_routes, parked_cells, queued_cells, retreat_route
+from workshop_sim.sim.messages import (
+    BackOff,
+    GiveWay,
+    GiveWayOrder,
+    Granted,
+    Replan,
+    TaskAssigned,
+    Timeout,
+    UnknownMessageError,
+    WaitOutcome,
+)
 from workshop_sim.sim.workshop import fmt_cell
 from workshop_sim.trace import Move
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec
+    from workshop_sim.sim.deadlock import DeadlockResolver
+    from workshop_sim.sim.tasks import Dispatcher
     from workshop_sim.sim.workshop import Workshop
 
-#: What a failed step returns: ("timeout", None), ("replan", path) or
-#: ("backoff", (path, others, reason)); the resolver also uses ("ask", (waiter, avoid)).
-Outcome = tuple[str, Any] | None
-
-#: Cells a parked AGV explores at most when looking for a place to move aside to.
-ASIDE_SEARCH_LIMIT = 4000
+#: State transitions go to this logger at DEBUG level (never into the event log).
+transitions = logging.getLogger("workshop_sim.sim.transitions")
 
 #: How often a boxed-in parked AGV tries to move aside, ``backoff_delay`` apart.
 ASIDE_ATTEMPTS = 5
 
+Key = tuple[float, int]
+
+
+@dataclass
+class PendingWait:
+    """A request for ``cell`` that was not granted at once.
+
+    ``order`` is the give-way order that interrupted the wait, from the moment
+    it is sent until the AGV's process receives it (the AGV is then about to
+    cancel its request, so it no longer counts as waiting for a cycle).
+    """
+
+    cell: Cell
+    request: simpy.Event
+    order: GiveWayOrder | None = None
+
+
+@dataclass(frozen=True)
+class AsideRoute:
+    """Where a parked AGV moves aside to, with which request key and patience per wait."""
+
+    path: list[Cell]
+    key: Key
+    patience: float
+
 
 class Agv:
     """One vehicle and its process.
+
+    Parameters
+    ----------
+    workshop : Workshop
+    spec : AgvSpec
+    index : int
+        Declaration order, the tie-breaking part of the request key.
+    dispatcher : Dispatcher
+        Told when this AGV parks (``assign``) and completes a task.
+    deadlocks : DeadlockResolver
+        Asked at the start of every wait whether it closes a cycle.
 
     Attributes
     ----------
@@ -49,77 +101,112 @@ class Agv:
         Where it stands (or the cell it is leaving while moving).
     held : list of cells
         Cells it holds: one when standing, two while moving.
-    state : {"idle", "busy", "pausing", "yielding"}
-        Parked, serving a task, pausing after a deadlock back-off, or moving
-        aside for another AGV while parked.
-    waiting_for : cell or None
-        The cell it has requested and is waiting for.
+    state : AgvState
+        What it is doing; changed only by :meth:`_become`.
+    wait : PendingWait or None
+        Its request for a cell that was not granted at once.
     route : list of cells
         Its remaining route, starting at ``cell``.
     goal : cell or None
         Where the current leg ends.
+    aside_key : (float, int) or None
+        Its request key while moving aside (the waiter's, or the front of the queue).
     """
 
-    def __init__(self, workshop: Workshop, spec: AgvSpec, index: int) -> None:
+    def __init__(
+        self,
+        workshop: Workshop,
+        spec: AgvSpec,
+        index: int,
+        dispatcher: Dispatcher,
+        deadlocks: DeadlockResolver,
+    ) -> None:
         self.ws = workshop
+        self.dispatcher = dispatcher
+        self.deadlocks = deadlocks
         self.id = spec.id
         self.index = index
         self.speed = spec.speed
         self.cell: Cell = tuple(spec.start)  # type: ignore[assignment]
         self.held: list[Cell] = [self.cell]
         self.task: TaskSpec | None = None
-        self.state = "idle"
-        self.waiting_for: Cell | None = None
+        self._state = AgvState.PARKED
+        self.wait: PendingWait | None = None
         self.route: list[Cell] = [self.cell]
         self.goal: Cell | None = None
-        self.yield_key: tuple[float, int] | None = None
+        self.aside_key: Key | None = None
+        # Scenario validation guarantees distinct start cells, so this is granted at once.
         self._hold = workshop.cells[self.cell].request(priority=self.key)
         self._hold.agv = self
-        if not self._hold.triggered:
-            other = workshop.holder(self.cell)
-            raise UserError(
-                f"agvs: {self.id} and {other.id if other else '?'} both start in cell "
-                f"{fmt_cell(self.cell)}"
-            )
         self.wake = workshop.env.event()
         self._pause = workshop.env.event()
-        self._wait_req: simpy.Event | None = None
-        self._patience: float | None = None
-        self._interrupted = False
         self.process = workshop.env.process(self.run())
 
     def __repr__(self) -> str:
-        return f"Agv({self.id!r} at {self.cell}, {self.state})"
+        return f"Agv({self.id!r} at {self.cell}, {self.state.value})"
 
     @property
-    def key(self) -> tuple[float, int]:
+    def state(self) -> AgvState:
+        return self._state
+
+    @property
+    def parked(self) -> bool:
+        """Whether it stands without a task (and may be asked to move aside)."""
+        return self._state is AgvState.PARKED
+
+    @property
+    def key(self) -> Key:
         """Request priority: (task priority, AGV index); parked AGVs come last."""
-        if self.yield_key is not None:
-            return self.yield_key
+        if self.aside_key is not None:
+            return self.aside_key
         return (self.task.priority if self.task else math.inf, self.index)
 
     @property
     def task_id(self) -> str:
         return self.task.id if self.task else ""
 
+    @property
+    def waiting_for(self) -> Cell | None:
+        """The cell it has requested and is waiting for."""
+        return self.wait.cell if self.wait is not None else None
+
+    @property
+    def giving_way(self) -> bool:
+        """Whether this AGV has been told to abandon its wait and has not yet done so."""
+        return self.wait is not None and self.wait.order is not None
+
+    def _become(self, state: AgvState, cause: str) -> None:
+        """The one place the state changes; logs the transition at DEBUG level."""
+        if not self._state.can_become(state):
+            raise RuntimeError(f"{self.id}: no transition {self._state.value} -> {state.value}")
+        if transitions.isEnabledFor(logging.DEBUG):
+            transitions.debug(
+                "%.6f %s %s -> %s (%s)", self.ws.now, self.id, self._state.value, state.value, cause
+            )
+        self._state = state
+
     # -- the process -------------------------------------------------------------
     def run(self) -> Generator[simpy.Event, Any, None]:
         """Park until the dispatcher assigns a task or someone needs this cell."""
         while True:
-            self.state = "idle"
             self.route = [self.cell]
             self.goal = None
-            self.ws.dispatcher.assign()
-            kind, arg = yield self.wake
+            self.dispatcher.assign()
+            message = yield self.wake
             self.wake = self.ws.env.event()
-            if kind == "task":
-                self.state = "busy"
-                self.task = arg
-                yield from self.serve(arg)
-                self.task = None
-            else:
-                self.state = "yielding"
-                yield from self.move_aside(*arg)
+            match message:
+                case TaskAssigned(task=task):
+                    self._become(AgvState.DRIVING, "assigned")
+                    self.task = task
+                    yield from self.serve(task)
+                    self.task = None
+                    self._become(AgvState.PARKED, "completed")
+                case GiveWay(waiter=waiter, avoid=avoid):
+                    self._become(AgvState.MOVING_ASIDE, f"yield for {waiter.id}")
+                    yield from self.move_aside(waiter, avoid)
+                    self._become(AgvState.PARKED, "aside")
+                case _:
+                    raise UnknownMessageError(message)
 
     def serve(self, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
         """Drive to the pickup (if any), then to the dropoff; completed on arrival."""
@@ -127,39 +214,38 @@ class Agv:
             yield from self.drive(tuple(task.pickup), "pickup")
         yield from self.drive(tuple(task.dropoff), "dropoff")
         self.ws.log(self.id, task.id, "completed", f"at={fmt_cell(self.cell)}")
-        self.ws.dispatcher.completed(task, self)
+        self.dispatcher.completed(task, self)
 
-    @property
-    def giving_way(self) -> bool:
-        """Whether this AGV has been told to abandon its wait and has not yet done so."""
-        return self._interrupted
+    def assign(self, task: TaskSpec) -> None:
+        """Wake this parked AGV with ``task`` (the dispatcher's call)."""
+        self.wake.succeed(TaskAssigned(task))
 
-    def interrupt_wait(self, action: Outcome) -> bool:
-        """Make this AGV abandon its pending cell request and do ``action``.
+    def interrupt_wait(self, order: GiveWayOrder) -> bool:
+        """Make this AGV abandon its pending cell request and carry out ``order``.
 
         Only a wait that is still pending is interrupted (never a move), and
-        at most one interrupt is in flight; returns whether it was sent.
+        at most one order is in flight; returns whether it was sent.
         """
-        req = self._wait_req
-        if req is None or req.triggered or self._interrupted:
+        wait = self.wait
+        if wait is None or wait.request.triggered or wait.order is not None:
             return False
-        self._interrupted = True
-        self.process.interrupt(action)
+        wait.order = order
+        self.process.interrupt(order)
         return True
 
-    def ask_to_yield(self, waiter: Agv, avoid: set[Cell] | None = None) -> bool:
+    def ask_to_yield(self, waiter: Agv, avoid: Set[Cell] | None = None) -> bool:
         """Ask a parked AGV to move out of ``waiter``'s way; returns whether it was asked.
 
         It moves to a cell outside ``avoid``, by default ``waiter``'s remaining
         route.  An AGV pausing after a back-off ends its pause instead; any
         other AGV ignores the request.
         """
-        if self.state == "idle" and not self.wake.triggered:
+        if self._state is AgvState.PARKED and not self.wake.triggered:
             if avoid is None:
                 avoid = set(waiter.route) | set(waiter.held)
-            self.wake.succeed(("yield", (waiter, avoid)))
+            self.wake.succeed(GiveWay(waiter, avoid))
             return True
-        if self.state == "pausing" and not self._pause.triggered:
+        if self._state is AgvState.PAUSING and not self._pause.triggered:
             self._pause.succeed()
             return True
         return False
@@ -202,32 +288,6 @@ class Agv:
             return []
         return self.adopt(result.path, event, reason)
 
-    # -- driving ---------------------------------------------------------------------
-    def drive(self, goal: Cell, leg: str) -> Generator[simpy.Event, Any, None]:
-        """Drive to ``goal`` whatever happens on the way (the time cap ends hopeless runs)."""
-        self.goal = goal
-        if self.cell == goal:
-            return
-        path = self.plan_route(goal, "planned", leg)
-        while self.cell != goal:
-            if len(path) < 2:
-                yield self.ws.env.timeout(self.ws.replan_after)
-                path = self.plan_route(goal, "replanned", "retry", avoid_others=True)
-                continue
-            outcome = yield from self.step(path[1])
-            if outcome is None:
-                path = path[1:]
-                self.route = path
-                continue
-            kind, arg = outcome
-            if kind == "replan":
-                path = self.adopt(arg, "replanned", "deadlock")
-            elif kind == "backoff":
-                yield from self.back_off(*arg)
-                path = self.plan_route(goal, "replanned", "backoff")
-            else:
-                path = self.replan_after_timeout(goal, path)
-
     def replan_after_timeout(self, goal: Cell, path: list[Cell]) -> list[Cell]:
         """Re-plan around the cells held by others, if the detour is worth it.
 
@@ -244,81 +304,46 @@ class Agv:
                 return self.adopt(around.path, "replanned", "timeout-around")
         return self.plan_route(goal, "replanned", "timeout")
 
-    def _way_out(
-        self, strict: set[Cell], parked: set[Cell], queued: dict[Cell, Agv]
-    ) -> list[Cell] | None:
-        """A way out through parked and queued AGVs whose queued ones were told to back off.
-
-        Each first step is tried in turn (a way out may exist on one side
-        only).  Parked AGVs on a way out are asked to move aside in any case.
-        """
-        ws = self.ws
-        first_steps = list(ws.graph.neighbors(self.cell))
-        for first in first_steps:
-            others = set(first_steps) - {first}
-            exit_path = retreat_route(
-                ws, self, strict, busy_routes(ws, self), True, parked | set(queued), others
-            )
-            if len(exit_path) < 2:
+    # -- driving ---------------------------------------------------------------------
+    def drive(self, goal: Cell, leg: str) -> Generator[simpy.Event, Any, None]:
+        """Drive to ``goal`` whatever happens on the way (the time cap ends hopeless runs)."""
+        self.goal = goal
+        if self.cell == goal:
+            return
+        path = self.plan_route(goal, "planned", leg)
+        while self.cell != goal:
+            if len(path) < 2:
+                yield self.ws.env.timeout(self.ws.replan_after)
+                path = self.plan_route(goal, "replanned", "retry", avoid_others=True)
                 continue
-            self.route = exit_path
-            for cell in exit_path[1:]:
-                holder = ws.holder(cell)
-                if holder is not None and cell not in queued:
-                    holder.ask_to_yield(self, strict | set(exit_path))
-            # AGVs queued on the way out back off, the farthest first.
-            blockers = list(dict.fromkeys(queued[c] for c in exit_path[:0:-1] if c in queued))
-            if blockers and self._let_out(blockers, exit_path):
-                return exit_path
-        return None
+            outcome = yield from self.step(path[1], self.ws.replan_after)
+            match outcome:
+                case Granted():
+                    path = path[1:]
+                    self.route = path
+                case Replan(path=detour):
+                    path = self.adopt(detour, "replanned", "deadlock")
+                case BackOff():
+                    yield from self.back_off(outcome)
+                    path = self.plan_route(goal, "replanned", "backoff")
+                case Timeout():
+                    path = self.replan_after_timeout(goal, path)
+                case _:
+                    raise UnknownMessageError(outcome)
 
-    def _let_out(self, blockers: list[Agv], exit_path: list[Cell]) -> bool:
-        """Tell the waiting ``blockers`` (farthest out first) to back off ``exit_path``.
+    def step(self, nxt: Cell, patience: float) -> Generator[simpy.Event, Any, WaitOutcome]:
+        """Move one segment to the neighbouring cell ``nxt``; :class:`Granted` once moved.
 
-        Each gets a retreat off the way out to a distinct cell, through cells
-        that are vacant or held by blockers farther out (they move first).
-        Nobody is told anything unless every blocker has such a retreat.
+        A request not granted at once waits at most ``patience`` T; any other
+        outcome of that wait is returned without moving.
         """
-        ws = self.ws
-        exit_cells = set(exit_path)
-        reserved: set[Cell] = set()
-        ahead: set[Cell] = set()
-        plans = []
-        for blocker in blockers:
-            route = retreat_route(
-                ws,
-                blocker,
-                exit_cells | reserved,
-                busy_routes(ws, blocker),
-                True,
-                passable=ahead - reserved,
-                closed=reserved,
-            )
-            if not route:
-                return False
-            reserved.add(route[-1])
-            ahead.update(blocker.held)
-            plans.append((blocker, route))
-        sent = False
-        for blocker, route in plans:
-            action = ("backoff", (route, [self], f"let-out-{self.id}"))
-            sent = blocker.interrupt_wait(action) or sent
-        if sent:
-            # Wait for the way out as long as the slowest retreat takes, and then some.
-            self._patience = ws.replan_after + max(
-                path_length(ws.graph, route) / blocker.speed for blocker, route in plans
-            )
-        return sent
-
-    def step(self, nxt: Cell) -> Generator[simpy.Event, Any, Outcome]:
-        """Move one segment to the neighbouring cell ``nxt``; None on success."""
         ws = self.ws
         env = ws.env
         req = ws.cells[nxt].request(priority=self.key)
         req.agv = self
         if not req.triggered:
-            outcome = yield from self._wait(req, nxt)
-            if outcome is not None:
+            outcome = yield from self._wait(req, nxt, patience)
+            if not isinstance(outcome, Granted):
                 return outcome
         self.held.append(nxt)
         src = self.cell
@@ -340,13 +365,15 @@ class Agv:
         self._hold = req
         self.cell = nxt
         ws.moves.append(Move(self.id, self.task_id, src, nxt, t_depart, env.now))
-        return None
+        return Granted()
 
-    def _wait(self, req: simpy.Resource, nxt: Cell) -> Generator[simpy.Event, Any, Outcome]:
+    def _wait(
+        self, req: simpy.Event, nxt: Cell, patience: float
+    ) -> Generator[simpy.Event, Any, WaitOutcome]:
         ws = self.ws
         env = ws.env
         holder = ws.holder(nxt)
-        self.waiting_for = nxt
+        self.wait = PendingWait(nxt, req)
         t0 = env.now
         ws.log(
             self.id,
@@ -356,33 +383,33 @@ class Agv:
         )
         if holder is not None:
             holder.ask_to_yield(self)
-        self._wait_req = req
-        action = ws.deadlocks.on_wait(self)
-        if action is None:
+        order = self.deadlocks.on_wait(self)
+        if order is None:
             try:
-                yield req | env.timeout(self._patience or ws.replan_after)
+                yield req | env.timeout(patience)
             except simpy.Interrupt as interrupt:
-                action = interrupt.cause
-            self._interrupted = False
-        self._wait_req = None
-        self.waiting_for = None
+                match interrupt.cause:
+                    case Replan() | BackOff():
+                        order = interrupt.cause
+                    case _:
+                        raise UnknownMessageError(interrupt.cause) from None
+        self.wait = None
+        outcome: WaitOutcome
         if req.triggered:
-            outcome = "granted"
-            action = None
+            outcome = Granted()
         else:
             req.cancel()
-            action = action or ("timeout", None)
-            outcome = action[0]
+            outcome = order or Timeout()
         ws.log(
             self.id,
             self.task_id,
             "wait_end",
-            f"cell={fmt_cell(nxt)} waited={env.now - t0:.6f} outcome={outcome}",
+            f"cell={fmt_cell(nxt)} waited={env.now - t0:.6f} outcome={outcome.name}",
         )
-        return action
+        return outcome
 
     def _wait_block(
-        self, req: simpy.Resource, src: Cell, nxt: Cell
+        self, req: simpy.Event, src: Cell, nxt: Cell
     ) -> Generator[simpy.Event, Any, None]:
         # Only AGVs in motion hold a block, so this wait cannot deadlock.
         ws = self.ws
@@ -398,43 +425,54 @@ class Agv:
             f"block={block} waited={ws.now - t0:.6f} outcome=granted",
         )
 
-    def back_off(
-        self, path: list[Cell], others: Sequence[Agv], reason: str
-    ) -> Generator[simpy.Event, Any, None]:
-        """Retreat along ``path`` (to break a deadlock, or to let a parked AGV out), then pause.
+    def _follow(self, path: list[Cell], patience: float) -> Generator[simpy.Event, Any, None]:
+        """Step along ``path`` until its end or the first step that does not move."""
+        self.route = path
+        for nxt in path[1:]:
+            outcome = yield from self.step(nxt, patience)
+            if not isinstance(outcome, Granted):
+                return
+            self.route = self.route[1:]
+
+    # -- giving way --------------------------------------------------------------------
+    def back_off(self, order: BackOff) -> Generator[simpy.Event, Any, None]:
+        """Retreat along ``order.path`` (to break a deadlock or let a parked AGV out), then pause.
 
         The pause lasts ``backoff_delay`` T and then goes on, in steps of
-        ``backoff_delay``, while one of the ``others`` still has a cell this AGV
-        left on its remaining route, up to ``4 * replan_after`` in total.  It
-        ends early when another AGV waits for this AGV's cell.
+        ``backoff_delay``, while one of ``order.others`` still has a cell this
+        AGV left on its remaining route, up to ``4 * replan_after`` in total.
+        It ends early when another AGV waits for this AGV's cell.
         """
         ws = self.ws
         ws.log(
             self.id,
             self.task_id,
             "yielded",
-            f"reason={reason} from={fmt_cell(self.cell)} to={fmt_cell(path[-1])}",
+            f"reason={order.reason} from={fmt_cell(self.cell)} to={fmt_cell(order.path[-1])}",
         )
+        self._become(AgvState.BACKING_OFF, order.reason)
         vacated = set(self.held)
-        self.route = path
-        for nxt in path[1:]:
-            if (yield from self.step(nxt)) is not None:
-                break
-            self.route = self.route[1:]
+        yield from self._follow(order.path, ws.replan_after)
         vacated.difference_update(self.held)
+        self._become(AgvState.PAUSING, "retreated")
+        yield from self._pause_for(order.others, vacated)
+        self._become(AgvState.DRIVING, "pause over")
+
+    def _pause_for(
+        self, others: Sequence[Agv], vacated: set[Cell]
+    ) -> Generator[simpy.Event, Any, None]:
+        ws = self.ws
         waited = 0.0
         while waited < 4 * ws.replan_after:
-            self.state = "pausing"
             self._pause = ws.env.event()
             yield self._pause | ws.env.timeout(ws.backoff_delay)
-            self.state = "busy"
             waited += ws.backoff_delay
             if self._pause.triggered:
-                break
-            if not any(c in o.route for o in others if o.state != "idle" for c in vacated):
-                break
+                return
+            if not any(c in o.route for o in others if not o.parked for c in vacated):
+                return
 
-    def move_aside(self, waiter: Agv, avoid: set[Cell]) -> Generator[simpy.Event, Any, None]:
+    def move_aside(self, waiter: Agv, avoid: Set[Cell]) -> Generator[simpy.Event, Any, None]:
         """Leave this parking cell for a nearby vacant cell outside ``avoid``.
 
         A cell off every busy AGV's route is preferred.  When the way out is
@@ -445,101 +483,113 @@ class Agv:
         :data:`ASIDE_ATTEMPTS` tries, ``backoff_delay`` apart, it gives up (the
         waiter re-plans after ``replan_after``).
         """
+        aside = yield from self._aside_route(waiter, set(avoid))
+        if aside is None:
+            self.route = [self.cell]
+            return
+        self.ws.log(
+            self.id,
+            "",
+            "yielded",
+            f"reason=parked for={waiter.id} from={fmt_cell(self.cell)} "
+            f"to={fmt_cell(aside.path[-1])}",
+        )
+        self.aside_key = aside.key
+        self.goal = aside.path[-1]
+        try:
+            yield from self._follow(aside.path, aside.patience)
+        finally:
+            self.aside_key = None
+
+    def _aside_route(
+        self, waiter: Agv, avoid: set[Cell]
+    ) -> Generator[simpy.Event, Any, AsideRoute | None]:
+        """Up to :data:`ASIDE_ATTEMPTS` searches for a cell to move aside to, or a way out."""
         ws = self.ws
-        strict = set(avoid)
-        path: list[Cell] = []
         key = waiter.key
         for attempt in range(ASIDE_ATTEMPTS):
             if attempt:
                 yield ws.env.timeout(ws.backoff_delay)
-            path = retreat_route(ws, self, strict, busy_routes(ws, self), fallback=True)
+            path = retreat_route(ws, self, avoid, busy_routes(ws, self), fallback=True)
             if len(path) >= 2:
-                break
-            parked = {c for a in ws.agvs if a is not self and a.state == "idle" for c in a.held}
-            queued = {
-                c: a
-                for a in ws.agvs
-                if a is not self and a.waiting_for is not None and not a.giving_way
-                for c in a.held
-            }
-            exit_path = self._way_out(strict, parked, queued)
-            if exit_path is not None:
-                # Queue for the first cell out at once, ahead of everyone, so
-                # that nobody else slips into the gap the blockers leave.
-                path = exit_path
-                key = (-math.inf, self.index)
-                break
-        else:
-            self.route = [self.cell]
-            self._patience = None
-            return
-        ws.log(
-            self.id,
-            "",
-            "yielded",
-            f"reason=parked for={waiter.id} from={fmt_cell(self.cell)} to={fmt_cell(path[-1])}",
+                return AsideRoute(path, key, ws.replan_after)
+            way_out = self._way_out(avoid, parked_cells(ws, self), queued_cells(ws, self))
+            if way_out is not None:
+                return way_out
+        return None
+
+    def _way_out(
+        self, avoid: set[Cell], parked: set[Cell], queued: dict[Cell, Agv]
+    ) -> AsideRoute | None:
+        """A way out through parked and queued AGVs whose queued ones were told to back off.
+
+        Each first step is tried in turn (a way out may exist on one side
+        only).  Parked AGVs on a way out are asked to move aside in any case.
+        The way out is queued for at the front of the queue, so that nobody
+        else slips into the gap the blockers leave.
+        """
+        ws = self.ws
+        first_steps = list(ws.graph.neighbors(self.cell))
+        for first in first_steps:
+            others = set(first_steps) - {first}
+            exit_path = retreat_route(
+                ws,
+                self,
+                avoid,
+                busy_routes(ws, self),
+                fallback=True,
+                passable=parked | set(queued),
+                closed=others,
+            )
+            if len(exit_path) < 2:
+                continue
+            self.route = exit_path
+            for cell in exit_path[1:]:
+                holder = ws.holder(cell)
+                if holder is not None and cell not in queued:
+                    holder.ask_to_yield(self, avoid | set(exit_path))
+            # AGVs queued on the way out back off, the farthest first.
+            blockers = list(dict.fromkeys(queued[c] for c in exit_path[:0:-1] if c in queued))
+            patience = self._let_out(blockers, exit_path) if blockers else None
+            if patience is not None:
+                return AsideRoute(exit_path, (-math.inf, self.index), patience)
+        return None
+
+    def _let_out(self, blockers: list[Agv], exit_path: list[Cell]) -> float | None:
+        """Tell the waiting ``blockers`` (farthest out first) to back off ``exit_path``.
+
+        Each gets a retreat off the way out to a distinct cell, through cells
+        that are vacant or held by blockers farther out (they move first).
+        Nobody is told anything unless every blocker has such a retreat.
+        Returns how long to wait for each cell of the way out (as long as the
+        slowest retreat takes, and then some), or None if nobody was told.
+        """
+        ws = self.ws
+        exit_cells = set(exit_path)
+        reserved: set[Cell] = set()
+        ahead: set[Cell] = set()
+        plans = []
+        for blocker in blockers:
+            route = retreat_route(
+                ws,
+                blocker,
+                exit_cells | reserved,
+                busy_routes(ws, blocker),
+                fallback=True,
+                passable=ahead - reserved,
+                closed=reserved,
+            )
+            if not route:
+                return None
+            reserved.add(route[-1])
+            ahead.update(blocker.held)
+            plans.append((blocker, route))
+        sent = False
+        for blocker, route in plans:
+            order = BackOff(route, [self], f"let-out-{self.id}")
+            sent = blocker.interrupt_wait(order) or sent
+        if not sent:
+            return None
+        return ws.replan_after + max(
+            path_length(ws.graph, route) / blocker.speed for blocker, route in plans
         )
-        self.yield_key = key
-        self.goal = path[-1]
-        self.route = path
-        try:
-            for nxt in path[1:]:
-                if (yield from self.step(nxt)) is not None:
-                    break
-                self.route = self.route[1:]
-        finally:
-            self.yield_key = None
-            self._patience = None
-
-
-def busy_routes(ws: Workshop, agv: Agv) -> set[Cell]:
-    """Cells on the remaining routes (and held) of every non-idle AGV except ``agv``."""
-    cells: set[Cell] = set()
-    for other in ws.agvs:
-        if other is not agv and other.state != "idle":
-            cells.update(other.route)
-            cells.update(other.held)
-    return cells
-
-
-def retreat_route(
-    ws: Workshop,
-    agv: Agv,
-    strict: set[Cell],
-    soft: set[Cell],
-    fallback: bool,
-    passable: set[Cell] | frozenset[Cell] = frozenset(),
-    closed: set[Cell] | frozenset[Cell] = frozenset(),
-) -> list[Cell]:
-    """Shortest route (in moves) through vacant cells to a cell not in ``strict``.
-
-    A target outside ``soft`` as well is preferred; without one, the nearest
-    cell outside ``strict`` is taken only when ``fallback`` is true.  Cells in
-    ``passable`` count as vacant and cells in ``closed`` are never entered.
-    Returns ``[]`` when there is no such cell within :data:`ASIDE_SEARCH_LIMIT`
-    cells.
-    """
-    parent: dict[Cell, Cell | None] = {agv.cell: None}
-    queue = deque([agv.cell])
-    second = None
-    target = None
-    while queue and len(parent) < ASIDE_SEARCH_LIMIT:
-        cell = queue.popleft()
-        if cell != agv.cell and cell not in strict:
-            if cell not in soft:
-                target = cell
-                break
-            if second is None:
-                second = cell
-        for n in ws.graph.neighbors(cell):
-            if n not in parent and n not in closed and (n in passable or ws.holder(n) is None):
-                parent[n] = cell
-                queue.append(n)
-    if target is None and fallback:
-        target = second
-    if target is None:
-        return []
-    path = [target]
-    while parent[path[-1]] is not None:
-        path.append(parent[path[-1]])
-    return path[::-1]

@@ -21,12 +21,18 @@ import itertools
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
-from workshop_sim.sim.agv import busy_routes, retreat_route
+from workshop_sim.grid import Cell
+from workshop_sim.sim.agv_state import AgvState
+from workshop_sim.sim.fleet import busy_routes, retreat_route
+from workshop_sim.sim.messages import Ask, BackOff, GiveWayOrder, Replan, UnknownMessageError
 from workshop_sim.sim.workshop import fmt_cell
 
 if TYPE_CHECKING:
-    from workshop_sim.sim.agv import Agv, Outcome
+    from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
+
+#: One way to clear a cycle: an order to a waiting AGV, a request to a parked one, or nothing.
+Option = Replan | BackOff | Ask | None
 
 
 def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
@@ -58,58 +64,70 @@ class DeadlockResolver:
         self.detected = 0
         self.unresolved = 0
 
-    def on_wait(self, agv: Agv) -> Outcome:
-        """Check the new wait of ``agv``; returns the action if ``agv`` itself must give way."""
+    def on_wait(self, agv: Agv) -> GiveWayOrder | None:
+        """Check the new wait of ``agv``; returns the order if ``agv`` itself must give way."""
         cycle = find_cycle(self.ws, agv)
         if cycle is None:
             return None
         self.detected += 1
         names = ">".join(a.id for a in [*cycle, cycle[0]])
         ranked = sorted(cycle, key=lambda a: a.key, reverse=True)
-        for victim, action in itertools.chain(
+        for victim, option in itertools.chain(
             ((v, self.resolution(v, cycle)) for v in ranked),
             ((v, self.step_back(v, cycle)) for v in ranked),
             self.make_room(ranked),
         ):
-            if action is None:
+            where = self._carry_out(agv, victim, option)
+            if where is None:
                 continue
-            kind, arg = action
-            if kind == "ask":
-                if not victim.ask_to_yield(*arg):
-                    continue
-                where = fmt_cell(victim.cell)
-            elif victim is not agv and not victim.interrupt_wait(action):
-                continue
-            else:
-                where = fmt_cell(arg[1]) if kind == "replan" else fmt_cell(arg[0][-1])
             self.ws.log(
                 victim.id,
                 victim.task_id,
                 "deadlock",
-                f"cycle={names} victim={victim.id} action={kind} via={where}",
+                f"cycle={names} victim={victim.id} action={option.name} via={fmt_cell(where)}",
             )
-            return action if victim is agv else None
+            if victim is agv and isinstance(option, Replan | BackOff):
+                return option
+            return None
         self.unresolved += 1
         self.ws.log(agv.id, agv.task_id, "deadlock", f"cycle={names} action=none")
         return None
 
-    def resolution(self, victim: Agv, cycle: list[Agv]) -> Outcome:
-        """How ``victim`` alone clears ``cycle``: a route around the others' cells,
-        ``("replan", path)``, or a retreat off their routes, ``("backoff", (path, others))``."""
+    @staticmethod
+    def _carry_out(agv: Agv, victim: Agv, option: Option) -> Cell | None:
+        """Send ``option`` to ``victim``; the cell it gives way via, or None if it was not sent.
+
+        An order for ``agv`` itself is not sent: :meth:`on_wait` returns it.
+        """
+        match option:
+            case None:
+                return None
+            case Ask(waiter=waiter, avoid=avoid):
+                return victim.cell if victim.ask_to_yield(waiter, avoid) else None
+            case Replan(path=path) | BackOff(path=path):
+                if victim is not agv and not victim.interrupt_wait(option):
+                    return None
+                return path[1] if isinstance(option, Replan) else path[-1]
+            case _:
+                raise UnknownMessageError(option)
+
+    def resolution(self, victim: Agv, cycle: list[Agv]) -> Replan | BackOff | None:
+        """How ``victim`` alone clears ``cycle``: a route around the others' cells
+        (:class:`Replan`) or a retreat off their routes (:class:`BackOff`)."""
         ws = self.ws
         others = [a for a in cycle if a is not victim]
         if victim.goal is not None and victim.goal != victim.cell:
             result = victim.propose(victim.goal, ws.cells_held_by_others(victim))
             if result.success and len(result.path) > 1 and result.path[1] != victim.waiting_for:
-                return ("replan", result.path)
-        strict = {c for a in others for c in (*a.route, *a.held)}
-        path = retreat_route(ws, victim, strict, busy_routes(ws, victim), fallback=True)
-        return ("backoff", (path, others, "deadlock")) if path else None
+                return Replan(result.path)
+        theirs = {c for a in others for c in (*a.route, *a.held)}
+        path = retreat_route(ws, victim, theirs, busy_routes(ws, victim), fallback=True)
+        return BackOff(path, others, "deadlock") if path else None
 
-    def make_room(self, ranked: list[Agv]) -> Iterator[tuple[Agv, Outcome]]:
+    def make_room(self, ranked: list[Agv]) -> Iterator[tuple[Agv, Option]]:
         """Gridlock: no AGV of the cycle can move, because other AGVs fill every
         free neighbour.  One of those makes room instead — a parked one moves
-        aside (``("ask", ...)``), a pausing one ends its pause, a queued one
+        aside (:class:`Ask`), a pausing one ends its pause, a queued one
         backs off — so that a cycle member can step back when the cycle is
         detected again (its next wait after ``replan_after``)."""
         ws = self.ws
@@ -120,16 +138,16 @@ class DeadlockResolver:
                 blocker = ws.holder(n)
                 if blocker is None or blocker in ranked:
                     continue
-                if blocker.state in ("idle", "pausing"):
-                    yield blocker, ("ask", (member, needed))
+                if blocker.state in (AgvState.PARKED, AgvState.PAUSING):
+                    yield blocker, Ask(member, needed)
                     continue
                 path = retreat_route(
                     ws, blocker, cycle_cells | {n}, busy_routes(ws, blocker), fallback=True
                 )
                 if path:
-                    yield blocker, ("backoff", (path, [member], "deadlock"))
+                    yield blocker, BackOff(path, [member], "deadlock")
 
-    def step_back(self, victim: Agv, cycle: list[Agv]) -> Outcome:
+    def step_back(self, victim: Agv, cycle: list[Agv]) -> BackOff | None:
         """Last resort: ``victim`` steps to any vacant neighbour not held by the cycle."""
         ws = self.ws
         cycle_cells = {c for a in cycle for c in a.held}
@@ -141,4 +159,4 @@ class DeadlockResolver:
             return None
         goal = victim.goal or victim.cell
         best = min(options, key=lambda n: (n in routes, ws.grid.octile(n, goal), n))
-        return ("backoff", ([victim.cell, best], [a for a in cycle if a is not victim], "deadlock"))
+        return BackOff([victim.cell, best], [a for a in cycle if a is not victim], "deadlock")

@@ -31,7 +31,7 @@ from workshop_sim.grid import Cell
 from workshop_sim.sim.policy import Policy
 
 if TYPE_CHECKING:
-    from workshop_sim.sim.workshop import Workshop
+    from workshop_sim.sim.policy import WorkshopView
 
 Passage = tuple[Cell, Cell, float]
 
@@ -90,7 +90,7 @@ class LoadBalancingPolicy(Policy):
         self._graph = None
         self._ranges: dict = {}
 
-    def traffic(self, workshop: Workshop, agv_id: str, now: float) -> dict[str, list[Passage]]:
+    def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
         """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
 
         Finished moves come from the trace, newest first (it is appended on
@@ -106,7 +106,7 @@ class LoadBalancingPolicy(Policy):
                 out[move.agv].append((move.src, move.dst, move.t_depart))
         for other, schedule in workshop.schedules.items():
             agv = workshop.by_id.get(other)
-            if other == agv_id or agv is None or agv.state == "idle":
+            if other == agv_id or agv is None or agv.parked:
                 continue
             route = list(agv.route)
             moving = len(agv.held) > 1 and len(route) > 1
@@ -122,7 +122,7 @@ class LoadBalancingPolicy(Policy):
             out[other].extend(remaining_passages(schedule, route, moving, now))
         return {a: sorted(ps, key=lambda p: p[2]) for a, ps in sorted(out.items())}
 
-    def plan_weight(self, workshop: Workshop, agv_id: str, now: float) -> str:
+    def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> str:
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
         previous = self.last_table if self._graph is workshop.graph else None
         if previous is None:

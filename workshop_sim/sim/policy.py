@@ -2,38 +2,90 @@
 
 A policy is consulted by the planner service right before every route is
 planned and is told about every route that was planned.  It never moves AGVs
-itself; it only chooses the edge weight the planner uses.
-
-What a policy can read from the :class:`~workshop_sim.sim.workshop.Workshop`:
-
-``workshop.graph``
-    The networkx grid graph.  Edge attribute ``length`` is geometric and must
-    never be overwritten; a policy writes its own attribute (for example
-    ``balanced_length``) and returns that name from :meth:`Policy.plan_weight`.
-``workshop.record_points``
-    The :class:`~workshop_sim.sim.record_points.RecordPoints` passage log.
-``workshop.schedules``
-    Planned schedule of every dispatched AGV: ``agv id -> [(cell, t_arrive), ...]``
-    as of its latest plan, assuming no waiting.
-``workshop.held_cells()``
-    ``cell -> agv id`` for every cell currently held.
-``workshop.now`` and ``workshop.window``
-    Current simulation time and the record-point window ``W`` (T).
+itself; it only chooses the edge weight the planner uses.  It reads the
+workshop only through :class:`WorkshopView` (the simulation's
+:class:`~workshop_sim.sim.workshop.Workshop` is one), so a policy can be tested
+against a hand-made view.  Registered policies are in
+:data:`workshop_sim.sim.policies.POLICIES`.
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Protocol
 
-from workshop_sim.errors import UserError
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import Weight
 
 if TYPE_CHECKING:
+    import networkx as nx
+
     from workshop_sim.scenario.model import CoordinationSpec
-    from workshop_sim.sim.workshop import Workshop
+    from workshop_sim.sim.record_points import RecordPoints
+    from workshop_sim.trace import Move
+
+
+class VehicleView(Protocol):
+    """What a policy may read of one AGV."""
+
+    @property
+    def parked(self) -> bool:
+        """Whether it stands without a task."""
+
+    @property
+    def route(self) -> Sequence[Cell]:
+        """Its remaining route, starting at the cell it stands on (or is leaving)."""
+
+    @property
+    def held(self) -> Sequence[Cell]:
+        """The cells it holds: one when standing, two while moving."""
+
+
+class WorkshopView(Protocol):
+    """What a policy may read of the workshop (and write: weight attributes of ``graph``).
+
+    ``graph``
+        The networkx grid graph.  Edge attribute ``length`` is geometric and
+        must never be overwritten; a policy writes its own attribute (for
+        example ``balanced_length``) and returns that name from
+        :meth:`Policy.plan_weight`.
+    ``record_points``
+        The :class:`~workshop_sim.sim.record_points.RecordPoints` passage log.
+    ``moves``
+        The finished moves so far, in arrival order.
+    ``schedules``
+        Planned schedule of every dispatched AGV: ``agv id -> [(cell, t_arrive), ...]``
+        as of its latest plan, assuming no waiting.
+    ``by_id``
+        ``agv id -> VehicleView``.
+    ``held_cells()``
+        ``cell -> agv id`` for every cell currently held.
+    ``now`` and ``window``
+        Current simulation time and the record-point window ``W`` (T).
+    """
+
+    @property
+    def graph(self) -> nx.Graph: ...
+
+    @property
+    def record_points(self) -> RecordPoints: ...
+
+    @property
+    def moves(self) -> Sequence[Move]: ...
+
+    @property
+    def schedules(self) -> Mapping[str, Sequence[tuple[Cell, float]]]: ...
+
+    @property
+    def by_id(self) -> Mapping[str, VehicleView]: ...
+
+    @property
+    def now(self) -> float: ...
+
+    @property
+    def window(self) -> float: ...
+
+    def held_cells(self) -> dict[Cell, str]: ...
 
 
 class Policy:
@@ -53,47 +105,11 @@ class Policy:
     def __init__(self, spec: CoordinationSpec | None = None) -> None:
         self.spec = spec
 
-    def plan_weight(self, workshop: Workshop, agv_id: str, now: float) -> Weight:
+    def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
         """The ``weight=`` for the plan that ``agv_id`` is about to make at ``now``."""
         return "length"
 
     def on_planned(
-        self, workshop: Workshop, agv_id: str, route: Sequence[Cell], times: Sequence[float]
+        self, workshop: WorkshopView, agv_id: str, route: Sequence[Cell], times: Sequence[float]
     ) -> None:
         """Notification: ``agv_id`` will follow ``route``, reaching ``route[k]`` at ``times[k]``."""
-
-
-#: Policy name -> class or ``"module:Class"`` (resolved lazily by :func:`make_policy`).
-POLICIES: dict[str, type[Policy] | str] = {
-    "none": Policy,
-    "load-balancing": "workshop_sim.sim.load_balancing:LoadBalancingPolicy",
-}
-
-
-def make_policy(spec: CoordinationSpec) -> Policy:
-    """Instantiate the policy named by ``spec.policy``.
-
-    Raises :class:`~workshop_sim.errors.UserError` for an unknown or not yet
-    available policy.
-
-    Examples
-    --------
-    >>> from workshop_sim.scenario.model import CoordinationSpec
-    >>> make_policy(CoordinationSpec()).name
-    'none'
-    """
-    target = POLICIES.get(spec.policy)
-    if target is None:
-        raise UserError(
-            f"coordination.policy: unknown policy {spec.policy!r}; "
-            f"choose from {', '.join(POLICIES)}"
-        )
-    if isinstance(target, str):
-        module, cls_name = target.split(":")
-        try:
-            target = getattr(importlib.import_module(module), cls_name)
-        except (ImportError, AttributeError):
-            raise UserError(
-                f"coordination.policy: {spec.policy!r} is not available in this installation"
-            ) from None
-    return target(spec)

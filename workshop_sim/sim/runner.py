@@ -1,20 +1,29 @@
-"""Running a scenario: :func:`simulate` in memory, :func:`run_scenario` to a results folder."""
+"""Running a scenario in memory: :func:`simulate` builds the workshop, runs it, measures it.
+
+Writing a results folder (and drawing its plots) is :func:`workshop_sim.run.run_scenario`.
+"""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Generator
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import simpy
 
 from workshop_sim import __version__
 from workshop_sim.errors import UserError
-from workshop_sim.results import atomic_output_dir, write_json
+from workshop_sim.metrics import compute_metrics
 from workshop_sim.scenario.model import Scenario
-from workshop_sim.trace import Event, Move, write_events, write_moves
+from workshop_sim.sim.agv import Agv
+from workshop_sim.sim.deadlock import DeadlockResolver
+from workshop_sim.sim.planner_service import PlannerService
+from workshop_sim.sim.policies import make_policy
+from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.tasks import Dispatcher
+from workshop_sim.sim.workshop import Workshop
+from workshop_sim.trace import Event, Move
 
 
 @dataclass
@@ -32,43 +41,30 @@ class SimulationResult:
     planner_stats: dict[str, Any] = field(default_factory=dict)
 
 
-def _basic_checks(scenario: Scenario) -> None:
-    # The scenario loader reports these with line numbers; scenarios built in
-    # Python get the same protection here.
-    problems = []
-    grid = scenario.grid
-    ids = [a.id for a in scenario.agvs]
-    if len(set(ids)) != len(ids):
-        problems.append("agvs: duplicate AGV ids")
-    for a in scenario.agvs:
-        if not grid.is_free(a.start):
-            problems.append(f"agvs.{a.id}.start: cell {a.start} is not a free cell")
-        if not a.speed > 0:
-            problems.append(f"agvs.{a.id}.speed: must be positive")
-    for t in scenario.tasks:
-        for name in ("pickup", "dropoff"):
-            cell = getattr(t, name)
-            if cell is not None and not grid.is_free(cell):
-                problems.append(f"tasks.{t.id}.{name}: cell {cell} is not a free cell")
-        if t.agv is not None and t.agv not in ids:
-            problems.append(f"tasks.{t.id}.agv: unknown AGV {t.agv!r}")
-    if not scenario.simulation.replan_after > 0:
-        problems.append("simulation.replan_after: must be positive")
-    if not scenario.simulation.until > 0:
-        problems.append("simulation.until: must be positive")
-    if problems:
-        raise UserError(problems)
+@dataclass
+class _Run:
+    """One built simulation: the workshop and the two services its AGVs report to."""
+
+    workshop: Workshop
+    planner: PlannerService
+    dispatcher: Dispatcher
+    deadlocks: DeadlockResolver
 
 
-def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
+def simulate(
+    scenario: Scenario, seed: int | None = None, policy: Policy | None = None
+) -> SimulationResult:
     """Simulate ``scenario`` until every task is completed or ``simulation.until``.
 
     Parameters
     ----------
     scenario : Scenario
-        The resolved scenario.
+        The resolved scenario (validated when it was built).
     seed : int, optional
         Root seed; defaults to ``scenario.seed``.
+    policy : Policy, optional
+        The coordination policy object to use instead of the one named by
+        ``scenario.coordination.policy``; its ``name`` is saved in the metrics.
 
     Examples
     --------
@@ -80,18 +76,31 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     >>> r.metrics["makespan"], [(m.dst, m.t_arrive) for m in r.moves]
     (3.0, [((0, 1), 1.0), ((0, 2), 2.0), ((0, 3), 3.0)])
     """
-    from workshop_sim.metrics import compute_metrics
-    from workshop_sim.sim.agv import Agv
-    from workshop_sim.sim.deadlock import DeadlockResolver
-    from workshop_sim.sim.planner_service import PlannerService
-    from workshop_sim.sim.policy import make_policy
-    from workshop_sim.sim.tasks import Dispatcher
-    from workshop_sim.sim.workshop import Workshop
-
-    _basic_checks(scenario)
     seed = scenario.seed if seed is None else int(seed)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
+    run = _build(scenario, seed, make_policy(scenario.coordination) if policy is None else policy)
+    _run_until_done(run, float(scenario.simulation.until))
+    wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
+    ws = run.workshop
+    metrics = _metrics(scenario, seed, ws)
+    if policy is not None:
+        metrics["scenario"]["coordination"]["policy"] = policy.name
+    stats = run.planner.stats()
+    run_info = {
+        "version": __version__,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu,
+        "planner": stats,
+        "simpy_events": ws.env.processed,
+        "simpy_events_per_cpu_s": ws.env.processed / cpu if cpu > 0 else None,
+        "deadlocks_unresolved": run.deadlocks.unresolved,
+    }
+    return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)
+
+
+def _build(scenario: Scenario, seed: int, policy: Policy) -> _Run:
     try:
         planner = PlannerService(
             scenario.grid.to_graph(), scenario.planner.algorithm, scenario.planner.params, seed
@@ -101,28 +110,34 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     ws = Workshop(
         scenario.grid,
         planner,
-        make_policy(scenario.coordination),
+        policy,
         window=scenario.coordination.window,
         replan_after=scenario.simulation.replan_after,
+        backoff_delay=scenario.simulation.backoff_delay,
     )
-    ws.deadlocks = DeadlockResolver(ws)
+    deadlocks = DeadlockResolver(ws)
+    dispatcher = Dispatcher(ws, scenario.tasks)
     for i, spec in enumerate(scenario.agvs):
-        agv = Agv(ws, spec, i)
-        ws.agvs.append(agv)
-        ws.by_id[agv.id] = agv
-    ws.dispatcher = Dispatcher(ws, scenario.tasks)
-    until = float(scenario.simulation.until)
+        ws.add_agv(Agv(ws, spec, i, dispatcher, deadlocks))
+    # After the AGVs, so that at time 0 they park before the first tasks are released.
+    dispatcher.start()
+    return _Run(ws, planner, dispatcher, deadlocks)
+
+
+def _run_until_done(run: _Run, until: float) -> None:
+    env = run.workshop.env
+    done = run.dispatcher.done
 
     def cap() -> Generator[simpy.Event, Any, None]:
-        yield ws.env.timeout(until)
-        if not ws.dispatcher.done.triggered:
-            ws.dispatcher.done.succeed()
+        yield env.timeout(until)
+        if not done.triggered:
+            done.succeed()
 
-    ws.env.process(cap())
-    ws.env.run(until=ws.dispatcher.done)
-    wall = time.perf_counter() - wall0
-    cpu = time.process_time() - cpu0
+    env.process(cap())
+    env.run(until=done)
 
+
+def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
     metrics = compute_metrics(
         ws.moves,
         ws.events,
@@ -134,50 +149,4 @@ def simulate(scenario: Scenario, seed: int | None = None) -> SimulationResult:
     metrics["seed"] = seed
     metrics["scenario"] = scenario.to_dict()
     metrics["scenario"]["seed"] = seed
-    stats = planner.stats()
-    run_info = {
-        "version": __version__,
-        "wall_time_s": wall,
-        "cpu_time_s": cpu,
-        "planner": stats,
-        "simpy_events": ws.env.processed,
-        "simpy_events_per_cpu_s": ws.env.processed / cpu if cpu > 0 else None,
-        "deadlocks_unresolved": ws.deadlocks.unresolved,
-    }
-    return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)
-
-
-def run_scenario(
-    scenario: Scenario,
-    out_dir: str | Path,
-    seed: int | None = None,
-    plots: bool = True,
-    **plot_options: Any,
-) -> SimulationResult:
-    """Simulate ``scenario`` and write ``out_dir`` atomically.
-
-    Files: ``moves.csv``, ``events.csv``, ``metrics.json`` (deterministic) and
-    ``run.json`` (timings).  When ``plots`` is true and
-    ``workshop_sim.plots.render_results`` exists, it draws the figures into the
-    folder with ``plot_options`` (``window``, ``gantt_all``, ``animate``).
-    """
-    result = simulate(scenario, seed)
-    with atomic_output_dir(out_dir) as tmp:
-        write_moves(tmp / "moves.csv", result.moves)
-        write_events(tmp / "events.csv", result.events)
-        write_json(tmp / "metrics.json", result.metrics)
-        write_json(tmp / "run.json", result.run_info)
-        if plots:
-            render = _renderer()
-            if render is not None:
-                options = {"window": None, "gantt_all": False, "animate": False, **plot_options}
-                render(tmp, **options)
-    return result
-
-
-def _renderer():
-    try:
-        from workshop_sim.plots import render_results
-    except ImportError:
-        return None
-    return render_results
+    return metrics

@@ -46,7 +46,10 @@ class Dispatcher:
         self.completed_ids: list[str] = []
         if not self.tasks:
             self.done.succeed()
-        workshop.env.process(self._release())
+
+    def start(self) -> None:
+        """Start releasing tasks (after the AGVs exist, so that they park first at time 0)."""
+        self.ws.env.process(self._release())
 
     def _release(self) -> Generator[simpy.Event, Any, None]:
         env = self.ws.env
@@ -63,7 +66,7 @@ class Dispatcher:
 
     def assign(self) -> None:
         """Give the most urgent released tasks to idle AGVs (called on every change)."""
-        idle = [a for a in self.ws.agvs if a.state == "idle" and not a.wake.triggered]
+        idle = [a for a in self.ws.agvs if a.parked and not a.wake.triggered]
         if not idle or not self.store.items:
             return
         for item in sorted(self.store.items):
@@ -81,7 +84,7 @@ class Dispatcher:
                 "assigned",
                 f"from={fmt_cell(agv.cell)} distance={self.ws.grid.octile(agv.cell, first):.6f}",
             )
-            agv.wake.succeed(("task", task))
+            agv.assign(task)
             if not idle:
                 break
 

@@ -21,8 +21,6 @@ from workshop_sim.trace import Event, Move
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv
-    from workshop_sim.sim.deadlock import DeadlockResolver
-    from workshop_sim.sim.tasks import Dispatcher
 
 
 class CountingEnvironment(simpy.Environment):
@@ -52,6 +50,9 @@ class Workshop:
         Record-point window ``W`` in T.
     replan_after : float
         How long (T) a blocked AGV waits before re-planning.
+    backoff_delay : float
+        How long (T) an AGV pauses after backing off, and between a parked
+        AGV's attempts to move aside.
 
     Attributes
     ----------
@@ -61,7 +62,10 @@ class Workshop:
     cells : dict
         ``cell -> simpy.PriorityResource``.
     agvs : list of Agv
-        In declaration order; the index is the tie-breaking part of priority.
+        In declaration order; the index is the tie-breaking part of priority
+        (filled by :meth:`add_agv`).
+    by_id : dict
+        ``agv id -> Agv``.
     events, moves : list
         The trace, appended to where things happen.
     schedules : dict
@@ -92,11 +96,14 @@ class Workshop:
         self._blocks: dict[Cell, simpy.PriorityResource] = {}
         self.agvs: list[Agv] = []
         self.by_id: dict[str, Agv] = {}
-        self.dispatcher: Dispatcher | None = None
-        self.deadlocks: DeadlockResolver | None = None
         self.events: list[Event] = []
         self.moves: list[Move] = []
         self.schedules: dict[str, list[tuple[Cell, float]]] = {}
+
+    def add_agv(self, agv: Agv) -> None:
+        """Register ``agv`` (its index is its position in :attr:`agvs`)."""
+        self.agvs.append(agv)
+        self.by_id[agv.id] = agv
 
     # -- state that AGVs and policies read ------------------------------------
     @property

@@ -1,0 +1,90 @@
+"""Questions about the whole fleet that giving way asks: whose routes, which cells, where to go.
+
+Used by the AGV process (moving aside, letting itself out) and by the deadlock
+resolver; it reads AGVs only through ``state``, ``route``, ``held``,
+``waiting_for`` and ``giving_way``, and never imports them.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING
+
+from workshop_sim.grid import Cell
+from workshop_sim.sim.agv_state import AgvState
+
+if TYPE_CHECKING:
+    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.workshop import Workshop
+
+#: Cells a retreat search explores at most (bounds the work of one give-way).
+ASIDE_SEARCH_LIMIT = 4000
+
+
+def busy_routes(ws: Workshop, agv: Agv) -> set[Cell]:
+    """Cells on the remaining routes (and held) of every AGV except ``agv`` that is not parked."""
+    cells: set[Cell] = set()
+    for other in ws.agvs:
+        if other is not agv and other.state is not AgvState.PARKED:
+            cells.update(other.route)
+            cells.update(other.held)
+    return cells
+
+
+def parked_cells(ws: Workshop, agv: Agv) -> set[Cell]:
+    """Cells held by parked AGVs other than ``agv``."""
+    return {c for a in ws.agvs if a is not agv and a.state is AgvState.PARKED for c in a.held}
+
+
+def queued_cells(ws: Workshop, agv: Agv) -> dict[Cell, Agv]:
+    """``cell -> AGV`` for the cells of AGVs (not ``agv``) waiting for a cell and not giving way."""
+    return {
+        c: a
+        for a in ws.agvs
+        if a is not agv and a.waiting_for is not None and not a.giving_way
+        for c in a.held
+    }
+
+
+def retreat_route(
+    ws: Workshop,
+    agv: Agv,
+    avoid: set[Cell],
+    prefer_off: set[Cell],
+    *,
+    fallback: bool,
+    passable: set[Cell] | frozenset[Cell] = frozenset(),
+    closed: set[Cell] | frozenset[Cell] = frozenset(),
+) -> list[Cell]:
+    """Shortest route (in moves) from ``agv`` through vacant cells to a cell not in ``avoid``.
+
+    A target outside ``prefer_off`` as well is preferred; without one, the
+    nearest cell outside ``avoid`` is taken only when ``fallback`` is true.
+    Cells in ``passable`` count as vacant and cells in ``closed`` are never
+    entered.  Returns ``[]`` when there is no such cell within
+    :data:`ASIDE_SEARCH_LIMIT` cells.
+    """
+    parent: dict[Cell, Cell | None] = {agv.cell: None}
+    queue = deque([agv.cell])
+    second = None
+    target = None
+    while queue and len(parent) < ASIDE_SEARCH_LIMIT:
+        cell = queue.popleft()
+        if cell != agv.cell and cell not in avoid:
+            if cell not in prefer_off:
+                target = cell
+                break
+            if second is None:
+                second = cell
+        for n in ws.graph.neighbors(cell):
+            if n not in parent and n not in closed and (n in passable or ws.holder(n) is None):
+                parent[n] = cell
+                queue.append(n)
+    if target is None and fallback:
+        target = second
+    if target is None:
+        return []
+    path = [target]
+    while parent[path[-1]] is not None:
+        path.append(parent[path[-1]])
+    return path[::-1]
