@@ -105,9 +105,9 @@ def test_policy_sees_driven_moving_and_planned_traffic_of_others_only():
             "C": [((0, 3), 1.0), ((0, 2), 2.0)],
         },
         by_id={
-            "A": SimpleNamespace(state="busy", route=[(0, 4)], held=[(0, 4)]),
-            "B": SimpleNamespace(state="busy", route=[(0, 1), (0, 2)], held=[(0, 1)]),
-            "C": SimpleNamespace(state="busy", route=[(0, 3), (0, 2)], held=[(0, 3), (0, 2)]),
+            "A": SimpleNamespace(parked=False, route=[(0, 4)], held=[(0, 4)]),
+            "B": SimpleNamespace(parked=False, route=[(0, 1), (0, 2)], held=[(0, 1)]),
+            "C": SimpleNamespace(parked=False, route=[(0, 3), (0, 2)], held=[(0, 3), (0, 2)]),
         },
         held_cells=lambda: {(0, 4): "A", (0, 1): "B", (0, 3): "C", (0, 2): "C"},
     )

@@ -452,7 +452,7 @@ class _Pass:
 
     def check_names(self) -> None:
         from workshop_sim.planning import PLANNERS
-        from workshop_sim.sim.policy import POLICIES
+        from workshop_sim.sim.policies import POLICIES
 
         algorithm = self.doc.planner.algorithm
         if algorithm not in PLANNERS:
