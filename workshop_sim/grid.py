@@ -204,13 +204,6 @@ class GridMap:
         g.add_edges_from((a, b, {"length": length}) for a, b, length in self.edges())
         return g
 
-    def with_blocked(self, cells: Iterable[Sequence[int]]) -> GridMap:
-        """A copy of this grid with ``cells`` also blocked."""
-        arr = np.array(self.blocked)
-        for r, c in cells:
-            arr[r, c] = True
-        return GridMap(arr, self.cell_size, self.connectivity, self.corner_cutting)
-
     def to_text(self) -> str:
         """The grid as rows of ``.`` (free) and ``@`` (blocked)."""
         return "\n".join("".join("@" if b else "." for b in row) for row in self.blocked)
