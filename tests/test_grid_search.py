@@ -1,0 +1,208 @@
+"""The fast grid search costs exactly what networkx's A* costs, on the same weights."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from workshop_sim.grid import GridMap, random_grid
+from workshop_sim.movingai import read_map, read_scen
+from workshop_sim.planning import path_length, path_problems
+from workshop_sim.planning.astar import octile_heuristic
+from workshop_sim.planning.grid_search import (
+    GridSearch,
+    fast_astar,
+    grid_search_for,
+    weight_version,
+    weights_changed,
+)
+
+
+def nx_cost(graph, start, goal, weight="length", hidden=()):
+    """Cost of networkx's A* route (the reference), or inf when it finds none."""
+    view = nx.restricted_view(graph, list(hidden), []) if hidden else graph
+    try:
+        path = nx.astar_path(view, start, goal, heuristic=None, weight=weight)
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return math.inf
+    return path_length(graph, path, weight)
+
+
+def assert_same_cost(graph, result, reference, weight="length"):
+    assert result.success == math.isfinite(reference)
+    if result.success:
+        assert not path_problems(graph, result.path)
+        assert result.length == pytest.approx(reference, abs=1e-9)
+        assert result.length == pytest.approx(path_length(graph, result.path, weight), rel=1e-12)
+
+
+@pytest.mark.parametrize("connectivity", [8, 4])
+def test_equal_cost_on_every_benchmark_row(data_dir, connectivity):
+    graph = read_map(data_dir / "random-32-32-10.map", connectivity=connectivity).to_graph()
+    rows = read_scen(data_dir / "random-32-32-10-random-1.scen")
+    assert len(rows) == 461
+    search = GridSearch(graph)
+    for row in rows:
+        expected = nx.astar_path_length(
+            graph, row.start, row.goal, heuristic=octile_heuristic(graph, row.goal), weight="length"
+        )
+        assert_same_cost(graph, search.astar(row.start, row.goal), expected)
+        if connectivity == 8:
+            assert search.astar(row.start, row.goal).length == pytest.approx(
+                row.optimal_length, abs=1e-6
+            )
+
+
+@st.composite
+def weighted_grid(draw):
+    """A random grid with a free start and goal, drawn from a seeded generator."""
+    rows, cols = draw(st.integers(2, 8)), draw(st.integers(2, 8))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    start = (int(rng.integers(rows)), int(rng.integers(cols)))
+    goal = (int(rng.integers(rows)), int(rng.integers(cols)))
+    grid = random_grid(
+        rows,
+        cols,
+        draw(st.sampled_from([0.0, 0.2, 0.4])),
+        rng,
+        keep_free=[start, goal],
+        connectivity=draw(st.sampled_from([4, 8])),
+        corner_cutting=draw(st.booleans()),
+        cell_size=draw(st.sampled_from([1.0, 0.5])),
+    )
+    return grid, start, goal
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    case=weighted_grid(),
+    factors=st.lists(st.floats(0.2, 6.0), min_size=1, max_size=20),
+    hide=st.lists(st.tuples(st.integers(0, 7), st.integers(0, 7)), max_size=6),
+    heuristic=st.sampled_from(["geometric", "exact"]),
+)
+def test_equal_cost_under_rewritten_weights_and_blocked_cells(case, factors, hide, heuristic):
+    grid, start, goal = case
+    graph = grid.to_graph()
+    search = GridSearch(graph)
+    hidden = [c for c in hide if c in graph and c not in (start, goal)]
+    # Three rounds of rewrites, announced in both ways, on the same index.
+    for round_ in range(3):
+        for k, (_u, _v, data) in enumerate(graph.edges(data=True)):
+            data["balanced_length"] = data["length"] * factors[(k + round_) % len(factors)]
+        weights_changed(graph, "balanced_length", None if round_ != 1 else list(graph.edges()))
+        result = search.astar(start, goal, "balanced_length", hidden, heuristic=heuristic)
+        reference = nx_cost(graph, start, goal, "balanced_length", hidden)
+        assert_same_cost(graph, result, reference, "balanced_length")
+        assert not set(hidden) & set(result.path)
+
+
+def test_announced_edges_are_patched_and_unannounced_weights_reread():
+    graph = GridMap.from_text("....\n....").to_graph()
+    search = GridSearch(graph)
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = d["length"]
+    assert search.astar((0, 0), (0, 3), "w").length == pytest.approx(3.0)
+    # Not announced: re-read on every query, so the change is seen.
+    graph.edges[(0, 1), (0, 2)]["w"] = 10.0
+    assert search.astar((0, 0), (0, 3), "w").path[1:3] != [(0, 1), (0, 2)]
+    # Announced with the touched edge: the cached array is patched.
+    weights_changed(graph, "w")
+    search.astar((0, 0), (0, 3), "w")
+    graph.edges[(0, 1), (0, 2)]["w"] = 1.0
+    weights_changed(graph, "w", [((0, 1), (0, 2))])
+    assert weight_version(graph, "w") == 2
+    assert search.weights("w")[search._edge_id[((0, 1), (0, 2))]] == 1.0
+    assert search.astar((0, 0), (0, 3), "w").path == [(0, 0), (0, 1), (0, 2), (0, 3)]
+
+
+def test_exact_tables_are_cached_per_goal_and_version():
+    graph = GridMap.from_text("....\n....").to_graph()
+    search = GridSearch(graph)
+    search.astar((0, 0), (1, 3))
+    search.astar((1, 0), (1, 3))
+    assert search.dijkstras == 1
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = 2 * d["length"]
+    weights_changed(graph, "w")
+    search.astar((0, 0), (1, 3), "w", heuristic="exact")
+    search.astar((1, 1), (1, 3), "w", heuristic="exact")
+    assert search.dijkstras == 2
+    weights_changed(graph, "w")
+    assert search.distances((1, 3), "w")[search.index[(1, 0)]] == pytest.approx(6.0)
+    assert search.dijkstras == 3
+
+
+def test_with_exact_heuristic_only_the_route_is_expanded(data_dir):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    search = GridSearch(graph)
+    start, goal = (1, 1), (61, 159)
+    r = search.astar(start, goal)
+    assert r.success and r.stats["expanded"] == len(r.path) - 1
+
+
+def test_unreachable_goals_and_blocked_ends_fail_cleanly():
+    graph = GridMap.from_text("..#..\n..#..").to_graph()
+    search = GridSearch(graph)
+    r = search.astar((0, 0), (0, 4))
+    assert not r.success and r.path == [] and r.length == math.inf
+    assert r.stats["expanded"] == 0  # the distance table already says so
+    assert not search.astar((0, 0), (9, 9)).success  # not a node
+    assert not search.astar((0, 0), (1, 1), blocked={(1, 1)}).success
+    assert not search.astar((0, 0), (1, 1), blocked={(0, 0)}).success
+    # Walled off by the mask only: explored, then given up.
+    r = search.astar((0, 0), (1, 0), blocked=search.blocked_mask([(1, 0)]))
+    assert not r.success
+    # Cells held by AGVs are not obstacles: the diagonal stays, as in a restricted_view.
+    r = search.astar((0, 0), (1, 1), blocked={(0, 1), (1, 0)})
+    assert r.path == [(0, 0), (1, 1)]
+
+
+def test_callable_weight_hides_edges_like_networkx():
+    graph = GridMap.from_text("...\n...").to_graph()
+
+    def weight(u, v, d):
+        return None if (0, 1) in (u, v) else d["length"]
+
+    r = fast_astar(graph, (0, 0), (0, 2), weight=weight)
+    assert r.success and (0, 1) not in r.path
+    assert r.length == pytest.approx(nx_cost(graph, (0, 0), (0, 2), weight))
+
+
+def test_a_directed_graph_is_searched_along_its_arcs():
+    graph = nx.DiGraph()
+    graph.add_edge((0, 0), (0, 1), length=1.0)
+    graph.add_edge((0, 1), (0, 2), length=1.0)
+    graph.add_edge((0, 2), (0, 0), length=5.0)
+    search = GridSearch(graph)
+    assert search.astar((0, 0), (0, 2)).length == 2.0
+    assert search.astar((0, 2), (0, 1)).length == 6.0
+    assert search.distances((0, 0)).tolist() == [0.0, 6.0, 5.0]
+
+
+def test_negative_weights_are_refused():
+    graph = GridMap.from_text("..").to_graph()
+    graph.edges[(0, 0), (0, 1)]["w"] = -1.0
+    with pytest.raises(ValueError, match="non-negative"):
+        GridSearch(graph).astar((0, 0), (0, 1), "w")
+
+
+def test_the_index_follows_structural_changes():
+    graph = GridMap.from_text("...").to_graph()
+    first = grid_search_for(graph)
+    graph.remove_edge((0, 0), (0, 1))
+    assert grid_search_for(graph) is not first
+    assert not fast_astar(graph, (0, 0), (0, 2)).success
+
+
+def test_distance_grid_is_the_table_on_the_map(data_dir):
+    grid = read_map(data_dir / "random-32-32-10.map")
+    graph = grid.to_graph()
+    table = GridSearch(graph).distance_grid((5, 5))
+    assert table.shape == grid.shape
+    assert np.isinf(table[grid.blocked]).all()
+    lengths = nx.single_source_dijkstra_path_length(graph, (5, 5), weight="length")
+    for cell, d in list(lengths.items())[::37]:
+        assert table[cell] == pytest.approx(d)
