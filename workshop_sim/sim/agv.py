@@ -40,8 +40,7 @@ from workshop_sim.sim.messages import (
     UnknownMessageError,
     WaitOutcome,
 )
-from workshop_sim.sim.workshop import fmt_cell
-from workshop_sim.trace import Move
+from workshop_sim.trace import Move, format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec
@@ -213,7 +212,7 @@ class Agv:
         if task.pickup is not None:
             yield from self.drive(tuple(task.pickup), "pickup")
         yield from self.drive(tuple(task.dropoff), "dropoff")
-        self.ws.log(self.id, task.id, "completed", f"at={fmt_cell(self.cell)}")
+        self.ws.log(self.id, task.id, "completed", format_detail(at=self.cell))
         self.dispatcher.completed(task, self)
 
     def assign(self, task: TaskSpec) -> None:
@@ -269,8 +268,9 @@ class Agv:
             self.id,
             self.task_id,
             event,
-            f"reason={reason} to={fmt_cell(path[-1])} cells={len(path)} "
-            f"length={times[-1] - times[0]:.6f}",
+            format_detail(
+                reason=reason, to=path[-1], cells=len(path), length=float(times[-1] - times[0])
+            ),
         )
         return path
 
@@ -284,7 +284,9 @@ class Agv:
                 return self.adopt(result.path, event, reason + "-around")
         result = self.propose(goal)
         if not result.success:
-            self.ws.log(self.id, self.task_id, event, f"reason={reason} to={fmt_cell(goal)} none")
+            self.ws.log(
+                self.id, self.task_id, event, format_detail(reason=reason, to=goal, none=True)
+            )
             return []
         return self.adopt(result.path, event, reason)
 
@@ -379,7 +381,7 @@ class Agv:
             self.id,
             self.task_id,
             "wait_start",
-            f"cell={fmt_cell(nxt)} holder={holder.id if holder else ''}",
+            format_detail(cell=nxt, holder=holder.id if holder else ""),
         )
         if holder is not None:
             holder.ask_to_yield(self)
@@ -404,7 +406,7 @@ class Agv:
             self.id,
             self.task_id,
             "wait_end",
-            f"cell={fmt_cell(nxt)} waited={env.now - t0:.6f} outcome={outcome.name}",
+            format_detail(cell=nxt, waited=float(env.now - t0), outcome=outcome.name),
         )
         return outcome
 
@@ -415,14 +417,14 @@ class Agv:
         ws = self.ws
         t0 = ws.now
         user = ws.block(src, nxt).users[0]
-        block = fmt_cell(diagonal_block(src, nxt))
-        ws.log(self.id, self.task_id, "wait_start", f"block={block} holder={user.agv.id}")
+        block = diagonal_block(src, nxt)
+        ws.log(self.id, self.task_id, "wait_start", format_detail(block=block, holder=user.agv.id))
         yield req
         ws.log(
             self.id,
             self.task_id,
             "wait_end",
-            f"block={block} waited={ws.now - t0:.6f} outcome=granted",
+            format_detail(block=block, waited=float(ws.now - t0), outcome=Granted.name),
         )
 
     def _follow(self, path: list[Cell], patience: float) -> Generator[simpy.Event, Any, None]:
@@ -448,7 +450,7 @@ class Agv:
             self.id,
             self.task_id,
             "yielded",
-            f"reason={order.reason} from={fmt_cell(self.cell)} to={fmt_cell(order.path[-1])}",
+            format_detail(reason=order.reason, **{"from": self.cell}, to=order.path[-1]),
         )
         self._become(AgvState.BACKING_OFF, order.reason)
         vacated = set(self.held)
@@ -491,8 +493,9 @@ class Agv:
             self.id,
             "",
             "yielded",
-            f"reason=parked for={waiter.id} from={fmt_cell(self.cell)} "
-            f"to={fmt_cell(aside.path[-1])}",
+            format_detail(
+                reason="parked", **{"for": waiter.id, "from": self.cell}, to=aside.path[-1]
+            ),
         )
         self.aside_key = aside.key
         self.goal = aside.path[-1]

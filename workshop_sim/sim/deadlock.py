@@ -25,7 +25,7 @@ from workshop_sim.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, retreat_route
 from workshop_sim.sim.messages import Ask, BackOff, GiveWayOrder, Replan, UnknownMessageError
-from workshop_sim.sim.workshop import fmt_cell
+from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv
@@ -84,13 +84,13 @@ class DeadlockResolver:
                 victim.id,
                 victim.task_id,
                 "deadlock",
-                f"cycle={names} victim={victim.id} action={option.name} via={fmt_cell(where)}",
+                format_detail(cycle=names, victim=victim.id, action=option.name, via=where),
             )
             if victim is agv and isinstance(option, Replan | BackOff):
                 return option
             return None
         self.unresolved += 1
-        self.ws.log(agv.id, agv.task_id, "deadlock", f"cycle={names} action=none")
+        self.ws.log(agv.id, agv.task_id, "deadlock", format_detail(cycle=names, action="none"))
         return None
 
     @staticmethod

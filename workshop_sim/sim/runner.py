@@ -42,8 +42,11 @@ class SimulationResult:
 
 
 @dataclass
-class _Run:
-    """One built simulation: the workshop and the two services its AGVs report to."""
+class Simulation:
+    """One built, not yet run, simulation: the workshop and the services its AGVs use.
+
+    Built by :func:`build_simulation`; tests use it to send AGVs messages by hand.
+    """
 
     workshop: Workshop
     planner: PlannerService
@@ -79,7 +82,7 @@ def simulate(
     seed = scenario.seed if seed is None else int(seed)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
-    run = _build(scenario, seed, make_policy(scenario.coordination) if policy is None else policy)
+    run = build_simulation(scenario, seed, policy)
     _run_until_done(run, float(scenario.simulation.until))
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
@@ -100,7 +103,22 @@ def simulate(
     return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)
 
 
-def _build(scenario: Scenario, seed: int, policy: Policy) -> _Run:
+def build_simulation(
+    scenario: Scenario, seed: int | None = None, policy: Policy | None = None
+) -> Simulation:
+    """The workshop of ``scenario`` with its AGVs, dispatcher and deadlock resolver, at time 0.
+
+    The dispatcher and the resolver are built first and handed to every AGV.
+    ``seed`` and ``policy`` as in :func:`simulate`.
+
+    Examples
+    --------
+    >>> from workshop_sim.sim.testing import tiny_scenario
+    >>> sim = build_simulation(tiny_scenario("...", [("A", (0, 0))], []))
+    >>> sim.workshop.agvs
+    [Agv('A' at (0, 0), parked)]
+    """
+    seed = scenario.seed if seed is None else int(seed)
     try:
         planner = PlannerService(
             scenario.grid.to_graph(), scenario.planner.algorithm, scenario.planner.params, seed
@@ -110,7 +128,7 @@ def _build(scenario: Scenario, seed: int, policy: Policy) -> _Run:
     ws = Workshop(
         scenario.grid,
         planner,
-        policy,
+        make_policy(scenario.coordination) if policy is None else policy,
         window=scenario.coordination.window,
         replan_after=scenario.simulation.replan_after,
         backoff_delay=scenario.simulation.backoff_delay,
@@ -121,10 +139,10 @@ def _build(scenario: Scenario, seed: int, policy: Policy) -> _Run:
         ws.add_agv(Agv(ws, spec, i, dispatcher, deadlocks))
     # After the AGVs, so that at time 0 they park before the first tasks are released.
     dispatcher.start()
-    return _Run(ws, planner, dispatcher, deadlocks)
+    return Simulation(ws, planner, dispatcher, deadlocks)
 
 
-def _run_until_done(run: _Run, until: float) -> None:
+def _run_until_done(run: Simulation, until: float) -> None:
     env = run.workshop.env
     done = run.dispatcher.done
 

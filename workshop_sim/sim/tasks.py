@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from workshop_sim.sim.workshop import fmt_cell
+from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import TaskSpec
@@ -58,7 +58,8 @@ class Dispatcher:
             task = self.tasks[i]
             if task.release > env.now:
                 yield env.timeout(task.release - env.now)
-            self.ws.log("", task.id, "released", f"priority={task.priority}")
+            # The priority as the scenario spells it (an int stays an int).
+            self.ws.log("", task.id, "released", format_detail(priority=str(task.priority)))
             self.store.put(simpy.PriorityItem((task.priority, task.release, i), task))
             last_of_batch = pos + 1 == len(order) or self.tasks[order[pos + 1]].release > env.now
             if last_of_batch:
@@ -82,7 +83,9 @@ class Dispatcher:
                 agv.id,
                 task.id,
                 "assigned",
-                f"from={fmt_cell(agv.cell)} distance={self.ws.grid.octile(agv.cell, first):.6f}",
+                format_detail(
+                    **{"from": agv.cell}, distance=float(self.ws.grid.octile(agv.cell, first))
+                ),
             )
             agv.assign(task)
             if not idle:

@@ -26,6 +26,7 @@ def tiny_scenario(
     until: float = 200.0,
     replan_after: float = 3.0,
     seed: int = 0,
+    backoff_delay: float = 1.0,
 ) -> Scenario:
     """A scenario from a grid string, ``(id, start)`` pairs and TaskSpec keyword dicts."""
     grid = GridMap.from_text(grid_text, connectivity=connectivity)
@@ -35,7 +36,9 @@ def tiny_scenario(
         agvs=tuple(AgvSpec(a, start) for a, start in agvs),
         tasks=tuple(TaskSpec(**t) for t in tasks),
         seed=seed,
-        simulation=SimulationSpec(until=until, replan_after=replan_after),
+        simulation=SimulationSpec(
+            until=until, replan_after=replan_after, backoff_delay=backoff_delay
+        ),
     )
 
 

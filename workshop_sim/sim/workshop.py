@@ -142,14 +142,3 @@ class Workshop:
     # -- the trace --------------------------------------------------------------
     def log(self, agv: str, task: str, event: str, detail: str = "") -> None:
         self.events.append(Event(self.env.now, agv, task, event, detail))
-
-
-def fmt_cell(cell: Cell) -> str:
-    """A cell as ``r,c`` in event details.
-
-    Examples
-    --------
-    >>> fmt_cell((2, 5))
-    '2,5'
-    """
-    return f"{cell[0]},{cell[1]}"
