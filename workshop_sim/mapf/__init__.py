@@ -1,0 +1,7 @@
+"""Multi-agent path finding (MAPF) on MovingAI instances: PIBT, lower bounds, ``workshop-sim mapf``.
+
+Modules: :mod:`~workshop_sim.mapf.distances` (exact distance tables),
+:mod:`~workshop_sim.mapf.instance` (one-shot instances from ``.scen`` rows),
+:mod:`~workshop_sim.mapf.pibt` (Priority Inheritance with Backtracking) and
+:mod:`~workshop_sim.mapf.solve` (running any policy on an instance).
+"""
