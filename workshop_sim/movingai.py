@@ -88,6 +88,8 @@ class ScenarioRow:
     start: Cell
     goal: Cell
     optimal_length: float
+    #: Line number in the ``.scen`` file (1-based), for messages.
+    line: int = 0
 
 
 def read_scen(path: str | Path) -> list[ScenarioRow]:
@@ -107,7 +109,25 @@ def read_scen(path: str | Path) -> list[ScenarioRow]:
         b, m, w, h, sx, sy, gx, gy, opt = parts
         out.append(
             ScenarioRow(
-                int(b), m, int(w), int(h), (int(sy), int(sx)), (int(gy), int(gx)), float(opt)
+                int(b), m, int(w), int(h), (int(sy), int(sx)), (int(gy), int(gx)), float(opt), n
             )
         )
     return out
+
+
+def write_scen(path: str | Path, rows: list[ScenarioRow]) -> None:
+    """Write ``rows`` as a MovingAI ``.scen`` file (``version 1``; x = col, y = row).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "t.scen")
+    >>> write_scen(p, [ScenarioRow(0, "t.map", 3, 2, (0, 1), (1, 2), 1.41421356)])
+    >>> [(r.start, r.goal, r.line) for r in read_scen(p)]
+    [((0, 1), (1, 2), 2)]
+    """
+    lines = ["version 1"]
+    for r in rows:
+        fields = (r.bucket, r.map, r.width, r.height, r.start[1], r.start[0], r.goal[1], r.goal[0])
+        lines.append("\t".join(map(str, fields)) + f"\t{r.optimal_length:.8f}")
+    Path(path).write_text("\n".join(lines) + "\n")

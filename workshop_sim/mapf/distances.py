@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.sparse import csr_array
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from workshop_sim.grid import Cell, GridMap
 
@@ -94,3 +94,16 @@ def distance(grid: GridMap, a: Cell, b: Cell) -> float:
     4.0
     """
     return float(distance_tables(grid, [b])[0, flat(grid, a)])
+
+
+def components(grid: GridMap) -> np.ndarray:
+    """A label per flat cell; two free cells share one when each can reach the other.
+
+    Examples
+    --------
+    >>> lab = components(GridMap.from_text(".#.", connectivity=4))
+    >>> bool(lab[0] == lab[2])
+    False
+    """
+    _, labels = connected_components(_edge_matrix(grid), directed=False)
+    return labels

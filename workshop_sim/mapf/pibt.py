@@ -31,6 +31,10 @@ from workshop_sim.mapf.distances import distance_tables, flat, unflat
 NIL = -1
 
 
+#: Why PIBT refuses a map that is not 4-connected.
+NEEDS_4_CONNECTED = "pibt needs a 4-connected map (unit-time steps); use --connectivity 4"
+
+
 class PibtError(ValueError):
     """PIBT cannot be used on this map or instance."""
 
@@ -76,10 +80,7 @@ class Pibt:
         seed: int = 0,
     ) -> None:
         if grid.connectivity != 4:
-            raise PibtError(
-                "pibt needs a 4-connected map (unit-time steps); use --connectivity 4 or "
-                "another policy"
-            )
+            raise PibtError(NEEDS_4_CONNECTED)
         if len(starts) != len(goals):
             raise PibtError(f"{len(starts)} starts but {len(goals)} goals")
         self.grid = grid
@@ -194,9 +195,10 @@ def solve(
 
     Examples
     --------
-    >>> g = GridMap.from_text("...\\n.#.", connectivity=4)
-    >>> solve(g, [(0, 0), (0, 2)], [(0, 2), (0, 0)], 20)[-1]
-    [(0, 2), (0, 0)]
+    >>> g = GridMap.from_text("...\\n...", connectivity=4)
+    >>> configs = solve(g, [(0, 0), (0, 2)], [(0, 2), (0, 0)], 20)
+    >>> configs[-1], len(configs) - 1
+    ([(0, 2), (0, 0)], 5)
     """
     pibt = Pibt(grid, starts, goals, following=following, seed=seed)
     configs = [[tuple(s) for s in starts]]

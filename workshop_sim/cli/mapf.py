@@ -1,0 +1,96 @@
+"""``workshop-sim mapf``: a one-shot MovingAI MAPF instance under one coordination policy."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+#: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
+POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "mapf",
+        help="solve a MovingAI MAPF instance (first N scen rows) with one policy",
+        description="One-shot multi-agent path finding: the first N rows of a MovingAI .scen "
+        "file on its .map, each agent going from its start to its goal and staying there, unit "
+        "speed. Prints success, sum of costs (SoC), makespan and their lower bounds (each agent "
+        "alone on the map). pibt runs step-synchronously on 4-connected maps; the other policies "
+        "run the SimPy workshop with one task per AGV.",
+    )
+    p.add_argument("map", type=Path, help="MovingAI .map file")
+    p.add_argument("scen", type=Path, help="MovingAI .scen file")
+    p.add_argument("--agents", type=int, required=True, metavar="N", help="use the first N rows")
+    p.add_argument("--policy", choices=POLICY_CHOICES, required=True, help="coordination policy")
+    p.add_argument(
+        "--connectivity", type=int, choices=(4, 8), default=8, help="moves per cell (default 8)"
+    )
+    p.add_argument(
+        "--until", type=float, default=1000.0, help="time cap in T (pibt: steps; default 1000)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument(
+        "--following",
+        action="store_true",
+        help="pibt: allow entering a cell in the step its occupant leaves it (the MAPF rule); "
+        "the workshop forbids it, so no trace can be written (not with --out)",
+    )
+    p.add_argument("--out", type=Path, default=None, help="results folder (moves, metrics)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.errors import UserError
+    from workshop_sim.mapf.instance import load_instance
+    from workshop_sim.mapf.pibt import NEEDS_4_CONNECTED
+    from workshop_sim.mapf.solve import solve_instance, write_result
+
+    if args.following and args.out is not None:
+        raise UserError(
+            "--following: a trace that follows into cells being vacated breaks the workshop's "
+            "occupancy rule and would fail check; drop --out or --following"
+        )
+    if args.following and args.policy != "pibt":
+        raise UserError("--following: only --policy pibt has a following rule to choose")
+    if not args.until > 0:
+        raise UserError(f"--until: must be positive, got {args.until:g}")
+    if args.policy == "pibt" and args.connectivity != 4:
+        raise UserError(f"--policy: {NEEDS_4_CONNECTED}")
+    instance = load_instance(args.map, args.scen, args.agents, args.connectivity)
+    result = solve_instance(instance, args.policy, args.until, args.seed, args.following)
+    if args.out is not None:
+        write_result(result, args.out)
+    summary = result.summary()
+    if args.json:
+        json.dump(summary, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        lb = summary["soc_lb"]
+        mlb = summary["makespan_lb"]
+        print(f"instance   {args.scen.name}, {summary['agents']} agents, {args.connectivity}-conn")
+        print(f"policy     {summary['policy']}{' (following)' if args.following else ''}")
+        print(f"success    {summary['success']}")
+        print(f"soc        {summary['soc']:.3f} (lb {lb:.3f}, ratio {_ratio(summary['soc'], lb)})")
+        print(
+            f"makespan   {summary['makespan']:.3f} (lb {mlb:.3f}, "
+            f"ratio {_ratio(summary['makespan'], mlb)})"
+        )
+        print(f"runtime    {summary['runtime_s']:.3f} s")
+        if args.out is not None:
+            print(f"results    {args.out}")
+    return 0 if summary["success"] else 1
+
+
+def _ratio(value: float, bound: float) -> str:
+    """``value / bound`` with 3 decimals, or ``-`` for a zero bound.
+
+    Examples
+    --------
+    >>> _ratio(3.0, 2.0), _ratio(0.0, 0.0)
+    ('1.500', '-')
+    """
+    return f"{value / bound:.3f}" if bound > 0 else "-"

@@ -1,0 +1,179 @@
+"""One-shot MAPF instances: agents go from their start to their goal and stay there.
+
+An instance comes from the first ``N`` rows of a MovingAI ``.scen`` file
+(:func:`load_instance`) or from a seeded draw of free cells
+(:func:`random_scen_rows`).  Everything that can be wrong with the input is
+reported before any solving starts, as ``FILE:LINE:COL: key: message``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+from workshop_sim.cell import Cell, format_cell
+from workshop_sim.errors import UserError
+from workshop_sim.grid import GridMap
+from workshop_sim.mapf.distances import components, distance_tables, flat
+from workshop_sim.movingai import MapFormatError, ScenarioRow, read_map, read_scen
+from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
+from workshop_sim.seeding import derive_rng
+
+
+@dataclass(frozen=True)
+class MapfInstance:
+    """Agent ``i`` starts in ``starts[i]`` and must end in ``goals[i]``; unit speed.
+
+    Examples
+    --------
+    >>> g = GridMap.from_text("....", connectivity=4)
+    >>> inst = MapfInstance("line", g, ((0, 0), (0, 3)), ((0, 1), (0, 2)))
+    >>> inst.agent_ids, inst.single_agent_optima()
+    (['a1', 'a2'], [1.0, 1.0])
+    """
+
+    name: str
+    grid: GridMap
+    starts: tuple[Cell, ...]
+    goals: tuple[Cell, ...]
+
+    @property
+    def agent_ids(self) -> list[str]:
+        """Agent ids ``a1 .. aN`` in scen-row order (the trace's ``agv`` column)."""
+        return [f"a{i + 1}" for i in range(len(self.starts))]
+
+    @property
+    def task_ids(self) -> list[str]:
+        """One task per agent, ``g1 .. gN``: reach the goal."""
+        return [f"g{i + 1}" for i in range(len(self.starts))]
+
+    def single_agent_optima(self) -> list[float]:
+        """Each agent's shortest route length (metres) to its goal, ignoring the others."""
+        out: list[float] = []
+        for k in range(0, len(self.goals), 256):
+            tables = distance_tables(self.grid, self.goals[k : k + 256])
+            out.extend(
+                float(row[flat(self.grid, s)])
+                for row, s in zip(tables, self.starts[k : k + 256], strict=True)
+            )
+        return out
+
+    def scenario(self, policy: str = "none", until: float = 1000.0) -> Scenario:
+        """The workshop scenario: AGV ``a<i>`` at its start, task ``g<i>`` to its goal, fixed.
+
+        Every task is released at 0; the AGV parks at its goal afterwards.
+        """
+        from workshop_sim.scenario.model import CoordinationSpec
+
+        return Scenario(
+            name=self.name,
+            grid=self.grid,
+            agvs=tuple(AgvSpec(a, s) for a, s in zip(self.agent_ids, self.starts, strict=True)),
+            tasks=tuple(
+                TaskSpec(t, dropoff=g, agv=a)
+                for t, g, a in zip(self.task_ids, self.goals, self.agent_ids, strict=True)
+            ),
+            coordination=CoordinationSpec(policy=policy),
+            simulation=SimulationSpec(until=until),
+        )
+
+
+def _field_col(path: Path, line: int, field: int) -> int:
+    """1-based column where tab-separated ``field`` starts on ``line`` of ``path``."""
+    text = path.read_text().splitlines()[line - 1]
+    return 1 + sum(len(f) + 1 for f in text.split("\t")[:field])
+
+
+def load_instance(
+    map_path: str | Path, scen_path: str | Path, agents: int, connectivity: int = 8
+) -> MapfInstance:
+    """The instance of the first ``agents`` rows of ``scen_path`` on ``map_path``.
+
+    Raises :class:`~workshop_sim.errors.UserError` (one line each) for an
+    unreadable file, too few rows, a scen written for another map size, a
+    start or goal off the map or on an obstacle, two agents sharing a start or
+    a goal, or a goal the agent cannot reach.
+
+    Examples
+    --------
+    >>> inst = load_instance("tests/data/tunnel.map", "tests/data/tunnel.scen", 2, 4)
+    >>> inst.starts, inst.goals
+    (((5, 0), (4, 0)), ((2, 0), (3, 0)))
+    """
+    map_path, scen_path = Path(map_path), Path(scen_path)
+    try:
+        grid = read_map(map_path, connectivity=connectivity)
+        rows = read_scen(scen_path)
+    except (MapFormatError, OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UserError(str(exc).splitlines()[0]) from None
+    if not 1 <= agents <= len(rows):
+        raise UserError(
+            f"{scen_path}:1:1: agents: --agents {agents} is not between 1 and the "
+            f"{len(rows)} rows of the scen"
+        )
+    rows = rows[:agents]
+    seen: dict[str, dict[Cell, int]] = {"start": {}, "goal": {}}
+    labels = components(grid)
+    for r in rows:
+        # 0 x 0 means the size is not given, as in some hand-written scen files.
+        if (r.width, r.height) not in ((grid.cols, grid.rows), (0, 0)):
+            raise UserError(
+                f"{scen_path}:{r.line}:{_field_col(scen_path, r.line, 2)}: width: the row is for "
+                f"a {r.width}x{r.height} map, {map_path} is {grid.cols}x{grid.rows}"
+            )
+        for key, cell, field in (("start", r.start, 4), ("goal", r.goal, 6)):
+            where = f"{scen_path}:{r.line}:{_field_col(scen_path, r.line, field)}: {key}"
+            if not grid.is_free(cell):
+                problem = "an obstacle" if grid.in_bounds(cell) else "off the map"
+                raise UserError(f"{where}: cell {format_cell(cell)} is {problem} in {map_path}")
+            if cell in seen[key]:
+                raise UserError(
+                    f"{where}: cell {format_cell(cell)} is also the {key} of line "
+                    f"{seen[key][cell]} (agents need distinct {key}s)"
+                )
+            seen[key][cell] = r.line
+        if labels[flat(grid, r.start)] != labels[flat(grid, r.goal)]:
+            raise UserError(
+                f"{scen_path}:{r.line}:{_field_col(scen_path, r.line, 6)}: goal: cell "
+                f"{format_cell(r.goal)} cannot be reached from {format_cell(r.start)} "
+                f"with {connectivity}-connected moves"
+            )
+    return MapfInstance(
+        scen_path.stem, grid, tuple(r.start for r in rows), tuple(r.goal for r in rows)
+    )
+
+
+def random_scen_rows(grid: GridMap, agents: int, seed: int, map_name: str) -> list[ScenarioRow]:
+    """``agents`` scen rows with distinct starts and distinct goals drawn from free cells.
+
+    Cells come from the largest connected part of ``grid`` (as the grid's
+    connectivity defines it), so every goal is reachable; the draw is a
+    stream of the root ``seed``.  ``optimal_length`` is the 8-connected
+    optimum (the MovingAI convention), bucket ``length // 4``.
+
+    Examples
+    --------
+    >>> g = GridMap.from_text("...\\n.#.\\n...", connectivity=4)
+    >>> rows = random_scen_rows(g, 3, seed=1, map_name="ring.map")
+    >>> rows == random_scen_rows(g, 3, seed=1, map_name="ring.map"), len({r.start for r in rows})
+    (True, 3)
+    """
+    labels = components(grid)
+    free = grid.free_cells()
+    largest = Counter(int(labels[flat(grid, c)]) for c in free).most_common(1)[0][0]
+    pool = [c for c in free if labels[flat(grid, c)] == largest]
+    if agents > len(pool):
+        raise UserError(f"agents: {agents} agents do not fit in {len(pool)} connected free cells")
+    rng = derive_rng(seed, "mapf-scen")
+    starts = [pool[k] for k in rng.choice(len(pool), agents, replace=False)]
+    goals = [pool[k] for k in rng.choice(len(pool), agents, replace=False)]
+    octile = GridMap(grid.blocked, grid.cell_size, 8, grid.corner_cutting)
+    lengths = MapfInstance("", octile, tuple(starts), tuple(goals)).single_agent_optima()
+    return [
+        ScenarioRow(int(length // 4), map_name, grid.cols, grid.rows, s, g, length)
+        for s, g, length in zip(starts, goals, lengths, strict=True)
+    ]
+
+
+__all__ = ["MapfInstance", "load_instance", "random_scen_rows"]

@@ -1,0 +1,236 @@
+"""Solving a one-shot MAPF instance with any coordination policy, and its figures.
+
+``pibt`` runs step-synchronously (:mod:`workshop_sim.mapf.pibt`); the other
+policies run the SimPy workshop with one task per AGV, start to goal.  Both
+give a trace in the workshop's format, so ``workshop-sim check`` judges them
+alike.
+
+Definitions
+-----------
+final arrival
+    The time an agent last arrived at its goal, if it is there when the run
+    ends (0 for an agent that starts at its goal and never leaves it).
+soc, makespan
+    Sum and maximum of the final arrivals.  An agent not at its goal when the
+    run ends counts with the end time, so an unfinished run never looks
+    better than a finished one; ``success`` says whether all are there.
+soc_lb, makespan_lb
+    Sum and maximum of the single-agent optima (each agent alone on the map).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from workshop_sim.errors import UserError
+from workshop_sim.mapf.instance import MapfInstance
+from workshop_sim.trace import Event, Move, format_detail
+
+#: Policies ``workshop-sim mapf`` offers; all but ``pibt`` run the SimPy workshop.
+POLICIES = ("none", "load-balancing", "reservation", "pibt")
+
+
+def final_arrivals(instance: MapfInstance, moves: Sequence[Move]) -> list[float | None]:
+    """Each agent's final arrival time at its goal, or None if it ends elsewhere.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> inst = MapfInstance("t", GridMap.from_text("..."), ((0, 0), (0, 2)), ((0, 1), (0, 2)))
+    >>> final_arrivals(inst, [Move("a1", "g1", (0, 0), (0, 1), 0.0, 1.0)])
+    [1.0, 0.0]
+    >>> final_arrivals(inst, [Move("a2", "", (0, 2), (0, 1), 0.0, 1.0)])
+    [None, None]
+    """
+    last: dict[str, Move] = {}
+    for m in moves:
+        if m.agv not in last or m.t_depart >= last[m.agv].t_depart:
+            last[m.agv] = m
+    out: list[float | None] = []
+    for agv, start, goal in zip(instance.agent_ids, instance.starts, instance.goals, strict=True):
+        m = last.get(agv)
+        end_cell = m.dst if m is not None else start
+        out.append(None if end_cell != goal else (m.t_arrive if m is not None else 0.0))
+    return out
+
+
+@dataclass
+class MapfResult:
+    """One solved (or timed-out) instance: the trace and the figures derived from it."""
+
+    instance: MapfInstance
+    policy: str
+    moves: list[Move]
+    events: list[Event]
+    end_time: float
+    runtime_s: float
+    optima: list[float]
+    following: bool = False
+    #: The workshop's own metrics (SimPy policies), or None for pibt.
+    workshop_metrics: dict[str, Any] | None = None
+    arrivals: list[float | None] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.arrivals = final_arrivals(self.instance, self.moves)
+
+    @property
+    def success(self) -> bool:
+        return all(a is not None for a in self.arrivals)
+
+    def _costs(self) -> list[float]:
+        return [self.end_time if a is None else a for a in self.arrivals]
+
+    def summary(self) -> dict[str, Any]:
+        """What ``workshop-sim mapf --json`` prints."""
+        costs = self._costs()
+        return {
+            "success": self.success,
+            "soc": sum(costs),
+            "soc_lb": sum(self.optima),
+            "makespan": max(costs, default=0.0),
+            "makespan_lb": max(self.optima, default=0.0),
+            "runtime_s": self.runtime_s,
+            "agents": len(self.instance.starts),
+            "policy": self.policy,
+        }
+
+    def metrics(self) -> dict[str, Any]:
+        """``metrics.json``: the summary (no timing), the trace metrics and the scenario."""
+        from workshop_sim.metrics import compute_metrics
+
+        scenario = self.instance.scenario(self.policy, self.end_time)
+        if self.workshop_metrics is not None:
+            out = dict(self.workshop_metrics)
+        else:
+            out = compute_metrics(
+                self.moves,
+                self.events,
+                self.instance.grid,
+                self.instance.agent_ids,
+                self.instance.task_ids,
+                end_time=self.end_time,
+            )
+            out["seed"] = scenario.seed
+            out["scenario"] = scenario.to_dict()
+        mapf = self.summary()
+        del mapf["runtime_s"]  # metrics.json is deterministic; timings go to run.json
+        mapf["following"] = self.following
+        mapf["agents_at_goal"] = sum(a is not None for a in self.arrivals)
+        out["mapf"] = mapf
+        return out
+
+
+def _pibt_trace(
+    instance: MapfInstance, configs: list[list[tuple[int, int]]]
+) -> tuple[list[Move], list[Event]]:
+    """Unit-time moves between consecutive configurations, and each goal's events."""
+    ids, tasks = instance.agent_ids, instance.task_ids
+    events = [Event(0.0, "", t, "released", format_detail(priority="0")) for t in tasks]
+    events += [
+        Event(0.0, a, t, "assigned", format_detail(**{"from": s}))
+        for a, t, s in zip(ids, tasks, instance.starts, strict=True)
+    ]
+    moves = [
+        Move(ids[i], tasks[i], a, b, float(t), float(t + 1))
+        for t in range(len(configs) - 1)
+        for i, (a, b) in enumerate(zip(configs[t], configs[t + 1], strict=True))
+        if a != b
+    ]
+    return moves, events
+
+
+def solve_instance(
+    instance: MapfInstance,
+    policy: str,
+    until: float = 1000.0,
+    seed: int = 0,
+    following: bool = False,
+) -> MapfResult:
+    """Run ``policy`` on ``instance`` until every agent is at its goal or ``until`` T.
+
+    Parameters
+    ----------
+    instance : MapfInstance
+    policy : {"none", "load-balancing", "reservation", "pibt"}
+    until : float
+        Time cap in T (PIBT: steps).
+    seed : int
+        Root seed (PIBT's tie-breaking; the workshop's planner streams).
+    following : bool
+        PIBT only: allow the MAPF following rule, whose trace the workshop's
+        occupancy model (and ``check``) rejects.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap.from_text("...\\n#.#", connectivity=4)
+    >>> inst = MapfInstance("t", g, ((0, 0), (0, 1)), ((0, 2), (0, 1)))
+    >>> r = solve_instance(inst, "pibt", until=20)
+    >>> {k: r.summary()[k] for k in ("success", "soc", "soc_lb", "makespan")}
+    {'success': True, 'soc': 7.0, 'soc_lb': 2.0, 'makespan': 4.0}
+    """
+    if policy not in POLICIES:
+        raise UserError(f"policy: unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
+    if following and policy != "pibt":
+        raise UserError("following: only pibt has a following rule to choose")
+    optima = instance.single_agent_optima()
+    t0 = time.perf_counter()
+    if policy == "pibt":
+        from workshop_sim.mapf.pibt import PibtError, solve
+
+        try:
+            configs = solve(
+                instance.grid,
+                instance.starts,
+                instance.goals,
+                int(until),
+                following=following,
+                seed=seed,
+            )
+        except PibtError as exc:
+            raise UserError(f"policy: {exc}") from None
+        moves, events = _pibt_trace(instance, configs)
+        end = float(len(configs) - 1)
+        runtime = time.perf_counter() - t0
+        for agv, task, goal, arrival in zip(
+            instance.agent_ids,
+            instance.task_ids,
+            instance.goals,
+            final_arrivals(instance, moves),
+            strict=True,
+        ):
+            if arrival is not None:
+                events.append(Event(arrival, agv, task, "completed", format_detail(at=goal)))
+        events.sort(key=lambda e: e.t)
+        return MapfResult(instance, policy, moves, events, end, runtime, optima, following)
+    from workshop_sim.sim import simulate
+
+    result = simulate(instance.scenario(policy, until), seed=seed)
+    runtime = time.perf_counter() - t0
+    return MapfResult(
+        instance,
+        policy,
+        result.moves,
+        result.events,
+        float(result.metrics["end_time"]),
+        runtime,
+        optima,
+        workshop_metrics=result.metrics,
+    )
+
+
+def write_result(result: MapfResult, out_dir: str | Path) -> None:
+    """Write ``moves.csv``, ``events.csv``, ``metrics.json`` and ``run.json`` atomically."""
+    from workshop_sim import __version__
+    from workshop_sim.results import atomic_output_dir, write_json
+    from workshop_sim.trace import write_events, write_moves
+
+    with atomic_output_dir(out_dir) as tmp:
+        write_moves(tmp / "moves.csv", result.moves)
+        write_events(tmp / "events.csv", result.events)
+        write_json(tmp / "metrics.json", result.metrics())
+        write_json(tmp / "run.json", {"version": __version__, "wall_time_s": result.runtime_s})
