@@ -152,3 +152,30 @@ def test_a_policy_object_is_used_without_registering_it():
 
     r = simulate(swap(), policy=Named())
     assert r.metrics["scenario"]["coordination"]["policy"] == "mine"
+
+
+def _module_imports(path: Path) -> set[str]:
+    """``workshop_sim.sim`` modules imported at import time (not under TYPE_CHECKING)."""
+    out = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+        elif isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+    return {m for m in out if m.startswith("workshop_sim.sim.")}
+
+
+def test_the_simulation_modules_import_each_other_without_a_cycle():
+    graph = {f"workshop_sim.sim.{p.stem}": _module_imports(p) for p in SIM.glob("*.py")}
+    done: set[str] = set()
+
+    def visit(module, stack):
+        assert module not in stack, " -> ".join([*stack, module])
+        if module in done:
+            return
+        for dep in graph.get(module, ()):
+            visit(dep, [*stack, module])
+        done.add(module)
+
+    for module in graph:
+        visit(module, [])

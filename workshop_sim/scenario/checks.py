@@ -25,7 +25,7 @@ from workshop_sim.errors import Diagnostic
 from workshop_sim.grid import Cell, GridMap, random_grid
 from workshop_sim.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
 from workshop_sim.scenario.generate import MAX_GENERATED, generate_tasks
-from workshop_sim.scenario.marks import Mark, MarkedDocument
+from workshop_sim.scenario.marks import KeyPath, Mark, MarkedDocument
 from workshop_sim.scenario.model import (
     AgvSpec,
     CoordinationSpec,
@@ -41,8 +41,6 @@ from workshop_sim.seeding import derive_rng
 #: Characters of an inline ``map.grid``: the MovingAI ones plus ``#`` for blocked.
 GRID_FREE = FREE_CHARS
 GRID_BLOCKED = BLOCKED_CHARS | {"#"}
-
-Path_ = tuple[str | int, ...]
 
 
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
@@ -97,7 +95,9 @@ class Present:
         return position if kept is None else kept[position]
 
 
-class _Pass:
+class _Resolution:
+    """One resolution of a schema-valid document: builds its parts and collects every problem."""
+
     def __init__(
         self, doc: ScenarioDoc, marked: MarkedDocument, present: Present, base_dir: Path
     ) -> None:
@@ -111,13 +111,13 @@ class _Pass:
         self.agv_ids: list[str] = []
 
     # -- helpers -------------------------------------------------------------
-    def error(self, path: Path_, message: str, *, on_key: bool = False) -> None:
+    def error(self, path: KeyPath, message: str, *, on_key: bool = False) -> None:
         self.problems.append(self.marked.at(path, message, on_key=on_key))
 
-    def item_path(self, section: str, position: int, *rest: str | int) -> Path_:
+    def item_path(self, section: str, position: int, *rest: str | int) -> KeyPath:
         return (section, self.present.index(section, position), *rest)
 
-    def cell(self, path: Path_, ref: CellRef | None) -> Cell | None:
+    def cell(self, path: KeyPath, ref: CellRef | None) -> Cell | None:
         """Resolve a ``[row, col]`` or station name, and check it is a free cell on the map."""
         if ref is None:
             return None
@@ -136,7 +136,7 @@ class _Pass:
             return None
         return cell
 
-    def _on_free_cell(self, path: Path_, cell: Cell) -> bool:
+    def _on_free_cell(self, path: KeyPath, cell: Cell) -> bool:
         grid = self.grid
         assert grid is not None
         if not grid.in_bounds(cell):
@@ -203,7 +203,7 @@ class _Pass:
             )
 
     def _grid_text_ok(self, text: str) -> bool:
-        path: Path_ = ("map", "grid")
+        path: KeyPath = ("map", "grid")
         mark = self.marked.value_mark(path)
         first_row = self.marked.first_row.get(path)
         rows: list[tuple[str, Mark]] = []
@@ -280,9 +280,9 @@ class _Pass:
             self.error(("fleet",), "give either agvs or fleet, not both", on_key=True)
             return ()
         agvs: list[AgvSpec] = []
-        paths: list[Path_] = []
+        paths: list[KeyPath] = []
         if d.fleet is not None:
-            homes: list[tuple[Path_, CellRef]]
+            homes: list[tuple[KeyPath, CellRef]]
             if d.fleet.homes is not None:
                 homes = [(("fleet", "homes", k), h) for k, h in enumerate(d.fleet.homes)]
             else:
@@ -346,7 +346,7 @@ class _Pass:
         g = self.doc.generated_tasks
         if g is None:
             return ()
-        base: Path_ = ("generated_tasks",)
+        base: KeyPath = ("generated_tasks",)
         ok = True
         if (g.count is None) == (g.horizon is None):
             self.error(base, "give exactly one of count or horizon")
@@ -408,7 +408,7 @@ class _Pass:
         fleet = {component[a.start] for a in agvs}
         explicit = {t.id: pos for pos, t in enumerate(self.doc.tasks)}
 
-        def where(task: TaskSpec, key: str) -> Path_ | None:
+        def where(task: TaskSpec, key: str) -> KeyPath | None:
             pos = explicit.get(task.id)
             return None if pos is None else self.item_path("tasks", pos, key)
 
@@ -503,7 +503,7 @@ def resolve(
     None t.yaml:3:23: agvs.0.start: cell [0, 2] is an obstacle
     """
     present = present or Present()
-    run = _Pass(doc, marked, present, Path(base_dir))
+    run = _Resolution(doc, marked, present, Path(base_dir))
     if present.map_ok:
         run.build_map(run.literal_cells())
     stations = run.build_stations()

@@ -20,7 +20,8 @@ import yaml
 
 from workshop_sim.errors import Diagnostic
 
-Path_ = tuple[str | int, ...]
+#: Where a value sits in a scenario document, by keys and list positions: ``("agvs", 0, "start")``.
+KeyPath = tuple[str | int, ...]
 
 #: The file name used for marks of ``--set`` values.
 OVERRIDE_FILE = "--set"
@@ -34,7 +35,7 @@ class Mark:
     line: int
     col: int
 
-    def diagnostic(self, key: Path_ | str, message: str) -> Diagnostic:
+    def diagnostic(self, key: KeyPath | str, message: str) -> Diagnostic:
         """A :class:`~workshop_sim.errors.Diagnostic` at this position.
 
         Examples
@@ -45,7 +46,7 @@ class Mark:
         return Diagnostic(self.file, self.line, self.col, dotted(key), message)
 
 
-def dotted(path: Path_ | str) -> str:
+def dotted(path: KeyPath | str) -> str:
     """A path as a dotted key; the empty path is the whole ``document``.
 
     Examples
@@ -70,9 +71,9 @@ class MarkedDocument:
 
     data: Any
     file: str
-    values: dict[Path_, Mark] = field(default_factory=dict)
-    keys: dict[Path_, Mark] = field(default_factory=dict)
-    first_row: dict[Path_, int] = field(default_factory=dict)
+    values: dict[KeyPath, Mark] = field(default_factory=dict)
+    keys: dict[KeyPath, Mark] = field(default_factory=dict)
+    first_row: dict[KeyPath, int] = field(default_factory=dict)
     problems: list[Diagnostic] = field(default_factory=list)
     lines: list[str] = field(default_factory=list, repr=False)
 
@@ -106,7 +107,7 @@ def _mark(file: str, m: yaml.Mark, line: int | None = None, col0: int = 0) -> Ma
 def _walk(
     loader: yaml.SafeLoader,
     node: yaml.Node,
-    path: Path_,
+    path: KeyPath,
     doc: MarkedDocument,
     file: str,
     line: int | None,
@@ -259,7 +260,7 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
         doc.keys[path] = set_mark
 
 
-def _set(data: Any, path: Path_, value: Any) -> str | None:
+def _set(data: Any, path: KeyPath, value: Any) -> str | None:
     node = data
     for i, part in enumerate(path):
         last = i == len(path) - 1

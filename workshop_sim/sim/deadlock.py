@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 from workshop_sim.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, retreat_route
-from workshop_sim.sim.messages import Ask, BackOff, GiveWayOrder, Replan, UnknownMessageError
+from workshop_sim.sim.messages import BackOff, GiveWay, GiveWayOrder, Replan, UnknownMessageError
 from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from workshop_sim.sim.workshop import Workshop
 
 #: One way to clear a cycle: an order to a waiting AGV, a request to a parked one, or nothing.
-Option = Replan | BackOff | Ask | None
+Option = Replan | BackOff | GiveWay | None
 
 
 def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
@@ -102,7 +102,7 @@ class DeadlockResolver:
         match option:
             case None:
                 return None
-            case Ask(waiter=waiter, avoid=avoid):
+            case GiveWay(waiter=waiter, avoid=avoid):
                 return victim.cell if victim.ask_to_yield(waiter, avoid) else None
             case Replan(path=path) | BackOff(path=path):
                 if victim is not agv and not victim.interrupt_wait(option):
@@ -127,7 +127,7 @@ class DeadlockResolver:
     def make_room(self, ranked: list[Agv]) -> Iterator[tuple[Agv, Option]]:
         """Gridlock: no AGV of the cycle can move, because other AGVs fill every
         free neighbour.  One of those makes room instead — a parked one moves
-        aside (:class:`Ask`), a pausing one ends its pause, a queued one
+        aside (:class:`GiveWay`), a pausing one ends its pause, a queued one
         backs off — so that a cycle member can step back when the cycle is
         detected again (its next wait after ``replan_after``)."""
         ws = self.ws
@@ -139,7 +139,7 @@ class DeadlockResolver:
                 if blocker is None or blocker in ranked:
                     continue
                 if blocker.state in (AgvState.PARKED, AgvState.PAUSING):
-                    yield blocker, Ask(member, needed)
+                    yield blocker, GiveWay(member, needed)
                     continue
                 path = retreat_route(
                     ws, blocker, cycle_cells | {n}, busy_routes(ws, blocker), fallback=True

@@ -11,8 +11,8 @@ Three channels carry them:
 * what a wait for a cell ends with: :class:`Granted`, :class:`Timeout`, or the
   :class:`Replan` / :class:`BackOff` it was interrupted with.
 
-The deadlock resolver also weighs :class:`Ask` (ask a parked or pausing AGV to
-make room) against the other two.  ``name`` is the word the event log uses for
+The deadlock resolver weighs :class:`GiveWay` (ask a parked or pausing AGV to
+make room) against the two orders.  ``name`` is the word the event log uses for
 a message (``wait_end ... outcome=NAME``, ``deadlock ... action=NAME``).
 
 Examples
@@ -68,7 +68,7 @@ class GiveWay:
 
     waiter: Agv
     avoid: Set[Cell]
-    name: ClassVar[str] = "yield"
+    name: ClassVar[str] = "ask"
 
 
 @dataclass(frozen=True)
@@ -104,15 +104,6 @@ class BackOff:
     others: Sequence[Agv]
     reason: str
     name: ClassVar[str] = "backoff"
-
-
-@dataclass(frozen=True)
-class Ask:
-    """Deadlock resolver's option: send ``GiveWay(waiter, avoid)`` to a parked or pausing AGV."""
-
-    waiter: Agv
-    avoid: Set[Cell]
-    name: ClassVar[str] = "ask"
 
 
 #: What may interrupt a wait: an order to give way.

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Collection, Sequence
 from typing import Any
 
+from workshop_sim.cell import format_cell
 from workshop_sim.grid import Cell, GridMap
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 from workshop_sim.sim.runner import SimulationResult
@@ -54,6 +55,6 @@ def event_lines(result: SimulationResult, kinds: Collection[str] | None = None) 
 def move_lines(result: SimulationResult) -> list[str]:
     """The moves as ``"agv r,c->r,c t0-t1"`` lines."""
     return [
-        f"{m.agv} {m.src[0]},{m.src[1]}->{m.dst[0]},{m.dst[1]} {m.t_depart:g}-{m.t_arrive:g}"
+        f"{m.agv} {format_cell(m.src)}->{format_cell(m.dst)} {m.t_depart:g}-{m.t_arrive:g}"
         for m in result.moves
     ]
