@@ -1,109 +1,73 @@
-"""Exact shortest-path distances on a grid, one table per target cell.
+"""Exact shortest-path distances to goal cells, for PIBT's guidance and the lower bounds.
 
-This is the one place that computes them (PIBT's guidance, lower bounds), so
-that a faster search can replace the body of :func:`distance_tables` alone.
-Cells are indexed flat, ``row * cols + col``; blocked and unreachable cells
-get ``inf``.
+The tables come from the fast grid search
+(:class:`~workshop_sim.planning.grid_search.GridSearch`): one backward
+Dijkstra per goal on the grid's move graph, ignoring other AGVs.  Node ``i``
+is ``cells[i]``, the free cells in ascending ``(row, col)`` order.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
-from scipy.sparse import csr_array
-from scipy.sparse.csgraph import connected_components, dijkstra
 
-from workshop_sim.grid import Cell, GridMap
-
-
-def flat(grid: GridMap, cell: Sequence[int]) -> int:
-    """The flat index ``row * cols + col`` of ``cell``.
-
-    Examples
-    --------
-    >>> flat(GridMap.from_text("...\\n..."), (1, 2))
-    5
-    """
-    return int(cell[0]) * grid.cols + int(cell[1])
+from workshop_sim.cell import Cell
+from workshop_sim.grid import GridMap
+from workshop_sim.planning.grid_search import GridSearch
 
 
-def unflat(grid: GridMap, index: int) -> Cell:
-    """The cell of a flat index (inverse of :func:`flat`).
+class GoalDistances:
+    """Distance tables on one grid (its connectivity and corner rule), one per goal.
 
     Examples
     --------
-    >>> unflat(GridMap.from_text("...\\n..."), 5)
-    (1, 2)
+    >>> d = GoalDistances(GridMap.from_text("..#\\n...", connectivity=4))
+    >>> d.cells
+    [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2)]
+    >>> d.to((0, 0)).tolist()
+    [0.0, 1.0, 1.0, 2.0, 3.0]
+    >>> d.between((1, 2), (0, 0)), d.between((0, 0), (1, 0))
+    (3.0, 1.0)
     """
-    return divmod(int(index), grid.cols)
 
+    def __init__(self, grid: GridMap) -> None:
+        self.grid = grid
+        self._search = GridSearch(grid.to_graph())
+        self.cells: list[Cell] = self._search.cells
+        self.index: dict[Cell, int] = self._search.index
+        # Kept for the instance's lifetime: one-shot runs ask for each goal's table twice
+        # (lower bounds, then PIBT), more goals than the search's own cache holds.
+        self._tables: dict[Cell, np.ndarray] = {}
 
-def _edge_matrix(grid: GridMap) -> csr_array:
-    rows, cols, lengths = [], [], []
-    for a, b, length in grid.edges():
-        rows.append(flat(grid, a))
-        cols.append(flat(grid, b))
-        lengths.append(length)
-    size = grid.rows * grid.cols
-    return csr_array((lengths, (rows, cols)), shape=(size, size))
+    def to(self, goal: Cell) -> np.ndarray:
+        """Route length in metres from every node to ``goal`` (``inf``: unreachable); read-only."""
+        goal = tuple(goal)
+        table = self._tables.get(goal)
+        if table is None:
+            table = self._tables[goal] = self._search.distances(goal)
+        return table
 
+    def between(self, a: Cell, b: Cell) -> float:
+        """Route length in metres from ``a`` to ``b`` (``inf`` when there is none)."""
+        return float(self.to(b)[self.index[tuple(a)]])
 
-def distance_tables(grid: GridMap, targets: Sequence[Cell]) -> np.ndarray:
-    """Shortest route length in metres from every cell to each target, ignoring other AGVs.
+    def neighbours(self) -> list[tuple[int, ...]]:
+        """For each node, the nodes one legal move away, in the grid's neighbour order."""
+        index = self.index
+        return [tuple(index[n] for n in self.grid.neighbours(c)) for c in self.cells]
 
-    Moves are those of ``grid`` (its connectivity and corner rule), so on a
-    4-connected unit grid the values are move counts.
+    def components(self) -> np.ndarray:
+        """A label per node; two nodes share one when each can reach the other.
 
-    Parameters
-    ----------
-    grid : GridMap
-        The floor.
-    targets : sequence of cells
-        Free cells; duplicates are computed once.
+        Examples
+        --------
+        >>> GoalDistances(GridMap.from_text(".#.", connectivity=4)).components().tolist()
+        [0, 1]
+        """
+        from scipy.sparse import csr_array
+        from scipy.sparse.csgraph import connected_components
 
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(len(targets), rows * cols)``; row ``k`` holds the distance of
-        every flat cell to ``targets[k]`` (``inf`` where it cannot be reached).
-
-    Examples
-    --------
-    >>> g = GridMap.from_text("..#\\n...", connectivity=4)
-    >>> distance_tables(g, [(0, 0)])[0].tolist()
-    [0.0, 1.0, inf, 1.0, 2.0, 3.0]
-    >>> round(float(distance_tables(GridMap.from_text("..\\n.."), [(0, 0)])[0, 3]), 4)
-    1.4142
-    """
-    if not targets:
-        return np.zeros((0, grid.rows * grid.cols))
-    index = [flat(grid, t) for t in targets]
-    unique, inverse = np.unique(index, return_inverse=True)
-    # The move graph is symmetric, so distances *to* a target are distances from it.
-    table = dijkstra(_edge_matrix(grid), directed=False, indices=unique)
-    return np.atleast_2d(table)[inverse.ravel()]
-
-
-def distance(grid: GridMap, a: Cell, b: Cell) -> float:
-    """Shortest route length in metres from ``a`` to ``b`` (``inf`` when unreachable).
-
-    Examples
-    --------
-    >>> distance(GridMap.from_text(".#.\\n...", connectivity=4), (0, 0), (0, 2))
-    4.0
-    """
-    return float(distance_tables(grid, [b])[0, flat(grid, a)])
-
-
-def components(grid: GridMap) -> np.ndarray:
-    """A label per flat cell; two free cells share one when each can reach the other.
-
-    Examples
-    --------
-    >>> lab = components(GridMap.from_text(".#.", connectivity=4))
-    >>> bool(lab[0] == lab[2])
-    False
-    """
-    _, labels = connected_components(_edge_matrix(grid), directed=False)
-    return labels
+        pairs = [(self.index[a], self.index[b]) for a, b, _ in self.grid.edges()]
+        rows, cols = zip(*pairs, strict=True) if pairs else ((), ())
+        n = len(self.cells)
+        adjacency = csr_array((np.ones(len(pairs)), (rows, cols)), shape=(n, n))
+        return connected_components(adjacency, directed=False)[1]

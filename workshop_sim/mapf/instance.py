@@ -10,12 +10,13 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from workshop_sim.cell import Cell, format_cell
 from workshop_sim.errors import UserError
 from workshop_sim.grid import GridMap
-from workshop_sim.mapf.distances import components, distance_tables, flat
+from workshop_sim.mapf.distances import GoalDistances
 from workshop_sim.movingai import MapFormatError, ScenarioRow, read_map, read_scen
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 from workshop_sim.seeding import derive_rng
@@ -48,16 +49,14 @@ class MapfInstance:
         """One task per agent, ``g1 .. gN``: reach the goal."""
         return [f"g{i + 1}" for i in range(len(self.starts))]
 
+    @cached_property
+    def distances(self) -> GoalDistances:
+        """The exact distance tables of this grid (shared by PIBT and the lower bounds)."""
+        return GoalDistances(self.grid)
+
     def single_agent_optima(self) -> list[float]:
         """Each agent's shortest route length (metres) to its goal, ignoring the others."""
-        out: list[float] = []
-        for k in range(0, len(self.goals), 256):
-            tables = distance_tables(self.grid, self.goals[k : k + 256])
-            out.extend(
-                float(row[flat(self.grid, s)])
-                for row, s in zip(tables, self.starts[k : k + 256], strict=True)
-            )
-        return out
+        return [self.distances.between(s, g) for s, g in zip(self.starts, self.goals, strict=True)]
 
     def scenario(self, policy: str = "none", until: float = 1000.0) -> Scenario:
         """The workshop scenario: AGV ``a<i>`` at its start, task ``g<i>`` to its goal, fixed.
@@ -114,7 +113,6 @@ def load_instance(
         )
     rows = rows[:agents]
     seen: dict[str, dict[Cell, int]] = {"start": {}, "goal": {}}
-    labels = components(grid)
     for r in rows:
         # 0 x 0 means the size is not given, as in some hand-written scen files.
         if (r.width, r.height) not in ((grid.cols, grid.rows), (0, 0)):
@@ -133,15 +131,18 @@ def load_instance(
                     f"{seen[key][cell]} (agents need distinct {key}s)"
                 )
             seen[key][cell] = r.line
-        if labels[flat(grid, r.start)] != labels[flat(grid, r.goal)]:
+    instance = MapfInstance(
+        scen_path.stem, grid, tuple(r.start for r in rows), tuple(r.goal for r in rows)
+    )
+    labels, index = instance.distances.components(), instance.distances.index
+    for r in rows:
+        if labels[index[r.start]] != labels[index[r.goal]]:
             raise UserError(
                 f"{scen_path}:{r.line}:{_field_col(scen_path, r.line, 6)}: goal: cell "
                 f"{format_cell(r.goal)} cannot be reached from {format_cell(r.start)} "
                 f"with {connectivity}-connected moves"
             )
-    return MapfInstance(
-        scen_path.stem, grid, tuple(r.start for r in rows), tuple(r.goal for r in rows)
-    )
+    return instance
 
 
 def random_scen_rows(grid: GridMap, agents: int, seed: int, map_name: str) -> list[ScenarioRow]:
@@ -159,10 +160,10 @@ def random_scen_rows(grid: GridMap, agents: int, seed: int, map_name: str) -> li
     >>> rows == random_scen_rows(g, 3, seed=1, map_name="ring.map"), len({r.start for r in rows})
     (True, 3)
     """
-    labels = components(grid)
-    free = grid.free_cells()
-    largest = Counter(int(labels[flat(grid, c)]) for c in free).most_common(1)[0][0]
-    pool = [c for c in free if labels[flat(grid, c)] == largest]
+    distances = GoalDistances(grid)
+    labels = distances.components()
+    largest = Counter(labels.tolist()).most_common(1)[0][0]
+    pool = [c for c, label in zip(distances.cells, labels, strict=True) if label == largest]
     if agents > len(pool):
         raise UserError(f"agents: {agents} agents do not fit in {len(pool)} connected free cells")
     rng = derive_rng(seed, "mapf-scen")

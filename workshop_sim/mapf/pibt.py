@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from workshop_sim.grid import Cell, GridMap
-from workshop_sim.mapf.distances import distance_tables, flat, unflat
+from workshop_sim.mapf.distances import GoalDistances
 
 #: Marks "no agent" in the occupancy arrays and "not yet decided" in the next configuration.
 NIL = -1
@@ -53,13 +53,15 @@ class Pibt:
         rule, default) or not (the workshop's occupancy rule).
     seed : int, optional
         Seed of the tie-breaking between equally close candidates.
+    distances : GoalDistances, optional
+        Distance tables to share (built for ``grid`` when not given).
 
     Attributes
     ----------
     config : list of int
-        The flat cell of every agent now.
+        The node (index into ``distances.cells``) of every agent now.
     goals : list of int
-        The flat goal cell of every agent.
+        The goal node of every agent.
     priority : list of float
         Larger is more urgent.
 
@@ -78,6 +80,7 @@ class Pibt:
         goals: Sequence[Cell],
         following: bool = True,
         seed: int = 0,
+        distances: GoalDistances | None = None,
     ) -> None:
         if grid.connectivity != 4:
             raise PibtError(NEEDS_4_CONNECTED)
@@ -86,44 +89,40 @@ class Pibt:
         self.grid = grid
         self.following = following
         self.rng = np.random.default_rng(seed)
-        size = grid.rows * grid.cols
-        self._neighbours: list[tuple[int, ...]] = [()] * size
-        for cell in grid.free_cells():
-            self._neighbours[flat(grid, cell)] = tuple(flat(grid, n) for n in grid.neighbours(cell))
+        self.distances = GoalDistances(grid) if distances is None else distances
+        self._cells = self.distances.cells
+        self._neighbours = self.distances.neighbours()
         self._tables: dict[int, np.ndarray] = {}
-        self.config = [flat(grid, s) for s in starts]
+        index = self.distances.index
+        self.config = [index[tuple(s)] for s in starts]
         if len(set(self.config)) != len(self.config):
             raise PibtError("two agents start in the same cell")
-        self.goals = [flat(grid, g) for g in goals]
-        self._load_tables(self.goals)
-        self._dist = [self._tables[g] for g in self.goals]
+        self.goals = [index[tuple(g)] for g in goals]
+        self._dist = [self._table(g) for g in self.goals]
+        size = len(self._cells)
         # Fractions below 1 break ties towards the agents with the longer way to go.
         self.priority = [float(self._dist[i][s]) / size for i, s in enumerate(self.config)]
         self._now = [NIL] * size
         self._next = [NIL] * size
 
-    def _load_tables(self, goals: Sequence[int]) -> None:
-        missing = sorted(set(goals) - self._tables.keys())
-        # In chunks, so that a thousand goals never need more than a few tables' memory at once.
-        for k in range(0, len(missing), 256):
-            chunk = missing[k : k + 256]
-            tables = distance_tables(self.grid, [unflat(self.grid, g) for g in chunk])
-            for g, row in zip(chunk, tables, strict=True):
-                # Unit moves: exact integers; unreachable cells sort last.
-                self._tables[g] = np.where(np.isinf(row), np.iinfo(np.int32).max, row).astype(
-                    np.int32
-                )
+    def _table(self, goal: int) -> np.ndarray:
+        table = self._tables.get(goal)
+        if table is None:
+            row = self.distances.to(self._cells[goal])
+            # Unit moves: exact integers, compact; unreachable cells sort last.
+            table = np.where(np.isinf(row), np.iinfo(np.int32).max, row).astype(np.int32)
+            self._tables[goal] = table
+        return table
 
-    def distance(self, i: int, cell: int | None = None) -> int:
-        """Moves from ``cell`` (default: where agent ``i`` is) to agent ``i``'s goal."""
-        return int(self._dist[i][self.config[i] if cell is None else cell])
+    def distance(self, i: int) -> int:
+        """Moves from where agent ``i`` is to its goal."""
+        return int(self._dist[i][self.config[i]])
 
     def set_goal(self, i: int, goal: Cell) -> None:
         """Give agent ``i`` a new goal (lifelong use); its priority keeps growing until there."""
-        g = flat(self.grid, goal)
-        self._load_tables([g])
+        g = self.distances.index[tuple(goal)]
         self.goals[i] = g
-        self._dist[i] = self._tables[g]
+        self._dist[i] = self._table(g)
 
     def step(self) -> list[Cell]:
         """Advance every agent by one step; returns the new cells in agent order."""
@@ -148,7 +147,7 @@ class Pibt:
                 self.priority[i] -= int(self.priority[i])
             else:
                 self.priority[i] += 1.0
-        return [unflat(self.grid, v) for v in there]
+        return [self._cells[v] for v in there]
 
     def _choose(self, i: int, there: list[int]) -> bool:
         """Give agent ``i`` its next cell; False when it had to stay for lack of one."""
@@ -188,6 +187,7 @@ def solve(
     max_steps: int,
     following: bool = True,
     seed: int = 0,
+    distances: GoalDistances | None = None,
 ) -> list[list[Cell]]:
     """Run PIBT until every agent is at its goal or ``max_steps`` steps have passed.
 
@@ -200,7 +200,7 @@ def solve(
     >>> configs[-1], len(configs) - 1
     ([(0, 2), (0, 0)], 5)
     """
-    pibt = Pibt(grid, starts, goals, following=following, seed=seed)
+    pibt = Pibt(grid, starts, goals, following=following, seed=seed, distances=distances)
     configs = [[tuple(s) for s in starts]]
     while len(configs) <= max_steps and pibt.config != pibt.goals:
         configs.append(pibt.step())

@@ -190,6 +190,7 @@ def solve_instance(
                 int(until),
                 following=following,
                 seed=seed,
+                distances=instance.distances,
             )
         except PibtError as exc:
             raise UserError(f"policy: {exc}") from None
