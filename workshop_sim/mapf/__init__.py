@@ -1,6 +1,6 @@
-"""Multi-agent path finding (MAPF) on MovingAI instances: PIBT, lower bounds, ``workshop-sim mapf``.
+"""Multi-agent path finding (MAPF) on MovingAI instances: PIBT and ``workshop-sim mapf``.
 
-Modules: :mod:`~workshop_sim.mapf.distances` (exact distance tables),
+Modules (beside :mod:`workshop_sim.distances`, the exact distance tables):
 :mod:`~workshop_sim.mapf.instance` (one-shot instances from ``.scen`` rows),
 :mod:`~workshop_sim.mapf.pibt` (Priority Inheritance with Backtracking) and
 :mod:`~workshop_sim.mapf.solve` (running any policy on an instance).

@@ -14,9 +14,9 @@ from functools import cached_property
 from pathlib import Path
 
 from workshop_sim.cell import Cell, format_cell
+from workshop_sim.distances import GoalDistances
 from workshop_sim.errors import UserError
 from workshop_sim.grid import GridMap
-from workshop_sim.mapf.distances import GoalDistances
 from workshop_sim.movingai import MapFormatError, ScenarioRow, read_map, read_scen
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 from workshop_sim.seeding import derive_rng

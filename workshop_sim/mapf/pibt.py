@@ -24,8 +24,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from workshop_sim.distances import GoalDistances
 from workshop_sim.grid import Cell, GridMap
-from workshop_sim.mapf.distances import GoalDistances
 
 #: Marks "no agent" in the occupancy arrays and "not yet decided" in the next configuration.
 NIL = -1

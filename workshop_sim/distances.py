@@ -1,4 +1,4 @@
-"""Exact shortest-path distances to goal cells, for PIBT's guidance and the lower bounds.
+"""Exact shortest-path distances to goal cells: PIBT's guidance and the lower bounds.
 
 The tables come from the fast grid search
 (:class:`~workshop_sim.planning.grid_search.GridSearch`): one backward
