@@ -28,7 +28,7 @@ import inspect
 import itertools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import networkx as nx
 import numpy as np
@@ -296,11 +296,13 @@ def colony(
     rng = derive_rng(0, "aco") if rng is None else rng
     tables = ColonyTables.build(graph, goal, weight)
     t_start = time.perf_counter()
-    history, best_path, counts = _run(
-        tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0, guards
+    arrays = _AntArrays.build(
+        tables, start, goal, ants=ants, beta=beta, double_step=var.double_step, guards=guards
     )
+    tally = _run(arrays, rng, rhos, alpha=alpha, q=q, tau0=tau0, simplify=var.simplify)
     elapsed_ms = 1000.0 * (time.perf_counter() - t_start) / iterations
-    stats = _stats(*counts, history, rhos, elapsed_ms)
+    history, best_path = tally.history, tally.best_route
+    stats = _stats(tally.dead, tally.arrived, tally.double, history, rhos, elapsed_ms)
     if best_path is None:
         return PlanResult([], math.inf, False, var.name, history, stats)
     length = sum(tables.segment_length(a, b) for a, b in itertools.pairwise(best_path))
@@ -345,8 +347,21 @@ def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
     }
 
 
-def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0, guards):
-    """The iterations; returns (history, best route or None, (dead, arrived, double steps)).
+@dataclass
+class _Tally:
+    """What one run of the colony has found so far, and its counts."""
+
+    history: list[float] = field(default_factory=list)
+    best_len: float = math.inf
+    best_route: list[Cell] | None = None
+    dead: int = 0
+    arrived: int = 0
+    double: int = 0
+
+
+@dataclass
+class _AntArrays:
+    """The flat arrays one run of the colony steps its ants on, built once per run.
 
     Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
     ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
@@ -356,155 +371,264 @@ def _run(tables, start, goal, var, rng, rhos, ants, alpha, beta, q, tau0, guards
     step), and unused entries hold ``no_move``, the sentinel row, whose
     neighbour is ``n``, edge id ``E`` and length 0.  The walked cells, edge ids
     and lengths are then single array lookups after the iteration.
+
+    With the double step, ``far_flat[cell * 8 + k]`` is the cell one further
+    in direction ``k`` after the move ``cell -> nbr[cell, k]`` (``n`` where a
+    jump is never allowed), ``far_eid`` its segment and ``again`` the flat
+    index of that second move.
     """
-    n, n_edges = tables.n, tables.n_edges
-    nbr = tables.nbr
-    nbr_flat, eid_flat = nbr.ravel(), tables.eid.ravel()
-    no_move = 8 * n
-    move_len = tables.elen.ravel().copy()
-    move_len[no_move:] = 0.0
-    s, g = tables.index[start], tables.index[goal]
-    cand_eta = (tables.eta**beta)[nbr]  # eta[n] = 0 makes missing neighbours weightless
-    if var.double_step:
-        # Continuing in direction k after the move c -> nbr[c, k]: far cell and its segment.
+
+    tables: ColonyTables
+    start: int
+    goal: int
+    nbr_flat: np.ndarray
+    eid_flat: np.ndarray
+    move_len: np.ndarray
+    cand_eta: np.ndarray
+    free: np.ndarray
+    moves: np.ndarray
+    first_slot: np.ndarray
+    double_step: bool = False
+    far_flat: np.ndarray | None = None
+    far_eid: np.ndarray | None = None
+    again: np.ndarray | None = None
+    lookahead: bool = False
+    strict: bool = False
+    rows_used: int = 0
+    routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = field(default_factory=dict)
+
+    @property
+    def no_move(self) -> int:
+        return 8 * self.tables.n
+
+    @classmethod
+    def build(
+        cls,
+        tables: ColonyTables,
+        start: Cell,
+        goal: Cell,
+        *,
+        ants: int,
+        beta: float,
+        double_step: bool,
+        guards: frozenset[str],
+    ) -> _AntArrays:
+        n, nbr = tables.n, tables.nbr
+        move_len = tables.elen.ravel().copy()
+        move_len[8 * n :] = 0.0
+        stride = n + 1
+        out = cls(
+            tables,
+            tables.index[start],
+            tables.index[goal],
+            nbr.ravel(),
+            tables.eid.ravel(),
+            move_len,
+            (tables.eta**beta)[nbr],  # eta[n] = 0 makes missing neighbours weightless
+            free=np.empty(ants * stride, dtype=bool),
+            moves=np.full((2 * n + 2, ants), 8 * n, dtype=np.intp),
+            first_slot=np.arange(ants) * stride,
+        )
+        if double_step:
+            out._prepare_double_step(guards)
+        return out
+
+    def _prepare_double_step(self, guards: frozenset[str]) -> None:
+        tables, n = self.tables, self.tables.n
+        nbr, nbr_flat = tables.nbr, self.nbr_flat
         dirs = np.arange(8)
         far_flat = nbr[nbr, dirs].ravel()
-        far_flat[nbr_flat == g] = n  # an ant that reaches the goal stops there
-        far_eid = tables.eid[nbr, dirs].ravel()
-        again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
+        far_flat[nbr_flat == self.goal] = n  # an ant that reaches the goal stops there
         if "closer" in guards:
             # Static: a jump that does not bring the ant nearer the goal is never taken.
             far_flat[tables.eta[far_flat] <= tables.eta[nbr_flat]] = n
-        lookahead = "lookahead" in guards
+        self.double_step = True
+        self.far_flat = far_flat
+        self.far_eid = tables.eid[nbr, dirs].ravel()
+        self.again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
+        self.lookahead = "lookahead" in guards
         # The paper's ">=" always holds while the pheromone is uniform; "reinforced" asks for
         # evidence. Either way the tolerance makes exactly equal sums compare equal.
-        strict = "reinforced" in guards
-    tau = np.full(n_edges + 1, float(tau0))
-    tau[n_edges] = 0.0
-    stride = n + 1
-    every = np.arange(ants)
-    first_slot = every * stride
-    free = np.empty(ants * stride, dtype=bool)
-    moves = np.full((2 * n + 2, ants), no_move, dtype=np.intp)
-    rows_used = 0
-    routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = {}
-    history: list[float] = []
-    best_len, best_route = math.inf, None
-    dead_total = arrived_total = double_total = 0
-    for rho in rhos:
+        self.strict = "reinforced" in guards
+
+    def weights(self, tau: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """This iteration's ``tau**alpha * eta**beta`` per move and, with the double step, the
+        far cell each move may jump on to (``n`` where the pheromone test fails)."""
         # Pheromone only changes between iterations, so fold it into one table per iteration.
-        weight = tau[tables.eid]
+        weight = tau[self.tables.eid]
         if alpha != 1.0:
             weight **= alpha
-        weight *= cand_eta
-        if var.double_step:
-            if strict:
-                jump = np.where(tau[far_eid] > tau[eid_flat] * (1.0 + PHEROMONE_RTOL), far_flat, n)
-            else:
-                jump = np.where(tau[far_eid] >= tau[eid_flat] * (1.0 - PHEROMONE_RTOL), far_flat, n)
-        free.fill(True)
-        free[first_slot + n] = False
-        free[first_slot + s] = False
-        moves[:rows_used] = no_move
-        act, slot, here = every, first_slot, np.full(ants, s)
-        arrived: list[np.ndarray] = []
-        row = 0
-        while act.size:
-            w = weight.take(here, axis=0)
-            w *= free.take(slot[:, None] + nbr.take(here, axis=0))
-            cum = w.cumsum(axis=1)
-            total = cum[:, -1]
-            if not total.all():
-                live = total > 0.0
-                dead_total += act.size - int(np.count_nonzero(live))
-                act, slot, here, cum, total = (
-                    act[live], slot[live], here[live], cum[live], total[live]
-                )  # fmt: skip
-                if not act.size:
-                    break
-            # u < total, so the first slot with cum > u exists and has a positive weight.
-            u = rng.random(act.size)
-            u *= total
-            flat = here * 8
-            flat += (cum > u[:, None]).argmax(axis=1)
-            nxt = nbr_flat.take(flat)
-            free[slot + nxt] = False
-            moves[row, act] = flat
-            if var.double_step:
-                far = jump.take(flat)
-                ok = free.take(slot + far)
-                if lookahead and ok.any():
-                    # The middle cell is already taken, so a free neighbour of the far cell is
-                    # a way on; the goal needs none.  Only ants that passed the test are checked.
-                    idx = np.flatnonzero(ok)
-                    f = far[idx]
-                    onward = free.take(slot[idx, None] + nbr.take(f, axis=0)).any(axis=1)
-                    ok[idx] = onward | (f == g)
-                if ok.any():
-                    twice, far_ok = act[ok], far[ok]
-                    free[slot[ok] + far_ok] = False
-                    moves[row + 1, twice] = again.take(flat[ok])
-                    nxt = np.where(ok, far, nxt)
-                    double_total += twice.size
-                row += 2
-            else:
-                row += 1
-            here = nxt
-            if g in nxt:
-                done = nxt == g
-                arrived.append(act[done])
-                keep = ~done
-                act, slot, here = act[keep], slot[keep], here[keep]
-        rows_used = row
-        done_ants = np.sort(np.concatenate(arrived)) if arrived else every[:0]
-        arrived_total += done_ants.size
+        weight *= self.cand_eta
+        if not self.double_step:
+            return weight, None
+        far, walked = tau[self.far_eid], tau[self.eid_flat]
+        if self.strict:
+            passes = far > walked * (1.0 + PHEROMONE_RTOL)
+        else:
+            passes = far >= walked * (1.0 - PHEROMONE_RTOL)
+        return weight, np.where(passes, self.far_flat, self.tables.n)
+
+
+def _walk(
+    arr: _AntArrays,
+    weight: np.ndarray,
+    jump: np.ndarray | None,
+    rng: np.random.Generator,
+    tally: _Tally,
+) -> np.ndarray:
+    """Send every ant out once; the ants that arrived, in order (their moves are in ``arr``)."""
+    n, nbr, nbr_flat, goal = arr.tables.n, arr.tables.nbr, arr.nbr_flat, arr.goal
+    free, moves = arr.free, arr.moves
+    free.fill(True)
+    free[arr.first_slot + n] = False
+    free[arr.first_slot + arr.start] = False
+    moves[: arr.rows_used] = arr.no_move
+    ants = arr.first_slot.size
+    act, slot, here = np.arange(ants), arr.first_slot, np.full(ants, arr.start)
+    arrived: list[np.ndarray] = []
+    row = 0
+    while act.size:
+        w = weight.take(here, axis=0)
+        w *= free.take(slot[:, None] + nbr.take(here, axis=0))
+        cum = w.cumsum(axis=1)
+        total = cum[:, -1]
+        if not total.all():
+            live = total > 0.0
+            tally.dead += act.size - int(np.count_nonzero(live))
+            act, slot, here, cum, total = (
+                act[live], slot[live], here[live], cum[live], total[live]
+            )  # fmt: skip
+            if not act.size:
+                break
+        # u < total, so the first slot with cum > u exists and has a positive weight.
+        u = rng.random(act.size)
+        u *= total
+        flat = here * 8
+        flat += (cum > u[:, None]).argmax(axis=1)
+        nxt = nbr_flat.take(flat)
+        free[slot + nxt] = False
+        moves[row, act] = flat
+        if jump is not None:
+            nxt = _double_step(arr, jump, flat, act, slot, nxt, row + 1, tally)
+            row += 2
+        else:
+            row += 1
+        here = nxt
+        if goal in nxt:
+            done = nxt == goal
+            arrived.append(act[done])
+            keep = ~done
+            act, slot, here = act[keep], slot[keep], here[keep]
+    arr.rows_used = row
+    return np.sort(np.concatenate(arrived)) if arrived else np.arange(ants)[:0]
+
+
+def _double_step(
+    arr: _AntArrays,
+    jump: np.ndarray,
+    flat: np.ndarray,
+    act: np.ndarray,
+    slot: np.ndarray,
+    nxt: np.ndarray,
+    row: int,
+    tally: _Tally,
+) -> np.ndarray:
+    """Algorithm 1's second move, for the ants whose jump is allowed; where each ant now is."""
+    free = arr.free
+    far = jump.take(flat)
+    ok = free.take(slot + far)
+    if arr.lookahead and ok.any():
+        # The middle cell is already taken, so a free neighbour of the far cell is
+        # a way on; the goal needs none.  Only ants that passed the test are checked.
+        idx = np.flatnonzero(ok)
+        f = far[idx]
+        onward = free.take(slot[idx, None] + arr.tables.nbr.take(f, axis=0)).any(axis=1)
+        ok[idx] = onward | (f == arr.goal)
+    if ok.any():
+        twice, far_ok = act[ok], far[ok]
+        free[slot[ok] + far_ok] = False
+        arr.moves[row, twice] = arr.again.take(flat[ok])
+        nxt = np.where(ok, far, nxt)
+        tally.double += twice.size
+    return nxt
+
+
+def _walked_deposits(
+    arr: _AntArrays, walked: np.ndarray, q: float, tally: _Tally
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lengths, edge ids, deposits) of the walked routes, as walked; updates the best."""
+    # The walked routes are the deposited ones: no Python per ant at all.
+    lengths = arr.move_len[walked].sum(axis=0)
+    edge_ids = arr.eid_flat[walked]  # no_move gives edge id E: tau[E] is reset after deposits
+    best = int(lengths.argmin())
+    if lengths[best] < tally.best_len:
+        tally.best_len = float(lengths[best])
+        tally.best_route = _cells(arr.tables, arr.start, walked[:, best], arr.no_move)
+    deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
+    return lengths, edge_ids, deposit
+
+
+def _simplified_deposits(
+    arr: _AntArrays, walked: np.ndarray, q: float, tally: _Tally
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lengths, edge ids, deposits) of the walked routes once simplified; updates the best."""
+    # Many ants walk the same route: group them, then simplify each new route once.
+    walked = np.ascontiguousarray(walked.T)
+    size = walked.shape[1] * walked.itemsize
+    flat_bytes = walked.tobytes()
+    ants_on: dict[bytes, int] = {}
+    for i in range(0, len(flat_bytes), size):
+        key = flat_bytes[i : i + size]
+        ants_on[key] = ants_on.get(key, 0) + 1
+    lengths, edge_ids, deposit = [], [], []
+    for key, count in ants_on.items():
+        route = arr.routes.get(key)
+        if route is None:
+            column = np.frombuffer(key, dtype=walked.dtype)
+            cells = simplify_cells(
+                _cells(arr.tables, arr.start, column, arr.no_move), arr.tables.segment_length
+            )
+            route = arr.routes[key] = _measured(arr.tables, cells)
+        if route[0] < tally.best_len:
+            tally.best_len, tally.best_route = route[0], route[2]
+        lengths.append(route[0])
+        edge_ids.append(route[1])
+        deposit.append(np.full(route[1].size, count * q / max(route[0], 1e-12)))
+    return np.array(lengths), np.concatenate(edge_ids), np.concatenate(deposit)
+
+
+def _run(
+    arr: _AntArrays,
+    rng: np.random.Generator,
+    rhos: list[float],
+    *,
+    alpha: float,
+    q: float,
+    tau0: float,
+    simplify: bool,
+) -> _Tally:
+    """The iterations: walk the ants, then evaporate and deposit (eqs. 3-5)."""
+    n_edges = arr.tables.n_edges
+    tau = np.full(n_edges + 1, float(tau0))
+    tau[n_edges] = 0.0
+    deposits = _simplified_deposits if simplify else _walked_deposits
+    tally = _Tally()
+    for rho in rhos:
+        weight, jump = arr.weights(tau, alpha)
+        done_ants = _walk(arr, weight, jump, rng, tally)
+        tally.arrived += done_ants.size
         if not done_ants.size:
             # No arrival, no update: evaporating anyway would wear the initial pheromone
             # down until the first route found dwarfed everything else.
-            history.append(math.inf)
+            tally.history.append(math.inf)
             continue
-        walked = moves[:row, done_ants]
-        if not var.simplify:
-            # The walked routes are the deposited ones: no Python per ant at all.
-            lengths = move_len[walked].sum(axis=0)
-            edge_ids = eid_flat[walked]  # no_move gives edge id E: tau[E] is reset below
-            best = int(lengths.argmin())
-            if lengths[best] < best_len:
-                best_len = float(lengths[best])
-                best_route = _cells(tables, s, walked[:, best], no_move)
-            deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
-        else:
-            # Many ants walk the same route: group them, then simplify each new route once.
-            walked = np.ascontiguousarray(walked.T)
-            size = walked.shape[1] * walked.itemsize
-            flat_bytes = walked.tobytes()
-            ants_on: dict[bytes, int] = {}
-            for i in range(0, len(flat_bytes), size):
-                key = flat_bytes[i : i + size]
-                ants_on[key] = ants_on.get(key, 0) + 1
-            lengths, edge_ids, deposit = [], [], []
-            for key, count in ants_on.items():
-                route = routes.get(key)
-                if route is None:
-                    column = np.frombuffer(key, dtype=walked.dtype)
-                    cells = simplify_cells(
-                        _cells(tables, s, column, no_move), tables.segment_length
-                    )
-                    route = routes[key] = _measured(tables, cells)
-                if route[0] < best_len:
-                    best_len, best_route = route[0], route[2]
-                lengths.append(route[0])
-                edge_ids.append(route[1])
-                deposit.append(np.full(route[1].size, count * q / max(route[0], 1e-12)))
-            lengths = np.array(lengths)
-            edge_ids = np.concatenate(edge_ids)
-            deposit = np.concatenate(deposit)
-        history.append(float(lengths.min()))
+        lengths, edge_ids, deposit = deposits(arr, arr.moves[: arr.rows_used, done_ants], q, tally)
+        tally.history.append(float(lengths.min()))
         # Eqs. 3-5: evaporation, then Q / L on every segment of every arrived ant's route.
         tau *= 1.0 - rho
         tau += np.bincount(edge_ids.ravel(), weights=deposit.ravel(), minlength=n_edges + 1)
         tau[n_edges] = 0.0
-    return history, best_route, (dead_total, arrived_total, double_total)
+    return tally
 
 
 def _measured(tables: ColonyTables, cells: list[Cell]) -> tuple[float, np.ndarray, list[Cell]]:
