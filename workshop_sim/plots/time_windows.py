@@ -246,56 +246,103 @@ def draw_time_windows(
     >>> ax.get_xlabel()
     'time (T)'
     """
-    from matplotlib.collections import PolyCollection
-    from matplotlib.patches import Patch
-
-    data = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in windows]
-    wait_data = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in waits]
-    if window is not None:
-        data = clip_windows(data, window)
-        wait_data = clip_windows(wait_data, window)
-    present = order_rows(data + wait_data)
-    if rows is not None:
-        wanted = [r for r in dict.fromkeys(rows) if r in set(present)]
-        present = wanted + [r for r in present if r not in set(wanted)]
-    y_of = {r: i for i, r in enumerate(present)}
+    data = _normalised(windows, window)
+    wait_data = _normalised(waits, window)
+    present = _row_order(data + wait_data, rows)
     agvs = sorted({a for _r, a, _t0, _t1 in data + wait_data}, key=natural_key)
     palette = dict(colors) if colors is not None else agv_colors(agvs)
-
     art = TimeWindowArtists(
         rows=present,
         bars_per_row=dict.fromkeys(present, 0),
         waits_per_row=dict.fromkeys(present, 0),
     )
+    y_of = {r: i for i, r in enumerate(present)}
+    _draw_holds(ax, art, data, y_of, agvs, palette, above_waits=bool(wait_data))
+    _draw_waits(ax, art, wait_data, y_of, palette)
+    if highlight_overlaps:
+        _draw_overlaps(ax, art, data, wait_data, y_of)
+    _set_axes(ax, present, data + wait_data, window, ylabel)
+    if legend and agvs:
+        art.legend = _legend(ax, art, agvs, palette)
+    return art
+
+
+def _normalised(
+    windows: Iterable[TimeWindow], window: tuple[float, float] | None
+) -> list[TimeWindow]:
+    """The windows with text labels and float times, clipped to ``window`` if given."""
+    out = [(str(r), str(a), float(t0), float(t1)) for r, a, t0, t1 in windows]
+    return out if window is None else clip_windows(out, window)
+
+
+def _row_order(windows: list[TimeWindow], rows: Sequence[str] | None) -> list[str]:
+    """The rows drawn, top to bottom: ``rows`` first (those present), then :func:`order_rows`."""
+    present = order_rows(windows)
+    if rows is None:
+        return present
+    wanted = [r for r in dict.fromkeys(rows) if r in set(present)]
+    return wanted + [r for r in present if r not in set(wanted)]
+
+
+def _spans_by_agv(
+    windows: list[TimeWindow], y_of: Mapping[str, int], per_row: dict[str, int]
+) -> dict[str, list[tuple[float, float, float]]]:
+    """Each AGV's ``(t0, t1, y)`` bars, counting them into ``per_row``."""
+    spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+    for r, a, t0, t1 in windows:
+        spans[a].append((t0, t1, y_of[r]))
+        per_row[r] += 1
+    return spans
+
+
+def _draw_holds(
+    ax,
+    art: TimeWindowArtists,
+    data: list[TimeWindow],
+    y_of: Mapping[str, int],
+    agvs: Sequence[str],
+    palette: Mapping[str, Any],
+    *,
+    above_waits: bool,
+) -> None:
+    """One filled bar per window, one collection per AGV."""
     # With waits, a row is split: holds on top, waits in a strip below them, so
     # that a wait never hides the bar of the AGV it waits for (y grows downwards).
-    hold_h, hold_shift = (0.5, -0.12) if wait_data else (BAR_HEIGHT, 0.0)
-    spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
-    for r, a, t0, t1 in data:
-        spans[a].append((t0, t1, y_of[r]))
-        art.bars_per_row[r] += 1
+    hold_h, hold_shift = (0.5, -0.12) if above_waits else (BAR_HEIGHT, 0.0)
+    spans = _spans_by_agv(data, y_of, art.bars_per_row)
     # Outlines help on a few bars and turn thousands of thin ones black.
     edge = 0.3 if len(data) <= 600 else 0.0
     for a in agvs:
         if not spans[a]:
             continue
-        coll = PolyCollection(
-            rect_vertices(spans[a], hold_h, hold_shift),
+        art.bars[a] = _add_bars(
+            ax,
+            spans[a],
+            hold_h,
+            hold_shift,
             facecolors=[palette[a]],
             edgecolors="black",
             linewidths=edge,
             label=a,
             zorder=2,
         )
-        ax.add_collection(coll)
-        art.bars[a] = coll
-    wait_spans: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
-    for r, a, t0, t1 in wait_data:
-        wait_spans[a].append((t0, t1, y_of[r]))
-        art.waits_per_row[r] += 1
+
+
+def _draw_waits(
+    ax,
+    art: TimeWindowArtists,
+    wait_data: list[TimeWindow],
+    y_of: Mapping[str, int],
+    palette: Mapping[str, Any],
+) -> None:
+    """One hollow dotted bar per wait, in a strip under the holds."""
+    wait_spans = _spans_by_agv(wait_data, y_of, art.waits_per_row)
     for a in sorted(wait_spans, key=natural_key):
-        coll = PolyCollection(
-            rect_vertices(wait_spans[a], 0.22, 0.26),
+        art.wait_bars[a] = _add_bars(
+            ax,
+            wait_spans[a],
+            0.22,
+            0.26,
             facecolors="white",
             edgecolors=[palette[a]],
             linewidths=1.2,
@@ -303,29 +350,55 @@ def draw_time_windows(
             hatch="..",
             zorder=4,
         )
-        ax.add_collection(coll)
-        art.wait_bars[a] = coll
 
-    if highlight_overlaps:
-        art.overlaps = find_overlaps(data)
-        if wait_data:
-            art.overlaps += find_overlaps(data, others=wait_data)
-        if art.overlaps:
-            patch = PolyCollection(
-                rect_vertices([(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps], 1.0),
-                facecolors=[(1.0, 0.0, 0.0, 0.08)],
-                edgecolors="red",
-                linewidths=0.8,
-                hatch="////",
-                zorder=3,
-            )
-            ax.add_collection(patch)
-            art.overlap_patches = patch
 
+def _draw_overlaps(
+    ax,
+    art: TimeWindowArtists,
+    data: list[TimeWindow],
+    wait_data: list[TimeWindow],
+    y_of: Mapping[str, int],
+) -> None:
+    """Hatch every stretch where two AGVs hold one row, or one waits for a row another holds."""
+    art.overlaps = find_overlaps(data)
+    if wait_data:
+        art.overlaps += find_overlaps(data, others=wait_data)
+    if art.overlaps:
+        art.overlap_patches = _add_bars(
+            ax,
+            [(o.t_start, o.t_end, y_of[o.row]) for o in art.overlaps],
+            1.0,
+            facecolors=[(1.0, 0.0, 0.0, 0.08)],
+            edgecolors="red",
+            linewidths=0.8,
+            hatch="////",
+            zorder=3,
+        )
+
+
+def _add_bars(
+    ax, spans: Sequence[tuple[float, float, float]], height: float, shift: float = 0.0, **style: Any
+) -> Any:
+    """One ``PolyCollection`` of bars (see :func:`rect_vertices`) in ``style``, added to ``ax``."""
+    from matplotlib.collections import PolyCollection
+
+    coll = PolyCollection(rect_vertices(spans, height, shift), **style)
+    ax.add_collection(coll)
+    return coll
+
+
+def _set_axes(
+    ax,
+    present: list[str],
+    everything: list[TimeWindow],
+    window: tuple[float, float] | None,
+    ylabel: str,
+) -> None:
+    """Time range (the zoom, or the whole run from 0 T), row ticks and labels."""
     n = len(present)
-    if data or wait_data:
-        lo = min(w[2] for w in data + wait_data)
-        hi = max(w[3] for w in data + wait_data)
+    if everything:
+        lo = min(w[2] for w in everything)
+        hi = max(w[3] for w in everything)
     else:
         lo, hi = 0.0, 1.0
     if window is not None:
@@ -342,23 +415,27 @@ def draw_time_windows(
     ax.set_ylabel(ylabel)
     ax.grid(axis="x", color="0.85", linewidth=0.5, zorder=0)
     ax.set_axisbelow(True)
-    if not data and not wait_data:
+    if not everything:
         ax.text(0.5, 0.5, "no time windows", transform=ax.transAxes, ha="center", va="center")
-    if legend and agvs:
-        handles = [Patch(facecolor=palette[a], edgecolor="black", label=a) for a in agvs]
-        if art.wait_bars:
-            handles.append(
-                Patch(
-                    facecolor="white",
-                    edgecolor="0.3",
-                    linestyle="dotted",
-                    hatch="..",
-                    label="waiting to enter",
-                )
+
+
+def _legend(ax, art: TimeWindowArtists, agvs: Sequence[str], palette: Mapping[str, Any]) -> Any:
+    """The AGVs' colours, and the wait and conflict marks when any were drawn, outside the axes."""
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=palette[a], edgecolor="black", label=a) for a in agvs]
+    if art.wait_bars:
+        handles.append(
+            Patch(
+                facecolor="white",
+                edgecolor="0.3",
+                linestyle="dotted",
+                hatch="..",
+                label="waiting to enter",
             )
-        if art.overlap_patches is not None:
-            handles.append(
-                Patch(facecolor=(1, 0, 0, 0.08), edgecolor="red", hatch="////", label="conflict")
-            )
-        art.legend = legend_outside(ax, handles, title="AGV")
-    return art
+        )
+    if art.overlap_patches is not None:
+        handles.append(
+            Patch(facecolor=(1, 0, 0, 0.08), edgecolor="red", hatch="////", label="conflict")
+        )
+    return legend_outside(ax, handles, title="AGV")
