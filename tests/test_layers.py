@@ -31,13 +31,16 @@ LAYERS = {
     "check": 1,
     "operations": 1,
     "planning": 1,
-    # 2 the load balancer's equations (over planning's weights) and scenario input.
+    # 2 over planning: the load balancer's equations, distance tables, lower bounds; scenario input.
     "balancing": 2,
+    "distances": 2,
+    "lower_bounds": 2,
     "scenario": 2,
     # 3 the SimPy simulation.
     "sim": 3,
-    # 4 results folders: written (run) and drawn (plots).
+    # 4 results folders: written (run, and the MAPF solver's), drawn (plots).
     "run": 4,
+    "mapf": 4,
     "plots": 4,
     # 5 front ends.
     "experiments": 5,

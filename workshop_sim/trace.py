@@ -122,7 +122,8 @@ def format_detail(**fields: DetailValue) -> str:
     anything else with :func:`str`; a ``False`` field is left out.  Write a
     number whose spelling must be kept as given (a scenario's priority) as a
     string.  Values are written as they are: one that contains a space cannot
-    be read back as one field.
+    be read back as one field.  A key that is a Python keyword is passed with
+    a trailing underscore (``from_=``, ``for_=``), which is dropped.
 
     Examples
     --------
@@ -132,9 +133,12 @@ def format_detail(**fields: DetailValue) -> str:
     'reason=retry to=2,1 none'
     >>> format_detail(cell=(1, 1), holder="")
     'cell=1,1 holder='
+    >>> format_detail(reason="parked", for_="B", from_=(1, 2), to=(3, 4))
+    'reason=parked for=B from=1,2 to=3,4'
     """
     parts = []
-    for key, value in fields.items():
+    for name, value in fields.items():
+        key = name[:-1] if name.endswith("_") else name
         if value is True:
             parts.append(key)
         elif value is False:
