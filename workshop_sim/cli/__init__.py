@@ -18,7 +18,18 @@ from workshop_sim import __version__
 from workshop_sim.errors import UserError
 
 #: Subcommands in the order ``--help`` lists them.
-COMMANDS = ("plan", "run", "check", "validate", "schema", "plot", "reproduce", "compare", "mapf")
+COMMANDS = (
+    "plan",
+    "run",
+    "check",
+    "validate",
+    "schema",
+    "plot",
+    "reproduce",
+    "compare",
+    "mapf",
+    "sweep",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

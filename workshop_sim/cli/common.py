@@ -42,3 +42,14 @@ def window_arg(text: str) -> tuple[float, float]:
     if not t1 > t0:
         raise argparse.ArgumentTypeError(f"window end must be after its start, got {text!r}")
     return (t0, t1)
+
+
+def positive_arg(text: str) -> int:
+    """Parse a positive integer (a count of maps, seeds, workers); argparse reports errors."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value

@@ -6,17 +6,9 @@ import argparse
 import math
 from pathlib import Path
 
+from workshop_sim.cli.common import positive_arg
+
 TARGETS = ("table1", "table2", "example")
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,10 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("target", choices=TARGETS, help="what to reproduce")
     p.add_argument(
-        "--maps", type=_positive, default=15, metavar="N", help="random maps (paper: 15)"
+        "--maps", type=positive_arg, default=15, metavar="N", help="random maps (paper: 15)"
     )
     p.add_argument(
-        "--seeds", type=_positive, default=10, metavar="N", help="seeds per map and variant"
+        "--seeds", type=positive_arg, default=10, metavar="N", help="seeds per map and variant"
     )
     p.add_argument(
         "--seed", type=int, default=0, metavar="ROOT", help="root seed of maps and ants (default 0)"
@@ -50,11 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
     )
     p.add_argument(
-        "--jobs", type=_positive, default=1, metavar="N", help="worker processes (same results)"
+        "--jobs", type=positive_arg, default=1, metavar="N", help="worker processes (same results)"
     )
     p.add_argument(
         "--iterations",
-        type=_positive,
+        type=positive_arg,
         default=140,
         metavar="K",
         help="ACO iterations (paper: 140)",

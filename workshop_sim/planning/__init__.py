@@ -25,6 +25,10 @@ PLANNERS: dict[str, str] = {
     "aco-improved": "workshop_sim.planning.aco:aco_improved",
 }
 
+#: Planners that never draw from their ``rng``: the same route whatever the seed.
+#: Any other planner is taken to be random (a new one is until it is listed here).
+DETERMINISTIC_PLANNERS = frozenset({"astar"})
+
 
 def get_planner(name: str) -> Callable[..., PlanResult]:
     """The planner function registered under ``name``.
@@ -63,4 +67,12 @@ def plan(
     return get_planner(planner)(graph, start, goal, weight=weight, **params)
 
 
-__all__ = ["PLANNERS", "PlanResult", "get_planner", "path_length", "path_problems", "plan"]
+__all__ = [
+    "DETERMINISTIC_PLANNERS",
+    "PLANNERS",
+    "PlanResult",
+    "get_planner",
+    "path_length",
+    "path_problems",
+    "plan",
+]

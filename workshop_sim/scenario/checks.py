@@ -534,5 +534,35 @@ def resolve(
             doc.simulation.until, doc.simulation.replan_after, doc.simulation.backoff_delay
         ),
         stations=stations,
+        random_sources=random_sources(doc),
     )
     return scenario, []
+
+
+def random_sources(doc: ScenarioDoc) -> tuple[str, ...]:
+    """What the scenario seed changes in ``doc``; empty when every seed gives the same run.
+
+    Generated tasks draw from the seed; so does a random map without a seed of
+    its own; and so does every planner not in
+    :data:`workshop_sim.planning.DETERMINISTIC_PLANNERS`.
+
+    Examples
+    --------
+    >>> doc = ScenarioDoc.model_validate({"name": "t", "map": {"random": {"rows": 4, "cols": 4}},
+    ...                                   "agvs": [], "planner": {"algorithm": "aco"}})
+    >>> random_sources(doc)
+    ('map.random', 'planner aco')
+    >>> random_sources(doc.model_copy(update={"planner": doc.planner.model_copy(
+    ...     update={"algorithm": "astar"}), "map": doc.map.model_copy(update={"random": None})}))
+    ()
+    """
+    from workshop_sim.planning import DETERMINISTIC_PLANNERS
+
+    out = []
+    if doc.generated_tasks is not None:
+        out.append("generated_tasks")
+    if doc.map.random is not None and doc.map.random.seed is None:
+        out.append("map.random")
+    if doc.planner.algorithm not in DETERMINISTIC_PLANNERS:
+        out.append(f"planner {doc.planner.algorithm}")
+    return tuple(out)

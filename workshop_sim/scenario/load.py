@@ -54,9 +54,11 @@ def _fields(model: type[BaseModel]) -> dict[str, FieldInfo]:
     return {f.alias or name: f for name, f in model.model_fields.items()}
 
 
-def _model_at(loc: Sequence[str | int]) -> type[BaseModel] | None:
-    """The schema model that validates the mapping at ``loc`` (to list its keys)."""
-    ann: Any = ScenarioDoc
+def _model_at(
+    loc: Sequence[str | int], root: type[BaseModel] = ScenarioDoc
+) -> type[BaseModel] | None:
+    """The schema model that validates the mapping at ``loc`` under ``root`` (to list its keys)."""
+    ann: Any = root
     for part in loc:
         ann = _unwrap(ann, list if isinstance(part, int) else BaseModel)
         if ann is None:
@@ -88,11 +90,14 @@ def _unwrap(ann: Any, want: type) -> Any:
     return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
 
 
-def schema_problems(exc: ValidationError, marked: MarkedDocument) -> list[Diagnostic]:
-    """Turn pydantic errors into diagnostics placed with ``marked``.
+def schema_problems(
+    exc: ValidationError, marked: MarkedDocument, root: type[BaseModel] = ScenarioDoc
+) -> list[Diagnostic]:
+    """Turn pydantic errors of the model ``root`` into diagnostics placed with ``marked``.
 
     Unknown keys point at the key and suggest the closest allowed one; missing
     keys point at the mapping that lacks them; all others point at the value.
+    Other documents (e.g. sweep files) pass their own ``root`` model.
     """
     out = []
     for err in exc.errors(include_url=False):
@@ -106,7 +111,7 @@ def schema_problems(exc: ValidationError, marked: MarkedDocument) -> list[Diagno
         elif kind == "invalid_key":
             out.append(marked.at(loc, f"unknown key {loc[-1]!r}; keys are text", on_key=True))
         elif kind == "extra_forbidden":
-            model = _model_at(loc[:-1])
+            model = _model_at(loc[:-1], root)
             allowed = list(_fields(model)) if model else []
             out.append(
                 marked.at(
@@ -226,6 +231,25 @@ def check_text(
     if marked.problems and marked.data is None:
         return None, marked.problems
     apply_overrides(marked, overrides)
+    return check_marked(marked, base_dir)
+
+
+def check_marked(
+    marked: MarkedDocument, base_dir: str | Path = "."
+) -> tuple[Scenario | None, list[Diagnostic]]:
+    """Check a composed scenario document (with any overrides applied): as :func:`check_text`.
+
+    The problems already in ``marked.problems`` (YAML syntax, bad overrides)
+    are reported with the rest.  A sweep uses this to check each of its
+    scenarios, whose factor values carry the marks of the sweep file.
+
+    Examples
+    --------
+    >>> from workshop_sim.scenario.marks import MarkedDocument
+    >>> data = {"name": "t", "map": {"grid": ".."}, "agvs": [{"id": "A", "start": [0, 3]}]}
+    >>> print(*check_marked(MarkedDocument(data, "<data>"))[1])
+    <data>:1:1: agvs.0.start: cell [0, 3] is off the 1x2 map (rows 0..0, cols 0..1)
+    """
     problems = list(marked.problems)
     data = marked.data
     if data is None:

@@ -12,6 +12,7 @@ this module where a path such as ``("agvs", 0, "speed")`` was written.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -76,6 +77,27 @@ class MarkedDocument:
     first_row: dict[KeyPath, int] = field(default_factory=dict)
     problems: list[Diagnostic] = field(default_factory=list)
     lines: list[str] = field(default_factory=list, repr=False)
+
+    def copy(self) -> MarkedDocument:
+        """An independent copy: the data is deep-copied, the (immutable) marks are shared.
+
+        Examples
+        --------
+        >>> doc = compose("a: {b: 1}\\n")
+        >>> other = doc.copy()
+        >>> other.data["a"]["b"] = 2
+        >>> doc.data, other.value_mark(("a", "b")) == doc.value_mark(("a", "b"))
+        ({'a': {'b': 1}}, True)
+        """
+        return MarkedDocument(
+            copy.deepcopy(self.data),
+            self.file,
+            dict(self.values),
+            dict(self.keys),
+            dict(self.first_row),
+            list(self.problems),
+            self.lines,
+        )
 
     def source_line(self, line: int) -> str | None:
         """The text of 1-based ``line`` of the source, if known."""
@@ -186,7 +208,16 @@ def compose(text: str, file: str = "<string>") -> MarkedDocument:
     return _compose(text, file)[0]
 
 
-def _split_key(key: str, data: Any) -> list[str | int]:
+def split_key(key: str, data: Any) -> list[str | int]:
+    """The path of ``dotted.key`` in ``data``: parts that index a list become integers.
+
+    Raises ``ValueError`` when a list is indexed by something else.
+
+    Examples
+    --------
+    >>> split_key("agvs.0.speed", {"agvs": [{"speed": 1}]}), split_key("fleet.count", {})
+    (['agvs', 0, 'speed'], ['fleet', 'count'])
+    """
     parts: list[str | int] = []
     node = data
     for raw in key.split("."):
@@ -230,7 +261,7 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
         if not isinstance(doc.data, dict):
             doc.data = {} if doc.data is None else doc.data
         try:
-            path = tuple(_split_key(key, doc.data))
+            path = tuple(split_key(key, doc.data))
         except ValueError:
             doc.problems.append(
                 Mark(OVERRIDE_FILE, n, 1).diagnostic(key, "a list is indexed by an integer")
@@ -242,22 +273,51 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
                 Mark(p.file, p.line, p.col).diagnostic(path, p.message) for p in sub.problems
             )
             continue
-        problem = _set(doc.data, path, sub.data if has_node else None)
-        if problem:
-            doc.problems.append(Mark(OVERRIDE_FILE, n, 1).diagnostic(path, problem))
-            continue
         set_mark = Mark(OVERRIDE_FILE, n, 1)
-        for k in range(1, len(path)):
-            if path[:k] not in doc.values:  # levels this override created
-                doc.values[path[:k]] = doc.keys[path[:k]] = set_mark
-        for table in (doc.values, doc.keys, doc.first_row):
-            for old in [p for p in table if p[: len(path)] == path]:
-                del table[old]
-        for sub_path, mark in sub.values.items():
-            doc.values[path + sub_path] = mark
-        for sub_path, mark in sub.keys.items():
-            doc.keys[path + sub_path] = mark
-        doc.keys[path] = set_mark
+        problem = graft(doc, path, sub.data if has_node else None, sub, (), set_mark)
+        if problem:
+            doc.problems.append(set_mark.diagnostic(path, problem))
+
+
+def graft(
+    doc: MarkedDocument,
+    path: Path_,
+    value: Any,
+    source: MarkedDocument,
+    source_path: Path_,
+    key_mark: Mark,
+) -> str | None:
+    """Set ``value`` at ``path`` of ``doc``, with the marks it has at ``source_path`` of ``source``.
+
+    Messages about the grafted value then point into ``source`` (an override,
+    a sweep file), and its key points at ``key_mark``.  Returns why the value
+    cannot be set, or ``None``.
+
+    Examples
+    --------
+    >>> doc = compose("name: x\\nsimulation: {until: 10}\\n", "s.yaml")
+    >>> sweep = compose("factors:\\n  simulation.until: [20, 30]\\n", "w.yaml")
+    >>> key = sweep.key_mark(("factors", "simulation.until"))
+    >>> graft(doc, ("simulation", "until"), 30, sweep, ("factors", "simulation.until", 1), key)
+    >>> doc.data["simulation"], doc.value_mark(("simulation", "until"))
+    ({'until': 30}, Mark(file='w.yaml', line=2, col=26))
+    """
+    problem = _set(doc.data, path, value)
+    if problem:
+        return problem
+    for k in range(1, len(path)):
+        if path[:k] not in doc.values:  # levels the graft created
+            doc.values[path[:k]] = doc.keys[path[:k]] = key_mark
+    for table in (doc.values, doc.keys, doc.first_row):
+        for old in [p for p in table if p[: len(path)] == path]:
+            del table[old]
+    n = len(source_path)
+    for table, into in ((source.values, doc.values), (source.keys, doc.keys)):
+        for sub_path, mark in table.items():
+            if sub_path[:n] == source_path:
+                into[path + sub_path[n:]] = mark
+    doc.keys[path] = key_mark
+    return None
 
 
 def _set(data: Any, path: KeyPath, value: Any) -> str | None:

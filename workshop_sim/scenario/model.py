@@ -113,6 +113,9 @@ class Scenario:
     coordination: CoordinationSpec = field(default_factory=CoordinationSpec)
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     stations: tuple[Station, ...] = ()
+    #: What the seed changes: e.g. ``("generated_tasks", "map.random", "planner aco")``;
+    #: empty when every run of the scenario is the same whatever the seed.
+    random_sources: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         self.validate()
