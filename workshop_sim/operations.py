@@ -153,7 +153,7 @@ def dropoff_leg_starts(events: Iterable[Event]) -> dict[str, float]:
     """
     out: dict[str, float] = {}
     for e in events:
-        if e.event == "planned" and e.detail.split(" ", 1)[0] == "reason=dropoff":
+        if e.event == "planned" and e.fields.get("reason") == "dropoff":
             out.setdefault(e.task, e.t)
     return out
 

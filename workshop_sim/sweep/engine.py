@@ -31,19 +31,18 @@ from workshop_sim.sweep.worker import run_scenario_dict
 #: Runs kept in flight per worker: enough to keep workers busy, few enough to stop quickly.
 IN_FLIGHT_PER_WORKER = 2
 
+#: Seconds between looks at a pending stop request while runs are going on.
+STOP_POLL_S = 0.2
+
 #: The files a sweep writes into its folder (it touches nothing else there).
 OUTPUTS = (FILE_NAME, "summary.csv", "sweep.png", "run.json")
 
 RunFunction = Callable[[dict[str, Any], int], dict[str, Any]]
 
 
-class Stopped(KeyboardInterrupt):
-    """SIGTERM, turned into an interrupt so that the sweep stops the same way as on Ctrl-C."""
-
-
 @dataclass
 class SweepOutcome:
-    """What a sweep did: counts, the knee per line, whether it was interrupted."""
+    """What a sweep did: run counts, the knee per line, the signal that stopped it (if any)."""
 
     out_dir: Path
     total: int
@@ -59,22 +58,31 @@ class SweepOutcome:
         return self.done_before + self.ran
 
 
-@contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises :class:`Stopped` (main thread only)."""
+class StopRequest:
+    """Ctrl-C or SIGTERM, noted and acted on between runs (a second Ctrl-C stops at once)."""
 
-    def handler(signum: int, frame: object) -> None:
-        raise Stopped("SIGTERM")
+    def __init__(self) -> None:
+        self.signal: str | None = None
 
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    def _handler(self, signum: int, frame: object) -> None:
+        if self.signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signal = signal.Signals(signum).name
+
+    @contextmanager
+    def installed(self) -> Iterator[StopRequest]:
+        """Within the block, SIGINT and SIGTERM set :attr:`signal` (main thread only)."""
+        previous = {}
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, self._handler)
+        except ValueError:  # not the main thread: leave signals alone
+            pass
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 def _prepare(out_dir: Path, sweep: Sweep, resume: bool) -> ResultsFile:
@@ -140,20 +148,20 @@ def run_sweep(
     started = time.time()
     t0 = time.perf_counter()
     bar = _progress(len(sweep.runs), len(done), progress)
+    stop = StopRequest()
     try:
-        with sigterm_as_interrupt(), open_executor(jobs, dask, scheduler) as (executor, info):
+        with stop.installed(), open_executor(jobs, dask, scheduler) as (executor, info):
             outcome.info = info.as_dict()
-            try:
-                _drive(sweep, todo, executor, info.workers, run_function, results, outcome, bar)
-            except KeyboardInterrupt as exc:
-                outcome.interrupted = "SIGTERM" if isinstance(exc, Stopped) else "SIGINT"
+            _drive(sweep, todo, executor, info.workers, run_function, results, bar, stop)
+            if stop.signal is not None:
                 stop_processes(executor)
-    except KeyboardInterrupt as exc:  # while the executor was starting or stopping
-        outcome.interrupted = outcome.interrupted or (
-            "SIGTERM" if isinstance(exc, Stopped) else "SIGINT"
-        )
+    except KeyboardInterrupt:  # a second Ctrl-C
+        stop.signal = "SIGINT"
     finally:
         bar.close()
+    outcome.interrupted = stop.signal
+    outcome.ran = len(results.rows) - outcome.done_before
+    outcome.errors = sum(r["status"] == "error" for r in results.rows[outcome.done_before :])
     elapsed = time.perf_counter() - t0
     if outcome.interrupted is None:
         results.finish()
@@ -168,31 +176,32 @@ def _drive(
     workers: int,
     run_function: RunFunction,
     results: ResultsFile,
-    outcome: SweepOutcome,
     bar: Any,
+    stop: StopRequest,
 ) -> None:
     queue = iter(todo)
     pending: dict[Future, Run] = {}
     limit = max(1, workers) * IN_FLIGHT_PER_WORKER
     try:
-        while True:
+        while stop.signal is None:
             for run in queue:
                 pending[executor.submit(run_function, *sweep.task(run))] = run
                 if len(pending) >= limit:
                     break
             if not pending:
                 return
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            # A short timeout, so that a stop request is seen while runs are going on.
+            finished, _ = wait(pending, timeout=STOP_POLL_S, return_when=FIRST_COMPLETED)
             for future in sorted(finished, key=lambda f: pending[f].run_id):
                 run = pending.pop(future)
                 exc = future.exception()
+                if exc is not None and stop.signal is not None:
+                    continue  # most likely the stop itself (Ctrl-C reaches the workers): rerun it
                 if exc is None:
                     row = run_row(sweep, run, future.result())
                 else:  # recorded, as desmod does, and the sweep goes on
                     row = run_row(sweep, run, None, f"{type(exc).__name__}: {exc}")
-                    outcome.errors += 1
                 results.add(row)
-                outcome.ran += 1
                 bar.update(1)
     finally:
         for future in pending:
