@@ -1,0 +1,74 @@
+"""Speed-up of ``workshop-sim sweep`` from 1 to 2 workers on the same 40-run sweep.
+
+Runs ``benchmarks/sizing_40.sweep.yaml`` (the sizing workshop, 2 policies x 4
+fleet sizes x 5 replications) alternately with 1 and 2 workers, ``--rounds``
+times each, in this process, and reports the wall-clock time of each sweep,
+the ratio of the medians, the machine's cores and its load average before
+and after (other processes share the machine: read the ratio with the load).
+It also checks that both give the same ``results.csv``.
+
+Run from the repository root::
+
+    python benchmarks/bench_sweep.py --rounds 3 [--dask]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from workshop_sim.sweep.design import load_sweep
+from workshop_sim.sweep.engine import run_sweep
+
+SWEEP = Path(__file__).parent / "sizing_40.sweep.yaml"
+
+
+def timed(sweep, out: Path, jobs: int, dask: bool) -> float:
+    t0 = time.perf_counter()
+    run_sweep(sweep, out, jobs=jobs, dask=dask, progress=False)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--dask", action="store_true", help="LocalCluster instead of processes")
+    args = parser.parse_args()
+    sweep = load_sweep(SWEEP)
+    times: dict[int, list[float]] = {1: [], 2: []}
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.rounds):
+            for jobs in (1, 2):
+                out = Path(tmp) / f"j{jobs}-{r}"
+                times[jobs].append(timed(sweep, out, jobs, args.dask))
+        same = (Path(tmp) / "j1-0" / "results.csv").read_bytes() == (
+            Path(tmp) / "j2-0" / "results.csv"
+        ).read_bytes()
+    load_after = os.getloadavg()
+    m1, m2 = statistics.median(times[1]), statistics.median(times[2])
+    print(
+        json.dumps(
+            {
+                "runs": len(sweep.runs),
+                "executor": "dask.distributed" if args.dask else "processes",
+                "cores": os.cpu_count(),
+                "load_average_before": [round(x, 2) for x in load_before],
+                "load_average_after": [round(x, 2) for x in load_after],
+                "wall_s_1_worker": [round(t, 2) for t in times[1]],
+                "wall_s_2_workers": [round(t, 2) for t in times[2]],
+                "speed_up_median": round(m1 / m2, 3),
+                "identical_results": same,
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,9 @@
+# The 40-run sweep of benchmarks/bench_sweep.py: the sizing workshop, 2 policies x 4 fleet sizes
+# x 5 replications.
+scenario: ../scenarios/sizing/workshop.yaml
+name: sizing_40
+replications: 5
+seed: 7
+factors:
+  coordination.policy: [none, load-balancing]
+  fleet.count: [2, 3, 4, 6]
