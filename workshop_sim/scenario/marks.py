@@ -281,10 +281,10 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
 
 def graft(
     doc: MarkedDocument,
-    path: Path_,
+    path: KeyPath,
     value: Any,
     source: MarkedDocument,
-    source_path: Path_,
+    source_path: KeyPath,
     key_mark: Mark,
 ) -> str | None:
     """Set ``value`` at ``path`` of ``doc``, with the marks it has at ``source_path`` of ``source``.

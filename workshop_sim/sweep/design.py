@@ -34,7 +34,7 @@ from pydantic import Field, ValidationError
 
 from workshop_sim.errors import Diagnostic, UserError
 from workshop_sim.scenario.load import EXTENSION, _read, check_marked, schema_problems
-from workshop_sim.scenario.marks import MarkedDocument, compose, graft, split_key
+from workshop_sim.scenario.marks import KeyPath, MarkedDocument, compose, graft, split_key
 from workshop_sim.scenario.schema import _Section
 
 #: At most this many runs in one sweep (factor combinations x replications).
@@ -199,7 +199,7 @@ class _Checker:
                 self.dropped += 1
 
     def document(
-        self, sets: Sequence[tuple[Path_, str, Any]], seed: int | None
+        self, sets: Sequence[tuple[KeyPath, str, Any]], seed: int | None
     ) -> MarkedDocument | None:
         """The base scenario with ``(sweep path, dotted key, value)`` grafted on, and ``seed``."""
         doc = self.base.copy()
@@ -226,9 +226,6 @@ class _Checker:
         scenario, problems = check_marked(doc, self.base_dir)
         self.report(problems, levels)
         return scenario
-
-
-Path_ = tuple[str | int, ...]
 
 
 def _factor_problems(doc: SweepDoc, marked: MarkedDocument) -> list[Diagnostic]:
