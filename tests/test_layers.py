@@ -44,6 +44,7 @@ LAYERS = {
     "plots": 4,
     # 5 front ends.
     "experiments": 5,
+    "sweep": 5,
     "cli": 5,
     "__main__": 5,
 }
