@@ -16,6 +16,10 @@ replans, deadlocks, yields
     Counts of ``replanned``, ``deadlock`` and ``yielded`` events.
 total_distance
     Metres driven, summed over all moves.
+lower_bounds
+    Added by the runner from the scenario: each task's shortest possible
+    service time, its delay, and the run's gaps to the bounds (see
+    :mod:`workshop_sim.lower_bounds`).
 """
 
 from __future__ import annotations

@@ -100,6 +100,7 @@ class MapfResult:
 
     def metrics(self) -> dict[str, Any]:
         """``metrics.json``: the summary (no timing), the trace metrics and the scenario."""
+        from workshop_sim.lower_bounds import lower_bounds
         from workshop_sim.metrics import compute_metrics
 
         scenario = self.instance.scenario(self.policy, self.end_time)
@@ -113,6 +114,9 @@ class MapfResult:
                 self.instance.agent_ids,
                 self.instance.task_ids,
                 end_time=self.end_time,
+            )
+            out["lower_bounds"] = lower_bounds(
+                scenario, self.events, self.end_time, self.instance.distances
             )
             out["seed"] = scenario.seed
             out["scenario"] = scenario.to_dict()

@@ -14,6 +14,7 @@ import simpy
 
 from workshop_sim import __version__
 from workshop_sim.errors import UserError
+from workshop_sim.lower_bounds import lower_bounds
 from workshop_sim.metrics import compute_metrics
 from workshop_sim.scenario.model import Scenario
 from workshop_sim.sim.agv import Agv
@@ -164,6 +165,7 @@ def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
         [t.id for t in scenario.tasks],
         end_time=ws.env.now,
     )
+    metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
     metrics["seed"] = seed
     metrics["scenario"] = scenario.to_dict()
     metrics["scenario"]["seed"] = seed

@@ -1,0 +1,180 @@
+"""MAPF benchmark: every coordination policy on MovingAI instances, as ``workshop-sim mapf``.
+
+Instances (one-shot, unit speed, the first N rows of a scen file):
+
+* ``random-32-32-10`` with ``random-32-32-10-random-1.scen`` at N = 25, 50, 100, 200, 400;
+* ``warehouse-10-20-10-2-1`` with ``warehouse-10-20-10-2-1-random-1.scen`` (1,000 rows
+  drawn from free cells by :func:`workshop_sim.mapf.instance.random_scen_rows`, seed 1) at
+  N = 50, 100, 200, 1000.
+
+Policies: ``pibt`` (the workshop's rule: no following), ``pibt --following`` (the MAPF rule,
+for the anchor; its trace cannot be written), ``none``, ``load-balancing`` and, when the
+installation has it, ``reservation``; 4-connected, and also 8-connected for the policies
+that allow it on random-32-32-10 at N = 100.  The following cost is measured on PIBT
+tie-breaking seeds 0, 1, 2.
+
+Every run is a separate ``workshop-sim mapf ... --json`` process with a wall-clock cap
+(``--cap``, default 300 s) and the simulated-time cap ``--until`` (default 1000 T), so the
+benchmark always terminates; a run over the cap is reported as such.  ``runtime`` is the
+solve time the command reports (wall seconds, excluding start-up and file reading).
+
+Run from the repository root::
+
+    python benchmarks/bench_mapf.py                 # everything (tens of minutes)
+    python benchmarks/bench_mapf.py --quick         # N <= 100, pibt and none only
+    python benchmarks/bench_mapf.py --json out.json # also keep the raw figures
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "tests" / "data"
+RANDOM = ("random-32-32-10.map", "random-32-32-10-random-1.scen", (25, 50, 100, 200, 400))
+WAREHOUSE = (
+    "warehouse-10-20-10-2-1.map",
+    "warehouse-10-20-10-2-1-random-1.scen",
+    (50, 100, 200, 1000),
+)
+#: The reference Python PIBT (issue 11): N -> (makespan, SoC, time in s).
+ANCHOR = {
+    50: (58, 1376, 0.07),
+    100: (62, 3220, 0.19),
+    200: (53, 6916, 0.35),
+    400: (None, 18864, 0.74),
+}
+
+
+def available_policies() -> list[str]:
+    """The workshop policies this installation has, and pibt."""
+    from workshop_sim.sim.policies import POLICIES
+
+    return [p for p in ("none", "load-balancing", "reservation") if p in POLICIES]
+
+
+def run(
+    map_name: str,
+    scen: str,
+    n: int,
+    policy: str,
+    connectivity: int,
+    cap: float,
+    until: float,
+    seed: int = 0,
+    following: bool = False,
+) -> dict:
+    """One ``workshop-sim mapf --json`` run in its own process; ``status`` says how it ended."""
+    argv = [sys.executable, "-m", "workshop_sim", "mapf", str(DATA / map_name), str(DATA / scen)]
+    argv += ["--agents", str(n), "--policy", policy, "--connectivity", str(connectivity)]
+    argv += ["--until", str(until), "--seed", str(seed), "--json"]
+    if following:
+        argv.append("--following")
+    row = {"map": map_name, "agents": n, "policy": policy, "connectivity": connectivity}
+    row.update(seed=seed, following=following)
+    try:
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=cap, check=False)
+    except subprocess.TimeoutExpired:
+        return {**row, "status": f"over the {cap:g} s cap"}
+    if done.returncode not in (0, 1):
+        return {**row, "status": f"error: {done.stderr.strip().splitlines()[-1:]}"}
+    return {**row, **json.loads(done.stdout), "status": "ok"}
+
+
+def ratio(value: float | None, bound: float | None) -> str:
+    return "-" if value is None or not bound else f"{value / bound:.3f}"
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown: one line per run."""
+    out = [
+        "| map | N | conn | policy | success | SoC | SoC / LB | makespan | makespan / LB "
+        "| runtime (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        name = r["policy"] + (" (following)" if r["following"] else "")
+        if r["status"] != "ok":
+            cells = [r["status"], "", "", "", "", ""]
+        else:
+            cells = [
+                str(r["success"]),
+                f"{r['soc']:.0f}",
+                ratio(r["soc"], r["soc_lb"]),
+                f"{r['makespan']:.0f}",
+                ratio(r["makespan"], r["makespan_lb"]),
+                f"{r['runtime_s']:.2f}",
+            ]
+        out.append(
+            f"| {r['map'].removesuffix('.map')} | {r['agents']} | {r['connectivity']} | {name} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(out)
+
+
+def following_table(rows: list[dict]) -> str:
+    """Markdown: PIBT with and without following, per N, over the tie-breaking seeds."""
+    out = [
+        "| map | N | seeds | anchor SoC | SoC following (mean) | SoC no following (mean) "
+        "| cost of the rule | success no following |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    keys = sorted({(r["map"], r["agents"]) for r in rows}, key=lambda k: (k[0], k[1]))
+    for map_name, n in keys:
+        group = [
+            r for r in rows if (r["map"], r["agents"]) == (map_name, n) and r["status"] == "ok"
+        ]
+        fol = [r for r in group if r["following"]]
+        nof = [r for r in group if not r["following"]]
+        if not fol or not nof:
+            continue
+        mf = sum(r["soc"] for r in fol) / len(fol)
+        mn = sum(r["soc"] for r in nof) / len(nof)
+        anchor = ANCHOR.get(n, (None, None, None))[1] if map_name.startswith("random") else None
+        out.append(
+            f"| {map_name.removesuffix('.map')} | {n} | {len(nof)} | {anchor or '-'} | {mf:.0f} "
+            f"| {mn:.0f} | {mn / mf:.3f} x | {sum(r['success'] for r in nof)} / {len(nof)} |"
+        )
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cap", type=float, default=300.0, help="wall seconds per run")
+    ap.add_argument("--until", type=float, default=1000.0, help="simulated-time cap (T)")
+    ap.add_argument("--quick", action="store_true", help="N <= 100, pibt and none only")
+    ap.add_argument("--json", type=Path, default=None, help="also write the raw rows here")
+    args = ap.parse_args(argv)
+    workshop = ["none"] if args.quick else available_policies()
+    rows, following = [], []
+    for map_name, scen, sizes in (RANDOM, WAREHOUSE):
+        for n in sizes:
+            if args.quick and n > 100:
+                continue
+            for seed in (0, 1, 2):
+                for fol in (False, True):
+                    r = run(map_name, scen, n, "pibt", 4, args.cap, args.until, seed, fol)
+                    following.append(r)
+                    if seed == 0:
+                        rows.append(r)
+            for policy in workshop:
+                rows.append(run(map_name, scen, n, policy, 4, args.cap, args.until))
+                if map_name == RANDOM[0] and n == 100:
+                    rows.append(run(map_name, scen, n, policy, 8, args.cap, args.until))
+            print(f"done {map_name} N={n}", file=sys.stderr, flush=True)
+    print("## Every policy\n")
+    print(table(rows))
+    print("\n## The following rule: PIBT with and without it\n")
+    print(following_table(following))
+    if args.json is not None:
+        args.json.write_text(json.dumps({"rows": rows, "following": following}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
