@@ -118,27 +118,38 @@ def table(rows: list[dict]) -> str:
 
 
 def following_table(rows: list[dict]) -> str:
-    """Markdown: PIBT with and without following, per N, over the tie-breaking seeds."""
+    """Markdown: PIBT with and without following, per N, over the tie-breaking seeds.
+
+    The cost of the rule is the mean SoC ratio over the seeds where both succeeded.
+    """
     out = [
-        "| map | N | seeds | anchor SoC | SoC following (mean) | SoC no following (mean) "
-        "| cost of the rule | success no following |",
-        "|---|---|---|---|---|---|---|---|",
+        "| map | N | anchor SoC | SoC following, per seed | SoC no following, per seed "
+        "| cost of the rule (both succeeded) |",
+        "|---|---|---|---|---|---|",
     ]
-    keys = sorted({(r["map"], r["agents"]) for r in rows}, key=lambda k: (k[0], k[1]))
-    for map_name, n in keys:
-        group = [
-            r for r in rows if (r["map"], r["agents"]) == (map_name, n) and r["status"] == "ok"
+    for map_name, n in sorted({(r["map"], r["agents"]) for r in rows}):
+        group = [r for r in rows if (r["map"], r["agents"]) == (map_name, n)]
+        by = {(r["seed"], r["following"]): r for r in group if r["status"] == "ok"}
+        seeds = sorted({r["seed"] for r in group})
+
+        def cell(seed: int, fol: bool, by=by) -> str:
+            r = by.get((seed, fol))
+            return "-" if r is None else f"{r['soc']:.0f}" + ("" if r["success"] else " (failed)")
+
+        both = [
+            by[(s, False)]["soc"] / by[(s, True)]["soc"]
+            for s in seeds
+            if (s, False) in by
+            and (s, True) in by
+            and by[(s, False)]["success"]
+            and by[(s, True)]["success"]
         ]
-        fol = [r for r in group if r["following"]]
-        nof = [r for r in group if not r["following"]]
-        if not fol or not nof:
-            continue
-        mf = sum(r["soc"] for r in fol) / len(fol)
-        mn = sum(r["soc"] for r in nof) / len(nof)
         anchor = ANCHOR.get(n, (None, None, None))[1] if map_name.startswith("random") else None
+        cost = f"{sum(both) / len(both):.3f} x over {len(both)}" if both else "-"
         out.append(
-            f"| {map_name.removesuffix('.map')} | {n} | {len(nof)} | {anchor or '-'} | {mf:.0f} "
-            f"| {mn:.0f} | {mn / mf:.3f} x | {sum(r['success'] for r in nof)} / {len(nof)} |"
+            f"| {map_name.removesuffix('.map')} | {n} | {anchor or '-'} "
+            f"| {', '.join(cell(s, True) for s in seeds)} "
+            f"| {', '.join(cell(s, False) for s in seeds)} | {cost} |"
         )
     return "\n".join(out)
 

@@ -226,3 +226,13 @@ def test_random_scen_rows_are_seeded_and_the_shipped_warehouse_scen_is_theirs(da
     assert [r.optimal_length for r in rows[:20]] == pytest.approx(
         [r.optimal_length for r in shipped[:20]]
     )
+
+
+def test_workshop_run_sends_agvs_that_gave_way_back_to_their_goal():
+    # b parks on its goal in a's way; it moves into the pocket, and a later round brings it back.
+    g = GridMap.from_text(POCKET, connectivity=4)
+    inst = MapfInstance("pocket", g, ((0, 0), (0, 1)), ((0, 2), (0, 1)))
+    r = solve_instance(inst, "none", until=100)
+    assert r.success and r.arrivals[1] > 0
+    assert any(m.agv == "a2" and m.dst == (1, 1) for m in r.moves)
+    assert check_trace(r.moves, g, dict(zip(inst.agent_ids, inst.starts, strict=True))) == []

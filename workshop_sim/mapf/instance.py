@@ -9,6 +9,7 @@ reported before any solving starts, as ``FILE:LINE:COL: key: message``.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -58,20 +59,30 @@ class MapfInstance:
         """Each agent's shortest route length (metres) to its goal, ignoring the others."""
         return [self.distances.between(s, g) for s, g in zip(self.starts, self.goals, strict=True)]
 
-    def scenario(self, policy: str = "none", until: float = 1000.0) -> Scenario:
+    def scenario(
+        self,
+        policy: str = "none",
+        until: float = 1000.0,
+        starts: Sequence[Cell] | None = None,
+        send: Sequence[int] | None = None,
+    ) -> Scenario:
         """The workshop scenario: AGV ``a<i>`` at its start, task ``g<i>`` to its goal, fixed.
 
         Every task is released at 0; the AGV parks at its goal afterwards.
+        ``starts`` overrides where the AGVs stand and ``send`` which agents
+        get their task (default: all), for a run that continues another.
         """
         from workshop_sim.scenario.model import CoordinationSpec
 
+        starts = self.starts if starts is None else starts
+        send = range(len(self.starts)) if send is None else send
         return Scenario(
             name=self.name,
             grid=self.grid,
-            agvs=tuple(AgvSpec(a, s) for a, s in zip(self.agent_ids, self.starts, strict=True)),
+            agvs=tuple(AgvSpec(a, s) for a, s in zip(self.agent_ids, starts, strict=True)),
             tasks=tuple(
-                TaskSpec(t, dropoff=g, agv=a)
-                for t, g, a in zip(self.task_ids, self.goals, self.agent_ids, strict=True)
+                TaskSpec(self.task_ids[i], dropoff=self.goals[i], agv=self.agent_ids[i])
+                for i in send
             ),
             coordination=CoordinationSpec(policy=policy),
             simulation=SimulationSpec(until=until),

@@ -20,6 +20,7 @@ soc_lb, makespan_lb
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -70,8 +71,6 @@ class MapfResult:
     runtime_s: float
     optima: list[float]
     following: bool = False
-    #: The workshop's own metrics (SimPy policies), or None for pibt.
-    workshop_metrics: dict[str, Any] | None = None
     arrivals: list[float | None] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -104,22 +103,19 @@ class MapfResult:
         from workshop_sim.metrics import compute_metrics
 
         scenario = self.instance.scenario(self.policy, self.end_time)
-        if self.workshop_metrics is not None:
-            out = dict(self.workshop_metrics)
-        else:
-            out = compute_metrics(
-                self.moves,
-                self.events,
-                self.instance.grid,
-                self.instance.agent_ids,
-                self.instance.task_ids,
-                end_time=self.end_time,
-            )
-            out["lower_bounds"] = lower_bounds(
-                scenario, self.events, self.end_time, self.instance.distances
-            )
-            out["seed"] = scenario.seed
-            out["scenario"] = scenario.to_dict()
+        out = compute_metrics(
+            self.moves,
+            self.events,
+            self.instance.grid,
+            self.instance.agent_ids,
+            self.instance.task_ids,
+            end_time=self.end_time,
+        )
+        out["lower_bounds"] = lower_bounds(
+            scenario, self.events, self.end_time, self.instance.distances
+        )
+        out["seed"] = scenario.seed
+        out["scenario"] = scenario.to_dict()
         mapf = self.summary()
         del mapf["runtime_s"]  # metrics.json is deterministic; timings go to run.json
         mapf["following"] = self.following
@@ -212,20 +208,45 @@ def solve_instance(
                 events.append(Event(arrival, agv, task, "completed", format_detail(at=goal)))
         events.sort(key=lambda e: e.t)
         return MapfResult(instance, policy, moves, events, end, runtime, optima, following)
+    moves, events, end = _workshop_rounds(instance, policy, until, seed)
+    runtime = time.perf_counter() - t0
+    return MapfResult(instance, policy, moves, events, end, runtime, optima)
+
+
+def _workshop_rounds(
+    instance: MapfInstance, policy: str, until: float, seed: int
+) -> tuple[list[Move], list[Event], float]:
+    """Simulate the workshop until every AGV is parked at its goal, or ``until`` T.
+
+    A workshop run ends when every task is completed, and AGVs parked at
+    their goal may have moved aside for others by then.  Those are sent back
+    in a further round: a new run from where every AGV stands, with a task to
+    its goal for each one that is not there.  The rounds' traces, shifted by
+    their start times, make one trace (every AGV is parked between rounds).
+    """
     from workshop_sim.sim import simulate
 
-    result = simulate(instance.scenario(policy, until), seed=seed)
-    runtime = time.perf_counter() - t0
-    return MapfResult(
-        instance,
-        policy,
-        result.moves,
-        result.events,
-        float(result.metrics["end_time"]),
-        runtime,
-        optima,
-        workshop_metrics=result.metrics,
-    )
+    moves: list[Move] = []
+    events: list[Event] = []
+    at = list(instance.starts)
+    pending = list(range(len(at)))
+    index = {a: i for i, a in enumerate(instance.agent_ids)}
+    t0 = 0.0
+    while pending and t0 < until:
+        scenario = instance.scenario(policy, until - t0, starts=at, send=pending)
+        r = simulate(scenario, seed=seed)
+        moves += [
+            dataclasses.replace(m, t_depart=m.t_depart + t0, t_arrive=m.t_arrive + t0)
+            for m in r.moves
+        ]
+        events += [dataclasses.replace(e, t=e.t + t0) for e in r.events]
+        for m in r.moves:
+            at[index[m.agv]] = m.dst
+        t0 += float(r.metrics["end_time"])
+        if r.metrics["unfinished_tasks"]:
+            break
+        pending = [i for i, (c, g) in enumerate(zip(at, instance.goals, strict=True)) if c != g]
+    return moves, events, min(t0, until)
 
 
 def write_result(result: MapfResult, out_dir: str | Path) -> None:
