@@ -53,3 +53,19 @@ def positive_arg(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value
+
+
+def add_command(
+    sub: argparse._SubParsersAction, name: str, func: object, summary: str, description: str
+) -> argparse.ArgumentParser:
+    """Register subcommand ``name`` (one line of ``--help``, its description, its handler).
+
+    Examples
+    --------
+    >>> sub = argparse.ArgumentParser(prog="x").add_subparsers()
+    >>> add_command(sub, "hello", print, "say hello", "Say hello.").get_default("func")
+    <built-in function print>
+    """
+    p = sub.add_parser(name, help=summary, description=description)
+    p.set_defaults(func=func)
+    return p

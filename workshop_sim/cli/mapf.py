@@ -7,20 +7,24 @@ import json
 import sys
 from pathlib import Path
 
+from workshop_sim.cli.common import add_command
+
 #: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
 POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
 
 
+SUMMARY = "solve a MovingAI MAPF instance (first N scen rows) with one policy"
+DESCRIPTION = (
+    "One-shot multi-agent path finding: the first N rows of a MovingAI .scen file on its .map, "
+    "each agent going from its start to its goal and staying there, unit speed. Prints "
+    "success, sum of costs (SoC), makespan and their lower bounds (each agent alone on the "
+    "map). pibt runs step-synchronously on 4-connected maps; the other policies run the SimPy "
+    "workshop with one task per AGV (AGVs that gave way are sent back to their goal)."
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "mapf",
-        help="solve a MovingAI MAPF instance (first N scen rows) with one policy",
-        description="One-shot multi-agent path finding: the first N rows of a MovingAI .scen "
-        "file on its .map, each agent going from its start to its goal and staying there, unit "
-        "speed. Prints success, sum of costs (SoC), makespan and their lower bounds (each agent "
-        "alone on the map). pibt runs step-synchronously on 4-connected maps; the other policies "
-        "run the SimPy workshop with one task per AGV.",
-    )
+    p = add_command(sub, "mapf", run, SUMMARY, DESCRIPTION)
     p.add_argument("map", type=Path, help="MovingAI .map file")
     p.add_argument("scen", type=Path, help="MovingAI .scen file")
     p.add_argument("--agents", type=int, required=True, metavar="N", help="use the first N rows")
@@ -40,7 +44,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", type=Path, default=None, help="results folder (moves, metrics)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
