@@ -1,0 +1,205 @@
+"""Lifelong planning in one reservation table: tasks keep coming, parked AGVs make way.
+
+:class:`ReservationPlanner` knows every AGV and where its committed schedules
+end (its *ready* cell and time: it parks there, holding the cell open-ended).
+:meth:`ReservationPlanner.plan` gives one AGV a schedule through its waypoints:
+
+1. a first SIPP search ignores other AGVs' open-ended holds; every AGV parked
+   (now or by the time it gets there) on a cell that route needs is
+   *moved aside*: it gets a short schedule, planned in the same table, to the
+   nearest cell off the route where it may stay;
+2. a second search, in which every hold counts, gives the schedule, which is
+   booked.  When the first route touches no parked AGV it is already valid and
+   is booked at once.
+
+Nothing here depends on SimPy.  Schedules are committed in the order the
+calls are made: a later call plans around everything booked before it, so a
+caller that plans the most urgent work first gives it precedence.
+
+Examples
+--------
+A drives along the lower row to B's cell, so B first moves aside to the
+upper row; B's own task, planned next, starts where the aside ends and waits
+for A to clear the lower row:
+
+>>> from workshop_sim.grid import GridMap
+>>> planner = ReservationPlanner(GridMap.from_text(".#..\\n....").to_graph())
+>>> planner.add("A", (1, 0), 0.0)
+>>> planner.add("B", (1, 3), 0.0)
+>>> a = planner.plan("A", [(1, 3)], now=0.0)
+>>> [m.dst for m in a.schedule.moves], [(c.owner, c.schedule.end) for c in a.asides]
+([(1, 1), (1, 2), (1, 3)], [('B', (0, 3))])
+>>> b = planner.plan("B", [(1, 0)], now=0.0)
+>>> b.schedule.t_start, [(m.dst, round(m.t_depart, 6)) for m in b.schedule.moves]
+(1.0, [((0, 2), 1.0), ((1, 2), 3.0), ((1, 1), 4.0), ((1, 0), 5.0)])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+
+from workshop_sim.check import holding_intervals
+from workshop_sim.coordination.reservation_table import ReservationTable, free_until
+from workshop_sim.coordination.schedule import Schedule
+from workshop_sim.coordination.sipp import MAX_EXPANSIONS, Roads, plan_aside, plan_schedule
+from workshop_sim.grid import Cell
+from workshop_sim.planning.base import Weight
+
+
+@dataclass(frozen=True)
+class Commitment:
+    """A schedule ``owner`` must drive; ``reason`` says why (``task`` or ``aside-for-X``)."""
+
+    owner: str
+    schedule: Schedule
+    reason: str
+
+
+@dataclass
+class PlanOutcome:
+    """What :meth:`ReservationPlanner.plan` booked.
+
+    ``schedule`` is None when no schedule was found (``failure`` says why);
+    ``asides`` are the schedules booked for AGVs moved out of the way, in the
+    order they were booked, also when the final search failed.
+    """
+
+    schedule: Schedule | None
+    asides: list[Commitment] = field(default_factory=list)
+    failure: str = ""
+
+
+class ReservationPlanner:
+    """Plans AGVs one after another in one :class:`ReservationTable`.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The road graph (``length`` on every edge).
+    stay : bool
+        Whether an AGV stays at its last waypoint for good (one-shot MAPF,
+        the default) or parks at the nearest cell where it may stay, the last
+        waypoint preferred (lifelong: tasks keep coming).
+    max_expansions : int
+        Limit of each SIPP search.
+    """
+
+    def __init__(
+        self, graph: nx.Graph, stay: bool = True, max_expansions: int = MAX_EXPANSIONS
+    ) -> None:
+        self.stay = stay
+        self.roads = Roads(graph)
+        self.table = ReservationTable()
+        self.max_expansions = max_expansions
+        self.speed: dict[str, float] = {}
+        self._ready: dict[str, tuple[Cell, float]] = {}
+        self.timeline: dict[str, list[Commitment]] = {}
+
+    def add(self, owner: str, cell: Cell, t: float = 0.0, speed: float = 1.0) -> None:
+        """Register ``owner`` parked on ``cell`` from ``t``."""
+        self.table.park(owner, tuple(cell), t)
+        self.speed[owner] = speed
+        self._ready[owner] = (tuple(cell), t)
+        self.timeline[owner] = []
+
+    def ready(self, owner: str) -> tuple[Cell, float]:
+        """Where and when ``owner``'s committed schedules end."""
+        return self._ready[owner]
+
+    def _book(self, owner: str, schedule: Schedule, since: float, reason: str) -> Commitment:
+        self.table.reserve(owner, schedule, since)
+        self._ready[owner] = (schedule.end, schedule.t_end)
+        done = Commitment(owner, schedule, reason)
+        self.timeline[owner].append(done)
+        return done
+
+    def _search(
+        self, owner: str, start: Cell, t0: float, waypoints, weight, soft
+    ) -> Schedule | None:
+        return plan_schedule(
+            self.table,
+            self.roads,
+            owner,
+            start,
+            t0,
+            waypoints,
+            self.speed[owner],
+            weight,
+            soft_tails=soft,
+            stay=self.stay,
+            max_expansions=self.max_expansions,
+        )
+
+    def plan(
+        self, owner: str, waypoints: Sequence[Cell], now: float, weight: Weight = "length"
+    ) -> PlanOutcome:
+        """Book a schedule for ``owner`` from where it is ready through ``waypoints``.
+
+        It starts at ``max(now, ready time)``.  See the module docs for how
+        parked AGVs are moved aside.
+        """
+        self.table.release_before(now)
+        start, t_ready = self._ready[owner]
+        t0 = max(now, t_ready)
+        waypoints = [tuple(w) for w in waypoints]
+        outcome = PlanOutcome(None)
+        tail = self.table.lift_tail(owner)
+        route = self._search(owner, start, t0, waypoints, weight, soft=True)
+        if route is None:
+            self.table.park(owner, start, tail.start)
+            outcome.failure = "no route"
+            return outcome
+        blockers = self._blockers(owner, route)
+        if not blockers:
+            outcome.schedule = self._book(owner, route, tail.start, "task").schedule
+            return outcome
+        self.table.park(owner, start, tail.start)
+        avoid = set(route.cells)
+        for other in blockers:
+            aside = self._move_aside(other, avoid, now, f"aside-for-{owner}")
+            if aside is not None:
+                outcome.asides.append(aside)
+        self.table.lift_tail(owner)
+        schedule = self._search(owner, start, t0, waypoints, weight, soft=False)
+        if schedule is None:
+            self.table.park(owner, start, tail.start)
+            outcome.failure = "blocked by " + ",".join(
+                o for o in blockers if self.table.tail(o)[0] in avoid
+            )
+            return outcome
+        outcome.schedule = self._book(owner, schedule, tail.start, "task").schedule
+        return outcome
+
+    def _blockers(self, owner: str, route: Schedule) -> list[str]:
+        """Owners of open-ended holds that ``route`` would overlap, in route order."""
+        tails = self.table.tails()
+        out: list[str] = []
+        for cell, _t0, t1, _a in holding_intervals(route.as_trace(owner), {owner: route.start}):
+            other = tails.get(cell)
+            if other is None or other == owner or other in out:
+                continue
+            if t1 > free_until(self.table.tail(other)[1].start):
+                out.append(other)
+        return out
+
+    def _move_aside(
+        self, owner: str, avoid: set[Cell], now: float, reason: str
+    ) -> Commitment | None:
+        start, t_ready = self._ready[owner]
+        tail = self.table.lift_tail(owner)
+        aside = plan_aside(
+            self.table,
+            self.roads,
+            owner,
+            start,
+            max(now, t_ready),
+            avoid,
+            self.speed[owner],
+        )
+        if aside is None:
+            self.table.park(owner, start, tail.start)
+            return None
+        return self._book(owner, aside, tail.start, reason)
