@@ -1,21 +1,19 @@
-"""Exact distance-to-goal tables for SIPP: one backward Dijkstra per goal, cached.
+"""Exact distance-to-goal tables for SIPP, from the fast grid search's cached backward Dijkstras.
 
-The road graph is undirected, so the distance from every cell to a goal is a
-single-source Dijkstra from the goal (``scipy.sparse.csgraph.dijkstra``) on the
-geometric ``length``.  Workshops have few distinct goals (stations), so a
-table is computed once per goal and reused by every later search.  The
-tables use geometric lengths; they are also admissible for the balanced
-lengths of eqs. 7-9, which are never shorter.
+:meth:`workshop_sim.planning.grid_search.GridSearch.distances` computes one
+table per goal (cached; workshops have few distinct goals).  SIPP reads one
+entry per generated state, so the tables are kept here as Python lists, which
+index faster than numpy arrays one element at a time.  They use geometric
+lengths, which are also admissible for the balanced lengths of eqs. 7-9 (never
+shorter).
 """
 
 from __future__ import annotations
 
 import networkx as nx
-import numpy as np
-from scipy.sparse import csr_array
-from scipy.sparse.csgraph import dijkstra
 
 from workshop_sim.grid import Cell
+from workshop_sim.planning.grid_search import grid_search_for
 
 
 class DistanceTables:
@@ -30,22 +28,13 @@ class DistanceTables:
     """
 
     def __init__(self, graph: nx.Graph) -> None:
-        self.nodes: list[Cell] = sorted(graph.nodes)
-        self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.nodes)}
-        n = len(self.nodes)
-        rows, cols, lengths = [], [], []
-        for u, v, length in graph.edges(data="length"):
-            i, j = self.index[u], self.index[v]
-            rows += [i, j]
-            cols += [j, i]
-            lengths += [length, length]
-        self._matrix = csr_array((np.array(lengths, dtype=float), (rows, cols)), shape=(n, n))
+        self._search = grid_search_for(graph)
+        self.index: dict[Cell, int] = self._search.index
         self._cache: dict[Cell, list[float]] = {}
 
     def to(self, goal: Cell) -> list[float]:
         """Distance from each cell (by :attr:`index`) to ``goal``; inf where unreachable."""
         table = self._cache.get(goal)
         if table is None:
-            dist = dijkstra(self._matrix, directed=False, indices=self.index[goal])
-            table = self._cache[goal] = dist.tolist()
+            table = self._cache[goal] = self._search.distances(goal).tolist()
         return table

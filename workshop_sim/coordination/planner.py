@@ -41,12 +41,12 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
-from workshop_sim.check import holding_intervals
 from workshop_sim.coordination.reservation_table import ReservationTable, free_until
 from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.coordination.sipp import MAX_EXPANSIONS, Roads, plan_aside, plan_schedule
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import Weight
+from workshop_sim.trace import holding_intervals
 
 
 @dataclass(frozen=True)
@@ -177,11 +177,11 @@ class ReservationPlanner:
         """Owners of open-ended holds that ``route`` would overlap, in route order."""
         tails = self.table.tails()
         out: list[str] = []
-        for cell, _t0, t1, _a in holding_intervals(route.as_trace(owner), {owner: route.start}):
-            other = tails.get(cell)
+        for h in holding_intervals(route.as_trace(owner), {owner: route.start}):
+            other = tails.get(h.cell)
             if other is None or other == owner or other in out:
                 continue
-            if t1 > free_until(self.table.tail(other)[1].start):
+            if h.t_to > free_until(self.table.tail(other)[1].start):
                 out.append(other)
         return out
 

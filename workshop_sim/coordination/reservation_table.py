@@ -1,7 +1,7 @@
 """The reservation table: who holds which cell and which 2x2 block, over continuous time.
 
 Holding follows the collision check's rule exactly (one home:
-:func:`workshop_sim.check.holding_intervals`): an AGV holds a cell from the
+:func:`workshop_sim.trace.holding_intervals`): an AGV holds a cell from the
 moment it departs towards it until it arrives in the cell after it, and holds
 its last cell for ever (an open-ended *tail*: a parked AGV keeps its cell).
 A diagonal move also holds its 2x2 block (:func:`workshop_sim.grid.diagonal_block`)
@@ -30,9 +30,9 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Iterator
 from typing import NamedTuple
 
-from workshop_sim.check import holding_intervals
 from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.grid import Cell, diagonal_block
+from workshop_sim.trace import holding_intervals
 
 #: Minimum gap (T) between two owners' holds of the same cell or block.
 CLEARANCE = 1e-9
@@ -174,9 +174,9 @@ overlaps A's hold over [0, inf)
         if owner in self._tails:
             raise ValueError(f"{owner}: lift its open-ended hold before reserving")
         cell_holds = [
-            (cell, Hold(since if t0 == -INF else t0, t1, owner))
-            for cell, t0, t1, _agv in holding_intervals(
-                schedule.as_trace(owner), {owner: schedule.start}
+            (h.cell, Hold(h.t_from, h.t_to, owner))
+            for h in holding_intervals(
+                schedule.as_trace(owner), {owner: schedule.start}, since=since
             )
         ]
         block_holds = [
