@@ -50,6 +50,9 @@ EVENT_KINDS = frozenset(
         "deadlock",
         "yielded",
         "completed",
+        "planned_wait",
+        "plan_failed",
+        "reservation_miss",
     }
 )
 

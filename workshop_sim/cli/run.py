@@ -56,6 +56,10 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
         f"deadlocks         {metrics['deadlocks']}",
         f"distance          {metrics['total_distance']:.3f} m",
     ]
+    if metrics.get("planned_wait_time"):
+        lines.insert(
+            5, f"planned waits     {metrics['planned_wait_time']:.3f} T (booked, not conflicts)"
+        )
     if metrics["unfinished_tasks"]:
         lines.append(f"unfinished        {' '.join(metrics['unfinished_tasks'])}")
     if metrics["per_agv"]:
@@ -77,9 +81,18 @@ def configuration_line(metrics: dict[str, Any]) -> str:
     >>> configuration_line({"seed": 3, "scenario": {"planner": {"algorithm": "aco-improved"},
     ...     "coordination": {"policy": "load-balancing", "window": 2.0}}})
     'planner aco-improved, policy load-balancing (window 2 T), seed 3'
+    >>> configuration_line({"seed": 3, "scenario": {"planner": {"algorithm": "astar"},
+    ...     "coordination": {"policy": "reservation", "window": 2.0}}})
+    'planner SIPP on length, policy reservation, seed 3'
     """
     scenario = metrics["scenario"]
     coordination = scenario["coordination"]
+    if coordination["policy"] == "reservation":
+        # The reservation policy plans with SIPP whatever planner.algorithm says.
+        return (
+            f"planner SIPP on {coordination.get('weights', 'length')}, policy reservation, "
+            f"seed {metrics['seed']}"
+        )
     return (
         f"planner {scenario['planner']['algorithm']}, policy {coordination['policy']} "
         f"(window {coordination['window']:g} T), seed {metrics['seed']}"

@@ -150,7 +150,7 @@ class ReservationPlanner:
         route = self._search(owner, start, t0, waypoints, weight, soft=True)
         if route is None:
             self.table.park(owner, start, tail.start)
-            outcome.failure = "no route"
+            outcome.failure = "no-route"
             return outcome
         blockers = self._blockers(owner, route)
         if not blockers:
@@ -166,7 +166,7 @@ class ReservationPlanner:
         schedule = self._search(owner, start, t0, waypoints, weight, soft=False)
         if schedule is None:
             self.table.park(owner, start, tail.start)
-            outcome.failure = "blocked by " + ",".join(
+            outcome.failure = "blocked-by-" + ",".join(
                 o for o in blockers if self.table.tail(o)[0] in avoid
             )
             return outcome

@@ -466,6 +466,12 @@ class _Resolution:
                 ("coordination", "policy"),
                 f"unknown policy {policy!r}" + did_you_mean(policy, POLICIES),
             )
+        if self.doc.coordination.weights != "length" and policy != "reservation":
+            self.error(
+                ("coordination", "weights"),
+                f"weights {self.doc.coordination.weights!r} needs policy 'reservation' "
+                f"(policy {policy!r} plans on its own weights)",
+            )
 
 
 def resolve(
@@ -529,7 +535,9 @@ def resolve(
         tasks=(*tasks, *generated),
         seed=doc.seed,
         planner=PlannerSpec(doc.planner.algorithm, doc.planner.params()),
-        coordination=CoordinationSpec(doc.coordination.policy, doc.coordination.window),
+        coordination=CoordinationSpec(
+            doc.coordination.policy, doc.coordination.window, doc.coordination.weights
+        ),
         simulation=SimulationSpec(
             doc.simulation.until, doc.simulation.replan_after, doc.simulation.backoff_delay
         ),

@@ -59,10 +59,27 @@ class PlannerSpec:
 
 @dataclass(frozen=True)
 class CoordinationSpec:
-    """Multi-AGV coordination policy and the record-point window W in T."""
+    """Multi-AGV coordination policy, the record-point window W in T, and the
+    spatial ``weights`` the ``reservation`` policy plans on (:data:`WEIGHTS`)."""
 
     policy: str = "none"
     window: float = 2.0
+    weights: str = "length"
+
+    def to_dict(self) -> dict[str, Any]:
+        """As saved with every result; ``weights`` only when it is not ``length``.
+
+        Leaving the default out keeps ``metrics.json`` of every earlier scenario
+        byte-identical.
+        """
+        out = asdict(self)
+        if self.weights == "length":
+            del out["weights"]
+        return out
+
+
+#: ``coordination.weights``: geometric lengths, or the balanced lengths of eqs. 7-9.
+WEIGHTS = ("length", "load-balancing")
 
 
 #: ``simulation.backoff_delay`` when a scenario does not set it.
@@ -198,6 +215,6 @@ class Scenario:
             "agvs": [cells(asdict(a)) for a in self.agvs],
             "tasks": [cells(asdict(t)) for t in self.tasks],
             "planner": {"algorithm": self.planner.algorithm, **self.planner.params},
-            "coordination": asdict(self.coordination),
+            "coordination": self.coordination.to_dict(),
             "simulation": self.simulation.to_dict(),
         }

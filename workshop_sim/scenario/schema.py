@@ -228,6 +228,10 @@ class CoordinationDoc(_Section):
 
     policy: str = "none"
     window: Positive = Field(default=2.0, description="record-point window W in T")
+    weights: Literal["length", "load-balancing"] = Field(
+        default="length",
+        description="spatial weights of the reservation policy: geometric, or eqs. 7-9",
+    )
 
 
 class SimulationDoc(_Section):

@@ -31,6 +31,7 @@ from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, parked_cells, queued_cells, retreat_route
 from workshop_sim.sim.messages import (
     BackOff,
+    Booked,
     GiveWay,
     GiveWayOrder,
     Granted,
@@ -197,9 +198,13 @@ class Agv:
                 case TaskAssigned(task=task):
                     self._become(AgvState.DRIVING, "assigned")
                     self.task = task
-                    yield from self.serve(task)
+                    yield from self.ws.policy.serve(self, task)
                     self.task = None
                     self._become(AgvState.PARKED, "completed")
+                case Booked():
+                    self._become(AgvState.MOVING_ASIDE, "booked")
+                    yield from self.ws.policy.drive_booked(self)
+                    self._become(AgvState.PARKED, "aside")
                 case GiveWay(waiter=waiter, avoid=avoid):
                     self._become(AgvState.MOVING_ASIDE, f"yield for {waiter.id}")
                     yield from self.move_aside(waiter, avoid)
@@ -339,14 +344,24 @@ class Agv:
         A request not granted at once waits at most ``patience`` T; any other
         outcome of that wait is returned without moving.
         """
-        ws = self.ws
-        env = ws.env
-        req = ws.cells[nxt].request(priority=self.key)
-        req.agv = self
+        req = self.request(nxt)
         if not req.triggered:
             outcome = yield from self._wait(req, nxt, patience)
             if not isinstance(outcome, Granted):
                 return outcome
+        yield from self.traverse(nxt, req)
+        return Granted()
+
+    def request(self, nxt: Cell) -> simpy.Event:
+        """Request the neighbouring cell ``nxt`` with this AGV's key (granted at once if free)."""
+        req = self.ws.cells[nxt].request(priority=self.key)
+        req.agv = self
+        return req
+
+    def traverse(self, nxt: Cell, req: simpy.Event) -> Generator[simpy.Event, Any, None]:
+        """Drive into ``nxt``, whose request ``req`` is granted: block, move, release, log."""
+        ws = self.ws
+        env = ws.env
         self.held.append(nxt)
         src = self.cell
         block = block_req = None
@@ -367,7 +382,6 @@ class Agv:
         self._hold = req
         self.cell = nxt
         ws.moves.append(Move(self.id, self.task_id, src, nxt, t_depart, env.now))
-        return Granted()
 
     def _wait(
         self, req: simpy.Event, nxt: Cell, patience: float

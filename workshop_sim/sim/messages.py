@@ -2,9 +2,9 @@
 
 Three channels carry them:
 
-* a parked AGV's ``wake`` event: :class:`TaskAssigned` (from the dispatcher)
-  or :class:`GiveWay` (from an AGV that waits for its cell, or from the
-  deadlock resolver);
+* a parked AGV's ``wake`` event: :class:`TaskAssigned` (from the dispatcher),
+  :class:`GiveWay` (from an AGV that waits for its cell, or from the
+  deadlock resolver) or :class:`Booked` (from the ``reservation`` policy);
 * ``Process.interrupt`` of an AGV waiting for a cell: :class:`Replan` or
   :class:`BackOff` (from the deadlock resolver, or from a parked AGV that needs
   the waiter out of its way);
@@ -69,6 +69,13 @@ class GiveWay:
     waiter: Agv
     avoid: Set[Cell]
     name: ClassVar[str] = "ask"
+
+
+@dataclass(frozen=True)
+class Booked:
+    """To a parked AGV: the ``reservation`` policy booked schedules for you; drive them now."""
+
+    name: ClassVar[str] = "booked"
 
 
 @dataclass(frozen=True)

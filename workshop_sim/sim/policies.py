@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 from workshop_sim.errors import UserError
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy
 from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.reservation import ReservationPolicy
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import CoordinationSpec
@@ -15,6 +16,7 @@ if TYPE_CHECKING:
 POLICIES: dict[str, type[Policy]] = {
     Policy.name: Policy,
     LoadBalancingPolicy.name: LoadBalancingPolicy,
+    ReservationPolicy.name: ReservationPolicy,
 }
 
 

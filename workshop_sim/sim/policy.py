@@ -11,16 +11,19 @@ against a hand-made view.  Registered policies are in
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Protocol
+from collections.abc import Generator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Protocol
 
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import Weight
+from workshop_sim.sim.messages import Booked, UnknownMessageError
 
 if TYPE_CHECKING:
     import networkx as nx
+    import simpy
 
-    from workshop_sim.scenario.model import CoordinationSpec
+    from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
+    from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.record_points import RecordPoints
     from workshop_sim.trace import Move
 
@@ -113,3 +116,15 @@ class Policy:
         self, workshop: WorkshopView, agv_id: str, route: Sequence[Cell], times: Sequence[float]
     ) -> None:
         """Notification: ``agv_id`` will follow ``route``, reaching ``route[k]`` at ``times[k]``."""
+
+    def serve(self, agv: Agv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+        """How ``agv`` serves ``task``: by default the reactive core's :meth:`Agv.serve`.
+
+        A policy that plans motion itself (``reservation``) drives the AGV here.
+        """
+        yield from agv.serve(task)
+
+    def drive_booked(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
+        """Drive what this policy booked for the parked ``agv`` (after a ``Booked`` message)."""
+        raise UnknownMessageError(Booked())
+        yield  # pragma: no cover - makes this a generator

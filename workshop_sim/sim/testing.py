@@ -58,3 +58,56 @@ def move_lines(result: SimulationResult) -> list[str]:
         f"{m.agv} {format_cell(m.src)}->{format_cell(m.dst)} {m.t_depart:g}-{m.t_arrive:g}"
         for m in result.moves
     ]
+
+
+def random_workshops():
+    """A hypothesis strategy of small random workshops that every policy must handle.
+
+    A small open floor (few obstacles, so every instance is solvable), 4- or
+    8-connected, with 1-4 AGVs and 1-5 tasks (random pickups, priorities,
+    release times and fixed AGVs).
+    """
+    import networkx as nx
+    from hypothesis import strategies as st
+
+    @st.composite
+    def workshops(draw):
+        """A small open floor (few obstacles, so every instance is solvable) with 1-4 AGVs."""
+        rows = draw(st.integers(4, 7))
+        cols = draw(st.integers(4, 7))
+        cells = [(r, c) for r in range(rows) for c in range(cols)]
+        blocked = draw(st.sets(st.sampled_from(cells), max_size=rows * cols // 6))
+        connectivity = draw(st.sampled_from([4, 8]))
+        text = "\n".join(
+            "".join("#" if (r, c) in blocked else "." for c in range(cols)) for r in range(rows)
+        )
+        grid = GridMap.from_text(text, connectivity=connectivity)
+        free = sorted(max(nx.connected_components(grid.to_graph()), key=len))
+        n_agvs = draw(st.integers(1, max(1, min(4, len(free) // 4))))
+        starts = draw(
+            st.lists(st.sampled_from(free), min_size=n_agvs, max_size=n_agvs, unique=True)
+        )
+        agvs = tuple(AgvSpec(f"A{i}", s) for i, s in enumerate(starts))
+        n_tasks = draw(st.integers(1, 5))
+        tasks = []
+        for j in range(n_tasks):
+            tasks.append(
+                TaskSpec(
+                    f"J{j}",
+                    dropoff=draw(st.sampled_from(free)),
+                    pickup=draw(st.none() | st.sampled_from(free)),
+                    priority=draw(st.integers(0, 2)),
+                    release=float(draw(st.integers(0, 6))),
+                    agv=draw(st.none() | st.sampled_from([a.id for a in agvs])),
+                )
+            )
+        return Scenario(
+            "random",
+            grid,
+            agvs,
+            tuple(tasks),
+            seed=draw(st.integers(0, 2**16)),
+            simulation=SimulationSpec(until=400.0, replan_after=draw(st.sampled_from([1.0, 3.0]))),
+        )
+
+    return workshops()

@@ -1,0 +1,94 @@
+"""The ``reservation`` policy: booked schedules execute in the SimPy workshop without a conflict."""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, given, settings
+
+from workshop_sim.check import check_trace
+from workshop_sim.sim import simulate
+from workshop_sim.sim.reservation import ReservationPolicy
+from workshop_sim.sim.testing import event_lines, move_lines, random_workshops, tiny_scenario
+
+PLUS = "#.#\n...\n#.#"
+
+
+def run(scenario):
+    policy = ReservationPolicy()
+    result = simulate(scenario, policy=policy)
+    starts = {a.id: a.start for a in scenario.agvs}
+    assert check_trace(result.moves, scenario.grid, starts) == []
+    assert policy.misses == 0
+    return result, policy
+
+
+def test_crossing_waits_as_planned_not_as_a_conflict():
+    s = tiny_scenario(
+        PLUS,
+        [("A", (0, 1)), ("B", (1, 0))],
+        [dict(id="J1", dropoff=(2, 1)), dict(id="J2", dropoff=(1, 2))],
+    )
+    r, _ = run(s)
+    assert event_lines(r) == [
+        "0.000  J1 released priority=0",
+        "0.000  J2 released priority=0",
+        "0.000 B J1 assigned from=1,0 distance=1.414214",
+        "0.000 A J2 assigned from=0,1 distance=1.414214",
+        "0.000 B J1 planned reason=reservation to=2,1 cells=3 length=2.000000 wait=0.000000",
+        "0.000 A J2 planned reason=reservation to=1,2 cells=3 length=4.000000 wait=2.000000",
+        "0.000 A J2 planned_wait cell=0,1 until=2.000000",
+        "2.000 B J1 completed at=2,1",
+        "4.000 A J2 completed at=1,2",
+    ]
+    assert move_lines(r) == [
+        "B 1,0->1,1 0-1",
+        "B 1,1->2,1 1-2",
+        "A 0,1->1,1 2-3",
+        "A 1,1->1,2 3-4",
+    ]
+
+
+def test_a_parked_agv_is_moved_aside_through_the_table():
+    # P parks on the corridor A must use; it is booked a schedule into the siding.
+    s = tiny_scenario(
+        "....\n#.##", [("A", (0, 0)), ("P", (0, 2))], [dict(id="J", dropoff=(0, 3), agv="A")]
+    )
+    r, _ = run(s)
+    assert event_lines(r) == [
+        "0.000  J released priority=0",
+        "0.000 A J assigned from=0,0 distance=3.000000",
+        "0.000 A J planned reason=reservation to=0,3 cells=4 length=5.000000 wait=2.000000",
+        "0.000 A J planned_wait cell=0,0 until=2.000000",
+        "0.000 P  yielded reason=aside-for-A from=0,2 to=1,1",
+        "5.000 A J completed at=0,3",
+    ]
+    assert move_lines(r) == [
+        "P 0,2->0,1 0-1",
+        "P 0,1->1,1 1-2",
+        "A 0,0->0,1 2-3",
+        "A 0,1->0,2 3-4",
+        "A 0,2->0,3 4-5",
+    ]
+
+
+def test_a_failed_search_is_retried_and_the_run_ends():
+    # B is parked at the end of a dead-end corridor that A must reach: no aside exists.
+    s = tiny_scenario(
+        "...", [("A", (0, 0)), ("B", (0, 2))], [dict(id="J", dropoff=(0, 2), agv="A")], until=7.0
+    )
+    r, policy = run(s)
+    assert event_lines(r, {"plan_failed"}) == [
+        f"{t:.3f} A J plan_failed reason=blocked-by-B attempt={k} retry_in=3.000000"
+        for k, t in enumerate([0.0, 3.0, 6.0], start=1)
+    ]
+    assert policy.failures == 3 and r.moves == []
+    assert r.metrics["unfinished_tasks"] == ["J"] and r.metrics["end_time"] == 7.0
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_workshops())
+def test_random_workshops_under_reservation(scenario):
+    """Terminate, complete, check clean, zero conflict waits (and no table miss)."""
+    r, _ = run(scenario)
+    assert r.metrics["conflicts"] == 0
+    assert r.metrics["unfinished_tasks"] == []
+    assert r.metrics["end_time"] < scenario.simulation.until
