@@ -6,12 +6,20 @@ makespan
     Time the last task completed when all tasks completed; otherwise the time
     the run ended (the ``simulation.until`` cap), so unfinished runs never look
     faster than finished ones.
-total_wait_time, mean_wait_time, max_wait_time
-    Sum, mean and maximum over the individual waits, paired by
-    :func:`workshop_sim.trace.waits` (``wait_start`` to the AGV's next
-    ``wait_end``; a wait still open when the run ends lasts until the end).
+conflict_wait_time, mean_wait_time, max_wait_time
+    Sum, mean and maximum over the conflict waits (a request for a cell or
+    block not granted at once), paired by :func:`workshop_sim.trace.waits`
+    (``wait_start`` to the AGV's next ``wait_end``; a wait still open when the
+    run ends lasts until the end).
 conflicts
     The number of those waits.
+planned_wait_time
+    Time AGVs stood still because their booked schedule said so
+    (``planned_wait`` events of the ``reservation`` policy, each from its time
+    to its ``until``, cut at the end of the run).  Never a conflict.
+total_wait_time
+    ``conflict_wait_time + planned_wait_time``: all the time AGVs stood still
+    on the way, whatever the reason.
 replans, deadlocks, yields
     Counts of ``replanned``, ``deadlock`` and ``yielded`` events.
 total_distance
@@ -30,6 +38,24 @@ from typing import Any
 
 from workshop_sim.grid import GridMap
 from workshop_sim.trace import Event, Move, waits
+
+
+def planned_waits(events: Sequence[Event], end_time: float) -> dict[str, float]:
+    """Each AGV's total planned waiting time (``planned_wait`` events), cut at ``end_time``.
+
+    Examples
+    --------
+    >>> ev = [Event(1.0, "A", "J", "planned_wait", "cell=0,0 until=3.000000"),
+    ...       Event(4.0, "A", "J", "planned_wait", "cell=0,1 until=9.000000")]
+    >>> planned_waits(ev, end_time=6.0)
+    {'A': 4.0}
+    """
+    out: dict[str, float] = {}
+    for e in events:
+        if e.event == "planned_wait":
+            until = min(float(e.fields["until"]), end_time)
+            out[e.agv] = out.get(e.agv, 0.0) + max(0.0, until - e.t)
+    return out
 
 
 def compute_metrics(
@@ -52,6 +78,7 @@ def compute_metrics(
     (2.0, 2.0, 1)
     """
     completed = {e.task: e for e in events if e.event == "completed"}
+    planned = planned_waits(events, end_time)
     wait_list = waits(events, end_time)
     durations = [w.t_end - w.t_start for w in wait_list]
     all_done = len(completed) == len(task_ids)
@@ -75,7 +102,9 @@ def compute_metrics(
             "distance": sum(grid.step_length(m.src, m.dst) for m in own),
             "moves": len(own),
             "driving_time": sum(m.t_arrive - m.t_depart for m in own),
-            "wait_time": sum(own_waits[agv]),
+            "wait_time": sum(own_waits[agv]) + planned.get(agv, 0.0),
+            "conflict_wait_time": sum(own_waits[agv]),
+            "planned_wait_time": planned.get(agv, 0.0),
             "conflicts": len(own_waits[agv]),
             "replans": by_agv["replanned", agv],
             "yields": by_agv["yielded", agv],
@@ -94,7 +123,9 @@ def compute_metrics(
         "tasks_total": len(task_ids),
         "tasks_completed": len(completed),
         "unfinished_tasks": [t for t in task_ids if t not in completed],
-        "total_wait_time": sum(durations),
+        "total_wait_time": sum(durations) + sum(planned.values()),
+        "conflict_wait_time": sum(durations),
+        "planned_wait_time": sum(planned.values()),
         "mean_wait_time": sum(durations) / len(durations) if durations else 0.0,
         "max_wait_time": max(durations, default=0.0),
         "conflicts": len(durations),

@@ -24,6 +24,8 @@ from workshop_sim.results import atomic_output_dir, write_json
 METRICS = (
     "makespan",
     "total_wait_time",
+    "conflict_wait_time",
+    "planned_wait_time",
     "mean_wait_time",
     "conflicts",
     "replans",
@@ -169,8 +171,8 @@ def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):
     from matplotlib import colormaps
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(12.0, 5.5))
-    axes = fig.subplots(2, 4)
+    fig = Figure(figsize=(15.0, 5.5))
+    axes = fig.subplots(2, (len(METRICS) + 1) // 2)
     colors = [colormaps["tab10"](i) for i in range(len(rows))]
     names = [r["policy"] for r in rows]
     for ax, k in zip(axes.flat, METRICS, strict=True):
