@@ -7,10 +7,9 @@ import dataclasses
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.test_sim_properties import workshops
 from workshop_sim.lower_bounds import lower_bounds
 from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import tiny_scenario
+from workshop_sim.sim.testing import random_workshops, tiny_scenario
 
 EPS = 1e-9
 
@@ -37,7 +36,7 @@ def test_two_agvs_queueing_for_one_corridor_by_hand():
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(workshops(), st.booleans())
+@given(random_workshops(), st.booleans())
 def test_lower_bounds_are_never_above_the_achieved_values(scenario, at_zero):
     if at_zero:
         scenario = dataclasses.replace(
