@@ -187,6 +187,7 @@ def test_compare_writes_one_row_per_policy(tmp_path):
         "compare.json",
         "compare.png",
         "runs.csv",
+        "workshop-sim.json",
     ]
     saved = json.loads((tmp_path / "c" / "compare.json").read_text())
     assert saved["seeds"] == [7, 8] and saved["scenario"]["name"] == "paper_two_agvs"

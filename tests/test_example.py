@@ -106,6 +106,7 @@ def test_reproduce_writes_every_file_and_is_deterministic(tmp_path):
         "fig10_time_windows.png",
         "fig11_paths.png",
         "fig12_time_windows.png",
+        "workshop-sim.json",
     ]
     text = (tmp_path / "a" / "example.json").read_text()
     assert text == (tmp_path / "b" / "example.json").read_text()

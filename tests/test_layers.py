@@ -26,6 +26,7 @@ LAYERS = {
     "seeding": 0,
     "trace": 0,
     "results": 0,
+    "limits": 0,
     # 1 pure functions over a trace, and route planning.
     "metrics": 1,
     "check": 1,

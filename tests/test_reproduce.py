@@ -242,9 +242,7 @@ def test_cli_reproduce(tmp_path, capsys):
 
 
 def test_cli_rejects_bad_counts(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["reproduce", "table1", "--maps", "0"])
-    assert exc.value.code == 2
+    assert main(["reproduce", "table1", "--maps", "0"]) == 2
     assert "positive integer" in capsys.readouterr().err
 
 

@@ -20,11 +20,53 @@ class MapFormatError(ValueError):
     """A ``.map`` or ``.scen`` file that cannot be read; the message names the file and line."""
 
 
-def read_map(path: str | Path, **kwargs: object) -> GridMap:
-    """Read a MovingAI ``.map`` file into a :class:`GridMap`.
+#: Header keys of a ``.map`` file, all required, each once.
+HEADER_KEYS = ("type", "height", "width")
 
-    ``.`` and ``G`` are free; ``@ O T S W`` are blocked.  Extra keyword
-    arguments go to :class:`GridMap`.
+
+def _header(path: Path, lines: list[str]) -> tuple[dict[str, tuple[str, int]], int]:
+    """The header values with their 1-based line numbers, and the index of the ``map`` line."""
+    header: dict[str, tuple[str, int]] = {}
+    for i, line in enumerate(lines):
+        if line.strip().lower() == "map":
+            return header, i
+        parts = line.split()
+        if not parts:
+            continue
+        key = parts[0].lower()
+        if len(parts) != 2 or key not in HEADER_KEYS:
+            raise MapFormatError(
+                f"{path}:{i + 1}: bad header line {line!r}; expected 'type octile', "
+                "'height N', 'width N', then 'map'"
+            )
+        if key in header:
+            first = header[key][1]
+            raise MapFormatError(f"{path}:{i + 1}: {key} given twice (first on line {first})")
+        header[key] = (parts[1], i + 1)
+    raise MapFormatError(f"{path}:{len(lines) + 1}: no 'map' line after the header")
+
+
+def _size(path: Path, header: dict[str, tuple[str, int]], key: str, map_line: int) -> int:
+    if key not in header:
+        raise MapFormatError(f"{path}:{map_line}: the header has no '{key}' line")
+    text, line = header[key]
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise MapFormatError(f"{path}:{line}: {key} must be a positive integer, got {text!r}")
+    return value
+
+
+def read_map(path: str | Path, **kwargs: object) -> GridMap:
+    """Read a MovingAI ``.map`` file into a :class:`GridMap`, strictly.
+
+    ``.`` and ``G`` are free; ``@ O T S W`` are blocked.  The header must give
+    ``type octile``, a positive ``height`` and ``width`` (at most
+    :data:`~workshop_sim.limits.MAX_CELLS` cells) and exactly that many rows
+    must follow ``map``; anything else is a :class:`MapFormatError` naming the
+    line.  Extra keyword arguments go to :class:`GridMap`.
 
     Examples
     --------
@@ -33,35 +75,51 @@ def read_map(path: str | Path, **kwargs: object) -> GridMap:
     >>> _ = open(p, "w").write("type octile\\nheight 2\\nwidth 3\\nmap\\n..@\\nT..\\n")
     >>> read_map(p).blocked.astype(int).tolist()
     [[0, 0, 1], [1, 0, 0]]
+    >>> _ = open(p, "w").write("type octile\\nheight 1\\nwidth 3\\nmap\\n..@\\nT..\\n")
+    >>> read_map(p)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    workshop_sim.movingai.MapFormatError: ...t.map:6: the header says height 1, but more rows follow
     """
+    from workshop_sim.limits import MAX_CELLS, MAX_MAP_FILE_BYTES, read_bounded
+
     path = Path(path)
     try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapFormatError(f"{path}: cannot read map: {exc}") from None
-    header: dict[str, str] = {}
-    i = 0
-    while i < len(lines) and lines[i].strip().lower() != "map":
-        parts = lines[i].split()
-        if len(parts) == 2:
-            header[parts[0].lower()] = parts[1]
-        elif lines[i].strip():
-            raise MapFormatError(f"{path}:{i + 1}: bad header line {lines[i]!r}")
-        i += 1
-    if i == len(lines):
-        raise MapFormatError(f"{path}: no 'map' line")
-    try:
-        height, width = int(header["height"]), int(header["width"])
-    except (KeyError, ValueError):
-        raise MapFormatError(f"{path}: header needs integer 'height' and 'width'") from None
+        lines = read_bounded(path, MAX_MAP_FILE_BYTES, "map file").splitlines()
+    except OSError as exc:
+        raise MapFormatError(f"{path}: cannot read map: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise MapFormatError(f"{path}: {exc}") from None
+    header, i = _header(path, lines)
+    if "type" not in header:
+        raise MapFormatError(f"{path}:{i + 1}: the header has no 'type octile' line")
+    kind, kind_line = header["type"]
+    if kind.lower() != "octile":
+        raise MapFormatError(f"{path}:{kind_line}: map type {kind!r} is not supported; use octile")
+    height = _size(path, header, "height", i + 1)
+    width = _size(path, header, "width", i + 1)
+    if height * width > MAX_CELLS:
+        raise MapFormatError(
+            f"{path}:{header['height'][1]}: a {height}x{width} map has {height * width} cells; "
+            f"at most {MAX_CELLS} (a documented limit, see docs/scenarios.md)"
+        )
     rows = lines[i + 1 : i + 1 + height]
     if len(rows) != height:
-        raise MapFormatError(f"{path}: expected {height} rows, found {len(rows)}")
+        raise MapFormatError(
+            f"{path}:{len(lines) + 1}: the header says height {height}, but {len(rows)} rows follow"
+        )
+    extra = next((n for n, row in enumerate(lines[i + 1 + height :]) if row.strip()), None)
+    if extra is not None:
+        raise MapFormatError(
+            f"{path}:{i + 2 + height + extra}: the header says height {height}, "
+            "but more rows follow"
+        )
     arr = np.zeros((height, width), dtype=bool)
     for r, row in enumerate(rows):
-        row = row.rstrip("\r\n")
         if len(row) != width:
-            raise MapFormatError(f"{path}:{i + 2 + r}: row has {len(row)} cells, expected {width}")
+            raise MapFormatError(
+                f"{path}:{i + 2 + r}: row has {len(row)} cells, but the header says width {width}"
+            )
         for c, ch in enumerate(row):
             if ch in BLOCKED_CHARS:
                 arr[r, c] = True
@@ -107,11 +165,13 @@ def read_scen(path: str | Path) -> list[ScenarioRow]:
         if len(parts) != 9:
             raise MapFormatError(f"{path}:{n}: expected 9 tab-separated columns, got {len(parts)}")
         b, m, w, h, sx, sy, gx, gy, opt = parts
-        out.append(
-            ScenarioRow(
+        try:
+            row = ScenarioRow(
                 int(b), m, int(w), int(h), (int(sy), int(sx)), (int(gy), int(gx)), float(opt), n
             )
-        )
+        except ValueError as exc:
+            raise MapFormatError(f"{path}:{n}: {exc}") from None
+        out.append(row)
     return out
 
 

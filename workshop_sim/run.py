@@ -41,7 +41,7 @@ def run_scenario(
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     r = run_scenario(s, Path(tmp) / "out", plots=False)
     ...     sorted(p.name for p in (Path(tmp) / "out").iterdir())
-    ['events.csv', 'metrics.json', 'moves.csv', 'run.json']
+    ['events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
     """
     result = simulate(scenario, seed, policy=policy)
     with atomic_output_dir(out_dir) as tmp:

@@ -11,8 +11,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import signal
 import sys
-from collections.abc import Sequence
+import traceback
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import NoReturn
 
 from workshop_sim import __version__
 from workshop_sim.errors import UserError
@@ -31,41 +35,129 @@ COMMANDS = (
     "sweep",
 )
 
+#: Exit codes: 0 success, 1 a negative finding (violations, failed runs), 2 bad input,
+#: 3 a bug in workshop-sim, 128 + N killed by signal N.
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
+
+#: Where an internal error asks to be reported.
+REPORT_HINT = (
+    "this is a bug in workshop-sim; please report it to its developers with the command "
+    "line and the output of --debug"
+)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like SIGINT's KeyboardInterrupt so that every cleanup path is shared."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (exit 2), like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        message = " ".join(message.split())
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _debug_option(parser: argparse.ArgumentParser, default: object) -> None:
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        default=default,
+        help="show the traceback of an internal error",
+    )
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser, with every available subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="workshop-sim",
         description="Simulate AGVs in an assembly workshop: plan, run, check, reproduce, compare.",
     )
     parser.add_argument("--version", action="version", version=f"workshop-sim {__version__}")
+    _debug_option(parser, False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         module_name = f"workshop_sim.cli.{name}"
         if importlib.util.find_spec(module_name) is None:
             continue
         importlib.import_module(module_name).register(sub)
+    for command in sub.choices.values():
+        _debug_option(command, argparse.SUPPRESS)  # also accepted after the command
     return parser
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``workshop-sim``; returns the process exit code.
 
-    Bad input (a :class:`~workshop_sim.errors.UserError`) prints its messages
-    to standard error and returns 2, with no traceback.
+    Bad input (a :class:`~workshop_sim.errors.UserError`, a usage error, a
+    file that cannot be read or written) prints one line per problem to
+    standard error and returns 2, with no traceback.  SIGINT and SIGTERM stop
+    the command cleanly (exit 130 and 143).  Anything else is a bug: one line
+    ``internal error: TYPE: MESSAGE`` and where to report it, exit 3; the
+    traceback is shown only with ``--debug``.
+
+    Examples
+    --------
+    >>> main(["run", "--seed", "-1", "x.yaml"])
+    2
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, usage errors: already printed
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    try:
+        with _sigterm_as_interrupt():
+            return int(args.func(args) or 0)
     except UserError as exc:
         for message in exc.messages:
-            print(message, file=sys.stderr)
-        return 2
+            print(_one_line(message), file=sys.stderr)
+        return EXIT_BAD_INPUT
     except BrokenPipeError:
         # The reader (e.g. `head`) went away; stop quietly, as Unix tools do.
         sys.stderr.close()
         return 0
+    except Terminated as exc:
+        print("terminated", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        # The environment refused (a file vanished, a device error): not a bug of ours.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(_one_line(f"{where}{exc.strerror or exc}"), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:
+        if getattr(args, "debug", False):
+            traceback.print_exc()
+        print(
+            _one_line(f"internal error: {type(exc).__name__}: {exc}") + f" ({REPORT_HINT})",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL

@@ -1,19 +1,128 @@
-"""Argument helpers shared by several subcommands."""
+"""Argument helpers shared by several subcommands.
+
+Every value is checked here, while the arguments are parsed, so that a bad one
+is a one-line usage error (exit 2) before any work starts.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-from workshop_sim.grid import Cell
+if TYPE_CHECKING:
+    from workshop_sim.grid import Cell
+
+#: Seeds are stored as unsigned 64-bit integers (NumPy's SeedSequence takes any, JSON readers not).
+MAX_SEED = 2**64 - 1
 
 
 def cell_arg(text: str) -> Cell:
-    """Parse ``R,C`` into a cell; argparse turns a ValueError into a usage error (exit 2)."""
+    """Parse ``R,C`` into a cell; argparse turns a ValueError into a usage error (exit 2).
+
+    Examples
+    --------
+    >>> cell_arg("2,3")
+    (2, 3)
+    """
     try:
         r, c = (int(p) for p in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected ROW,COL, got {text!r}") from None
+    if r < 0 or c < 0:
+        raise argparse.ArgumentTypeError(f"expected ROW,COL counted from 0, got {text!r}")
     return (r, c)
+
+
+def int_arg(low: int, high: int, what: str = "an integer"):
+    """A parser of integers in ``[low, high]``, with ``what`` in its message.
+
+    Examples
+    --------
+    >>> int_arg(1, 10)("3")
+    3
+    >>> int_arg(1, 10)("0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected an integer from 1 to 10, got '0'
+    """
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected {what} from {low} to {high}, got {text!r}")
+        return value
+
+    parse.__name__ = "integer"  # argparse names the type in "invalid ... value"
+    return parse
+
+
+def seed_arg(text: str) -> int:
+    """Parse a root seed: an integer from 0 to 2**64 - 1.
+
+    Examples
+    --------
+    >>> seed_arg("7")
+    7
+    >>> seed_arg("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a seed from 0 to 18446744073709551615, got '-1'
+    """
+    return int_arg(0, MAX_SEED, "a seed")(text)
+
+
+def float_arg(*, low: float = 0.0, low_open: bool = True, high: float = math.inf):
+    """A parser of finite floats above ``low`` (or at it, if not ``low_open``) and at most ``high``.
+
+    ``nan`` and ``inf`` are always refused.
+
+    Examples
+    --------
+    >>> float_arg()("0.5")
+    0.5
+    >>> float_arg()("nan")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a finite number > 0, got 'nan'
+    """
+    bound = f"> {low:g}" if low_open else f">= {low:g}"
+    if high < math.inf:
+        bound += f" and <= {high:g}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
+        if not ok:
+            raise argparse.ArgumentTypeError(f"expected a finite number {bound}, got {text!r}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+def out_arg(text: str) -> Path:
+    """Parse ``--out``: a non-empty path (whether it may be written is checked before the run).
+
+    Examples
+    --------
+    >>> out_arg("results/x")
+    PosixPath('results/x')
+    >>> out_arg("")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a folder path, got ''
+    """
+    if not text.strip() or "\x00" in text:
+        raise argparse.ArgumentTypeError(f"expected a folder path, got {text!r}")
+    return Path(text)
 
 
 def add_set_option(parser: argparse.ArgumentParser) -> None:
@@ -27,18 +136,51 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
         dest="overrides",
         action="append",
         default=[],
+        type=set_arg,
         metavar="KEY=VALUE",
         help="override a scenario value, e.g. --set simulation.until=500 "
         "(value parsed as YAML; repeatable)",
     )
 
 
+def set_arg(text: str) -> str:
+    """Check the shape of one ``--set`` option: ``dotted.key=value``.
+
+    Examples
+    --------
+    >>> set_arg("simulation.until=5")
+    'simulation.until=5'
+    >>> set_arg("=5")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected dotted.key=value, got '=5'
+    """
+    from workshop_sim.limits import MAX_SET_CHARS
+
+    key, sep, _value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected dotted.key=value, got {text!r}")
+    if len(text) > MAX_SET_CHARS:
+        raise argparse.ArgumentTypeError(
+            f"a --set option may have at most {MAX_SET_CHARS} characters, got {len(text)}"
+        )
+    return text
+
+
 def window_arg(text: str) -> tuple[float, float]:
-    """Parse ``T0,T1`` into a time window; argparse reports a ValueError as a usage error."""
+    """Parse ``T0,T1`` into a time window; argparse reports a ValueError as a usage error.
+
+    Examples
+    --------
+    >>> window_arg("0,10")
+    (0.0, 10.0)
+    """
     try:
         t0, t1 = (float(p) for p in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected T0,T1, got {text!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1)) or t0 < 0:
+        raise argparse.ArgumentTypeError(f"expected finite times T0 >= 0 and T1, got {text!r}")
     if not t1 > t0:
         raise argparse.ArgumentTypeError(f"window end must be after its start, got {text!r}")
     return (t0, t1)

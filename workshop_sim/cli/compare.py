@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from workshop_sim.cli.common import add_set_option
+from workshop_sim.cli.common import add_set_option, int_arg, out_arg
 
 
 def policies_arg(text: str) -> list[str]:
@@ -32,19 +32,38 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="comma-separated policies, the first is the baseline (default none,load-balancing)",
     )
     p.add_argument(
-        "--seeds", type=int, default=10, help="number of seeds from the scenario's (default 10)"
+        "--seeds",
+        type=int_arg(1, 10_000),
+        default=10,
+        help="number of seeds from the scenario's (default 10)",
     )
-    p.add_argument("--out", type=Path, default=None, help="results folder")
+    p.add_argument(
+        "--out",
+        type=out_arg,
+        default=None,
+        help="results folder; replaces only an earlier results folder",
+    )
     add_set_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.experiments.compare import compare_policies, format_table, relative_change
+    from contextlib import nullcontext
 
-    rows = compare_policies(
-        args.scenario, args.policies, seeds=args.seeds, out_dir=args.out, overrides=args.overrides
+    from workshop_sim.experiments.compare import compare_policies, format_table, relative_change
+    from workshop_sim.results import reserve_output
+
+    reserved = (
+        nullcontext() if args.out is None else reserve_output(args.out, protect=[args.scenario])
     )
+    with reserved:
+        rows = compare_policies(
+            args.scenario,
+            args.policies,
+            seeds=args.seeds,
+            out_dir=args.out,
+            overrides=args.overrides,
+        )
     print(format_table(rows))
     for policy, change in relative_change(rows, args.policies[0]).items():
         parts = [

@@ -22,8 +22,11 @@ HEADER = """\
 
 Generated from the argparse help by `python -m workshop_sim.cli.docs docs/cli.md`;
 do not edit by hand (`tests/test_cli_docs.py` checks that it is current).
-Every command is also a documented Python function; bad input exits with code 2
-and a message, never a traceback.
+Every command is also a documented Python function. Exit codes: 0 success; 1 a negative
+finding (violations found by `check`, failed runs); 2 bad input or a refused output folder,
+with one line per problem and never a traceback, before any long work; 3 an internal error
+(a bug: one line `internal error: TYPE: MESSAGE` and where to report it; `--debug` shows the
+traceback); 130 and 143 after SIGINT and SIGTERM, leaving nothing half-written.
 """
 
 

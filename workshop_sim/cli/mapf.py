@@ -7,7 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from workshop_sim.cli.common import add_command
+from workshop_sim.cli.common import add_command, float_arg, int_arg, out_arg, seed_arg
+from workshop_sim.limits import MAX_AGVS, MAX_UNTIL
 
 #: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
 POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
@@ -27,22 +28,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "mapf", run, SUMMARY, DESCRIPTION)
     p.add_argument("map", type=Path, help="MovingAI .map file")
     p.add_argument("scen", type=Path, help="MovingAI .scen file")
-    p.add_argument("--agents", type=int, required=True, metavar="N", help="use the first N rows")
+    p.add_argument(
+        "--agents",
+        type=int_arg(1, MAX_AGVS),
+        required=True,
+        metavar="N",
+        help="use the first N rows",
+    )
     p.add_argument("--policy", choices=POLICY_CHOICES, required=True, help="coordination policy")
     p.add_argument(
         "--connectivity", type=int, choices=(4, 8), default=8, help="moves per cell (default 8)"
     )
     p.add_argument(
-        "--until", type=float, default=1000.0, help="time cap in T (pibt: steps; default 1000)"
+        "--until",
+        type=float_arg(high=MAX_UNTIL),
+        default=1000.0,
+        help="time cap in T (pibt: steps; default 1000)",
     )
-    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="root seed (default 0)")
     p.add_argument(
         "--following",
         action="store_true",
         help="pibt: allow entering a cell in the step its occupant leaves it (the MAPF rule); "
         "the workshop forbids it, so no trace can be written (not with --out)",
     )
-    p.add_argument("--out", type=Path, default=None, help="results folder (moves, metrics)")
+    p.add_argument("--out", type=out_arg, default=None, help="results folder (moves, metrics)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -63,10 +73,19 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--until: must be positive, got {args.until:g}")
     if args.policy == "pibt" and args.connectivity != 4:
         raise UserError(f"--policy: {NEEDS_4_CONNECTED}")
-    instance = load_instance(args.map, args.scen, args.agents, args.connectivity)
-    result = solve_instance(instance, args.policy, args.until, args.seed, args.following)
-    if args.out is not None:
-        write_result(result, args.out)
+    from contextlib import nullcontext
+
+    from workshop_sim.results import reserve_output
+
+    # A refused or busy --out is reported before solving.
+    reserved = (
+        nullcontext() if args.out is None else reserve_output(args.out, [args.map, args.scen])
+    )
+    with reserved:
+        instance = load_instance(args.map, args.scen, args.agents, args.connectivity)
+        result = solve_instance(instance, args.policy, args.until, args.seed, args.following)
+        if args.out is not None:
+            write_result(result, args.out)
     summary = result.summary()
     if args.json:
         json.dump(summary, sys.stdout)

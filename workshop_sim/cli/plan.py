@@ -4,27 +4,64 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
 
-from workshop_sim.cli.common import cell_arg
+from workshop_sim.cli.common import cell_arg, float_arg, int_arg, seed_arg
+from workshop_sim.limits import MAX_ANTS, MAX_EXPONENT, MAX_ITERATIONS, STEP_GUARD_PATTERN
 
-#: ACO options: flag name -> (planner keyword, type, help).
+STEP_GUARD = re.compile(STEP_GUARD_PATTERN)
+
+
+def step_guard_arg(text: str) -> str:
+    """Check a ``--step-guard`` value: ``paper``, or guards joined by ``+``.
+
+    Examples
+    --------
+    >>> step_guard_arg("lookahead+closer")
+    'lookahead+closer'
+    """
+    if not STEP_GUARD.fullmatch(text):
+        raise argparse.ArgumentTypeError(
+            f"expected paper, or reinforced, lookahead, closer joined by '+', got {text!r}"
+        )
+    return text
+
+
+def _choice_arg(*choices: str):
+    def parse(text: str) -> str:
+        if text not in choices:
+            raise argparse.ArgumentTypeError(f"expected one of {', '.join(choices)}, got {text!r}")
+        return text
+
+    return parse
+
+
+_unit = float_arg(low=0.0, low_open=False, high=1.0)
+_exponent = float_arg(low=0.0, low_open=False, high=MAX_EXPONENT)
+
+#: ACO options: flag name -> (planner keyword, parser, help).  Each parser refuses
+#: nan, inf and values out of range, so a bad one is a usage error before planning.
 ACO_OPTIONS = {
-    "--ants": ("ants", int, "ants per iteration (paper: 50)"),
-    "--iterations": ("iterations", int, "iterations K (paper: 140)"),
-    "--alpha": ("alpha", float, "pheromone exponent (paper: 1)"),
-    "--beta": ("beta", float, "heuristic exponent (paper: 7)"),
-    "--rho": ("rho", float, "constant evaporation rate (paper: 0.4)"),
-    "--q": ("q", float, "deposit constant Q (paper: 1)"),
-    "--rho-max": ("rho_max", float, "adaptive rho upper end (paper: 0.9)"),
-    "--rho-min": ("rho_min", float, "adaptive rho lower end (paper: 0.1)"),
-    "--rho-schedule": ("rho_schedule", str, "constant | falling | literal | rising"),
-    "--tau0": ("tau0", float, "initial pheromone on every segment"),
+    "--ants": ("ants", int_arg(1, MAX_ANTS), "ants per iteration (paper: 50)"),
+    "--iterations": ("iterations", int_arg(1, MAX_ITERATIONS), "iterations K (paper: 140)"),
+    "--alpha": ("alpha", _exponent, "pheromone exponent (paper: 1)"),
+    "--beta": ("beta", _exponent, "heuristic exponent (paper: 7)"),
+    "--rho": ("rho", _unit, "constant evaporation rate (paper: 0.4)"),
+    "--q": ("q", float_arg(), "deposit constant Q (paper: 1)"),
+    "--rho-max": ("rho_max", _unit, "adaptive rho upper end (paper: 0.9)"),
+    "--rho-min": ("rho_min", _unit, "adaptive rho lower end (paper: 0.1)"),
+    "--rho-schedule": (
+        "rho_schedule",
+        _choice_arg("constant", "falling", "literal", "rising"),
+        "constant | falling | literal | rising",
+    ),
+    "--tau0": ("tau0", float_arg(), "initial pheromone on every segment"),
     "--step-guard": (
         "step_guard",
-        str,
+        step_guard_arg,
         "double-step rule: paper | reinforced (default) | lookahead | closer, '+'-joined",
     ),
 }
@@ -42,12 +79,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--start", required=True, type=cell_arg, help="start cell ROW,COL (0-based)")
     p.add_argument("--goal", required=True, type=cell_arg, help="goal cell ROW,COL (0-based)")
     p.add_argument("--planner", default="aco-improved", choices=list(PLANNERS))
-    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="root seed (default 0)")
     p.add_argument("--connectivity", type=int, choices=(4, 8), default=8)
     p.add_argument(
         "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
     )
-    p.add_argument("--cell-size", type=float, default=1.0, help="cell side in metres")
+    p.add_argument("--cell-size", type=float_arg(), default=1.0, help="cell side in metres (> 0)")
     for flag, (_key, typ, text) in ACO_OPTIONS.items():
         p.add_argument(flag, type=typ, default=None, help=text)
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from workshop_sim.cli.common import window_arg
+from workshop_sim.cli.common import int_arg, window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--max-rows",
-        type=int,
+        type=int_arg(0, 1_000_000),
         default=60,
         metavar="N",
         help="at most N rows in gantt.png, most conflicts first (default 60; 0: all)",
@@ -42,6 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from workshop_sim.plots import render_results
+    from workshop_sim.results import record_outputs
 
     figs = render_results(
         args.results,
@@ -51,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         gantt_rows=args.gantt_rows,
         max_rows=args.max_rows or None,
     )
+    record_outputs(args.results, figs)  # they are ours: a later run may replace the folder
     for name in figs:
         print(args.results / name)
     return 0

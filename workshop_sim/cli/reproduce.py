@@ -6,9 +6,14 @@ import argparse
 import math
 from pathlib import Path
 
-from workshop_sim.cli.common import positive_arg
+from workshop_sim.cli.common import int_arg, out_arg, seed_arg
+from workshop_sim.limits import MAX_ITERATIONS
 
 TARGETS = ("table1", "table2", "example")
+
+
+def _positive(high: int):
+    return int_arg(1, high, "a positive integer")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,17 +28,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("target", choices=TARGETS, help="what to reproduce")
     p.add_argument(
-        "--maps", type=positive_arg, default=15, metavar="N", help="random maps (paper: 15)"
+        "--maps", type=_positive(1000), default=15, metavar="N", help="random maps (paper: 15)"
     )
     p.add_argument(
-        "--seeds", type=positive_arg, default=10, metavar="N", help="seeds per map and variant"
+        "--seeds", type=_positive(1000), default=10, metavar="N", help="seeds per map and variant"
     )
     p.add_argument(
-        "--seed", type=int, default=0, metavar="ROOT", help="root seed of maps and ants (default 0)"
+        "--seed",
+        type=seed_arg,
+        default=0,
+        metavar="ROOT",
+        help="root seed of maps and ants (default 0)",
     )
     p.add_argument(
         "--out",
-        type=Path,
+        type=out_arg,
         default=None,
         metavar="DIR",
         help="output folder (default results/TARGET)",
@@ -42,11 +51,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
     )
     p.add_argument(
-        "--jobs", type=positive_arg, default=1, metavar="N", help="worker processes (same results)"
+        "--jobs",
+        type=_positive(256),
+        default=1,
+        metavar="N",
+        help="worker processes (same results)",
     )
     p.add_argument(
         "--iterations",
-        type=positive_arg,
+        type=_positive(MAX_ITERATIONS),
         default=140,
         metavar="K",
         help="ACO iterations (paper: 140)",
@@ -60,7 +73,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = args.out if args.out is not None else Path("results") / args.target
+    from workshop_sim.results import default_output, reserve_output
+
+    out = args.out if args.out is not None else default_output(args.target)
+    with reserve_output(out):
+        return _reproduce(args, out)
+
+
+def _reproduce(args: argparse.Namespace, out: Path) -> int:
     if args.target == "example":
         from workshop_sim.experiments.example import reproduce_example
 

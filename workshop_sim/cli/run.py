@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.cli.common import add_set_option, window_arg
+from workshop_sim.cli.common import add_set_option, out_arg, seed_arg, window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,8 +17,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run.json (and plots) into --out, atomically, and prints a summary.",
     )
     p.add_argument("scenario", type=Path, help="scenario YAML file")
-    p.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
-    p.add_argument("--seed", type=int, default=None, help="root seed (default: the scenario's)")
+    p.add_argument(
+        "--out",
+        type=out_arg,
+        default=None,
+        help="results folder (default results/NAME); replaces only an earlier results folder",
+    )
+    p.add_argument(
+        "--seed", type=seed_arg, default=None, help="root seed (default: the scenario's)"
+    )
     add_set_option(p)
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p.add_argument("--gantt-all", action="store_true", help="Gantt chart of every cell")
@@ -100,19 +107,22 @@ def configuration_line(metrics: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from workshop_sim.results import default_output, reserve_output
     from workshop_sim.run import run_scenario
     from workshop_sim.scenario.load import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
-    out = args.out if args.out is not None else Path("results") / scenario.name
-    result = run_scenario(
-        scenario,
-        out,
-        seed=args.seed,
-        plots=not args.no_plots,
-        window=args.window,
-        gantt_all=args.gantt_all,
-        animate=args.animate,
-    )
+    out = args.out if args.out is not None else default_output(scenario.name)
+    # Refuse a destination that is not ours, or busy, before simulating.
+    with reserve_output(out, protect=[args.scenario]):
+        result = run_scenario(
+            scenario,
+            out,
+            seed=args.seed,
+            plots=not args.no_plots,
+            window=args.window,
+            gantt_all=args.gantt_all,
+            animate=args.animate,
+        )
     print("\n".join(summary_lines(result.metrics, out)))
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.errors import UserError
-from workshop_sim.results import atomic_output_dir, write_json
+from workshop_sim.results import atomic_output_dir, spreadsheet_safe, write_json
 
 #: The compared metrics, under their ``metrics.json`` names, in table order.
 METRICS = (
@@ -160,7 +160,13 @@ def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(columns)
         for r in rows:
-            w.writerow([f"{r[c]:.6f}" if isinstance(r[c], float) else r[c] for c in columns])
+            w.writerow([_csv_value(r[c]) for c in columns])
+
+
+def _csv_value(value: Any) -> Any:
+    if isinstance(value, float):
+        return f"{value:.6f}"
+    return spreadsheet_safe(value) if isinstance(value, str) else value
 
 
 def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):

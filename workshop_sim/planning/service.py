@@ -15,6 +15,30 @@ from workshop_sim.planning.astar import astar
 from workshop_sim.seeding import derive_rng
 
 
+def colony_work_problem(params: dict[str, Any], cells: int) -> str | None:
+    """Why a colony with ``params`` on a map of ``cells`` cells exceeds the ACO work limit.
+
+    ``ants`` and ``iterations`` default to the colony's (the paper's 50 and
+    140), which always fit; see :func:`workshop_sim.limits.aco_work_problem`.
+
+    Examples
+    --------
+    >>> colony_work_problem({"ants": 10}, 400) is None
+    True
+    """
+    if params.get("ants") is None and params.get("iterations") is None:
+        return None
+    from inspect import signature
+
+    from workshop_sim.limits import aco_work_problem
+    from workshop_sim.planning.aco import colony
+
+    defaults = signature(colony).parameters
+    ants = params.get("ants") or defaults["ants"].default
+    iterations = params.get("iterations") or defaults["iterations"].default
+    return aco_work_problem(ants, iterations, cells)
+
+
 def plan_on_map(
     map_path: str | Path,
     start: Cell,
@@ -58,6 +82,9 @@ def plan_on_map(
         planner_fn = get_planner(planner)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    problem = colony_work_problem(params, grid.rows * grid.cols)
+    if problem:
+        raise UserError(f"{map_path}: {problem}")
     graph = grid.to_graph()
     optimum = astar(graph, start, goal)
     if not optimum.success:

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
+import numpy as np
 
+from workshop_sim import limits
 from workshop_sim.cell import format_cell_yaml
 from workshop_sim.errors import Diagnostic
 from workshop_sim.grid import Cell, GridMap, random_grid
@@ -61,6 +62,29 @@ def did_you_mean(word: str, choices: Iterable[str]) -> str:
         return ""
     shown = ", ".join(choices[:12]) + (", ..." if len(choices) > 12 else "")
     return f"; choose from: {shown}"
+
+
+def free_components(grid: GridMap) -> np.ndarray:
+    """The connected component of every cell (0 for obstacles), by legal moves on ``grid``.
+
+    Without corner cutting a diagonal move needs both orthogonal neighbours
+    free, so it connects nothing that orthogonal moves do not: 4-neighbour
+    labelling is exact; with corner cutting on an 8-connected grid, 8-neighbour
+    labelling is.  Labelling the array is linear and fast on the largest maps,
+    where building the networkx graph would take seconds.
+
+    Examples
+    --------
+    >>> g = GridMap.from_text(".#.\\n#..")
+    >>> free_components(g).tolist()
+    [[1, 0, 2], [0, 2, 2]]
+    """
+    from scipy import ndimage
+
+    eight = grid.connectivity == 8 and grid.corner_cutting
+    structure = np.ones((3, 3), dtype=bool) if eight else ndimage.generate_binary_structure(2, 1)
+    labels, _count = ndimage.label(~grid.blocked, structure=structure)
+    return labels
 
 
 @dataclass
@@ -180,7 +204,7 @@ class _Resolution:
             "corner_cutting": m.corner_cutting,
         }
         if m.grid is not None:
-            if self._grid_text_ok(m.grid):
+            if self._cells_ok(("map", "grid"), m.grid) and self._grid_text_ok(m.grid):
                 self.grid = GridMap.from_text(m.grid, **kwargs)
         elif m.file is not None:
             path = Path(m.file).expanduser()
@@ -196,11 +220,28 @@ class _Resolution:
         else:
             r = m.random
             assert r is not None
+            if r.rows * r.cols > limits.MAX_CELLS:
+                self.error(("map", "random"), self._too_many_cells(r.rows, r.cols))
+                return
             seed = self.doc.seed if r.seed is None else r.seed
             keep = [c for c in keep_free if 0 <= c[0] < r.rows and 0 <= c[1] < r.cols]
             self.grid = random_grid(
                 r.rows, r.cols, r.obstacle_density, derive_rng(seed, "map"), keep, **kwargs
             )
+
+    @staticmethod
+    def _too_many_cells(rows: int, cols: int) -> str:
+        return (
+            f"a {rows}x{cols} map has {rows * cols} cells; at most {limits.MAX_CELLS} "
+            "(a documented limit, see docs/scenarios.md)"
+        )
+
+    def _cells_ok(self, path: KeyPath, text: str) -> bool:
+        rows = [r.strip() for r in text.split("\n") if r.strip()]
+        if rows and len(rows) * max(map(len, rows)) > limits.MAX_CELLS:
+            self.error(path, self._too_many_cells(len(rows), max(map(len, rows))))
+            return False
+        return True
 
     def _grid_text_ok(self, text: str) -> bool:
         path: KeyPath = ("map", "grid")
@@ -401,9 +442,7 @@ class _Resolution:
             return
         if not self.fleet_complete():
             return  # an AGV left out by a schema error might be the one that reaches
-        component: dict[Cell, int] = {}
-        for k, nodes in enumerate(nx.connected_components(self.grid.to_graph())):
-            component.update(dict.fromkeys(nodes, k))
+        component = free_components(self.grid)
         start_of = {a.id: a.start for a in agvs}
         fleet = {component[a.start] for a in agvs}
         explicit = {t.id: pos for pos, t in enumerate(self.doc.tasks)}
@@ -437,7 +476,7 @@ class _Resolution:
             for key, refs in (("from", g.from_ or []), ("to", g.to)):
                 for k, ref in enumerate(refs):
                     cell = self._quiet_cell(ref)
-                    if cell is not None and component.get(cell) not in fleet:
+                    if cell is not None and component[cell] not in fleet:
                         self.error(
                             ("generated_tasks", key, k),
                             f"cell {format_cell_yaml(cell)} cannot be reached from any AGV start",
@@ -449,6 +488,23 @@ class _Resolution:
             return station.cell if station else None
         cell = (ref[0], ref[1])
         return cell if self.grid is not None and self.grid.is_free(cell) else None
+
+    def check_limits(self, n_tasks: int) -> None:
+        """The documented limits that need several sections (:mod:`workshop_sim.limits`)."""
+        if n_tasks > limits.MAX_TASKS:
+            self.error(
+                ("generated_tasks",) if self.doc.generated_tasks else ("tasks",),
+                f"{n_tasks} tasks; at most {limits.MAX_TASKS} listed and generated together "
+                "(a documented limit, see docs/scenarios.md)",
+            )
+        p = self.doc.planner
+        if self.grid is not None:
+            from workshop_sim.planning.service import colony_work_problem
+
+            cells = self.grid.rows * self.grid.cols
+            problem = colony_work_problem(p.params(), cells)
+            if problem:
+                self.error(("planner", "ants" if p.ants is not None else "iterations"), problem)
 
     def check_names(self) -> None:
         from workshop_sim.planning import PLANNERS
@@ -524,6 +580,7 @@ def resolve(
             ("generated_tasks", "prefix"),
             f"generated ids clash with listed tasks: {', '.join(clash[:5])}",
         )
+    run.check_limits(len(tasks) + len(generated))
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
     if run.problems or run.grid is None or not present.complete:

@@ -14,11 +14,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from workshop_sim.grid import Cell
+from workshop_sim.limits import MAX_TASKS
 from workshop_sim.scenario.model import TaskSpec
 from workshop_sim.seeding import derive_rng
 
 #: Safety cap on the number of generated jobs (a huge rate times a long horizon).
-MAX_GENERATED = 100_000
+MAX_GENERATED = MAX_TASKS
 
 #: Release times are rounded to this many decimals, so that traces stay readable.
 TIME_DECIMALS = 3

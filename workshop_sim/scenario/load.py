@@ -29,6 +29,7 @@ from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 
 from workshop_sim.errors import Diagnostic, UserError
+from workshop_sim.limits import MAX_FILE_BYTES, read_bounded
 from workshop_sim.scenario.checks import Present, did_you_mean, resolve
 from workshop_sim.scenario.marks import OVERRIDE_FILE, MarkedDocument, apply_overrides, compose
 from workshop_sim.scenario.model import Scenario
@@ -125,6 +126,8 @@ def schema_problems(
         else:
             if any(k in kind for k in _SHOW_INPUT):
                 msg = f"{msg}, got {_short(err['input'])}"
+            if kind in ("less_than_equal", "too_long"):
+                msg += " (a documented limit, see docs/scenarios.md)"
             out.append(marked.at(loc, msg[0].lower() + msg[1:]))
     return out
 
@@ -318,11 +321,13 @@ def load_scenario_text(
 def _read(path: str | Path) -> str | Diagnostic:
     """The text of ``path``, or the diagnostic saying why it cannot be read."""
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return read_bounded(path, MAX_FILE_BYTES, "scenario file")
     except FileNotFoundError:
         return Diagnostic(str(path), 1, 1, "document", "file not found")
-    except (OSError, UnicodeDecodeError) as exc:
-        return Diagnostic(str(path), 1, 1, "document", f"cannot read: {exc}")
+    except OSError as exc:
+        return Diagnostic(str(path), 1, 1, "document", f"cannot read: {exc.strerror or exc}")
+    except ValueError as exc:  # not a regular file, too large, not UTF-8
+        return Diagnostic(str(path), 1, 1, "document", str(exc))
 
 
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:

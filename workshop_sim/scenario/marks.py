@@ -13,12 +13,18 @@ this module where a path such as ``("agvs", 0, "speed")`` was written.
 from __future__ import annotations
 
 import copy
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
+from yaml.composer import Composer
+from yaml.constructor import SafeConstructor
+from yaml.events import AliasEvent
+from yaml.resolver import Resolver
 
+from workshop_sim import limits
 from workshop_sim.errors import Diagnostic
 
 #: Where a value sits in a scenario document, by keys and list positions: ``("agvs", 0, "start")``.
@@ -122,12 +128,141 @@ class MarkedDocument:
         return mark.diagnostic(tuple(path), message)
 
 
+# -- the YAML loader: numbers as people write them, resources counted while composing --
+
+
+class _Resolver(Resolver):
+    """YAML 1.1 types, plus floats without a dot (``1e2``, ``1e-3``) as in YAML 1.2."""
+
+
+_Resolver.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+class LimitError(yaml.MarkedYAMLError):
+    """A documented limit exceeded while composing (too many values, too deep, a cycle)."""
+
+
+class _CountingComposer(Composer):
+    """PyYAML's composer, counting values as if aliases were expanded, and nesting depth.
+
+    An alias costs the size of the node it names, so that a "billion laughs"
+    document is refused as soon as its expansion passes
+    :data:`~workshop_sim.limits.MAX_NODES`, in time proportional to its text; an
+    alias to a node still being composed (a cycle) is refused outright.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._open: list[list[int]] = []  # per open node: [size of children, height]
+        self._anchored: dict[int, tuple[int, int]] = {}  # id(node) -> (size, height)
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        mark = self.peek_event().start_mark
+        if self.check_event(AliasEvent):
+            name = self.peek_event().anchor
+            node = super().compose_node(parent, index)
+            done = self._anchored.get(id(node))
+            if done is None:
+                raise LimitError(None, None, f"alias *{name} refers to itself", mark)
+            self._count(*done, mark)
+            return node
+        if len(self._open) >= limits.MAX_DEPTH:
+            raise LimitError(
+                None,
+                None,
+                f"nested deeper than {limits.MAX_DEPTH} levels (a documented limit)",
+                mark,
+            )
+        anchor = self.peek_event().anchor
+        self._open.append([0, 0])
+        node = super().compose_node(parent, index)
+        size, height = self._open.pop()
+        if anchor is not None:
+            self._anchored[id(node)] = (size + 1, height + 1)
+        self._count(size + 1, height + 1, mark)
+        return node
+
+    def _count(self, size: int, height: int, mark: yaml.Mark) -> None:
+        if size > limits.MAX_NODES:
+            raise LimitError(
+                None,
+                None,
+                f"more than {limits.MAX_NODES} values once aliases are expanded "
+                "(a documented limit)",
+                mark,
+            )
+        if height > limits.MAX_DEPTH:
+            raise LimitError(
+                None,
+                None,
+                f"nested deeper than {limits.MAX_DEPTH} levels once aliases are expanded "
+                "(a documented limit)",
+                mark,
+            )
+        if self._open:
+            top = self._open[-1]
+            top[0] += size
+            top[1] = max(top[1], height)
+            if top[0] > limits.MAX_NODES:
+                self._count(top[0], 0, mark)
+
+
+from yaml.parser import Parser  # noqa: E402
+from yaml.reader import Reader  # noqa: E402
+from yaml.scanner import Scanner  # noqa: E402
+
+
+class _PyLoader(Reader, Scanner, Parser, _CountingComposer, SafeConstructor, _Resolver):
+    """The pure-Python loader: its syntax messages and positions are the ones reported."""
+
+    def __init__(self, text: str) -> None:
+        Reader.__init__(self, text)
+        Scanner.__init__(self)
+        Parser.__init__(self)
+        _CountingComposer.__init__(self)
+        SafeConstructor.__init__(self)
+        _Resolver.__init__(self)
+
+
+try:  # libyaml parses several times faster; composing and counting stay ours
+    from yaml.cyaml import CParser
+
+    class _FastLoader(_CountingComposer, CParser, SafeConstructor, _Resolver):  # type: ignore[misc]
+        def __init__(self, text: str) -> None:
+            CParser.__init__(self, text)
+            _CountingComposer.__init__(self)
+            SafeConstructor.__init__(self)
+            _Resolver.__init__(self)
+
+except ImportError:  # pragma: no cover - PyYAML built without libyaml
+    _FastLoader = _PyLoader  # type: ignore[misc]
+
+
+def _single_node(text: str) -> tuple[Any, yaml.Node | None]:
+    """The loader and the composed node of ``text``; errors are the pure-Python loader's."""
+    loader = _FastLoader(text)
+    try:
+        return loader, loader.get_single_node()
+    except LimitError:
+        raise
+    except yaml.YAMLError:
+        if _FastLoader is _PyLoader:
+            raise
+    # Re-read slowly, only on a syntax error, for PyYAML's clearer message and mark.
+    slow = _PyLoader(text)
+    return slow, slow.get_single_node()
+
+
 def _mark(file: str, m: yaml.Mark, line: int | None = None, col0: int = 0) -> Mark:
     return Mark(file, m.line + 1 if line is None else line, m.column + 1 + col0)
 
 
 def _walk(
-    loader: yaml.SafeLoader,
+    loader: Any,
     node: yaml.Node,
     path: KeyPath,
     doc: MarkedDocument,
@@ -168,11 +303,16 @@ def _compose(
 ) -> tuple[MarkedDocument, bool]:
     """Compose ``text``; returns the document and whether it held a YAML node at all."""
     doc = MarkedDocument(None, file, lines=text.splitlines() if line is None else [])
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
-        node = loader.get_single_node()
+        loader, node = _single_node(text)
         if node is not None:
             doc.data = _walk(loader, node, (), doc, file, line, col0)
+    except LimitError as exc:
+        mark = exc.problem_mark
+        where = _mark(file, mark, line, col0) if mark else Mark(file, line or 1, col0 + 1)
+        doc.problems.append(where.diagnostic("yaml", str(exc.problem)))
+        return doc, False
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = _mark(file, mark, line, col0) if mark else Mark(file, line or 1, col0 + 1)
@@ -185,7 +325,8 @@ def _compose(
         doc.problems.append(Mark(file, line or 1, col0 + 1).diagnostic("yaml", str(exc)))
         return doc, False
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return doc, node is not None
 
 

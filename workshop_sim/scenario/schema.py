@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -22,6 +23,8 @@ from pydantic import (
     PlainValidator,
     WithJsonSchema,
 )
+
+from workshop_sim import limits
 
 #: A cell written as ``[row, col]`` (0-based) or as the name of a station.
 CELL_JSON_SCHEMA: dict[str, Any] = {
@@ -52,6 +55,23 @@ def _cell_ref(value: Any) -> list[int] | str:
 
 CellRef = Annotated[list[int] | str, PlainValidator(_cell_ref), WithJsonSchema(CELL_JSON_SCHEMA)]
 
+
+def _identifier(value: str) -> str:
+    if not limits.is_identifier(value):
+        raise ValueError(f"{limits.ID_RULE}, got {value!r}")
+    return value
+
+
+#: A name or id (scenario name, AGV, task and station ids, id prefixes): used in file
+#: names and CSV cells, so restricted to :data:`workshop_sim.limits.ID_PATTERN`.
+Identifier = Annotated[
+    str,
+    AfterValidator(_identifier),
+    WithJsonSchema(
+        {"type": "string", "pattern": f"^{limits.ID_PATTERN}$", "maxLength": limits.MAX_ID_CHARS}
+    ),
+]
+
 NonNegative = Annotated[float, Field(ge=0)]
 Positive = Annotated[float, Field(gt=0)]
 
@@ -66,8 +86,8 @@ class _Section(BaseModel):
 class RandomMapDoc(_Section):
     """A map whose cells are obstacles independently with probability ``obstacle_density``."""
 
-    rows: Annotated[int, Field(ge=1, description="number of rows")]
-    cols: Annotated[int, Field(ge=1, description="number of columns")]
+    rows: Annotated[int, Field(ge=1, le=limits.MAX_CELLS, description="number of rows")]
+    cols: Annotated[int, Field(ge=1, le=limits.MAX_CELLS, description="number of columns")]
     obstacle_density: Annotated[float, Field(ge=0, le=1)] = 0.2
     seed: Annotated[int, Field(ge=0)] | None = Field(
         default=None, description="seed of the map; defaults to the scenario seed"
@@ -94,7 +114,7 @@ class MapDoc(_Section):
 class StationDoc(_Section):
     """A named cell: a machine, a warehouse or a parking place."""
 
-    name: Annotated[str, Field(min_length=1)]
+    name: Identifier
     cell: CellRef
     kind: Literal["machine", "warehouse", "parking"] = "machine"
 
@@ -102,7 +122,7 @@ class StationDoc(_Section):
 class AgvDoc(_Section):
     """One vehicle, parked at ``start`` when the simulation begins."""
 
-    id: Annotated[str, Field(min_length=1)]
+    id: Identifier
     start: CellRef
     speed: Positive = Field(default=1.0, description="metres per T")
 
@@ -110,24 +130,24 @@ class AgvDoc(_Section):
 class FleetDoc(_Section):
     """``count`` identical AGVs named ``{prefix}1..{prefix}N``, parked at ``homes`` in order."""
 
-    count: Annotated[int, Field(ge=1)]
+    count: Annotated[int, Field(ge=1, le=limits.MAX_AGVS)]
     homes: list[CellRef] | None = Field(
         default=None,
         description="home cells or station names, one per AGV; default: the parking stations",
     )
     speed: Positive = 1.0
-    prefix: Annotated[str, Field(min_length=1)] = "AGV"
+    prefix: Identifier = "AGV"
 
 
 class TaskDoc(_Section):
     """One transport job: drive to ``pickup`` (if any), then to ``dropoff``."""
 
-    id: Annotated[str, Field(min_length=1)]
+    id: Identifier
     dropoff: CellRef
     pickup: CellRef | None = None
     priority: float = Field(default=0.0, description="lower is more urgent; ties FIFO")
     release: NonNegative = Field(default=0.0, description="time (T) the job becomes available")
-    agv: str | None = Field(default=None, description="fix the job to this AGV id")
+    agv: Identifier | None = Field(default=None, description="fix the job to this AGV id")
 
 
 class PriorityDistributionDoc(_Section):
@@ -173,7 +193,7 @@ class GeneratedTasksDoc(_Section):
     """
 
     rate: Positive = Field(description="mean arrivals per T")
-    count: Annotated[int, Field(ge=1)] | None = None
+    count: Annotated[int, Field(ge=1, le=limits.MAX_TASKS)] | None = None
     horizon: Positive | None = None
     start: NonNegative = Field(default=0.0, description="time (T) the arrivals begin")
     priority: Annotated[
@@ -185,17 +205,17 @@ class GeneratedTasksDoc(_Section):
         default=None, alias="from", description="pickup choices; omit for jobs without pickup"
     )
     to: Annotated[list[CellRef], Field(min_length=1, description="dropoff choices")]
-    prefix: Annotated[str, Field(min_length=1)] = "G"
+    prefix: Identifier = "G"
 
 
 class PlannerDoc(_Section):
     """The route planner and its parameters (the ACO ones are ignored by A*)."""
 
     algorithm: str = "astar"
-    ants: Annotated[int, Field(ge=1)] | None = None
-    iterations: Annotated[int, Field(ge=1)] | None = None
-    alpha: NonNegative | None = None
-    beta: NonNegative | None = None
+    ants: Annotated[int, Field(ge=1, le=limits.MAX_ANTS)] | None = None
+    iterations: Annotated[int, Field(ge=1, le=limits.MAX_ITERATIONS)] | None = None
+    alpha: Annotated[float, Field(ge=0, le=limits.MAX_EXPONENT)] | None = None
+    beta: Annotated[float, Field(ge=0, le=limits.MAX_EXPONENT)] | None = None
     rho: Annotated[float, Field(ge=0, le=1)] | None = None
     q: Positive | None = None
     rho_max: Annotated[float, Field(ge=0, le=1)] | None = None
@@ -205,9 +225,7 @@ class PlannerDoc(_Section):
     step_guard: (
         Annotated[
             str,
-            Field(
-                pattern=r"^(paper|(reinforced|lookahead|closer)(\+(reinforced|lookahead|closer))*)$"
-            ),
+            Field(pattern=f"^({limits.STEP_GUARD_PATTERN})$"),
         ]
         | None
     ) = None
@@ -237,7 +255,9 @@ class CoordinationDoc(_Section):
 class SimulationDoc(_Section):
     """When to stop, and how long a blocked AGV waits before re-planning."""
 
-    until: Positive = Field(default=1000.0, description="time cap in T")
+    until: Annotated[float, Field(gt=0, le=limits.MAX_UNTIL)] = Field(
+        default=1000.0, description="time cap in T"
+    )
     replan_after: Positive = Field(
         default=3.0, description="wait (T) before a blocked AGV re-plans"
     )
@@ -266,14 +286,18 @@ class ScenarioDoc(_Section):
         title="workshop-sim scenario",
     )
 
-    name: Annotated[str, Field(min_length=1)]
+    name: Identifier = Field(description="names the default results folder results/NAME")
     description: str | None = None
     seed: int = Field(default=0, ge=0, description="root seed of every random stream in the run")
     map: MapDoc
     stations: list[StationDoc] = Field(default_factory=list)
-    agvs: list[AgvDoc] | None = Field(default=None, description="give agvs or fleet")
+    agvs: Annotated[list[AgvDoc], Field(max_length=limits.MAX_AGVS)] | None = Field(
+        default=None, description="give agvs or fleet"
+    )
     fleet: FleetDoc | None = None
-    tasks: list[TaskDoc] = Field(default_factory=list)
+    tasks: Annotated[list[TaskDoc], Field(max_length=limits.MAX_TASKS)] = Field(
+        default_factory=list
+    )
     generated_tasks: GeneratedTasksDoc | None = None
     planner: PlannerDoc = Field(default_factory=PlannerDoc)
     coordination: CoordinationDoc = Field(default_factory=CoordinationDoc)
