@@ -301,11 +301,9 @@ def test_the_fleet_sizing_example_runs_and_finds_a_knee(tmp_path, capsys):
 
 
 def test_the_sweep_rejects_bad_options(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["sweep", "x.yaml", "--jobs", "0"])
-    assert exc.value.code == 2
-    with pytest.raises(SystemExit):
-        main(["sweep", "x.yaml", "--scheduler", "localhost"])
+    # main returns the usage error's exit code (one line on stderr) instead of raising.
+    assert main(["sweep", "x.yaml", "--jobs", "0"]) == 2
+    assert main(["sweep", "x.yaml", "--scheduler", "localhost"]) == 2
     assert "expected tcp://HOST:PORT" in capsys.readouterr().err
     with pytest.raises(UserError):
         load_sweep("no/such/sweep.yaml")
