@@ -27,6 +27,9 @@ from workshop_sim.trace import Move
 
 PAPER = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"
 
+#: An override that gives the paper scenario randomness: two jobs drawn from the seed.
+GENERATED = "generated_tasks={rate: 1, count: 2, to: [[8, 4], [9, 0]]}"
+
 
 def paper(policy: str) -> Scenario:
     return load_scenario(PAPER, [f"coordination.policy={policy}"])
@@ -174,10 +177,12 @@ def test_load_balancing_runs_end_complete_and_are_collision_free(scenario):
 def test_compare_writes_one_row_per_policy(tmp_path):
     rows = compare_policies(PAPER, ["none", "load-balancing"], seeds=2, out_dir=tmp_path / "c")
     assert [r["policy"] for r in rows] == ["none", "load-balancing"]
+    # A* and listed tasks: no randomness, so the two seeds are one run, and compare says so
     assert [(r["conflicts"], r["total_wait_time"], r["runs"]) for r in rows] == [
-        (1, 2.0, 2),
-        (0, 0, 2),
+        (1, 2.0, 1),
+        (0, 0, 1),
     ]
+    assert "no randomness" in rows[0]["note"]
     with (tmp_path / "c" / "compare.csv").open() as fh:
         table = list(csv.reader(fh))
     assert table[0][: 1 + len(METRICS)] == ["policy", *METRICS]
@@ -190,7 +195,8 @@ def test_compare_writes_one_row_per_policy(tmp_path):
         "workshop-sim.json",
     ]
     saved = json.loads((tmp_path / "c" / "compare.json").read_text())
-    assert saved["seeds"] == [7, 8] and saved["scenario"]["name"] == "paper_two_agvs"
+    assert saved["seeds"] == [7] and saved["scenario"]["name"] == "paper_two_agvs"
+    assert saved["random_sources"] == [] and "no randomness" in saved["note"]
 
 
 def test_a_failing_run_is_recorded_not_raised(monkeypatch, tmp_path):
@@ -202,8 +208,11 @@ def test_a_failing_run_is_recorded_not_raised(monkeypatch, tmp_path):
         return real(scenario, seed=seed)
 
     monkeypatch.setattr(workshop_sim.sim, "simulate", flaky)
-    (row,) = compare_policies(PAPER, ["none"], seeds=2, out_dir=tmp_path / "c")
-    assert (row["runs"], row["errors"], row["conflicts"]) == (1, 1, 1)
+    # generated tasks make the seeds differ, so both seeds run
+    (row,) = compare_policies(
+        PAPER, ["none"], seeds=2, out_dir=tmp_path / "c", overrides=[GENERATED]
+    )
+    assert (row["runs"], row["errors"], row["note"]) == (1, 1, "")
     errors = [r["error"] for r in row["runs_detail"]]
     assert errors == ["", "RuntimeError: boom"]
     assert "RuntimeError: boom" in (tmp_path / "c" / "runs.csv").read_text()
@@ -223,3 +232,20 @@ def test_cli_prints_the_table_and_the_change(tmp_path, capsys):
     assert out.splitlines()[0].split()[:2] == ["policy", "makespan"]
     assert "load-balancing vs none: " in out and "conflicts -100.0%" in out
     assert (tmp_path / "o" / "compare.csv").exists()
+
+
+def test_compare_without_randomness_says_so_and_runs_once(capsys):
+    assert main(["compare", str(PAPER), "--policies", "none", "--seeds", "10"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("note: the scenario has no randomness")
+    assert "its 10 seeds would give 10 identical runs, so it ran once" in out
+
+
+def test_run_seed_draws_the_generated_tasks(tmp_path):
+    def released(seed):
+        out = tmp_path / f"s{seed}"
+        args = ["run", str(PAPER), "--set", GENERATED, "--seed", str(seed), "--out", str(out)]
+        assert main([*args, "--no-plots"]) == 0
+        return json.loads((out / "metrics.json").read_text())["tasks"]
+
+    assert released(1) != released(2)

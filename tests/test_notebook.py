@@ -25,6 +25,7 @@ def test_tour_notebook_runs_and_shows_its_results():
         o.get("text", "") + str(o.get("data", {}).get("text/markdown", "")) for o in outputs
     )
     assert "makespan" in text and "load-balancing" in text
+    assert "8 runs on processes, knee:" in text  # the fleet-sizing sweep, read with pandas
     images = [o for o in outputs if "image/png" in o.get("data", {})]
     assert len(images) >= 4  # gantt, zoomed gantt, agv_gantt, layout, comparison
 

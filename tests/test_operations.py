@@ -147,3 +147,39 @@ def test_shares_add_up_to_one_on_the_shipped_workshop():
         assert sum(shares.values()) == pytest.approx(1.0)
         assert all(v >= 0 for v in shares.values())
     assert sum(m[f"utilisation_{k}"] for k in UTILISATION_STATES) == pytest.approx(1.0)
+
+
+CORRIDOR_YAML = """\
+name: corridor
+map: {grid: "....."}
+agvs: [{id: A, start: [0, 0]}]
+tasks:
+  - {id: J1, pickup: [0, 2], dropoff: [0, 4]}
+  - {id: J2, dropoff: [0, 0], release: 1}
+  - {id: J3, dropoff: [0, 2], release: 20}
+simulation: {warmup: 5}
+"""
+
+
+def test_metrics_json_carries_them_with_the_scenarios_warmup():
+    from workshop_sim.scenario.load import load_scenario_text
+
+    s = load_scenario_text(CORRIDOR_YAML)
+    m = simulate(s).metrics
+    assert (m["warmup"], m["scenario"]["simulation"]["warmup"]) == (5.0, 5.0)
+    assert m["throughput_steady"] == pytest.approx(1000 * 2 / 17)
+    assert m["lead_time_max"] == 2.0  # only J3 is released after the warm-up
+    assert m["per_agv"]["A"]["utilisation"] == pytest.approx(
+        {"moving_loaded": 8 / 22, "moving_empty": 2 / 22, "waiting": 0.0, "idle": 12 / 22}
+    )
+    default = simulate(load_scenario_text(CORRIDOR_YAML.replace("{warmup: 5}", "{}"))).metrics
+    assert default["warmup"] == 0.0 and "warmup" not in default["scenario"]["simulation"]
+
+
+def test_the_warmup_must_end_before_the_cap():
+    from workshop_sim.scenario.load import check_text
+
+    text = CORRIDOR_YAML.replace("{warmup: 5}", "{until: 50, warmup: 50}")
+    assert [str(p) for p in check_text(text, "c.yaml")[1]] == [
+        "c.yaml:8:33: simulation.warmup: the warm-up (50 T) must end before simulation.until (50 T)"
+    ]

@@ -11,6 +11,8 @@ The front door: what a notebook or a script needs, one import away.
 ``load_results``       read a results folder back (moves, events, metrics)
 ``render_results``     draw the pictures of a results folder
 ``check_results_dir``  the collision check of a results folder
+``load_sweep``         read and check a sweep file -> ``Sweep`` (its runs)
+``run_sweep``          run a sweep on processes or Dask -> results.csv, ...
 =====================  ====================================================
 
 Each name is imported on first use (:pep:`562`), so ``import workshop_sim``
@@ -46,6 +48,8 @@ _API = {
     "load_results": "workshop_sim.plots.derive",
     "render_results": "workshop_sim.plots",
     "check_results_dir": "workshop_sim.check",
+    "load_sweep": "workshop_sim.sweep.design",
+    "run_sweep": "workshop_sim.sweep.engine",
 }
 
 __all__ = ["__version__", *_API]

@@ -28,6 +28,9 @@ lower_bounds
     Added by the runner from the scenario: each task's shortest possible
     service time, its delay, and the run's gaps to the bounds (see
     :mod:`workshop_sim.lower_bounds`).
+throughput, lead_time_*, queue_time_*, tasks_queued_at_end, utilisation_*, ...
+    The operations metrics of :mod:`workshop_sim.operations` (each AGV's
+    utilisation shares are in ``per_agv[agv]["utilisation"]``).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from workshop_sim.grid import GridMap
+from workshop_sim.operations import operations_metrics
 from workshop_sim.trace import Event, Move, waits
 
 
@@ -65,8 +69,11 @@ def compute_metrics(
     agv_ids: Sequence[str],
     task_ids: Sequence[str],
     end_time: float,
+    warmup: float = 0.0,
 ) -> dict[str, Any]:
     """The ``metrics.json`` figures (without the scenario and seed, which the runner adds).
+
+    ``warmup`` starts the steady state of the operations metrics.
 
     Examples
     --------
@@ -117,7 +124,11 @@ def compute_metrics(
             tasks[e.task][e.event] = e.t
             if e.event == "assigned":
                 tasks[e.task]["agv"] = e.agv
+    operations = operations_metrics(moves, events, agv_ids, end_time, warmup)
+    for agv, shares in operations.pop("per_agv_utilisation").items():
+        per_agv[agv]["utilisation"] = shares
     return {
+        **operations,
         "makespan": makespan,
         "end_time": end_time,
         "tasks_total": len(task_ids),

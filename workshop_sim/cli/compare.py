@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
             out_dir=args.out,
             overrides=args.overrides,
         )
+    if rows and rows[0]["note"]:
+        print(f"note: {rows[0]['note']}")
     print(format_table(rows))
     for policy, change in relative_change(rows, args.policies[0]).items():
         parts = [

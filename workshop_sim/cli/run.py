@@ -67,6 +67,8 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
         lines.insert(
             5, f"planned waits     {metrics['planned_wait_time']:.3f} T (booked, not conflicts)"
         )
+    if "throughput" in metrics:
+        lines += operations_lines(metrics)
     if metrics["unfinished_tasks"]:
         lines.append(f"unfinished        {' '.join(metrics['unfinished_tasks'])}")
     if metrics["per_agv"]:
@@ -78,6 +80,37 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
                 f"{row['wait_time']:>8.3f} {row['conflicts']:>9}"
             )
     return lines
+
+
+def operations_lines(metrics: dict[str, Any]) -> list[str]:
+    """Throughput, lead time and fleet utilisation lines of the run summary.
+
+    Examples
+    --------
+    >>> m = {"throughput": 250.0, "throughput_steady": 250.0, "warmup": 0.0,
+    ...      "lead_time_mean": 5.5, "lead_time_p95": 6.85, "queue_time_mean": 1.5,
+    ...      "tasks_queued_at_end": 0, "utilisation_moving_loaded": 0.75,
+    ...      "utilisation_moving_empty": 0.25, "utilisation_waiting": 0.0, "utilisation_idle": 0.0}
+    >>> print(*operations_lines(m), sep="\\n")
+    throughput        250.000 jobs per 1000 T
+    lead time         mean 5.500 T, p95 6.850 T (queue mean 1.500 T); 0 queued at the end
+    utilisation       loaded 75.0%, empty 25.0%, waiting 0.0%, idle 0.0% (fleet)
+    """
+    steady = ""
+    if metrics["warmup"] > 0:
+        steady = f" ({metrics['throughput_steady']:.3f} after the warm-up)"
+    u = {
+        k: 100 * metrics[f"utilisation_{k}"]
+        for k in ("moving_loaded", "moving_empty", "waiting", "idle")
+    }
+    return [
+        f"throughput        {metrics['throughput']:.3f} jobs per 1000 T{steady}",
+        f"lead time         mean {metrics['lead_time_mean']:.3f} T, "
+        f"p95 {metrics['lead_time_p95']:.3f} T (queue mean {metrics['queue_time_mean']:.3f} T); "
+        f"{metrics['tasks_queued_at_end']} queued at the end",
+        f"utilisation       loaded {u['moving_loaded']:.1f}%, empty {u['moving_empty']:.1f}%, "
+        f"waiting {u['waiting']:.1f}%, idle {u['idle']:.1f}% (fleet)",
+    ]
 
 
 def configuration_line(metrics: dict[str, Any]) -> str:
@@ -111,14 +144,15 @@ def run(args: argparse.Namespace) -> int:
     from workshop_sim.run import run_scenario
     from workshop_sim.scenario.load import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
+    # The seed is the scenario's: it also draws generated tasks and random maps.
+    seed = [] if args.seed is None else [f"seed={args.seed}"]
+    scenario = load_scenario(args.scenario, [*args.overrides, *seed])
     out = args.out if args.out is not None else default_output(scenario.name)
     # Refuse a destination that is not ours, or busy, before simulating.
     with reserve_output(out, protect=[args.scenario]):
         result = run_scenario(
             scenario,
             out,
-            seed=args.seed,
             plots=not args.no_plots,
             window=args.window,
             gantt_all=args.gantt_all,

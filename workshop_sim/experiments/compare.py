@@ -32,6 +32,10 @@ METRICS = (
     "deadlocks",
     "total_distance",
     "tasks_completed",
+    "throughput",
+    "lead_time_mean",
+    "lead_time_p95",
+    "utilisation_moving_loaded",
 )
 
 
@@ -177,11 +181,15 @@ def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):
     from matplotlib import colormaps
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(15.0, 5.5))
-    axes = fig.subplots(2, (len(METRICS) + 1) // 2)
+    columns = 5
+    n_rows = -(-len(METRICS) // columns)
+    fig = Figure(figsize=(15.0, 3.0 * n_rows))
+    axes = fig.subplots(n_rows, columns)
+    for ax in axes.flat[len(METRICS) :]:
+        ax.set_visible(False)
     colors = [colormaps["tab10"](i) for i in range(len(rows))]
     names = [r["policy"] for r in rows]
-    for ax, k in zip(axes.flat, METRICS, strict=True):
+    for ax, k in zip(axes.flat[: len(METRICS)], METRICS, strict=True):
         ax.bar(
             range(len(rows)),
             [r[k] for r in rows],
@@ -238,6 +246,9 @@ def compare_policies(
         )
     base = load_scenario(scenario_path, list(overrides))
     seeds = seed_list(base.seed, seeds)
+    note = no_randomness_note(base, len(seeds))
+    if note:
+        seeds = seeds[:1]
     runs = [run_one(scenario_path, p, s, overrides) for p in policies for s in seeds]
     rows = summarise(runs, policies)
     if out_dir is not None:
@@ -257,14 +268,40 @@ def compare_policies(
                     "scenario": base.to_dict(),
                     "policies": list(policies),
                     "seeds": seeds,
+                    "random_sources": list(base.random_sources),
+                    "note": note,
                     "overrides": list(overrides),
                     "summary": rows,
                     "change_vs_first_percent": relative_change(rows, policies[0]),
                     "runs": runs,
                 },
             )
-            title = f"{base.name}: means over {len(seeds)} seeds, error bars 1 standard deviation"
+            title = (
+                f"{base.name}: means over {len(seeds)} seeds, error bars 1 standard deviation"
+                if len(seeds) > 1
+                else f"{base.name}: one run (the scenario has no randomness)"
+            )
             draw_comparison(rows, title).savefig(tmp / "compare.png", dpi=110)
     for row in rows:
         row["runs_detail"] = [r for r in runs if r["policy"] == row["policy"]]
+        row["note"] = note
     return rows
+
+
+def no_randomness_note(scenario: Any, seeds: int) -> str:
+    """What to tell the user when ``seeds`` seeds of ``scenario`` would all give the same run.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> no_randomness_note(SimpleNamespace(random_sources=()), 10)[:48]
+    'the scenario has no randomness (listed tasks, a '
+    >>> no_randomness_note(SimpleNamespace(random_sources=("generated_tasks",)), 10)
+    ''
+    """
+    if scenario.random_sources or seeds < 2:
+        return ""
+    return (
+        "the scenario has no randomness (listed tasks, a fixed map, a deterministic planner): "
+        f"its {seeds} seeds would give {seeds} identical runs, so it ran once"
+    )

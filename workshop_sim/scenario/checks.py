@@ -583,6 +583,12 @@ def resolve(
     run.check_limits(len(tasks) + len(generated))
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
+    sim = doc.simulation
+    if sim.warmup >= sim.until and "simulation" not in present.failed:
+        run.error(
+            ("simulation", "warmup"),
+            f"the warm-up ({sim.warmup:g} T) must end before simulation.until ({sim.until:g} T)",
+        )
     if run.problems or run.grid is None or not present.complete:
         return None, run.problems
     scenario = Scenario(
@@ -596,7 +602,10 @@ def resolve(
             doc.coordination.policy, doc.coordination.window, doc.coordination.weights
         ),
         simulation=SimulationSpec(
-            doc.simulation.until, doc.simulation.replan_after, doc.simulation.backoff_delay
+            doc.simulation.until,
+            doc.simulation.replan_after,
+            doc.simulation.backoff_delay,
+            doc.simulation.warmup,
         ),
         stations=stations,
         random_sources=random_sources(doc),

@@ -95,9 +95,11 @@ class SimulationSpec:
     until: float = 1000.0
     replan_after: float = 3.0
     backoff_delay: float = DEFAULT_BACKOFF_DELAY
+    #: Start (T) of the steady state: see :mod:`workshop_sim.operations`.
+    warmup: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
-        """As saved with every result; ``backoff_delay`` only when it is not the default.
+        """As saved with every result; ``backoff_delay`` and ``warmup`` only when not the default.
 
         Leaving the default out keeps ``metrics.json`` of every earlier scenario
         byte-identical.
@@ -105,6 +107,8 @@ class SimulationSpec:
         out = asdict(self)
         if self.backoff_delay == DEFAULT_BACKOFF_DELAY:
             del out["backoff_delay"]
+        if self.warmup == 0.0:
+            del out["warmup"]
         return out
 
 

@@ -253,7 +253,7 @@ class CoordinationDoc(_Section):
 
 
 class SimulationDoc(_Section):
-    """When to stop, and how long a blocked AGV waits before re-planning."""
+    """When to stop, how long a blocked AGV waits before re-planning, and the warm-up."""
 
     until: Annotated[float, Field(gt=0, le=limits.MAX_UNTIL)] = Field(
         default=1000.0, description="time cap in T"
@@ -264,6 +264,10 @@ class SimulationDoc(_Section):
     backoff_delay: Positive = Field(
         default=1.0,
         description="pause (T) after a back-off, and between a parked AGV's tries to move aside",
+    )
+    warmup: NonNegative = Field(
+        default=0.0,
+        description="start (T) of the steady state for throughput_steady and lead/queue times",
     )
 
 

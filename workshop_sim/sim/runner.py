@@ -164,6 +164,7 @@ def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
         [a.id for a in scenario.agvs],
         [t.id for t in scenario.tasks],
         end_time=ws.env.now,
+        warmup=scenario.simulation.warmup,
     )
     metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
     metrics["seed"] = seed

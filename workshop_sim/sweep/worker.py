@@ -46,7 +46,6 @@ def run_scenario_dict(scenario: dict[str, Any], seed: int) -> dict[str, float | 
     >>> m["makespan"], m["throughput"], m["utilisation_moving_loaded"]
     (3.0, 333.333333, 1.0)
     """
-    from workshop_sim.operations import operations_metrics
     from workshop_sim.results import dumps_json
     from workshop_sim.scenario.load import check_marked
     from workshop_sim.scenario.marks import MarkedDocument
@@ -59,15 +58,5 @@ def run_scenario_dict(scenario: dict[str, Any], seed: int) -> dict[str, float | 
     if resolved is None:
         raise UserError(problems)
     result = simulate(resolved, seed=int(seed))
-    metrics = dict(result.metrics)
-    if "throughput" not in metrics:  # until metrics.json carries the operations metrics
-        metrics.update(
-            operations_metrics(
-                result.moves,
-                result.events,
-                [a.id for a in resolved.agvs],
-                metrics["end_time"],
-            )
-        )
     # Rounded as metrics.json is, so that every executor reports the same digits.
-    return scalar_metrics(json.loads(dumps_json(scalar_metrics(metrics))))
+    return scalar_metrics(json.loads(dumps_json(scalar_metrics(result.metrics))))
