@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from workshop_sim.operations import UTILISATION_STATES, operations_metrics
@@ -82,7 +80,7 @@ def test_warmup_drops_early_completions_and_early_jobs():
     # completions at 8 and 22 fall after 5 T: 2 jobs in 17 T
     assert m["throughput_steady"] == pytest.approx(1000 * 2 / 17)
     assert m["warmup"] == 5.0
-    assert math.isnan(ops(r, s, warmup=30.0)["throughput_steady"])
+    assert ops(r, s, warmup=30.0)["throughput_steady"] is None
 
 
 def test_jobs_open_at_the_cap_and_the_cut_move():
@@ -98,7 +96,7 @@ def test_jobs_open_at_the_cap_and_the_cut_move():
     m = ops(r, s)
     assert (m["tasks_queued_at_end"], m["tasks_in_progress_at_end"]) == (1, 1)
     assert m["throughput"] == 0.0
-    assert math.isnan(m["lead_time_mean"]) and m["queue_time_max"] == 0.0
+    assert m["lead_time_mean"] is None and m["queue_time_max"] == 0.0
     assert m["per_agv_utilisation"]["A"] == {
         "moving_loaded": 0.8,
         "moving_empty": 0.0,

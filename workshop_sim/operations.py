@@ -10,7 +10,8 @@ throughput
     Jobs completed per 1,000 T over the whole run, ``1000 * completed / end_time``.
 throughput_steady
     The same after the warm-up: completions at ``t >= warmup`` per 1,000 T of
-    ``end_time - warmup`` (NaN when the run ends before the warm-up does).
+    ``end_time - warmup`` (``None`` when the run ends before the warm-up does;
+    every figure that is undefined is ``None``, ``null`` in ``metrics.json``).
 lead_time_*, queue_time_*
     Lead time is release -> completion, queue time release -> assignment, over
     the jobs released at or after the warm-up that completed (lead) or were
@@ -268,5 +269,11 @@ def operations_metrics(
             fleet[k] += v / len(per_agv)
     for k in UTILISATION_STATES:
         out[f"utilisation_{k}"] = fleet[k] if per_agv else math.nan
-    out["per_agv_utilisation"] = {a: u.shares() for a, u in per_agv.items()}
-    return out
+    out["per_agv_utilisation"] = {a: _defined(u.shares()) for a, u in per_agv.items()}
+    return _defined(out)
+
+
+def _defined(figures: dict[str, Any]) -> dict[str, Any]:
+    # An undefined figure (no job to average over, a run of zero length) is None, as in
+    # metrics.json: NaN would make two identical runs' metrics compare unequal.
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in figures.items()}

@@ -98,19 +98,25 @@ def operations_lines(metrics: dict[str, Any]) -> list[str]:
     """
     steady = ""
     if metrics["warmup"] > 0:
-        steady = f" ({metrics['throughput_steady']:.3f} after the warm-up)"
+        steady = f" ({_figure(metrics['throughput_steady'])} after the warm-up)"
     u = {
-        k: 100 * metrics[f"utilisation_{k}"]
+        k: _figure(metrics[f"utilisation_{k}"], 100, "%", 1)
         for k in ("moving_loaded", "moving_empty", "waiting", "idle")
     }
     return [
-        f"throughput        {metrics['throughput']:.3f} jobs per 1000 T{steady}",
-        f"lead time         mean {metrics['lead_time_mean']:.3f} T, "
-        f"p95 {metrics['lead_time_p95']:.3f} T (queue mean {metrics['queue_time_mean']:.3f} T); "
+        f"throughput        {_figure(metrics['throughput'])} jobs per 1000 T{steady}",
+        f"lead time         mean {_figure(metrics['lead_time_mean'], unit=' T')}, "
+        f"p95 {_figure(metrics['lead_time_p95'], unit=' T')} "
+        f"(queue mean {_figure(metrics['queue_time_mean'], unit=' T')}); "
         f"{metrics['tasks_queued_at_end']} queued at the end",
-        f"utilisation       loaded {u['moving_loaded']:.1f}%, empty {u['moving_empty']:.1f}%, "
-        f"waiting {u['waiting']:.1f}%, idle {u['idle']:.1f}% (fleet)",
+        f"utilisation       loaded {u['moving_loaded']}, empty {u['moving_empty']}, "
+        f"waiting {u['waiting']}, idle {u['idle']} (fleet)",
     ]
+
+
+def _figure(value: float | None, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+    # None is an undefined figure (no job to average over).
+    return "n/a" if value is None else f"{value * scale:.{digits}f}{unit}"
 
 
 def configuration_line(metrics: dict[str, Any]) -> str:

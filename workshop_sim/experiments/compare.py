@@ -76,7 +76,8 @@ def run_one(
         row.update(dict.fromkeys(METRICS, math.nan))
         row["error"] = f"{type(exc).__name__}: {exc}"
         return row
-    row.update({k: metrics[k] for k in METRICS})
+    # An undefined figure (None, e.g. no job completed) is NaN here, left out of the means.
+    row.update({k: math.nan if metrics[k] is None else metrics[k] for k in METRICS})
     row["tasks_total"] = metrics.get("tasks_total")
     row["error"] = ""
     return row
@@ -100,10 +101,10 @@ def summarise(runs: Sequence[dict[str, Any]], policies: Sequence[str]) -> list[d
         ok = [r for r in mine if not r["error"]]
         row: dict[str, Any] = {"policy": policy}
         for k in METRICS:
-            values = [float(r[k]) for r in ok]
+            values = [float(r[k]) for r in ok if not math.isnan(float(r[k]))]
             row[k] = statistics.fmean(values) if values else math.nan
         for k in METRICS:
-            values = [float(r[k]) for r in ok]
+            values = [float(r[k]) for r in ok if not math.isnan(float(r[k]))]
             row[f"{k}_std"] = round(statistics.stdev(values), 6) if len(values) > 1 else 0.0
         row["runs"] = len(ok)
         row["errors"] = len(mine) - len(ok)
