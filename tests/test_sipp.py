@@ -66,6 +66,13 @@ def test_waits_for_a_crossing_agv():
     assert list((c, round(t0, 6), round(t1, 6)) for c, t0, t1 in s.waits()) == [((0, 1), 0.0, 2.0)]
 
 
+def test_weighted_search_stays_within_its_bound():
+    table = crossing_table()
+    exact = plan_schedule(table, roads(PLUS), "A", (0, 1), 0.0, [(2, 1)])
+    weighted = plan_schedule(table, roads(PLUS), "A", (0, 1), 0.0, [(2, 1)], suboptimality=1.3)
+    assert exact.t_end <= weighted.t_end <= 1.3 * exact.t_end
+
+
 def test_pickup_then_dropoff():
     s = plan_schedule(ReservationTable(), roads("...."), "A", (0, 1), 0.0, [(0, 3), (0, 0)])
     assert [m.dst for m in s.moves] == [(0, 2), (0, 3), (0, 2), (0, 1), (0, 0)]
@@ -106,8 +113,10 @@ def fleet_trace(planner, starts):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10_000), st.sampled_from([4, 8]), st.integers(2, 6))
-def test_every_schedule_replays_clean(seed, connectivity, agvs):
+@given(
+    st.integers(0, 10_000), st.sampled_from([4, 8]), st.integers(2, 6), st.sampled_from([1.0, 1.3])
+)
+def test_every_schedule_replays_clean(seed, connectivity, agvs, w):
     """Random small workshops: every booked schedule visits its stops and the trace is clean."""
     rng = derive_rng(seed, "sipp-property")
     grid = random_grid(6, 7, 0.2, rng, connectivity=connectivity)
@@ -117,7 +126,7 @@ def test_every_schedule_replays_clean(seed, connectivity, agvs):
         return
     picks = rng.choice(len(free), size=agvs, replace=False)
     starts = {f"A{i}": free[k] for i, k in enumerate(picks)}
-    planner = ReservationPlanner(graph, max_expansions=5_000)
+    planner = ReservationPlanner(graph, max_expansions=5_000, suboptimality=w)
     for o, c in starts.items():
         planner.add(o, c)
     now = 0.0

@@ -36,7 +36,7 @@ for A to clear the lower row:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -72,6 +72,10 @@ class PlanOutcome:
     failure: str = ""
 
 
+#: How many levels of parked AGVs may be moved aside for one search (blockers of blockers).
+ASIDE_DEPTH = 3
+
+
 class ReservationPlanner:
     """Plans AGVs one after another in one :class:`ReservationTable`.
 
@@ -85,12 +89,20 @@ class ReservationPlanner:
         waypoint preferred (lifelong: tasks keep coming).
     max_expansions : int
         Limit of each SIPP search.
+    suboptimality : float
+        Heuristic weight of each task search
+        (see :func:`~workshop_sim.coordination.sipp.plan_schedule`).
     """
 
     def __init__(
-        self, graph: nx.Graph, stay: bool = True, max_expansions: int = MAX_EXPANSIONS
+        self,
+        graph: nx.Graph,
+        stay: bool = True,
+        max_expansions: int = MAX_EXPANSIONS,
+        suboptimality: float = 1.0,
     ) -> None:
         self.stay = stay
+        self.suboptimality = suboptimality
         self.roads = Roads(graph)
         self.table = ReservationTable()
         self.max_expansions = max_expansions
@@ -131,6 +143,7 @@ class ReservationPlanner:
             soft_tails=soft,
             stay=self.stay,
             max_expansions=self.max_expansions,
+            suboptimality=self.suboptimality,
         )
 
     def plan(
@@ -142,36 +155,67 @@ class ReservationPlanner:
         parked AGVs are moved aside.
         """
         self.table.release_before(now)
+        waypoints = [tuple(w) for w in waypoints]
+
+        def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
+            return self._search(owner, start, t0, waypoints, weight, soft)
+
+        outcome = PlanOutcome(None)
+        booked = self._make_way(owner, search, set(), now, "task", outcome, ASIDE_DEPTH, {owner})
+        if booked is not None:
+            outcome.schedule = booked.schedule
+        return outcome
+
+    def _make_way(
+        self,
+        owner: str,
+        search: Callable[[Cell, float, bool], Schedule | None],
+        avoid: set[Cell],
+        now: float,
+        reason: str,
+        outcome: PlanOutcome,
+        depth: int,
+        involved: set[str],
+    ) -> Commitment | None:
+        """Search for ``owner``, moving parked AGVs out of the way (``depth`` levels deep).
+
+        The first search ignores other owners' open-ended holds; those it runs
+        into are moved aside (their own blockers too, while ``depth`` lasts),
+        then the search is repeated with every hold counting.  Asides are
+        appended to ``outcome.asides``; the failure reason goes to ``outcome.failure``.
+        """
         start, t_ready = self._ready[owner]
         t0 = max(now, t_ready)
-        waypoints = [tuple(w) for w in waypoints]
-        outcome = PlanOutcome(None)
         tail = self.table.lift_tail(owner)
-        route = self._search(owner, start, t0, waypoints, weight, soft=True)
+        route = search(start, t0, True)
         if route is None:
             self.table.park(owner, start, tail.start)
             outcome.failure = "no-route"
-            return outcome
-        blockers = self._blockers(owner, route)
-        if not blockers:
-            outcome.schedule = self._book(owner, route, tail.start, "task").schedule
-            return outcome
+            return None
+        in_the_way = self._blockers(owner, route)
+        if not in_the_way:
+            return self._book(owner, route, tail.start, reason)
+        blockers = [b for b in in_the_way if b not in involved]
         self.table.park(owner, start, tail.start)
-        avoid = set(route.cells)
-        for other in blockers:
-            aside = self._move_aside(other, avoid, now, f"aside-for-{owner}")
-            if aside is not None:
-                outcome.asides.append(aside)
+        if depth > 0:
+            keep_off = avoid | set(route.cells)
+            for other in blockers:
+                self._move_aside(
+                    other,
+                    keep_off,
+                    now,
+                    f"aside-for-{owner}",
+                    outcome,
+                    depth - 1,
+                    involved | set(blockers),
+                )
         self.table.lift_tail(owner)
-        schedule = self._search(owner, start, t0, waypoints, weight, soft=False)
+        schedule = search(start, t0, False)
         if schedule is None:
             self.table.park(owner, start, tail.start)
-            outcome.failure = "blocked-by-" + ",".join(
-                o for o in blockers if self.table.tail(o)[0] in avoid
-            )
-            return outcome
-        outcome.schedule = self._book(owner, schedule, tail.start, "task").schedule
-        return outcome
+            outcome.failure = "blocked-by-" + ",".join(in_the_way)
+            return None
+        return self._book(owner, schedule, tail.start, reason)
 
     def _blockers(self, owner: str, route: Schedule) -> list[str]:
         """Owners of open-ended holds that ``route`` would overlap, in route order."""
@@ -186,20 +230,20 @@ class ReservationPlanner:
         return out
 
     def _move_aside(
-        self, owner: str, avoid: set[Cell], now: float, reason: str
-    ) -> Commitment | None:
-        start, t_ready = self._ready[owner]
-        tail = self.table.lift_tail(owner)
-        aside = plan_aside(
-            self.table,
-            self.roads,
-            owner,
-            start,
-            max(now, t_ready),
-            avoid,
-            self.speed[owner],
-        )
-        if aside is None:
-            self.table.park(owner, start, tail.start)
-            return None
-        return self._book(owner, aside, tail.start, reason)
+        self,
+        owner: str,
+        avoid: set[Cell],
+        now: float,
+        reason: str,
+        outcome: PlanOutcome,
+        depth: int,
+        involved: set[str],
+    ) -> None:
+        def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
+            return plan_aside(
+                self.table, self.roads, owner, start, t0, avoid, self.speed[owner], soft_tails=soft
+            )
+
+        booked = self._make_way(owner, search, avoid, now, reason, outcome, depth, involved)
+        if booked is not None:
+            outcome.asides.append(booked)

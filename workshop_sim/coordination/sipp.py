@@ -266,6 +266,7 @@ def plan_schedule(
     soft_tails: bool = False,
     stay: bool = True,
     max_expansions: int = MAX_EXPANSIONS,
+    suboptimality: float = 1.0,
 ) -> Schedule | None:
     """The earliest schedule from ``start`` at ``t_start`` through ``waypoints`` in order.
 
@@ -294,6 +295,10 @@ def plan_schedule(
         and moves on only if someone is booked to pass there later.
     max_expansions : int
         Give up (return None) after expanding this many states.
+    suboptimality : float
+        Heuristic weight ``w >= 1`` (weighted A*): 1 finds the cheapest
+        schedule; ``w`` finds one costing at most ``w`` times as much, usually
+        expanding far fewer states when traffic makes AGVs wait.
 
     Returns
     -------
@@ -347,6 +352,7 @@ def plan_schedule(
         rest[k] = rest[k + 1] + tables[k + 1][index[goals[k]]]
     # After the last waypoint: back to it (stay) or anywhere to park (h = 0).
     tables.append(tables[-1] if stay else [0.0] * len(index))
+    scale = suboptimality / speed
 
     def advance(cell: Cell, leg: int) -> int:
         while leg < done and cell == goals[leg]:
@@ -354,7 +360,7 @@ def plan_schedule(
         return leg
 
     def heuristic(cell: Cell, leg: int) -> float:
-        return (tables[leg][index[cell]] + rest[leg]) / speed
+        return (tables[leg][index[cell]] + rest[leg]) * scale
 
     def is_goal(cell: Cell, leg: int, hi: float) -> bool:
         return leg == done and hi == INF and (not stay or cell == goals[-1])
@@ -387,10 +393,12 @@ def plan_aside(
     avoid: Collection[Cell],
     speed: float = 1.0,
     max_expansions: int = 20_000,
+    soft_tails: bool = False,
 ) -> Schedule | None:
     """The earliest schedule from ``start`` to any cell outside ``avoid`` where it may stay.
 
     Used to move a parked AGV out of another's way (``owner``'s tail lifted).
+    ``soft_tails`` as in :func:`plan_schedule`.
 
     Examples
     --------
@@ -406,6 +414,14 @@ def plan_aside(
         return hi == INF and cell not in banned
 
     found = _search(
-        table, roads, owner, start, t_start, speed, Target(is_goal), max_expansions=max_expansions
+        table,
+        roads,
+        owner,
+        start,
+        t_start,
+        speed,
+        Target(is_goal),
+        soft_tails=soft_tails,
+        max_expansions=max_expansions,
     )
     return None if found is None else found[0]

@@ -63,6 +63,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("workshop_sim.sim.reservation")
 
+#: Heuristic weight of every task search: schedules cost at most this many times the
+#: cheapest, and dense traffic no longer makes each search explore around every wait.
+SUBOPTIMALITY = 1.3
+
 #: Planned waits shorter than this (T) are not logged (the clearance between holds).
 MIN_LOGGED_WAIT = 1e-6
 
@@ -101,7 +105,7 @@ class ReservationPolicy(Policy):
     # -- booking ------------------------------------------------------------------------
     def _attach(self, ws: Workshop) -> ReservationPlanner:
         if self.planner is None:
-            self.planner = ReservationPlanner(ws.graph, stay=False)
+            self.planner = ReservationPlanner(ws.graph, stay=False, suboptimality=SUBOPTIMALITY)
             for agv in ws.agvs:
                 self.planner.add(agv.id, agv.cell, ws.now, agv.speed)
                 self._booked[agv.id] = deque()
