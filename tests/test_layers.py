@@ -36,6 +36,7 @@ LAYERS = {
     "balancing": 2,
     "distances": 2,
     "lower_bounds": 2,
+    "pibt": 2,
     "scenario": 2,
     # 3 the SimPy simulation.
     "sim": 3,

@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.test_sim_properties import workshops
 from workshop_sim.check import check_results_dir, check_trace
 from workshop_sim.cli import main
 from workshop_sim.grid import GridMap, random_grid
 from workshop_sim.mapf.instance import MapfInstance, load_instance, random_scen_rows
-from workshop_sim.mapf.pibt import Pibt, PibtError, solve
 from workshop_sim.mapf.solve import final_arrivals, solve_instance
 from workshop_sim.movingai import read_map, read_scen, write_scen
+from workshop_sim.pibt import Pibt, PibtError, solve
+from workshop_sim.scenario.model import CoordinationSpec
 from workshop_sim.trace import Move
 
 # A corridor with one pocket below its middle: b sits on its goal in the way of a.
@@ -236,3 +239,48 @@ def test_workshop_run_sends_agvs_that_gave_way_back_to_their_goal():
     assert r.success and r.arrivals[1] > 0
     assert any(m.agv == "a2" and m.dst == (1, 1) for m in r.moves)
     assert check_trace(r.moves, g, dict(zip(inst.agent_ids, inst.starts, strict=True))) == []
+
+
+def test_pibt_as_a_lifelong_workshop_policy_serves_every_task_cleanly():
+    from workshop_sim.sim import simulate
+    from workshop_sim.sim.testing import tiny_scenario
+
+    grid = "......\n.#..#.\n......\n.#..#."
+    agvs = [("A", (0, 0)), ("B", (2, 5)), ("C", (3, 0))]
+    tasks = [
+        dict(id="J1", pickup=(0, 5), dropoff=(3, 2)),
+        dict(id="J2", pickup=(2, 0), dropoff=(0, 3), release=1.0),
+        dict(id="J3", pickup=(3, 5), dropoff=(0, 0), release=2.0),
+        dict(id="J4", dropoff=(2, 2), agv="C", release=2.0),
+    ]
+    s = tiny_scenario(grid, agvs, tasks, connectivity=4)
+    s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))
+    r = simulate(s)
+    assert r.metrics["unfinished_tasks"] == []
+    assert check_trace(r.moves, s.grid, {a: c for a, c in agvs}) == []
+    # Unit ticks: every move takes one T and starts on a whole T.
+    assert all(m.t_arrive - m.t_depart == 1.0 and m.t_depart == int(m.t_depart) for m in r.moves)
+    assert r.metrics["conflicts"] == 0
+
+
+def test_pibt_workshop_policy_refuses_8_connected_maps():
+    from workshop_sim.errors import UserError
+    from workshop_sim.sim import simulate
+    from workshop_sim.sim.testing import tiny_scenario
+
+    s = tiny_scenario("...", [("A", (0, 0))], [dict(id="J", dropoff=(0, 2))])
+    s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))
+    with pytest.raises(UserError, match="4-connected"):
+        simulate(s)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(st.data())
+def test_pibt_workshop_traces_are_always_clean(data):
+    from workshop_sim.sim import simulate
+
+    s = data.draw(workshops().filter(lambda w: w.grid.connectivity == 4))
+    s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))
+    r = simulate(s)
+    assert check_trace(r.moves, s.grid, {a.id: a.start for a in s.agvs}) == []
+    assert r.metrics["end_time"] <= s.simulation.until

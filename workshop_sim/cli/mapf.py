@@ -59,8 +59,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from workshop_sim.errors import UserError
     from workshop_sim.mapf.instance import load_instance
-    from workshop_sim.mapf.pibt import NEEDS_4_CONNECTED
     from workshop_sim.mapf.solve import solve_instance, write_result
+    from workshop_sim.pibt import NEEDS_4_CONNECTED
 
     if args.following and args.out is not None:
         raise UserError(

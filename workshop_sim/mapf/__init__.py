@@ -1,7 +1,7 @@
-"""Multi-agent path finding (MAPF) on MovingAI instances: PIBT and ``workshop-sim mapf``.
+"""Multi-agent path finding (MAPF) on MovingAI instances: ``workshop-sim mapf``.
 
-Modules (beside :mod:`workshop_sim.distances`, the exact distance tables):
-:mod:`~workshop_sim.mapf.instance` (one-shot instances from ``.scen`` rows),
-:mod:`~workshop_sim.mapf.pibt` (Priority Inheritance with Backtracking) and
-:mod:`~workshop_sim.mapf.solve` (running any policy on an instance).
+Modules: :mod:`~workshop_sim.mapf.instance` (one-shot instances from ``.scen`` rows) and
+:mod:`~workshop_sim.mapf.solve` (running any policy on an instance).  They use
+:mod:`workshop_sim.distances` (exact distance tables) and :mod:`workshop_sim.pibt`
+(Priority Inheritance with Backtracking).
 """

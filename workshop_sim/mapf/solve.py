@@ -1,6 +1,6 @@
 """Solving a one-shot MAPF instance with any coordination policy, and its figures.
 
-``pibt`` runs step-synchronously (:mod:`workshop_sim.mapf.pibt`); the other
+``pibt`` runs step-synchronously (:mod:`workshop_sim.pibt`); the other
 policies run the SimPy workshop with one task per AGV, start to goal.  Both
 give a trace in the workshop's format, so ``workshop-sim check`` judges them
 alike.
@@ -180,7 +180,7 @@ def solve_instance(
     optima = instance.single_agent_optima()
     t0 = time.perf_counter()
     if policy == "pibt":
-        from workshop_sim.mapf.pibt import PibtError, solve
+        from workshop_sim.pibt import PibtError, solve
 
         try:
             configs = solve(

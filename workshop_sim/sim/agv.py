@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
+from workshop_sim.cell import format_cell
 from workshop_sim.grid import Cell, diagonal_block
 from workshop_sim.planning import PlanResult, path_length
 from workshop_sim.sim.agv_state import AgvState
@@ -317,6 +318,9 @@ class Agv:
         self.goal = goal
         if self.cell == goal:
             return
+        if self.ws.policy.controls_motion:
+            yield from self.ws.policy.drive(self, goal)
+            return
         path = self.plan_route(goal, "planned", leg)
         while self.cell != goal:
             if len(path) < 2:
@@ -372,16 +376,35 @@ class Agv:
             block_req.agv = self
             if not block_req.triggered:
                 yield from self._wait_block(block_req, src, nxt)
-        t_depart = env.now
-        ws.record_points.record(src, nxt, self.id, t_depart)
+        t_depart = self.depart(nxt)
         yield env.timeout(ws.graph.edges[src, nxt]["length"] / self.speed)
         if block is not None:
             block.release(block_req)
-        ws.cells[src].release(self._hold)
+        self.arrive(nxt, req, t_depart)
+
+    def depart(self, nxt: Cell) -> float:
+        """Start the move to ``nxt`` (already granted and held); returns the departure time."""
+        self.ws.record_points.record(self.cell, nxt, self.id, self.ws.now)
+        return self.ws.now
+
+    def arrive(self, nxt: Cell, req: simpy.Event, t_depart: float) -> None:
+        """End the move to ``nxt``: leave the old cell, hold ``req``'s, log the move."""
+        src = self.cell
+        self.ws.cells[src].release(self._hold)
         self.held.remove(src)
         self._hold = req
         self.cell = nxt
-        ws.moves.append(Move(self.id, self.task_id, src, nxt, t_depart, env.now))
+        self.ws.moves.append(Move(self.id, self.task_id, src, nxt, t_depart, self.ws.now))
+
+    def request_vacant(self, nxt: Cell) -> simpy.Event:
+        """Take the vacant cell ``nxt`` at once, for a move a traffic controller ordered."""
+        req = self.request(nxt)
+        if not req.triggered:
+            # The controller only moves into cells vacant at the start of a tick.
+            req.cancel()
+            raise RuntimeError(f"{self.id}: cell {format_cell(nxt)} is not vacant")
+        self.held.append(nxt)
+        return req
 
     def _wait(
         self, req: simpy.Event, nxt: Cell, patience: float

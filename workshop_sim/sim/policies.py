@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 from workshop_sim.errors import UserError
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy
+from workshop_sim.sim.pibt_traffic import PibtTraffic
 from workshop_sim.sim.policy import Policy
 from workshop_sim.sim.reservation import ReservationPolicy
 
@@ -17,6 +18,7 @@ POLICIES: dict[str, type[Policy]] = {
     Policy.name: Policy,
     LoadBalancingPolicy.name: LoadBalancingPolicy,
     ReservationPolicy.name: ReservationPolicy,
+    PibtTraffic.name: PibtTraffic,
 }
 
 

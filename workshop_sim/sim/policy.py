@@ -104,9 +104,19 @@ class Policy:
     """
 
     name = "none"
+    #: Whether the policy moves the AGVs itself (a traffic controller) instead of routes.
+    controls_motion = False
 
     def __init__(self, spec: CoordinationSpec | None = None) -> None:
         self.spec = spec
+
+    def start(self, workshop: Any, seed: int) -> None:
+        """Called once the AGVs are in the workshop, before time 0 runs (a controller starts)."""
+
+    def drive(self, agv: Any, goal: Cell) -> Generator[Any, Any, None]:
+        """A controlling policy's leg of ``agv`` to ``goal``: returns once it is there."""
+        raise NotImplementedError(f"policy {self.name!r} does not move AGVs")
+        yield
 
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
         """The ``weight=`` for the plan that ``agv_id`` is about to make at ``now``."""

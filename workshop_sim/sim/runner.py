@@ -140,6 +140,7 @@ def build_simulation(
         ws.add_agv(Agv(ws, spec, i, dispatcher, deadlocks))
     # After the AGVs, so that at time 0 they park before the first tasks are released.
     dispatcher.start()
+    ws.policy.start(ws, seed)
     return Simulation(ws, planner, dispatcher, deadlocks)
 
 
