@@ -11,7 +11,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.test_sim_properties import workshops
 from workshop_sim.check import check_results_dir, check_trace
 from workshop_sim.cli import main
 from workshop_sim.grid import GridMap, random_grid
@@ -20,6 +19,7 @@ from workshop_sim.mapf.solve import final_arrivals, solve_instance
 from workshop_sim.movingai import read_map, read_scen, write_scen
 from workshop_sim.pibt import Pibt, PibtError, solve
 from workshop_sim.scenario.model import CoordinationSpec
+from workshop_sim.sim.testing import random_workshops
 from workshop_sim.trace import Move
 
 # A corridor with one pocket below its middle: b sits on its goal in the way of a.
@@ -279,7 +279,7 @@ def test_pibt_workshop_policy_refuses_8_connected_maps():
 def test_pibt_workshop_traces_are_always_clean(data):
     from workshop_sim.sim import simulate
 
-    s = data.draw(workshops().filter(lambda w: w.grid.connectivity == 4))
+    s = data.draw(random_workshops().filter(lambda w: w.grid.connectivity == 4))
     s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))
     r = simulate(s)
     assert check_trace(r.moves, s.grid, {a.id: a.start for a in s.agvs}) == []
