@@ -91,7 +91,11 @@ def _results_dir(tmp_path, moves):
         },
         "agvs": [{"id": "A", "start": [0, 0]}],
     }
-    (tmp_path / "metrics.json").write_text(json.dumps({"scenario": scenario}))
+    # The figures check cross-checks the trace against: as the run would write them.
+    distance = sum(OPEN.step_length(m.src, m.dst) for m in moves)
+    per_agv = {"A": {"moves": len(moves), "distance": distance, "tasks_completed": 0}}
+    metrics = {"scenario": scenario, "per_agv": per_agv, "tasks": {}}
+    (tmp_path / "metrics.json").write_text(json.dumps(metrics))
     return tmp_path
 
 

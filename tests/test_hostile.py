@@ -988,3 +988,164 @@ def test_no_output_refusal_is_reported_as_an_internal_error():
     assert issubclass(OutputRefusedError, Exception)
     with pytest.raises(OutputRefusedError), reserve_output(""):
         pass
+
+
+# -- 9. a check that cannot be fooled -----------------------------------------------
+
+TWO = """\
+name: two
+map:
+  grid: |
+    ......
+    ......
+agvs: [{id: A, start: [0, 0]}, {id: B, start: [1, 5]}]
+tasks: [{id: J1, dropoff: [1, 3], agv: A}, {id: J2, dropoff: [0, 1], agv: B}]
+"""
+
+
+@pytest.fixture
+def results(tmp_path, monkeypatch):
+    """A clean results folder of a two-AGV run (with diagonal moves), in a sandbox."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "two.yaml").write_text(TWO)
+    code, _o, err = cli("run", "two.yaml", "--out", "r", "--no-plots")
+    assert code == 0, err
+    assert cli("check", "r")[0] == 0
+    return tmp_path / "r"
+
+
+def rows(results: Path) -> list[str]:
+    return (results / "moves.csv").read_text().splitlines()
+
+
+def tampered(results: Path, lines: list[str], code: int = 1, fragment: str = "") -> str:
+    (results / "moves.csv").write_text("\n".join(lines) + "\n")
+    before = tree(results.parent)
+    got, out, err = cli("check", results)
+    assert got == code, out + err
+    assert tree(results.parent) == before
+    if code == 2:
+        assert_clean(err)
+    else:
+        assert "Traceback" not in out + err and "violation(s)" in out
+    assert fragment in out + err, out + err
+    return out
+
+
+def _set_time(line: str, column: int, value: str) -> str:
+    parts = line.split(",")
+    parts[column] = value
+    return ",".join(parts)
+
+
+def test_a_nan_time_is_a_violation(results):
+    lines = rows(results)
+    lines[1] = _set_time(lines[1], 6, "nan")
+    tampered(results, lines, fragment="not finite")
+
+
+def test_an_inf_time_is_a_violation(results):
+    lines = rows(results)
+    lines[-1] = _set_time(lines[-1], 7, "inf")
+    tampered(results, lines, fragment="not finite")
+
+
+def test_a_diagonal_in_a_microsecond_is_a_violation(results):
+    lines = rows(results)
+    k = next(i for i, line in enumerate(lines[1:], 1) if _is_diagonal(line))
+    t0 = float(lines[k].split(",")[6])
+    lines[k] = _set_time(lines[k], 7, f"{t0 + 1e-6:.6f}")
+    tampered(results, lines, fragment="faster than")
+
+
+def _is_diagonal(line: str) -> bool:
+    p = line.split(",")
+    return p[2] != p[4] and p[3] != p[5]
+
+
+def test_a_header_only_trace_is_a_violation(results):
+    tampered(results, rows(results)[:1], fragment="moves in the trace")
+
+
+def test_a_trace_truncated_at_a_line_is_a_violation(results):
+    tampered(results, rows(results)[:-1], fragment="moves in the trace")
+
+
+def test_deleting_one_agv_is_a_violation(results):
+    lines = rows(results)
+    tampered(
+        results,
+        [lines[0]] + [x for x in lines[1:] if not x.startswith("B,")],
+        fragment="B: 0 moves",
+    )
+
+
+def test_an_unknown_agv_is_a_violation(results):
+    lines = rows(results)
+    tampered(results, [*lines, "Z," + lines[1].split(",", 1)[1]], fragment="Z: in the trace")
+
+
+def test_an_edited_metrics_distance_is_a_violation(results):
+    metrics = json.loads((results / "metrics.json").read_text())
+    metrics["per_agv"]["A"]["distance"] += 1
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    tampered(results, rows(results), fragment="drove")
+
+
+def test_a_moved_completion_is_a_violation(results):
+    metrics = json.loads((results / "metrics.json").read_text())
+    metrics["tasks"]["J1"]["completed"] = 0.5
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    tampered(results, rows(results), fragment="task J1")
+
+
+BAD_METRICS = [
+    ("start", lambda m: m["scenario"]["agvs"][0].update(start=[0])),
+    ("speed", lambda m: m["scenario"]["agvs"][0].update(speed="fast")),
+    ("grid", lambda m: m["scenario"]["map"].update(grid=7)),
+    ("per_agv", lambda m: m.pop("per_agv")),
+    ("moves", lambda m: m["per_agv"]["A"].update(moves=-1)),
+    ("tasks", lambda m: m.update(tasks=[1])),
+    ("agvs", lambda m: m["scenario"].update(agvs={})),
+    ("connectivity", lambda m: m["scenario"]["map"].update(connectivity=6)),
+]
+
+
+@pytest.mark.parametrize(("name", "edit"), BAD_METRICS, ids=[b[0] for b in BAD_METRICS])
+def test_bad_metrics_shapes_are_input_errors(results, name, edit):
+    metrics = json.loads((results / "metrics.json").read_text())
+    edit(metrics)
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    err = tampered(results, rows(results), code=2)
+    assert err == ""
+
+
+@pytest.mark.parametrize("text", ["", "{", "[]", "null", '"x"', '{"scenario": 1}', "\xff"])
+def test_metrics_that_are_not_json_objects_are_input_errors(results, text):
+    (results / "metrics.json").write_text(text, errors="surrogateescape")
+    tampered(results, rows(results), code=2)
+
+
+@pytest.mark.parametrize("row", ["A,J1,0,0", "A,J1,x,0,0,1,0.0,1.0", "A,J1,0,0,0,1,zero,1.0"])
+def test_malformed_trace_rows_are_input_errors(results, row):
+    tampered(results, [*rows(results), row], code=2)
+
+
+@HYPOTHESIS
+@given(st.data())
+def test_deleting_any_rows_is_always_caught(tmp_path_factory, data):
+    box = tmp_path_factory.mktemp("del")
+    results = box / "r"
+    if not hasattr(test_deleting_any_rows_is_always_caught, "template"):
+        (box / "two.yaml").write_text(TWO)
+        assert cli("run", box / "two.yaml", "--out", results, "--no-plots")[0] == 0
+        test_deleting_any_rows_is_always_caught.template = {
+            name: (results / name).read_bytes() for name in ("moves.csv", "metrics.json")
+        }
+    else:
+        results.mkdir()
+    for name, content in test_deleting_any_rows_is_always_caught.template.items():
+        (results / name).write_bytes(content)
+    lines = rows(results)
+    drop = data.draw(st.sets(st.integers(1, len(lines) - 1), min_size=1))
+    tampered(results, [x for i, x in enumerate(lines) if i not in drop])

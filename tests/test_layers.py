@@ -30,6 +30,7 @@ LAYERS = {
     # 1 pure functions over a trace, and route planning.
     "metrics": 1,
     "check": 1,
+    "consistency": 1,
     "operations": 1,
     "planning": 1,
     # 2 over planning: the load balancer's equations, distance tables, lower bounds; scenario input.
