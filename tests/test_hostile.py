@@ -1092,6 +1092,13 @@ def test_an_edited_metrics_distance_is_a_violation(results):
     tampered(results, rows(results), fragment="drove")
 
 
+def test_an_edited_final_cell_is_a_violation(results):
+    metrics = json.loads((results / "metrics.json").read_text())
+    metrics["per_agv"]["B"]["final_cell"] = [0, 0]
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    tampered(results, rows(results), fragment="B: ends on")
+
+
 def test_a_moved_completion_is_a_violation(results):
     metrics = json.loads((results / "metrics.json").read_text())
     metrics["tasks"]["J1"]["completed"] = 0.5

@@ -92,7 +92,7 @@ def _shape_problem(data: Any) -> str | None:
                     return f"per_agv.{agv}.{key}: expected a number >= 0"
             elif not ok(value):
                 return f"per_agv.{agv}.{key}: expected an integer >= 0"
-        if "final_cell" in row and not _is_cell(row["final_cell"]):
+        if row.get("final_cell") is not None and not _is_cell(row["final_cell"]):
             return f"per_agv.{agv}.final_cell: expected [row, col]"
     done = data.get("tasks", {})
     if not isinstance(done, dict):
@@ -192,11 +192,12 @@ def metrics_problems(moves: Sequence[Move], metrics: Mapping[str, Any], grid: Gr
             problems.append(
                 f"{agv}: drove {distance:g} m in the trace, {row['distance']:g} m in metrics.json"
             )
-        final = own[-1].dst if own else starts[agv]
-        if "final_cell" in row and tuple(row["final_cell"]) != final:
+        final = own[-1].dst if own else None
+        saved = row.get("final_cell")
+        if "final_cell" in row and (None if saved is None else tuple(saved)) != final:
             problems.append(
-                f"{agv}: ends on {format_cell(final)} in the trace, "
-                f"on {format_cell(row['final_cell'])} in metrics.json"
+                f"{agv}: ends on {_cell_or_start(final)} in the trace, "
+                f"on {_cell_or_start(saved)} in metrics.json"
             )
     completed: dict[str, int] = dict.fromkeys(starts, 0)
     for task, row in sorted(metrics.get("tasks", {}).items()):
@@ -223,3 +224,7 @@ def metrics_problems(moves: Sequence[Move], metrics: Mapping[str, Any], grid: Gr
                 f"{n} in metrics.json tasks"
             )
     return problems
+
+
+def _cell_or_start(cell: Sequence[int] | None) -> str:
+    return "its start (no moves)" if cell is None else format_cell(cell)

@@ -108,6 +108,8 @@ def compute_metrics(
             "tasks_completed": done_by[agv],
             "distance": sum(grid.step_length(m.src, m.dst) for m in own),
             "moves": len(own),
+            # Where the AGV stops (null if it never moved): check compares it with the trace.
+            "final_cell": list(own[-1].dst) if own else None,
             "driving_time": sum(m.t_arrive - m.t_depart for m in own),
             "wait_time": sum(own_waits[agv]) + planned.get(agv, 0.0),
             "conflict_wait_time": sum(own_waits[agv]),
