@@ -33,8 +33,8 @@ def test_crossing_waits_as_planned_not_as_a_conflict():
         "0.000  J2 released priority=0",
         "0.000 B J1 assigned from=1,0 distance=1.414214",
         "0.000 A J2 assigned from=0,1 distance=1.414214",
-        "0.000 B J1 planned reason=reservation to=2,1 cells=3 length=2.000000 wait=0.000000",
-        "0.000 A J2 planned reason=reservation to=1,2 cells=3 length=4.000000 wait=2.000000",
+        "0.000 B J1 planned reason=dropoff to=2,1 cells=3 length=2.000000 wait=0.000000",
+        "0.000 A J2 planned reason=dropoff to=1,2 cells=3 length=4.000000 wait=2.000000",
         "0.000 A J2 planned_wait cell=0,1 until=2.000000",
         "2.000 B J1 completed at=2,1",
         "4.000 A J2 completed at=1,2",
@@ -47,6 +47,16 @@ def test_crossing_waits_as_planned_not_as_a_conflict():
     ]
 
 
+def test_each_leg_has_its_planned_event_where_it_starts():
+    s = tiny_scenario("....", [("A", (0, 0))], [dict(id="J", pickup=(0, 2), dropoff=(0, 1))])
+    r, _ = run(s)
+    assert event_lines(r, {"planned", "completed"}) == [
+        "0.000 A J planned reason=pickup to=0,2 cells=3 length=2.000000 wait=0.000000",
+        "2.000 A J planned reason=dropoff to=0,1 cells=2 length=1.000000 wait=0.000000",
+        "3.000 A J completed at=0,1",
+    ]
+
+
 def test_a_parked_agv_is_moved_aside_through_the_table():
     # P parks on the corridor A must use; it is booked a schedule into the siding.
     s = tiny_scenario(
@@ -56,7 +66,7 @@ def test_a_parked_agv_is_moved_aside_through_the_table():
     assert event_lines(r) == [
         "0.000  J released priority=0",
         "0.000 A J assigned from=0,0 distance=3.000000",
-        "0.000 A J planned reason=reservation to=0,3 cells=4 length=5.000000 wait=2.000000",
+        "0.000 A J planned reason=dropoff to=0,3 cells=4 length=5.000000 wait=2.000000",
         "0.000 A J planned_wait cell=0,0 until=2.000000",
         "0.000 P  yielded reason=aside-for-A from=0,2 to=1,1",
         "5.000 A J completed at=0,3",

@@ -147,18 +147,7 @@ class ReservationPolicy(Policy):
             del self._news[agv.id]
             yield from self.drive_booked(agv)
         s = outcome.schedule
-        ws.log(
-            agv.id,
-            task.id,
-            "planned",
-            format_detail(
-                reason="reservation",
-                to=s.end,
-                cells=len(s.moves) + 1,
-                length=float(s.t_end - s.t_start),
-                wait=float(s.planned_wait),
-            ),
-        )
+        self._log_leg(agv, task, s, 0)
         own = Commitment(agv.id, s, "task")
         self._deliver(ws, [own])
         # Drive up to the dropoff; what is booked after it (the way to a
@@ -192,6 +181,7 @@ class ReservationPolicy(Policy):
         s = booking.schedule
         task = agv.task if booking.reason == "task" else None
         done_at = s.reached[-1] if task is not None else -1
+        pickup_at = s.reached[0] if task is not None and len(s.reached) == 2 else -1
         if agv.cell != s.start:
             self._miss(agv, "misplaced", cell=agv.cell, planned=s.start)
         if booking.reason.startswith("aside"):
@@ -207,6 +197,8 @@ class ReservationPolicy(Policy):
         agv.route = cells
         agv.goal = s.end
         for k, m in enumerate(s.moves):
+            if k == pickup_at:
+                self._log_leg(agv, task, s, 1)
             if k == done_at:
                 self._complete(agv, task)
                 rest = Schedule(m.src, env.now, s.moves[k:])
@@ -232,8 +224,36 @@ class ReservationPolicy(Policy):
                 self._miss(agv, "block", cell=m.dst, block=diagonal_block(m.src, m.dst))
             yield from agv.traverse(m.dst, req)
             agv.route = cells[k + 1 :]
+        if pickup_at == len(s.moves):
+            self._log_leg(agv, task, s, 1)
         if done_at == len(s.moves):
             self._complete(agv, task)
+
+    def _log_leg(self, agv: Agv, task: TaskSpec, s: Schedule, leg: int) -> None:
+        """The ``planned`` event of leg ``leg`` (0: to the first stop), as the reactive core's.
+
+        The whole schedule was booked at once; the dropoff leg's event is logged
+        when the pickup is reached, where that leg starts (so ``planned
+        reason=dropoff`` marks the loaded leg for every policy).
+        """
+        first = s.reached[leg - 1] if leg else 0
+        last = s.reached[leg]
+        t0 = s.moves[first - 1].t_arrive if first else s.t_start
+        t1 = s.moves[last - 1].t_arrive if last else s.t_start
+        driving = sum(m.t_arrive - m.t_depart for m in s.moves[first:last])
+        stops = [c for c in (task.pickup, task.dropoff) if c is not None]
+        agv.ws.log(
+            agv.id,
+            task.id,
+            "planned",
+            format_detail(
+                reason="dropoff" if leg == len(stops) - 1 else "pickup",
+                to=tuple(stops[leg]),
+                cells=last - first + 1,
+                length=float(t1 - t0),
+                wait=float(t1 - t0 - driving),
+            ),
+        )
 
     def _complete(self, agv: Agv, task: TaskSpec) -> None:
         agv.ws.log(agv.id, task.id, "completed", format_detail(at=agv.cell))

@@ -1,0 +1,89 @@
+"""Benchmark of the ``reservation`` policy on bench_sim's warehouse fleets, several seeds.
+
+For each fleet size and instance seed it runs ``fleet_scenario(N, jobs, seed)``
+under ``coordination.policy = reservation`` and reports jobs completed,
+makespan, conflict waits (must be 0), planned wait, deadlocks, table misses
+(must be 0), failed searches (retried), the collision check, CPU seconds and
+CPU per simulated move.  The growth of CPU per move is the median over seeds at
+each fleet size divided by the median at the smallest fleet, all runs made side
+by side in this process (CPU time, because other processes share the machine).
+
+Run from the repository root::
+
+    python benchmarks/bench_reservation.py                       # 25 100 200, seeds 1 2 3
+    python benchmarks/bench_reservation.py --fleets 25 50 --seeds 1 --weights load-balancing
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+# The script's folder is on sys.path when it is run as a script.
+from bench_sim import fleet_scenario
+
+from workshop_sim.check import check_trace
+from workshop_sim.scenario.model import CoordinationSpec
+from workshop_sim.sim import simulate
+from workshop_sim.sim.reservation import ReservationPolicy
+
+
+def one_run(agvs: int, jobs: int, seed: int, weights: str) -> dict:
+    scenario = fleet_scenario(agvs, jobs, seed=seed)
+    policy = ReservationPolicy(CoordinationSpec("reservation", 2.0, weights))
+    cpu0 = time.process_time()
+    result = simulate(scenario, policy=policy)
+    cpu = time.process_time() - cpu0
+    m = result.metrics
+    starts = {a.id: a.start for a in scenario.agvs}
+    return {
+        "agvs": agvs,
+        "seed": seed,
+        "jobs": f"{m['tasks_completed']}/{m['tasks_total']}",
+        "makespan": m["makespan"],
+        "conflict_wait": m["conflict_wait_time"],
+        "planned_wait": m["planned_wait_time"],
+        "deadlocks": m["deadlocks"],
+        "misses": policy.misses,
+        "failures": policy.failures,
+        "check": len(check_trace(result.moves, scenario.grid, starts)),
+        "cpu": cpu,
+        "cpu_per_move_us": 1e6 * cpu / max(1, len(result.moves)),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fleets", type=int, nargs="+", default=[25, 100, 200])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--jobs", type=int, default=5, help="jobs per AGV (default 5)")
+    ap.add_argument("--weights", default="length", choices=["length", "load-balancing"])
+    args = ap.parse_args(argv)
+    cols = "agvs seed jobs makespan conflict_wait planned_wait deadlocks misses failures check"
+    header = [*cols.split(), "cpu", "cpu_per_move_us"]
+    print(" ".join(f"{h:>14}" for h in header))
+    medians = {}
+    for n in args.fleets:
+        rows = [one_run(n, args.jobs, s, args.weights) for s in args.seeds]
+        for r in rows:
+            print(
+                " ".join(
+                    f"{r[h]:>14.3f}" if isinstance(r[h], float) else f"{r[h]!s:>14}" for h in header
+                ),
+                flush=True,
+            )
+        medians[n] = (
+            statistics.median(r["cpu"] for r in rows),
+            statistics.median(r["cpu_per_move_us"] for r in rows),
+        )
+    base = medians[args.fleets[0]][1]
+    for n, (cpu, per_move) in medians.items():
+        print(
+            f"{n} AGVs: median CPU {cpu:.2f} s, median CPU/move {per_move:.1f} us, "
+            f"growth vs {args.fleets[0]} AGVs {per_move / base:.2f}x"
+        )
+
+
+if __name__ == "__main__":
+    main()
