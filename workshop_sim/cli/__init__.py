@@ -29,6 +29,7 @@ COMMANDS = (
     "validate",
     "schema",
     "plot",
+    "replay",
     "reproduce",
     "compare",
     "mapf",

@@ -1,0 +1,32 @@
+"""``workshop-sim replay``: write the interactive ``replay.html`` of a results folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="write replay.html, an interactive replay of a results folder",
+        description="Write replay.html into a results folder (or --out): one self-contained page "
+        "with the trace embedded that replays the run in any browser, offline. Open it with "
+        "?t=T to start at time T.",
+    )
+    p.add_argument("results", type=Path, metavar="DIR", help="results folder written by run")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="page to write (default: DIR/replay.html)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from workshop_sim.replay import write_replay
+
+    print(write_replay(args.results, args.out))
+    return 0

@@ -1,0 +1,169 @@
+"""The trace of a results folder as the compact, columnar JSON that ``replay.html`` embeds.
+
+Cells are flattened to one integer, ``row * cols + col`` (``-1`` for none), AGVs
+and tasks to indices into the ``agvs`` and ``tasks`` lists (``-1`` for none),
+and every table is a dict of equal-length columns, so that a 30 000-move run
+stays a few megabytes and parses in one ``JSON.parse``.  Times keep the trace's
+six decimals.
+
+Columns
+-------
+``moves``
+    ``a`` AGV, ``k`` task, ``s``/``d`` source and destination cell, ``t0``/``t1``
+    departure and arrival; ordered by departure, then AGV.
+``events``
+    ``t``, ``a``, ``k``, ``e`` (index into ``event_kinds``) and ``d`` (the
+    detail text), in log order.
+``waits``
+    ``a``, ``t0``, ``t1``, ``c`` the cell waited for and ``h`` the AGV holding it
+    when the wait began (see :func:`workshop_sim.plots.derive.waits`).
+``spans``
+    Tasks served: ``a``, ``k``, ``t0`` assigned, ``tl`` loaded (``-1``:
+    unknown), ``t1`` completed or end of the trace, ``done`` 1 or 0.
+``deadlocks``
+    ``t``, ``kind``, ``agvs`` (lists of AGV indices), ``cells`` (lists of
+    cells), ``victim``, ``res`` (the resolver's action).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from workshop_sim.deadlock_kinds import classify_deadlocks, detail_fields
+from workshop_sim.plots.derive import Results, task_spans, waits
+from workshop_sim.plots.layout import results_grid
+from workshop_sim.plots.style import agv_colors
+
+#: Format of the embedded data; the page refuses a payload of another version.
+PAYLOAD_VERSION = 1
+
+
+def _hex(rgba: tuple[float, ...]) -> str:
+    """``#rrggbb`` of an RGBA tuple in 0..1.
+
+    Examples
+    --------
+    >>> _hex((1.0, 0.5, 0.0, 1.0))
+    '#ff8000'
+    """
+    return "#" + "".join(f"{round(255 * v):02x}" for v in rgba[:3])
+
+
+def _t(x: float) -> float:
+    return round(float(x), 6)
+
+
+def build_payload(results: Results) -> dict[str, Any]:
+    """Everything the replay page shows, as plain JSON-able columns.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from workshop_sim.trace import Event, Move
+    >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)],
+    ...             [Event(0.0, "A", "J", "assigned"), Event(1.0, "A", "J", "completed")])
+    >>> p = build_payload(r)
+    >>> p["rows"], p["cols"], p["agvs"], p["moves"]["d"], p["t_end"]
+    (1, 2, ['A'], [1], 1.0)
+    """
+    grid, real_map = results_grid(results)
+    cols = grid.cols
+    scenario = results.scenario
+    agvs = results.agvs
+    agv_index = {a: i for i, a in enumerate(agvs)}
+    task_ids = [t["id"] for t in scenario.get("tasks", []) if "id" in t]
+    seen = set(task_ids)
+    for rec in [*results.moves, *results.events]:
+        if rec.task and rec.task not in seen:
+            seen.add(rec.task)
+            task_ids.append(rec.task)
+    task_index = {t: i for i, t in enumerate(task_ids)}
+
+    def cell(c) -> int:
+        return -1 if c is None else int(c[0]) * cols + int(c[1])
+
+    end = results.end
+    moves = sorted(results.moves, key=lambda m: (m.t_depart, agv_index[m.agv], m.t_arrive))
+    starts = {a["id"]: tuple(a["start"]) for a in scenario.get("agvs", []) if "start" in a}
+    first: dict[str, Any] = {}
+    for m in moves:
+        first.setdefault(m.agv, m.src)
+    start_cells = [cell(starts.get(a, first.get(a))) for a in agvs]
+
+    kinds = sorted({e.event for e in results.events})
+    kind_index = {k: i for i, k in enumerate(kinds)}
+    holders = {
+        (e.agv, e.t): detail_fields(e.detail).get("holder", "")
+        for e in results.events
+        if e.event == "wait_start"
+    }
+    wait_list = waits(results.events, results.moves, end)
+    spans = task_spans(results.events, results.moves, results.pickups, end)
+    deadlocks = classify_deadlocks(results.moves, results.events, grid, starts)
+    tasks = {t["id"]: t for t in scenario.get("tasks", []) if "id" in t}
+    return {
+        "version": PAYLOAD_VERSION,
+        "name": scenario.get("name") or results.path.name,
+        "rows": grid.rows,
+        "cols": cols,
+        "real_map": real_map,
+        "blocked": ["".join("@" if b else "." for b in row) for row in grid.blocked],
+        "stations": [
+            [s["name"], cell(s["cell"]), s.get("kind", "machine")]
+            for s in scenario.get("stations", [])
+        ],
+        "agvs": agvs,
+        "colors": [_hex(c) for c in agv_colors(agvs).values()],
+        "starts": start_cells,
+        "tasks": task_ids,
+        "task_cells": [
+            [cell(tasks.get(t, {}).get("pickup")), cell(tasks.get(t, {}).get("dropoff"))]
+            for t in task_ids
+        ],
+        "task_priority": [tasks.get(t, {}).get("priority") for t in task_ids],
+        "window": float((scenario.get("coordination") or {}).get("window", 2.0)),
+        "t_end": _t(end),
+        "metrics": {
+            k: (results.metrics or {}).get(k)
+            for k in ("makespan", "tasks_completed", "tasks_total", "conflicts", "deadlocks")
+        },
+        "moves": {
+            "a": [agv_index[m.agv] for m in moves],
+            "k": [task_index.get(m.task, -1) for m in moves],
+            "s": [cell(m.src) for m in moves],
+            "d": [cell(m.dst) for m in moves],
+            "t0": [_t(m.t_depart) for m in moves],
+            "t1": [_t(m.t_arrive) for m in moves],
+        },
+        "event_kinds": kinds,
+        "events": {
+            "t": [_t(e.t) for e in results.events],
+            "a": [agv_index.get(e.agv, -1) for e in results.events],
+            "k": [task_index.get(e.task, -1) for e in results.events],
+            "e": [kind_index[e.event] for e in results.events],
+            "d": [e.detail for e in results.events],
+        },
+        "waits": {
+            "a": [agv_index[w.agv] for w in wait_list],
+            "t0": [_t(w.t_start) for w in wait_list],
+            "t1": [_t(w.t_end) for w in wait_list],
+            "c": [cell(w.cell) for w in wait_list],
+            "h": [agv_index.get(holders.get((w.agv, w.t_start), ""), -1) for w in wait_list],
+        },
+        "spans": {
+            "a": [agv_index[s.agv] for s in spans],
+            "k": [task_index.get(s.task, -1) for s in spans],
+            "t0": [_t(s.t_assigned) for s in spans],
+            "tl": [-1 if s.t_loaded is None else _t(s.t_loaded) for s in spans],
+            "t1": [_t(s.t_completed) for s in spans],
+            "done": [int(s.completed) for s in spans],
+        },
+        "deadlocks": {
+            "t": [_t(d.t) for d in deadlocks],
+            "kind": [str(d.kind) for d in deadlocks],
+            "agvs": [[agv_index.get(a, -1) for a in d.agvs] for d in deadlocks],
+            "cells": [[cell(c) for c in d.cells] for d in deadlocks],
+            "victim": [agv_index.get(d.victim, -1) for d in deadlocks],
+            "res": [d.resolution for d in deadlocks],
+        },
+    }
