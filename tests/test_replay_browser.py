@@ -25,7 +25,7 @@ from workshop_sim.replay.browser import (
     screenshot,
 )
 from workshop_sim.scenario.load import load_scenario
-from workshop_sim.sim import run_scenario
+from workshop_sim.run import run_scenario
 
 pytestmark = pytest.mark.skipif(find_chromium() is None, reason="chromium is not installed")
 
