@@ -24,8 +24,8 @@ from workshop_sim.replay.browser import (
     page_url,
     screenshot,
 )
-from workshop_sim.scenario.load import load_scenario
 from workshop_sim.run import run_scenario
+from workshop_sim.scenario.load import load_scenario
 
 pytestmark = pytest.mark.skipif(find_chromium() is None, reason="chromium is not installed")
 

@@ -38,8 +38,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 
-from workshop_sim.grid import Cell, GridMap
-from workshop_sim.trace import Event, Move
+from workshop_sim.cell import Cell, format_cell
+from workshop_sim.grid import GridMap
+from workshop_sim.trace import Event, Move, Wait, detail_cell, moves_by_agv, waits
 
 #: A 2-cycle is a ``swap`` when the two cells are joined by a path of at most
 #: this many moves besides their own segment (a 2x2 square or a two-cell bay).
@@ -102,43 +103,14 @@ class Deadlock:
 
 
 def _fmt(cell: Cell | None) -> str:
-    return "" if cell is None else f"{cell[0]},{cell[1]}"
-
-
-def _cell(text: str | None) -> Cell | None:
-    if not text:
-        return None
-    try:
-        r, c = text.split(",")
-        return (int(r), int(c))
-    except ValueError:
-        return None
-
-
-def detail_fields(detail: str) -> dict[str, str]:
-    """The ``key=value`` pairs of an event detail.
-
-    Examples
-    --------
-    >>> detail_fields("cycle=A>B>A victim=B action=replan via=1,2")["via"]
-    '1,2'
-    """
-    out = {}
-    for part in detail.split():
-        key, sep, value = part.partition("=")
-        if sep:
-            out[key] = value
-    return out
+    return "" if cell is None else format_cell(cell)
 
 
 class _Positions:
     """Where each AGV stands at a time, from its moves (an AGV waiting is not moving)."""
 
     def __init__(self, moves: Iterable[Move], starts: Mapping[str, Cell]) -> None:
-        per: dict[str, list[Move]] = defaultdict(list)
-        for m in moves:
-            per[m.agv].append(m)
-        self._moves = {a: sorted(ms, key=lambda m: m.t_arrive) for a, ms in per.items()}
+        self._moves = moves_by_agv(moves)
         self._arrive = {a: [m.t_arrive for m in ms] for a, ms in self._moves.items()}
         self._starts = dict(starts)
 
@@ -187,7 +159,7 @@ def has_bypass(grid: GridMap, a: Cell, b: Cell, limit: int = BYPASS_MOVES) -> bo
 def _kind(
     agvs: Sequence[str],
     cells: Sequence[Cell | None],
-    fields: Mapping[str, str],
+    fields: Mapping[str, str | bool],
     victim_task: str,
     member_tasks: Sequence[str],
     grid: GridMap | None,
@@ -238,27 +210,34 @@ def classify_deadlocks(
     >>> d.kind, d.cells, d.wants, d.resolution
     (<DeadlockKind.HEAD_ON: 'head-on'>, ((0, 2), (0, 1)), ((0, 1), (0, 2)), 'backoff')
     """
+    moves = list(moves)
     positions = _Positions(moves, starts or {})
-    waiting: dict[str, Event] = {}
+    end = max([m.t_arrive for m in moves] + [e.t for e in events], default=0.0)
+    by_agv: dict[str, list[Wait]] = defaultdict(list)
+    for w in waits(events, end):
+        by_agv[w.agv].append(w)
+
+    starts_at = {a: [w.t_start for w in ws] for a, ws in by_agv.items()}
+
+    def wait_at(agv: str, t: float) -> Wait | None:
+        # The wait under way at t (a deadlock is logged while its cycle waits); an
+        # AGV's waits never overlap, so only the latest one begun by t can be it.
+        i = bisect.bisect_right(starts_at.get(agv, []), t)
+        return by_agv[agv][i - 1] if i and by_agv[agv][i - 1].t_end >= t else None
+
     out = []
     for e in events:
-        if e.event == "wait_start":
-            waiting[e.agv] = e
-        elif e.event == "wait_end":
-            waiting.pop(e.agv, None)
-        elif e.event == "deadlock":
-            fields = detail_fields(e.detail)
-            names = [n for n in fields.get("cycle", "").split(">") if n]
+        if e.event == "deadlock":
+            fields = e.fields
+            cycle = fields.get("cycle")
+            names = [n for n in cycle.split(">") if n] if isinstance(cycle, str) else []
             agvs = tuple(names[:-1] if len(names) > 1 and names[0] == names[-1] else names)
             cells = tuple(positions.at(a, e.t) for a in agvs)
-            opened = [waiting.get(a) for a in agvs]
-            wants = tuple(
-                _cell(detail_fields(w.detail).get("cell")) if w is not None else None
-                for w in opened
-            )
+            opened = [wait_at(a, e.t) for a in agvs]
+            wants = tuple(w.cell if w is not None else None for w in opened)
             tasks = [w.task if w is not None else "?" for w in opened]
             kind = _kind(agvs, cells, fields, e.task, tasks, grid)
-            victim = fields.get("victim", "")
+            action, victim = fields.get("action", ""), fields.get("victim", "")
             out.append(
                 Deadlock(
                     e.t,
@@ -266,9 +245,9 @@ def classify_deadlocks(
                     agvs,
                     cells,
                     wants,
-                    fields.get("action", ""),
-                    victim,
-                    _cell(fields.get("via")),
+                    action if isinstance(action, str) else "",
+                    victim if isinstance(victim, str) else "",
+                    detail_cell(fields, "via"),
                 )
             )
     return out

@@ -11,10 +11,11 @@ from workshop_sim.cli.common import int_arg, window_arg
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "plot",
-        help="redraw the Gantt charts, layout (and animation) of a results folder",
-        description="Redraw gantt.png, agv_gantt.png and layout.png (and, with --animate, "
-        "animation.gif) in a results folder, from its moves.csv and events.csv "
-        "(metrics.json, if present, adds the map, the stations and the loads).",
+        help="redraw the Gantt charts, layout, heatmap, deadlocks (and animation) of a results "
+        "folder",
+        description="Redraw gantt.png, agv_gantt.png, layout.png, heatmap.png and deadlocks.png "
+        "(and, with --animate, animation.gif) in a results folder, from its moves.csv and "
+        "events.csv (metrics.json, if present, adds the map, the stations and the loads).",
     )
     p.add_argument("results", type=Path, metavar="DIR", help="results folder written by run")
     p.add_argument(
@@ -36,12 +37,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="at most N rows in gantt.png, most conflicts first (default 60; 0: all)",
     )
+    p.add_argument(
+        "--heatmap",
+        choices=("wait", "occupied", "passages", "all"),
+        default="wait",
+        help="panel of heatmap.png: conflict wait time per cell (default), time occupied, "
+        "passages, or all three",
+    )
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.plots import render_results
+    from workshop_sim.plots import _save, render_results
+    from workshop_sim.plots.deadlocks import draw_deadlocks
+    from workshop_sim.plots.derive import load_results
+    from workshop_sim.plots.heatmap import draw_heatmap
     from workshop_sim.results import record_outputs
 
     figs = render_results(
@@ -52,6 +63,13 @@ def run(args: argparse.Namespace) -> int:
         gantt_rows=args.gantt_rows,
         max_rows=args.max_rows or None,
     )
+    results = load_results(args.results)
+    for name, fig in (
+        ("heatmap.png", draw_heatmap(results, args.heatmap)),
+        ("deadlocks.png", draw_deadlocks(results)),
+    ):
+        _save(fig, args.results / name, 100)
+        figs[name] = fig
     record_outputs(args.results, figs)  # they are ours: a later run may replace the folder
     for name in figs:
         print(args.results / name)

@@ -113,9 +113,16 @@ def html_attributes(dom: str) -> dict[str, str]:
     return dict(re.findall(r'([\w-]+)="([^"]*)"', tag.group(1))) if tag else {}
 
 
-def dump_dom(url: str, budget_ms: int = 3000, window: tuple[int, int] = (1280, 800)) -> Launch:
-    """The DOM after the page ran for ``budget_ms`` of virtual time."""
-    return launch(url, f"--virtual-time-budget={budget_ms}", "--dump-dom", window=window)
+def dump_dom(
+    url: str, budget_ms: int | None = 3000, window: tuple[int, int] = (1280, 800)
+) -> Launch:
+    """The DOM after the page ran for ``budget_ms`` of virtual time.
+
+    With ``budget_ms=None`` the page runs in real time and the DOM is printed
+    after its load event (timings read off the page are then real).
+    """
+    budget = () if budget_ms is None else (f"--virtual-time-budget={budget_ms}",)
+    return launch(url, *budget, "--dump-dom", window=window)
 
 
 def screenshot(

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from workshop_sim.deadlock_kinds import classify_deadlocks, detail_fields
+from workshop_sim.plots.deadlocks import results_deadlocks
 from workshop_sim.plots.derive import Results, task_spans, waits
 from workshop_sim.plots.layout import results_grid
 from workshop_sim.plots.style import agv_colors
@@ -93,13 +93,11 @@ def build_payload(results: Results) -> dict[str, Any]:
     kinds = sorted({e.event for e in results.events})
     kind_index = {k: i for i, k in enumerate(kinds)}
     holders = {
-        (e.agv, e.t): detail_fields(e.detail).get("holder", "")
-        for e in results.events
-        if e.event == "wait_start"
+        (e.agv, e.t): e.fields.get("holder", "") for e in results.events if e.event == "wait_start"
     }
     wait_list = waits(results.events, results.moves, end)
     spans = task_spans(results.events, results.moves, results.pickups, end)
-    deadlocks = classify_deadlocks(results.moves, results.events, grid, starts)
+    deadlocks = results_deadlocks(results)
     tasks = {t["id"]: t for t in scenario.get("tasks", []) if "id" in t}
     return {
         "version": PAYLOAD_VERSION,
