@@ -221,7 +221,12 @@ def test_plot_cli_from_the_two_csv_files_alone(tiny, capsys):
     (tiny / "metrics.json").unlink()
     assert main(["plot", str(tiny), "--window", "0,3", "--animate"]) == 0
     printed = capsys.readouterr().out.split()
-    assert [Path(p).name for p in printed] == [*PNGS, "animation.gif"]
+    assert [Path(p).name for p in printed] == [
+        *PNGS,
+        "animation.gif",
+        "heatmap.png",
+        "deadlocks.png",
+    ]
     with Image.open(tiny / "animation.gif") as gif:
         assert 2 <= gif.n_frames <= MAX_FRAMES
 
