@@ -31,6 +31,7 @@ LAYERS = {
     "metrics": 1,
     "check": 1,
     "consistency": 1,
+    "deadlock_kinds": 1,
     "operations": 1,
     "planning": 1,
     # 2 over planning: the load balancer's equations, distance tables, lower bounds; scenario input.
@@ -45,6 +46,7 @@ LAYERS = {
     "run": 4,
     "mapf": 4,
     "plots": 4,
+    "replay": 4,
     # 5 front ends.
     "experiments": 5,
     "sweep": 5,
