@@ -129,7 +129,7 @@ def test_sweep_matches_brute_force(windows):
 # -- pictures of a results folder ---------------------------------------------------------
 
 TINY = Path(__file__).parent / "data" / "results_tiny"
-PNGS = ("gantt.png", "agv_gantt.png", "layout.png")
+PNGS = ("gantt.png", "agv_gantt.png", "layout.png", "heatmap.png", "deadlocks.png")
 
 
 @pytest.fixture
@@ -221,12 +221,7 @@ def test_plot_cli_from_the_two_csv_files_alone(tiny, capsys):
     (tiny / "metrics.json").unlink()
     assert main(["plot", str(tiny), "--window", "0,3", "--animate"]) == 0
     printed = capsys.readouterr().out.split()
-    assert [Path(p).name for p in printed] == [
-        *PNGS,
-        "animation.gif",
-        "heatmap.png",
-        "deadlocks.png",
-    ]
+    assert [Path(p).name for p in printed] == [*PNGS, "animation.gif"]
     with Image.open(tiny / "animation.gif") as gif:
         assert 2 <= gif.n_frames <= MAX_FRAMES
 

@@ -79,3 +79,18 @@ def test_replay_command(tiny, capsys):
     assert main(["replay", str(tiny / "missing")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a results folder" in err
+
+
+def test_run_writes_the_replay_and_the_deadlocks_unless_told_not_to(tmp_path, capsys):
+    scenario = str(Path(__file__).parents[1] / "scenarios" / "corridor_passing_bay.yaml")
+    out = tmp_path / "with"
+    assert main(["run", scenario, "--out", str(out), "--no-plots"]) == 0
+    assert "deadlocks         1 (1 head-on)" in capsys.readouterr().out
+    assert (out / "replay.html").is_file()
+    rows = (out / "deadlocks.csv").read_text().splitlines()
+    assert rows[1].split(",")[1] == "head-on" and len(rows) == 2
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["deadlocks_by_kind"]["head-on"] == metrics["deadlocks"] == 1
+    assert main(["run", scenario, "--out", str(tmp_path / "without"), "--no-html"]) == 0
+    assert not (tmp_path / "without" / "replay.html").exists()
+    assert (tmp_path / "without" / "heatmap.png").is_file()

@@ -22,6 +22,10 @@ total_wait_time
     on the way, whatever the reason.
 replans, deadlocks, yields
     Counts of ``replanned``, ``deadlock`` and ``yielded`` events.
+deadlocks_by_kind
+    The deadlocks counted by kind (``head-on``, ``swap``, ``cyclic``,
+    ``parked-blocker``, ``gridlock``; ``unknown`` only if one cannot be rebuilt),
+    by :func:`workshop_sim.deadlock_kinds.classify_deadlocks`.
 total_distance
     Metres driven, summed over all moves.
 lower_bounds
@@ -36,9 +40,11 @@ throughput, lead_time_*, queue_time_*, tasks_queued_at_end, utilisation_*, ...
 from __future__ import annotations
 
 from collections import Counter, defaultdict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from workshop_sim.cell import Cell
+from workshop_sim.deadlock_kinds import classify_deadlocks, deadlocks_by_kind
 from workshop_sim.grid import GridMap
 from workshop_sim.operations import operations_metrics
 from workshop_sim.trace import Event, Move, waits
@@ -70,10 +76,13 @@ def compute_metrics(
     task_ids: Sequence[str],
     end_time: float,
     warmup: float = 0.0,
+    starts: Mapping[str, Cell] | None = None,
 ) -> dict[str, Any]:
     """The ``metrics.json`` figures (without the scenario and seed, which the runner adds).
 
-    ``warmup`` starts the steady state of the operations metrics.
+    ``warmup`` starts the steady state of the operations metrics.  ``starts``
+    (AGV id -> start cell) places AGVs that had not moved yet when telling the
+    kind of a deadlock (:mod:`workshop_sim.deadlock_kinds`).
 
     Examples
     --------
@@ -144,6 +153,7 @@ def compute_metrics(
         "conflicts": len(durations),
         "replans": kinds["replanned"],
         "deadlocks": kinds["deadlock"],
+        "deadlocks_by_kind": deadlocks_by_kind(classify_deadlocks(moves, events, grid, starts)),
         "yields": kinds["yielded"],
         "total_distance": sum(grid.step_length(m.src, m.dst) for m in moves),
         "per_agv": per_agv,

@@ -9,7 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from workshop_sim.deadlock_kinds import classify_deadlocks, deadlocks_csv
 from workshop_sim.plots import render_results
+from workshop_sim.replay import write_replay
 from workshop_sim.results import atomic_output_dir, write_json
 from workshop_sim.scenario.model import Scenario
 from workshop_sim.sim.policy import Policy
@@ -23,15 +25,19 @@ def run_scenario(
     seed: int | None = None,
     plots: bool = True,
     policy: Policy | None = None,
+    html: bool | None = None,
     **plot_options: Any,
 ) -> SimulationResult:
     """Simulate ``scenario`` and write ``out_dir`` atomically.
 
-    Files: ``moves.csv``, ``events.csv``, ``metrics.json`` (deterministic) and
-    ``run.json`` (timings).  When ``plots`` is true the figures are drawn into
-    the folder by :func:`workshop_sim.plots.render_results` with
-    ``plot_options`` (``window``, ``gantt_all``, ``animate``).  ``seed`` and
-    ``policy`` are passed on to :func:`~workshop_sim.sim.simulate`.
+    Files: ``moves.csv``, ``events.csv``, ``metrics.json``, ``deadlocks.csv``
+    (deterministic; see :mod:`workshop_sim.deadlock_kinds`) and ``run.json``
+    (timings).  When ``plots`` is true the figures are drawn into the folder by
+    :func:`workshop_sim.plots.render_results` with ``plot_options``
+    (``window``, ``gantt_all``, ``animate``, ``heatmap``).  When ``html`` is
+    true (by default, when ``plots`` is) the interactive ``replay.html`` is
+    written too (:mod:`workshop_sim.replay`).  ``seed`` and ``policy`` are
+    passed on to :func:`~workshop_sim.sim.simulate`.
 
     Examples
     --------
@@ -41,15 +47,20 @@ def run_scenario(
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     r = run_scenario(s, Path(tmp) / "out", plots=False)
     ...     sorted(p.name for p in (Path(tmp) / "out").iterdir())
-    ['events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
+    ['deadlocks.csv', 'events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
     """
     result = simulate(scenario, seed, policy=policy)
+    starts = {a.id: tuple(a.start) for a in scenario.agvs}
+    deadlocks = classify_deadlocks(result.moves, result.events, scenario.grid, starts)
     with atomic_output_dir(out_dir) as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
         write_json(tmp / "metrics.json", result.metrics)
+        (tmp / "deadlocks.csv").write_text(deadlocks_csv(deadlocks))
         write_json(tmp / "run.json", result.run_info)
         if plots:
             options = {"window": None, "gantt_all": False, "animate": False, **plot_options}
             render_results(tmp, **options)
+        if plots if html is None else html:
+            write_replay(tmp)
     return result

@@ -49,10 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.plots import _save, render_results
-    from workshop_sim.plots.deadlocks import draw_deadlocks
-    from workshop_sim.plots.derive import load_results
-    from workshop_sim.plots.heatmap import draw_heatmap
+    from workshop_sim.plots import render_results
     from workshop_sim.results import record_outputs
 
     figs = render_results(
@@ -62,14 +59,8 @@ def run(args: argparse.Namespace) -> int:
         animate=args.animate,
         gantt_rows=args.gantt_rows,
         max_rows=args.max_rows or None,
+        heatmap=args.heatmap,
     )
-    results = load_results(args.results)
-    for name, fig in (
-        ("heatmap.png", draw_heatmap(results, args.heatmap)),
-        ("deadlocks.png", draw_deadlocks(results)),
-    ):
-        _save(fig, args.results / name, 100)
-        figs[name] = fig
     record_outputs(args.results, figs)  # they are ours: a later run may replace the folder
     for name in figs:
         print(args.results / name)

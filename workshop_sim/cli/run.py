@@ -14,7 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run",
         help="simulate a scenario and write moves, events, metrics and plots",
         description="Simulate a scenario YAML file. Writes moves.csv, events.csv, metrics.json, "
-        "run.json (and plots) into --out, atomically, and prints a summary.",
+        "deadlocks.csv, run.json, the plots and replay.html into --out, atomically, and prints "
+        "a summary.",
     )
     p.add_argument("scenario", type=Path, help="scenario YAML file")
     p.add_argument(
@@ -28,12 +29,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_set_option(p)
     p.add_argument("--no-plots", action="store_true", help="write no figures")
+    p.add_argument("--no-html", action="store_true", help="write no replay.html")
     p.add_argument("--gantt-all", action="store_true", help="Gantt chart of every cell")
     p.add_argument(
         "--window", type=window_arg, default=None, metavar="T0,T1", help="plot only [T0, T1]"
     )
     p.add_argument("--animate", action="store_true", help="also write an animation")
     p.set_defaults(func=run)
+
+
+def _by_kind(metrics: dict[str, Any]) -> str:
+    """`` (2 head-on, 1 swap)`` from ``deadlocks_by_kind``, or nothing.
+
+    Examples
+    --------
+    >>> _by_kind({"deadlocks_by_kind": {"head-on": 2, "swap": 1, "cyclic": 0}})
+    ' (2 head-on, 1 swap)'
+    """
+    kinds = [f"{n} {k}" for k, n in (metrics.get("deadlocks_by_kind") or {}).items() if n]
+    return f" ({', '.join(kinds)})" if kinds else ""
 
 
 def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
@@ -60,7 +74,7 @@ def summary_lines(metrics: dict[str, Any], out: Path) -> list[str]:
         f"conflicts         {metrics['conflicts']} (total wait {metrics['total_wait_time']:.3f} T, "
         f"max {metrics['max_wait_time']:.3f} T)",
         f"replans           {metrics['replans']}",
-        f"deadlocks         {metrics['deadlocks']}",
+        f"deadlocks         {metrics['deadlocks']}{_by_kind(metrics)}",
         f"distance          {metrics['total_distance']:.3f} m",
     ]
     if metrics.get("planned_wait_time"):
@@ -160,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
             scenario,
             out,
             plots=not args.no_plots,
+            html=not args.no_html,
             window=args.window,
             gantt_all=args.gantt_all,
             animate=args.animate,

@@ -1,4 +1,4 @@
-"""Pictures of a run: time-window Gantt charts, the AGV timeline, the layout, an animation.
+"""Pictures of a run: Gantt charts, the AGV timeline, the layout, heatmaps, deadlocks, animation.
 
 Importing this package is cheap: matplotlib is only imported when something
 is drawn, so the command line stays fast.
@@ -27,10 +27,19 @@ _LAZY = {
     "draw_agv_gantt": "agv_gantt",
     "draw_layout": "layout",
     "write_animation": "animate",
+    "draw_heatmap": "heatmap",
+    "draw_deadlocks": "deadlocks",
 }
 
 #: The pictures :func:`render_results` writes, in order (the GIF only when asked).
-PICTURES = ("gantt.png", "agv_gantt.png", "layout.png", "animation.gif")
+PICTURES = (
+    "gantt.png",
+    "agv_gantt.png",
+    "layout.png",
+    "heatmap.png",
+    "deadlocks.png",
+    "animation.gif",
+)
 
 __all__ = sorted([*_LAZY, "PICTURES", "check_window", "render_results"])
 
@@ -70,13 +79,15 @@ def render_results(
     *,
     gantt_rows: str = "cell",
     max_rows: int | None = 60,
+    heatmap: str = "wait",
     dpi: int = 100,
 ) -> dict[str, Any]:
     """Draw every picture of a results folder and write it into that folder.
 
     Reads ``moves.csv`` and ``events.csv`` (and ``metrics.json`` for the map,
     the stations and the pickups, if present) and writes ``gantt.png``,
-    ``agv_gantt.png``, ``layout.png`` and, with ``animate``, ``animation.gif``.
+    ``agv_gantt.png``, ``layout.png``, ``heatmap.png``, ``deadlocks.png`` and,
+    with ``animate``, ``animation.gif``.
 
     Parameters
     ----------
@@ -93,6 +104,9 @@ def render_results(
     max_rows : int or None, optional
         At most this many rows in ``gantt.png`` (default 60, those with the
         most conflicts); ``None`` for all.  Ignored with ``gantt_all``.
+    heatmap : {"wait", "occupied", "passages", "all"}, optional
+        Panel of ``heatmap.png``: conflict wait time per cell (default), time
+        occupied, number of passages, or all three (:mod:`~workshop_sim.plots.heatmap`).
     dpi : int, optional
         Resolution of the PNGs.
 
@@ -105,7 +119,8 @@ def render_results(
     Raises
     ------
     UserError
-        The folder is not a results folder, or ``window`` is not ``T0 < T1``.
+        The folder is not a results folder, ``window`` is not ``T0 < T1`` or
+        ``heatmap`` is not a panel.
 
     Examples
     --------
@@ -115,18 +130,22 @@ def render_results(
     >>> _ = shutil.copytree(Path(__file__).parents[2] / "tests/data/results_tiny", tiny)
     >>> figs = render_results(tiny)
     >>> sorted(figs), figs["gantt.png"].chart_artists.n_bars
-    (['agv_gantt.png', 'gantt.png', 'layout.png'], 6)
+    (['agv_gantt.png', 'deadlocks.png', 'gantt.png', 'heatmap.png', 'layout.png'], 6)
     >>> (tiny / "gantt.png").is_file()
     True
     """
     from workshop_sim.plots.agv_gantt import draw_agv_gantt
+    from workshop_sim.plots.deadlocks import draw_deadlocks
     from workshop_sim.plots.derive import load_results
     from workshop_sim.plots.gantt import ROW_KINDS, draw_gantt
+    from workshop_sim.plots.heatmap import PANELS, draw_heatmap
     from workshop_sim.plots.layout import draw_layout
 
     zoom = check_window(window)
     if gantt_rows not in ROW_KINDS:
         raise UserError(f"gantt rows: expected one of {', '.join(ROW_KINDS)}, got {gantt_rows!r}")
+    if heatmap != "all" and heatmap not in PANELS:
+        raise UserError(f"heatmap: expected one of {', '.join([*PANELS, 'all'])}, got {heatmap!r}")
     results = load_results(results_dir)
     root = Path(results_dir)
     figs: dict[str, Any] = {
@@ -135,6 +154,8 @@ def render_results(
         ),
         "agv_gantt.png": draw_agv_gantt(results, window=zoom),
         "layout.png": draw_layout(results),
+        "heatmap.png": draw_heatmap(results, heatmap),
+        "deadlocks.png": draw_deadlocks(results),
     }
     for name, fig in figs.items():
         _save(fig, root / name, dpi)

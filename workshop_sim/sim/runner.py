@@ -166,6 +166,7 @@ def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
         [t.id for t in scenario.tasks],
         end_time=ws.env.now,
         warmup=scenario.simulation.warmup,
+        starts={a.id: tuple(a.start) for a in scenario.agvs},
     )
     metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
     metrics["seed"] = seed
