@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -15,8 +16,10 @@ from workshop_sim.deadlock_kinds import (
 from workshop_sim.grid import GridMap
 from workshop_sim.plots.deadlocks import draw_deadlocks, results_deadlocks
 from workshop_sim.plots.derive import load_results
+from workshop_sim.plots.layout import results_grid
 from workshop_sim.run import run_scenario
 from workshop_sim.scenario.load import load_scenario
+from workshop_sim.sim import simulate
 from workshop_sim.trace import Event, Move
 
 SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.yaml"))
@@ -131,3 +134,35 @@ def test_deadlocks_png_marks_each_kind(shipped):
     art = draw_deadlocks(load_results(shipped["four_way_crossing"])).chart_artists
     assert art.cells == {"cyclic": [(3, 4), (3, 3), (4, 3), (4, 4)]}
     assert "cyclic (1)" in [t.get_text() for t in art.legend.get_texts()]
+
+
+def _logged_and_rebuilt(moves, events, grid, starts) -> tuple[list[str], list[str]]:
+    logged = [e.fields.get("kind") for e in events if e.event == "deadlock"]
+    rebuilt = [str(d.kind) for d in classify_deadlocks(moves, events, grid, starts)]
+    return logged, rebuilt
+
+
+def test_the_kind_the_resolver_logs_is_the_kind_rebuilt_from_the_trace(shipped):
+    for name, folder in shipped.items():
+        results = load_results(folder)
+        grid, _ = results_grid(results)
+        starts = {a["id"]: tuple(a["start"]) for a in results.scenario["agvs"]}
+        logged, rebuilt = _logged_and_rebuilt(results.moves, results.events, grid, starts)
+        assert logged == rebuilt, name
+
+
+def test_random_workshops_rebuild_every_logged_kind():
+    # The golden test's 20 dense random workshops: their deadlocks, kinded twice.
+    spec = importlib.util.spec_from_file_location("golden", Path(__file__).with_name("golden.py"))
+    golden = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(golden)
+    seen = []
+    for i in range(golden.N_RANDOM):
+        scenario = golden.random_workshop(i)
+        r = simulate(scenario)
+        starts = {a.id: tuple(a.start) for a in scenario.agvs}
+        logged, rebuilt = _logged_and_rebuilt(r.moves, r.events, scenario.grid, starts)
+        assert logged == rebuilt, i
+        assert "unknown" not in rebuilt, i
+        seen += rebuilt
+    assert seen, "the random workshops should have deadlocks"

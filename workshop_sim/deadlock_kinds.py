@@ -156,16 +156,37 @@ def has_bypass(grid: GridMap, a: Cell, b: Cell, limit: int = BYPASS_MOVES) -> bo
     return False
 
 
-def _kind(
+def deadlock_kind(
     agvs: Sequence[str],
     cells: Sequence[Cell | None],
-    fields: Mapping[str, str | bool],
+    action: str,
+    victim: str,
     victim_task: str,
     member_tasks: Sequence[str],
     grid: GridMap | None,
 ) -> DeadlockKind:
-    action = fields.get("action", "")
-    victim = fields.get("victim", "")
+    """The kind of one deadlock (the rule of the module docstring).
+
+    Parameters
+    ----------
+    agvs, cells : sequences
+        The cycle's AGVs in wait-for order and the cell each stands on.
+    action, victim, victim_task : str
+        The resolver's action (``replan``, ``backoff``, ``ask``, ``none``), the
+        AGV that acted (``""`` if none) and that AGV's task (``""``: parked).
+    member_tasks : sequence of str
+        Each cycle member's task (``""``: it had none, it was moving aside).
+    grid : GridMap or None
+        The map; without it a two-AGV cycle is ``unknown``.
+
+    Examples
+    --------
+    >>> lane = GridMap.from_text("....")
+    >>> deadlock_kind(["A", "B"], [(0, 1), (0, 2)], "backoff", "B", "K", ["J", "K"], lane)
+    <DeadlockKind.HEAD_ON: 'head-on'>
+    >>> deadlock_kind(["A", "B"], [(0, 1), (0, 2)], "none", "", "", ["J", "K"], lane)
+    <DeadlockKind.GRIDLOCK: 'gridlock'>
+    """
     if len(agvs) < 2 or any(c is None for c in cells):
         return DeadlockKind.UNKNOWN
     if any(task == "" for task in member_tasks) or (action == "ask" and victim_task == ""):
@@ -236,8 +257,10 @@ def classify_deadlocks(
             opened = [wait_at(a, e.t) for a in agvs]
             wants = tuple(w.cell if w is not None else None for w in opened)
             tasks = [w.task if w is not None else "?" for w in opened]
-            kind = _kind(agvs, cells, fields, e.task, tasks, grid)
             action, victim = fields.get("action", ""), fields.get("victim", "")
+            action = action if isinstance(action, str) else ""
+            victim = victim if isinstance(victim, str) else ""
+            kind = deadlock_kind(agvs, cells, action, victim, e.task, tasks, grid)
             out.append(
                 Deadlock(
                     e.t,
@@ -245,8 +268,8 @@ def classify_deadlocks(
                     agvs,
                     cells,
                     wants,
-                    action if isinstance(action, str) else "",
-                    victim if isinstance(victim, str) else "",
+                    action,
+                    victim,
                     detail_cell(fields, "via"),
                 )
             )

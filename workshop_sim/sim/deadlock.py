@@ -12,7 +12,7 @@ blocked; where that finds no route, it backs off to a vacant neighbour that is
 not held by the cycle, preferring one off the others' routes, and then pauses
 briefly so that the same cycle does not re-form at once.  If it can do
 neither, the next-lowest AGV is tried.  Every deadlock and its resolution is
-logged as a ``deadlock`` event.
+logged as a ``deadlock`` event, with its kind (:mod:`workshop_sim.deadlock_kinds`).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import itertools
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
+from workshop_sim.deadlock_kinds import deadlock_kind
 from workshop_sim.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, retreat_route
@@ -80,18 +81,42 @@ class DeadlockResolver:
             where = self._carry_out(agv, victim, option)
             if where is None:
                 continue
+            kind = self.kind(cycle, option.name, victim)
             self.ws.log(
                 victim.id,
                 victim.task_id,
                 "deadlock",
-                format_detail(cycle=names, victim=victim.id, action=option.name, via=where),
+                format_detail(
+                    cycle=names, victim=victim.id, action=option.name, via=where, kind=kind
+                ),
             )
             if victim is agv and isinstance(option, Replan | BackOff):
                 return option
             return None
         self.unresolved += 1
-        self.ws.log(agv.id, agv.task_id, "deadlock", format_detail(cycle=names, action="none"))
+        kind = self.kind(cycle, "none", None)
+        self.ws.log(
+            agv.id, agv.task_id, "deadlock", format_detail(cycle=names, action="none", kind=kind)
+        )
         return None
+
+    def kind(self, cycle: list[Agv], action: str, victim: Agv | None) -> str:
+        """The kind of this deadlock (:func:`workshop_sim.deadlock_kinds.deadlock_kind`).
+
+        Logged with the event, so that ``events.csv`` says it where it happens;
+        ``deadlocks.csv`` rebuilds the same kind from the trace alone.
+        """
+        return str(
+            deadlock_kind(
+                [a.id for a in cycle],
+                [a.cell for a in cycle],
+                action,
+                victim.id if victim is not None else "",
+                victim.task_id if victim is not None else "",
+                [a.task_id for a in cycle],
+                self.ws.grid,
+            )
+        )
 
     @staticmethod
     def _carry_out(agv: Agv, victim: Agv, option: Option) -> Cell | None:
