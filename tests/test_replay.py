@@ -94,3 +94,12 @@ def test_run_writes_the_replay_and_the_deadlocks_unless_told_not_to(tmp_path, ca
     assert main(["run", scenario, "--out", str(tmp_path / "without"), "--no-html"]) == 0
     assert not (tmp_path / "without" / "replay.html").exists()
     assert (tmp_path / "without" / "heatmap.png").is_file()
+
+
+def test_a_page_written_by_replay_does_not_stop_a_later_run(tmp_path):
+    scenario = str(Path(__file__).parents[1] / "scenarios" / "corridor_passing_bay.yaml")
+    out = str(tmp_path / "r")
+    assert main(["run", scenario, "--out", out, "--no-plots", "--no-html"]) == 0
+    assert main(["replay", out]) == 0
+    assert main(["run", scenario, "--out", out, "--no-plots"]) == 0
+    assert (tmp_path / "r" / "replay.html").is_file()

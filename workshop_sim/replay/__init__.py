@@ -83,6 +83,7 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     """
     from workshop_sim.plots.derive import load_results
     from workshop_sim.replay.payload import build_payload
+    from workshop_sim.results import record_outputs
 
     results = load_results(results_dir)
     target = Path(out) if out is not None else Path(results_dir) / "replay.html"
@@ -92,4 +93,7 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     tmp = target.with_name(f".{target.name}.tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, target)
+    if target.parent.resolve() == Path(results_dir).resolve():
+        # The page is ours now: a later run may replace the folder with it.
+        record_outputs(results_dir, [target.name])
     return target
