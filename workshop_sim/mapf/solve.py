@@ -20,7 +20,6 @@ soc_lb, makespan_lb
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -208,45 +207,23 @@ def solve_instance(
                 events.append(Event(arrival, agv, task, "completed", format_detail(at=goal)))
         events.sort(key=lambda e: e.t)
         return MapfResult(instance, policy, moves, events, end, runtime, optima, following)
-    moves, events, end = _workshop_rounds(instance, policy, until, seed)
+    moves, events, end = _workshop_run(instance, policy, until, seed)
     runtime = time.perf_counter() - t0
     return MapfResult(instance, policy, moves, events, end, runtime, optima)
 
 
-def _workshop_rounds(
+def _workshop_run(
     instance: MapfInstance, policy: str, until: float, seed: int
 ) -> tuple[list[Move], list[Event], float]:
     """Simulate the workshop until every AGV is parked at its goal, or ``until`` T.
 
-    A workshop run ends when every task is completed, and AGVs parked at
-    their goal may have moved aside for others by then.  Those are sent back
-    in a further round: a new run from where every AGV stands, with a task to
-    its goal for each one that is not there.  The rounds' traces, shifted by
-    their start times, make one trace (every AGV is parked between rounds).
+    Every agent's task is *standing*: an AGV that moved aside after reaching
+    its goal gets the task again, and the run ends only when all are home.
     """
     from workshop_sim.sim import simulate
 
-    moves: list[Move] = []
-    events: list[Event] = []
-    at = list(instance.starts)
-    pending = list(range(len(at)))
-    index = {a: i for i, a in enumerate(instance.agent_ids)}
-    t0 = 0.0
-    while pending and t0 < until:
-        scenario = instance.scenario(policy, until - t0, starts=at, send=pending)
-        r = simulate(scenario, seed=seed)
-        moves += [
-            dataclasses.replace(m, t_depart=m.t_depart + t0, t_arrive=m.t_arrive + t0)
-            for m in r.moves
-        ]
-        events += [dataclasses.replace(e, t=e.t + t0) for e in r.events]
-        for m in r.moves:
-            at[index[m.agv]] = m.dst
-        t0 += float(r.metrics["end_time"])
-        if r.metrics["unfinished_tasks"]:
-            break
-        pending = [i for i, (c, g) in enumerate(zip(at, instance.goals, strict=True)) if c != g]
-    return moves, events, min(t0, until)
+    r = simulate(instance.scenario(policy, until), seed=seed, standing=instance.task_ids)
+    return r.moves, r.events, float(r.metrics["end_time"])
 
 
 def write_result(result: MapfResult, out_dir: str | Path) -> None:

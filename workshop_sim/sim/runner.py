@@ -6,7 +6,7 @@ Writing a results folder (and drawing its plots) is :func:`workshop_sim.run.run_
 from __future__ import annotations
 
 import time
-from collections.abc import Generator
+from collections.abc import Collection, Generator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,7 +56,10 @@ class Simulation:
 
 
 def simulate(
-    scenario: Scenario, seed: int | None = None, policy: Policy | None = None
+    scenario: Scenario,
+    seed: int | None = None,
+    policy: Policy | None = None,
+    standing: Collection[str] = (),
 ) -> SimulationResult:
     """Simulate ``scenario`` until every task is completed or ``simulation.until``.
 
@@ -69,6 +72,10 @@ def simulate(
     policy : Policy, optional
         The coordination policy object to use instead of the one named by
         ``scenario.coordination.policy``; its ``name`` is saved in the metrics.
+    standing : collection of str, optional
+        Ids of tasks with a fixed AGV that must also end with the AGV parked at
+        their dropoff: the run ends only then, and a standing task is released
+        again whenever its AGV parks elsewhere after serving it (one-shot MAPF).
 
     Examples
     --------
@@ -83,7 +90,7 @@ def simulate(
     seed = scenario.seed if seed is None else int(seed)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
-    run = build_simulation(scenario, seed, policy)
+    run = build_simulation(scenario, seed, policy, standing)
     _run_until_done(run, float(scenario.simulation.until))
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
@@ -105,12 +112,15 @@ def simulate(
 
 
 def build_simulation(
-    scenario: Scenario, seed: int | None = None, policy: Policy | None = None
+    scenario: Scenario,
+    seed: int | None = None,
+    policy: Policy | None = None,
+    standing: Collection[str] = (),
 ) -> Simulation:
     """The workshop of ``scenario`` with its AGVs, dispatcher and deadlock resolver, at time 0.
 
     The dispatcher and the resolver are built first and handed to every AGV.
-    ``seed`` and ``policy`` as in :func:`simulate`.
+    ``seed``, ``policy`` and ``standing`` as in :func:`simulate`.
 
     Examples
     --------
@@ -135,7 +145,7 @@ def build_simulation(
         backoff_delay=scenario.simulation.backoff_delay,
     )
     deadlocks = DeadlockResolver(ws)
-    dispatcher = Dispatcher(ws, scenario.tasks)
+    dispatcher = Dispatcher(ws, scenario.tasks, standing)
     for i, spec in enumerate(scenario.agvs):
         ws.add_agv(Agv(ws, spec, i, dispatcher, deadlocks))
     # After the AGVs, so that at time 0 they park before the first tasks are released.

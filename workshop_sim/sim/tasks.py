@@ -12,7 +12,7 @@ while less urgent tasks may go to others.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Generator, Sequence
+from collections.abc import Collection, Generator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import simpy
@@ -38,12 +38,18 @@ class Dispatcher:
         Task ids in completion order.
     """
 
-    def __init__(self, workshop: Workshop, tasks: Sequence[TaskSpec]) -> None:
+    def __init__(
+        self, workshop: Workshop, tasks: Sequence[TaskSpec], standing: Collection[str] = ()
+    ) -> None:
         self.ws = workshop
         self.tasks = list(tasks)
         self.store = simpy.PriorityStore(workshop.env)
         self.done = workshop.env.event()
         self.completed_ids: list[str] = []
+        # Standing tasks (one-shot MAPF: reach the goal and stay there) are released
+        # again whenever their AGV parks elsewhere after completing them.
+        self._standing = {t.agv: t for t in self.tasks if t.id in standing and t.agv}
+        self._expected = len(self.tasks)
         if not self.tasks:
             self.done.succeed()
 
@@ -68,6 +74,8 @@ class Dispatcher:
     def assign(self) -> None:
         """Give the most urgent released tasks to idle AGVs (called on every change)."""
         idle = [a for a in self.ws.agvs if a.parked and not a.wake.triggered]
+        if self._standing:
+            self._release_standing(idle)
         if not idle or not self.store.items:
             return
         for item in sorted(self.store.items):
@@ -96,7 +104,30 @@ class Dispatcher:
         self.store.items.remove(item)
         heapq.heapify(self.store.items)
 
+    def _release_standing(self, idle: Sequence[Agv]) -> None:
+        """Release again the standing task of each idle AGV parked away from its dropoff."""
+        queued = {item.item.id for item in self.store.items}
+        for agv in idle:
+            task = self._standing.get(agv.id)
+            if task is None or task.id in queued or agv.cell == tuple(task.dropoff):
+                continue
+            if task.id not in self.completed_ids:
+                continue  # not yet served: its first release is still to come
+            self._expected += 1
+            self.ws.log("", task.id, "released", format_detail(priority=str(task.priority)))
+            key = (task.priority, self.ws.now, len(self.tasks) + self._expected)
+            self.store.put(simpy.PriorityItem(key, task))
+        self._check_done()
+
+    def _check_done(self) -> None:
+        if self.done.triggered or len(self.completed_ids) < self._expected:
+            return
+        for agv_id, task in self._standing.items():
+            agv = self.ws.by_id[agv_id]
+            if not (agv.parked and agv.cell == tuple(task.dropoff)):
+                return
+        self.done.succeed()
+
     def completed(self, task: TaskSpec, agv: Agv) -> None:
         self.completed_ids.append(task.id)
-        if len(self.completed_ids) == len(self.tasks) and not self.done.triggered:
-            self.done.succeed()
+        self._check_done()
