@@ -10,9 +10,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "check",
         help="check a results folder's trace for collisions and illegal moves",
-        description="Check moves.csv of a results folder (map from its metrics.json): cell "
-        "overlaps between AGVs, diagonal crossings, contiguity, obstacles and the corner rule. "
-        "Exit 0 when clean, 1 listing the violations.",
+        description="Check moves.csv of a results folder (map, starts and speeds from its "
+        "metrics.json): cell overlaps between AGVs, diagonal crossings, contiguity, obstacles, "
+        "the corner rule, finite times and no move faster than length / speed; and cross-check "
+        "it against metrics.json (each AGV's moves, distance, completed tasks and final cell), "
+        "so a truncated or edited trace is caught. Exit 0 when clean, 1 listing the "
+        "violations, 2 when a file is missing or malformed.",
     )
     p.add_argument("results", type=Path, help="results folder written by workshop-sim run")
     p.set_defaults(func=run)
