@@ -171,6 +171,35 @@ def test_results_are_identical_with_1_and_2_processes_and_a_dask_local_cluster(t
     assert run_info["executor"] == "dask.distributed"
 
 
+@pytest.mark.slow
+def test_an_existing_scheduler_is_reached_through_its_address(tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    path = sweep_file(
+        tmp_path, "set:\n  generated_tasks.count: 4\nfactors:\n  fleet.count: [1, 2]\n"
+    )
+    run_sweep(load_sweep(path), tmp_path / "local", jobs=1)
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert (
+            main(["sweep", str(path), "--out", str(tmp_path / "remote"), "--scheduler", address])
+            == 0
+        )
+    info = json.loads((tmp_path / "remote" / "run.json").read_text())
+    assert (info["executor"], info["workers"], info["address"]) == ("dask.distributed", 1, address)
+    local = (tmp_path / "local" / "results.csv").read_bytes()
+    assert (tmp_path / "remote" / "results.csv").read_bytes() == local
+    capsys.readouterr()
+    code = main(
+        ["sweep", str(path), "--out", str(tmp_path / "x"), "--scheduler", "tcp://127.0.0.1:9"]
+    )
+    assert code == 2
+    assert capsys.readouterr().err.startswith("--scheduler: cannot reach tcp://127.0.0.1:9")
+    assert not (tmp_path / "x" / "results.csv").exists()
+
+
 def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     path = sweep_file(
         tmp_path,

@@ -97,7 +97,7 @@ def _prepare(out_dir: Path, sweep: Sweep, resume: bool) -> ResultsFile:
             f"--out: {out_dir} already holds {', '.join(present)}; "
             "add --resume to continue that sweep, or choose another folder"
         )
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # Nothing is written before the executor is up (a scheduler may be unreachable).
     return ResultsFile.create(path, sweep)
 
 
@@ -155,7 +155,7 @@ def run_sweep(
             _drive(sweep, todo, executor, info.workers, run_function, results, bar, stop)
             if stop.signal is not None:
                 stop_processes(executor)
-    except KeyboardInterrupt:  # a second Ctrl-C
+    except KeyboardInterrupt:  # a second Ctrl-C, or one while the executor starts
         stop.signal = "SIGINT"
     finally:
         bar.close()
@@ -163,7 +163,7 @@ def run_sweep(
     outcome.ran = len(results.rows) - outcome.done_before
     outcome.errors = sum(r["status"] == "error" for r in results.rows[outcome.done_before :])
     elapsed = time.perf_counter() - t0
-    if outcome.interrupted is None:
+    if outcome.interrupted is None or not results.path.exists():
         results.finish()
     _write_reports(sweep, results, outcome, plot, started, elapsed)
     return outcome

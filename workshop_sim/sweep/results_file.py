@@ -81,9 +81,8 @@ class ResultsFile:
 
     @classmethod
     def create(cls, path: Path, sweep: Sweep) -> ResultsFile:
-        out = cls(path, fixed_columns(sweep), [])
-        out._rewrite()
-        return out
+        """A new ``results.csv``, written when the first run finishes (or by :meth:`finish`)."""
+        return cls(path, fixed_columns(sweep), [])
 
     @classmethod
     def resume(cls, path: Path, sweep: Sweep) -> ResultsFile:
@@ -147,7 +146,7 @@ class ResultsFile:
         """Record one finished run: appended and flushed, or the file rewritten if it widens."""
         self.rows.append(row)
         new = [k for k in row if k not in self.columns]
-        if new:
+        if new or not self.path.exists():
             self.columns += new
             self._rewrite()
             return
@@ -162,6 +161,7 @@ class ResultsFile:
         self._rewrite()
 
     def _rewrite(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
         try:
             with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
