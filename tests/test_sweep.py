@@ -227,10 +227,21 @@ def test_an_existing_results_folder_is_never_overwritten(tmp_path, capsys):
     out.mkdir()
     (out / "results.csv").write_text("mine\n")
     assert main(["sweep", str(path), "--out", str(out), "--jobs", "1"]) == 2
-    assert "already holds results.csv" in capsys.readouterr().err
+    assert "holds 'results.csv', which workshop-sim did not write" in capsys.readouterr().err
     assert (out / "results.csv").read_text() == "mine\n"
     assert main(["sweep", str(path), "--out", str(out), "--jobs", "1", "--resume"]) == 2
-    assert "belongs to another sweep" in capsys.readouterr().err
+    assert "holds 'results.csv', which workshop-sim did not write" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
+    # a finished sweep folder of ours is refused without --resume (never overwritten)
+    ours = tmp_path / "ours"
+    assert main(["sweep", str(path), "--out", str(ours), "--jobs", "1"]) == 0
+    before = (ours / "results.csv").read_bytes()
+    assert main(["sweep", str(path), "--out", str(ours), "--jobs", "1"]) == 2
+    assert "already holds results.csv" in capsys.readouterr().err
+    assert (ours / "results.csv").read_bytes() == before
+    marker = json.loads((ours / "workshop-sim.json").read_text())
+    assert marker["files"] == ["results.csv", "run.json", "summary.csv", "sweep.png"]
+    assert marker["state"] == "complete"
 
 
 # -- stopping and resuming --------------------------------------------------------------

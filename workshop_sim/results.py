@@ -157,6 +157,23 @@ def read_marker(folder: str | Path) -> dict[str, Any] | None:
     return data
 
 
+def write_marker(folder: str | Path, names: Iterable[str], state: str) -> None:
+    """Mark ``folder`` as a results folder holding ``names`` (for writers that fill it in place).
+
+    A sweep appends to ``results.csv`` run by run instead of writing a temporary
+    folder, so it marks its folder itself, listing what it has written so far.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> write_marker(d, ["results.csv"], "running")
+    >>> read_marker(d)["files"], read_marker(d)["state"]
+    (['results.csv'], 'running')
+    """
+    _write_atomically(Path(folder) / MARKER, dumps_json(_marker(names, state)))
+
+
 def record_outputs(folder: str | Path, names: Iterable[str]) -> None:
     """Add ``names`` to the marker of results folder ``folder`` (after ``plot`` redraws).
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from workshop_sim import __version__
 from workshop_sim.errors import UserError
-from workshop_sim.results import write_json
+from workshop_sim.results import MARKER, read_marker, reserve_output, write_json, write_marker
 from workshop_sim.sweep.design import Run, Sweep
 from workshop_sim.sweep.executors import open_executor, stop_processes
 from workshop_sim.sweep.results_file import FILE_NAME, ResultsFile, fixed_columns, run_row
@@ -88,8 +88,12 @@ class StopRequest:
 def _prepare(out_dir: Path, sweep: Sweep, resume: bool) -> ResultsFile:
     path = out_dir / FILE_NAME
     if resume:
-        if not path.is_file():
-            raise UserError(f"--resume: {path} not found; run the sweep without --resume first")
+        marker = read_marker(out_dir)
+        if marker is None or FILE_NAME not in marker["files"] or not path.is_file():
+            raise UserError(
+                f"--resume: {out_dir} is not a sweep folder of workshop-sim "
+                f"(no {FILE_NAME} listed in its {MARKER}); run the sweep without --resume first"
+            )
         return ResultsFile.resume(path, sweep)
     present = [name for name in OUTPUTS if (out_dir / name).exists()]
     if present:
@@ -140,7 +144,23 @@ def run_sweep(
     progress : bool, optional
         Show a progress bar; default: when standard error is a terminal.
     """
-    out_dir = Path(out_dir)
+    # The folder rules of every results folder (workshop_sim.results): a folder that is
+    # not ours is refused before anything runs, and a lock keeps a second writer out.
+    with reserve_output(out_dir, protect=[sweep.file, sweep.scenario_file]) as path:
+        return _run_sweep(sweep, path, jobs, dask, scheduler, resume, plot, run_function, progress)
+
+
+def _run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    jobs: int | None,
+    dask: bool,
+    scheduler: str | None,
+    resume: bool,
+    plot: str,
+    run_function: RunFunction,
+    progress: bool | None,
+) -> SweepOutcome:
     results = _prepare(out_dir, sweep, resume)
     done = results.finished
     todo: list[Run] = [r for r in sweep.runs if r.run_id not in done]
@@ -248,3 +268,5 @@ def _write_reports(
     tmp = out / ".run.json.tmp"
     write_json(tmp, info)
     tmp.replace(out / "run.json")
+    written = [name for name in OUTPUTS if (out / name).exists()]
+    write_marker(out, written, "complete" if complete else "interrupted")

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.errors import Diagnostic, UserError
+from workshop_sim.results import write_marker
 from workshop_sim.sweep.design import Run, Sweep
 
 FILE_NAME = "results.csv"
@@ -161,7 +162,10 @@ class ResultsFile:
         self._rewrite()
 
     def _rewrite(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if not self.path.parent.exists():
+            self.path.parent.mkdir(parents=True)
+        if not self.path.exists():
+            write_marker(self.path.parent, [self.path.name], "running")
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
         try:
             with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
