@@ -131,7 +131,7 @@ def read_metrics(path: str | Path) -> dict[str, Any]:
         data = json.loads(read_bounded(path, MAX_FILE_BYTES * 16, "metrics file"))
     except OSError as exc:
         raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except ValueError as exc:  # includes json.JSONDecodeError
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, or nested too deeply
         raise UserError(f"{path}: not a metrics file of workshop-sim run: {exc}") from None
     problem = _shape_problem(data)
     if problem:

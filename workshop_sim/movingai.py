@@ -156,9 +156,18 @@ def read_scen(path: str | Path) -> list[ScenarioRow]:
     Columns are bucket, map, width, height, start x, start y, goal x, goal y,
     optimal length, with x = col and y = row.
     """
+    from workshop_sim.limits import MAX_MAP_FILE_BYTES, read_bounded
+
     path = Path(path)
+    try:
+        # Bounded like a map: /dev/zero or a FIFO must not be read forever.
+        text = read_bounded(path, MAX_MAP_FILE_BYTES, "scen file")
+    except OSError as exc:
+        raise MapFormatError(f"{path}: cannot read scen: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise MapFormatError(f"{path}: {exc}") from None
     out = []
-    for n, line in enumerate(path.read_text().splitlines(), start=1):
+    for n, line in enumerate(text.splitlines(), start=1):
         if not line.strip() or line.lower().startswith("version"):
             continue
         parts = line.split("\t")

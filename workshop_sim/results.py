@@ -186,6 +186,36 @@ def record_outputs(folder: str | Path, names: Iterable[str]) -> None:
     _write_atomically(Path(folder) / MARKER, dumps_json(marker))
 
 
+def refuse_foreign_files(folder: str | Path, names: Iterable[str]) -> None:
+    """Refuse to overwrite any of ``names`` in ``folder`` unless its marker lists it as ours.
+
+    Raises
+    ------
+    OutputRefusedError
+        One of ``names`` exists and this tool did not write it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> refuse_foreign_files(d, ["gantt.png"])
+    >>> _ = (d / "gantt.png").write_text("mine")
+    >>> refuse_foreign_files(d, ["gantt.png"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    workshop_sim.results.OutputRefusedError: .../gantt.png: exists and was not written by ...
+    """
+    marker = read_marker(folder)
+    ours = set(marker["files"]) if marker is not None else set()
+    for name in names:
+        path = Path(folder) / name
+        if name not in ours and (path.exists() or path.is_symlink()):
+            raise OutputRefusedError(
+                f"{path}: exists and was not written by workshop-sim (not in {MARKER}); "
+                "not overwritten; move it away, or work on a copy of the folder"
+            )
+
+
 def _write_atomically(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
     try:

@@ -216,13 +216,16 @@ def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]
     out = []
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
-        if tuple(reader.fieldnames or ()) != columns:
-            raise ValueError(f"{path}:1: expected columns {','.join(columns)}")
-        for n, r in enumerate(reader, start=2):
-            try:
-                out.append(parse(r))
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"{path}:{n}: bad row: {exc}") from None
+        try:
+            if tuple(reader.fieldnames or ()) != columns:
+                raise ValueError(f"{path}:1: expected columns {','.join(columns)}")
+            for n, r in enumerate(reader, start=2):
+                try:
+                    out.append(parse(r))
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"{path}:{n}: bad row: {exc}") from None
+        except csv.Error as exc:  # a field over csv's size limit, a NUL, ...
+            raise ValueError(f"{path}:{reader.line_num}: {exc}") from None
     return out
 
 

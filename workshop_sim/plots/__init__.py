@@ -140,6 +140,7 @@ def render_results(
     from workshop_sim.plots.gantt import ROW_KINDS, draw_gantt
     from workshop_sim.plots.heatmap import PANELS, draw_heatmap
     from workshop_sim.plots.layout import draw_layout
+    from workshop_sim.results import refuse_foreign_files
 
     zoom = check_window(window)
     if gantt_rows not in ROW_KINDS:
@@ -157,6 +158,8 @@ def render_results(
         "heatmap.png": draw_heatmap(results, heatmap),
         "deadlocks.png": draw_deadlocks(results),
     }
+    # Nothing the user put there (a folder without a marker, say) is overwritten.
+    refuse_foreign_files(root, [*figs, *(["animation.gif"] if animate else [])])
     for name, fig in figs.items():
         _save(fig, root / name, dpi)
     if animate:

@@ -123,6 +123,8 @@ def load_results(results_dir: str | Path) -> Results:
         except json.JSONDecodeError as exc:
             where = f"{root / 'metrics.json'}:{exc.lineno}:{exc.colno}"
             raise UserError(f"{where}: {exc.msg}") from None
+        except RecursionError:
+            raise UserError(f"{root / 'metrics.json'}: nested too deeply") from None
         if not isinstance(metrics, dict):
             raise UserError(f"{root / 'metrics.json'}: expected a JSON object")
     return Results(root, moves, events, metrics)

@@ -83,16 +83,14 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     """
     from workshop_sim.plots.derive import load_results
     from workshop_sim.replay.payload import build_payload
-    from workshop_sim.results import record_outputs
+    from workshop_sim.results import _write_atomically, record_outputs
 
     results = load_results(results_dir)
     target = Path(out) if out is not None else Path(results_dir) / "replay.html"
     if target.exists() and not (target.is_file() and _ours(target)):
         raise UserError(f"{target}: exists and was not written by {GENERATOR}; not overwritten")
-    text = render_html(build_payload(results))
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, target)
+    # A temporary name of its own: a user's file beside the page is never overwritten.
+    _write_atomically(target, render_html(build_payload(results)))
     if target.parent.resolve() == Path(results_dir).resolve():
         # The page is ours now: a later run may replace the folder with it.
         record_outputs(results_dir, [target.name])
