@@ -163,15 +163,6 @@ def test_sweep_out_below_a_file_is_refused(box):
     sweep_refused(box, SWEEP, "--out", "f/o", "--jobs", "1")
 
 
-SWEEP_OUT_XFAIL = pytest.mark.xfail(
-    strict=True,
-    reason="sweep --out does not use results.py yet (board 04:27, owner sweep): _prepare only "
-    "refuses a folder holding results.csv/summary.csv/sweep.png/run.json and otherwise writes "
-    "results.csv into any folder, a user's or the current one, before running",
-)
-
-
-@SWEEP_OUT_XFAIL
 @pytest.mark.parametrize(
     "out", ["user", ".", "sub/..", ""], ids=["user-folder", "dot", "sub-dotdot", "empty"]
 )
