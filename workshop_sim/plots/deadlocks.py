@@ -32,8 +32,7 @@ KIND_STYLE = {
 def results_deadlocks(results: Results) -> list[Deadlock]:
     """The classified deadlocks of a results folder (map and start cells from ``metrics.json``)."""
     grid, real = results_grid(results)
-    starts = {a["id"]: tuple(a["start"]) for a in results.scenario.get("agvs", []) if "start" in a}
-    return classify_deadlocks(results.moves, results.events, grid if real else None, starts)
+    return classify_deadlocks(results.moves, results.events, grid if real else None, results.starts)
 
 
 @dataclass

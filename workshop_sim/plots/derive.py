@@ -76,6 +76,11 @@ class Results:
         return sorted(ids, key=natural_key)
 
     @property
+    def starts(self) -> dict[str, Cell]:
+        """AGV id -> start cell from the scenario (``{}`` without ``metrics.json``)."""
+        return {a["id"]: tuple(a["start"]) for a in self.scenario.get("agvs", []) if "start" in a}
+
+    @property
     def end(self) -> float:
         """End of the trace in T: the last arrival or event (or the makespan, if later)."""
         return trace_end(self.moves, self.events, (self.metrics or {}).get("makespan"))

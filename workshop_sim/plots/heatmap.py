@@ -77,7 +77,6 @@ def cell_heat(results: Results) -> CellHeat:
     ({(0, 1): 2.0}, 2, 4.0)
     """
     end = results.end
-    starts = {a["id"]: tuple(a["start"]) for a in results.scenario.get("agvs", []) if "start" in a}
     heat = CellHeat()
     wait: dict[Cell, float] = defaultdict(float)
     for w in waits(results.events, results.moves, end):
@@ -85,7 +84,7 @@ def cell_heat(results: Results) -> CellHeat:
             wait[w.cell] += w.t_end - w.t_start
     heat.wait = dict(wait)
     occupied: dict[Cell, float] = defaultdict(float)
-    for hold in holding_intervals(results.moves, starts, since=0.0, until=end):
+    for hold in holding_intervals(results.moves, results.starts, since=0.0, until=end):
         occupied[hold.cell] += max(0.0, hold.t_to - hold.t_from)
     heat.occupied = dict(occupied)
     heat.passages = dict(Counter(m.dst for m in results.moves))

@@ -84,7 +84,7 @@ def build_payload(results: Results) -> dict[str, Any]:
 
     end = results.end
     moves = sorted(results.moves, key=lambda m: (m.t_depart, agv_index[m.agv], m.t_arrive))
-    starts = {a["id"]: tuple(a["start"]) for a in scenario.get("agvs", []) if "start" in a}
+    starts = results.starts
     first: dict[str, Any] = {}
     for m in moves:
         first.setdefault(m.agv, m.src)
