@@ -34,6 +34,7 @@ import networkx as nx
 
 from workshop_sim.grid import Cell, GridMap
 from workshop_sim.planning.base import Weight, weight_function
+from workshop_sim.planning.grid_search import weights_changed
 from workshop_sim.segment import Segment, segment_key
 
 #: Edge attribute the balancer's lengths are written to.
@@ -300,7 +301,9 @@ def apply_balanced_lengths(
     When every value is at least the geometric length (always so for the
     balancer's output) the graph attribute ``min_weight_ratio[attr] = 1.0``
     tells A* that its heuristic needs no scaling, so that it does not scan every
-    edge on each plan.
+    edge on each plan.  The rewrite is announced with
+    :func:`~workshop_sim.planning.grid_search.weights_changed` (listing the
+    edges when ``only`` is given), so that the fast grid search follows it.
 
     Examples
     --------
@@ -336,3 +339,5 @@ def apply_balanced_lengths(
         hints.pop(attr, None)
     elif only is None:
         hints[attr] = 1.0
+    # The fast grid search patches its copy of the weights from this list.
+    weights_changed(graph, attr, None if only is None else keys)

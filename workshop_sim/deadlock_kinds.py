@@ -12,7 +12,8 @@ one kind, checked in this order:
     leave its cell.
 ``gridlock``
     No AGV of the cycle could move by itself: the resolver had to move an AGV
-    outside the cycle (``make room``) or found no way out at all.
+    outside the cycle (``make room``, or a ``push`` of the queue behind a
+    member) or found no way out at all.
 ``head-on``
     Two AGVs nose to nose on a single lane: there is no way round the segment
     between them within one cell to either side (no path of at most
@@ -172,7 +173,7 @@ def deadlock_kind(
     agvs, cells : sequences
         The cycle's AGVs in wait-for order and the cell each stands on.
     action, victim, victim_task : str
-        The resolver's action (``replan``, ``backoff``, ``ask``, ``none``), the
+        The resolver's action (``replan``, ``backoff``, ``ask``, ``push``, ``none``), the
         AGV that acted (``""`` if none) and that AGV's task (``""``: parked).
     member_tasks : sequence of str
         Each cycle member's task (``""``: it had none, it was moving aside).
@@ -191,7 +192,7 @@ def deadlock_kind(
         return DeadlockKind.UNKNOWN
     if any(task == "" for task in member_tasks) or (action == "ask" and victim_task == ""):
         return DeadlockKind.PARKED_BLOCKER
-    if action == "none" or (victim and victim not in agvs):
+    if action in ("none", "push") or (victim and victim not in agvs):
         return DeadlockKind.GRIDLOCK
     if len(agvs) >= 3:
         return DeadlockKind.CYCLIC

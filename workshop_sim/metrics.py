@@ -26,6 +26,10 @@ deadlocks_by_kind
     The deadlocks counted by kind (``head-on``, ``swap``, ``cyclic``,
     ``parked-blocker``, ``gridlock``; ``unknown`` only if one cannot be rebuilt),
     by :func:`workshop_sim.deadlock_kinds.classify_deadlocks`.
+deadlocks_unresolved
+    The ``deadlock`` events with ``action=none``: a wait-for cycle that the
+    resolver found no way to break at that moment (it looks again later, see
+    :mod:`workshop_sim.sim.deadlock`; each failed look counts).
 total_distance
     Metres driven, summed over all moves.
 lower_bounds
@@ -47,7 +51,7 @@ from workshop_sim.cell import Cell
 from workshop_sim.deadlock_kinds import classify_deadlocks, deadlocks_by_kind
 from workshop_sim.grid import GridMap
 from workshop_sim.operations import operations_metrics
-from workshop_sim.trace import Event, Move, waits
+from workshop_sim.trace import Event, Move, parse_detail, waits
 
 
 def planned_waits(events: Sequence[Event], end_time: float) -> dict[str, float]:
@@ -154,6 +158,11 @@ def compute_metrics(
         "replans": kinds["replanned"],
         "deadlocks": kinds["deadlock"],
         "deadlocks_by_kind": deadlocks_by_kind(classify_deadlocks(moves, events, grid, starts)),
+        "deadlocks_unresolved": sum(
+            1
+            for e in events
+            if e.event == "deadlock" and parse_detail(e.detail).get("action") == "none"
+        ),
         "yields": kinds["yielded"],
         "total_distance": sum(grid.step_length(m.src, m.dst) for m in moves),
         "per_agv": per_agv,

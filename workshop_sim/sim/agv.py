@@ -53,6 +53,9 @@ if TYPE_CHECKING:
 #: State transitions go to this logger at DEBUG level (never into the event log).
 transitions = logging.getLogger("workshop_sim.sim.transitions")
 
+#: A blocked AGV's patience doubles at most this many times (``replan_after * 2**16`` T).
+PATIENCE_DOUBLINGS = 16
+
 #: How often a boxed-in parked AGV tries to move aside, ``backoff_delay`` apart.
 ASIDE_ATTEMPTS = 5
 
@@ -141,6 +144,9 @@ class Agv:
         self._hold.agv = self
         self.wake = workshop.env.event()
         self._pause = workshop.env.event()
+        # Whom the current pause after a back-off is for, and back-offs in this leg.
+        self._pausing_for: Sequence[Agv] = ()
+        self._backoffs = 0
         self.process = workshop.env.process(self.run())
 
     def __repr__(self) -> str:
@@ -242,15 +248,20 @@ class Agv:
         """Ask a parked AGV to move out of ``waiter``'s way; returns whether it was asked.
 
         It moves to a cell outside ``avoid``, by default ``waiter``'s remaining
-        route.  An AGV pausing after a back-off ends its pause instead; any
-        other AGV ignores the request.
+        route.  An AGV pausing after a back-off ends its pause instead, unless
+        ``waiter`` is one it backed off for (it would only drive back into the
+        same conflict); any other AGV ignores the request.
         """
         if self._state is AgvState.PARKED and not self.wake.triggered:
             if avoid is None:
                 avoid = set(waiter.route) | set(waiter.held)
             self.wake.succeed(GiveWay(waiter, avoid))
             return True
-        if self._state is AgvState.PAUSING and not self._pause.triggered:
+        if (
+            self._state is AgvState.PAUSING
+            and not self._pause.triggered
+            and waiter not in self._pausing_for
+        ):
             self._pause.succeed()
             return True
         return False
@@ -314,22 +325,36 @@ class Agv:
 
     # -- driving ---------------------------------------------------------------------
     def drive(self, goal: Cell, leg: str) -> Generator[simpy.Event, Any, None]:
-        """Drive to ``goal`` whatever happens on the way (the time cap ends hopeless runs)."""
+        """Drive to ``goal`` whatever happens on the way (the time cap ends hopeless runs).
+
+        Re-planning is bounded: each wait that times out without the AGV
+        having moved doubles its patience for the next one (``replan_after``,
+        then twice, four times that, ... up to ``2**PATIENCE_DOUBLINGS`` times),
+        and a granted move resets it.  A timeout while the cell's holder is
+        moving re-plans nothing: the holder is about to free the cell or to
+        stand in it, and the next timeout will tell which.  Without this, a
+        congested fleet re-plans every ``replan_after`` T for ever (the storm
+        of issue 10).
+        """
         self.goal = goal
         if self.cell == goal:
             return
         if self.ws.policy.controls_motion:
             yield from self.ws.policy.drive(self, goal)
             return
+        doublings = self._backoffs = 0
         path = self.plan_route(goal, "planned", leg)
         while self.cell != goal:
+            patience = self.ws.replan_after * 2**doublings
             if len(path) < 2:
-                yield self.ws.env.timeout(self.ws.replan_after)
+                yield self.ws.env.timeout(patience)
+                doublings = min(doublings + 1, PATIENCE_DOUBLINGS)
                 path = self.plan_route(goal, "replanned", "retry", avoid_others=True)
                 continue
-            outcome = yield from self.step(path[1], self.ws.replan_after)
+            outcome = yield from self.step(path[1], patience)
             match outcome:
                 case Granted():
+                    doublings = 0
                     path = path[1:]
                     self.route = path
                 case Replan(path=detour):
@@ -338,7 +363,9 @@ class Agv:
                     yield from self.back_off(outcome)
                     path = self.plan_route(goal, "replanned", "backoff")
                 case Timeout():
-                    path = self.replan_after_timeout(goal, path)
+                    doublings = min(doublings + 1, PATIENCE_DOUBLINGS)
+                    if not self.ws.in_motion(path[1]):
+                        path = self.replan_after_timeout(goal, path)
                 case _:
                     raise UnknownMessageError(outcome)
 
@@ -479,8 +506,11 @@ class Agv:
 
         The pause lasts ``backoff_delay`` T and then goes on, in steps of
         ``backoff_delay``, while one of ``order.others`` still has a cell this
-        AGV left on its remaining route, up to ``4 * replan_after`` in total.
-        It ends early when another AGV waits for this AGV's cell.
+        AGV left on its remaining route, up to ``4 * replan_after`` in total,
+        doubled for every earlier back-off in the same leg (so that two AGVs
+        that can never pass each other give up ever more slowly instead of
+        taking turns for ever).  It ends early when another AGV waits for this
+        AGV's cell.
         """
         ws = self.ws
         ws.log(
@@ -494,18 +524,25 @@ class Agv:
         yield from self._follow(order.path, ws.replan_after)
         vacated.difference_update(self.held)
         self._become(AgvState.PAUSING, "retreated")
-        yield from self._pause_for(order.others, vacated)
+        self._pausing_for = order.others
+        limit = 4 * ws.replan_after * 2 ** min(self._backoffs, PATIENCE_DOUBLINGS)
+        self._backoffs += 1
+        yield from self._pause_for(order.others, vacated, limit)
+        self._pausing_for = ()
         self._become(AgvState.DRIVING, "pause over")
 
     def _pause_for(
-        self, others: Sequence[Agv], vacated: set[Cell]
+        self, others: Sequence[Agv], vacated: set[Cell], limit: float
     ) -> Generator[simpy.Event, Any, None]:
         ws = self.ws
         waited = 0.0
-        while waited < 4 * ws.replan_after:
+        while waited < limit:
             self._pause = ws.env.event()
-            yield self._pause | ws.env.timeout(ws.backoff_delay)
-            waited += ws.backoff_delay
+            # Past the first 4 * replan_after, look ever less often (a long pause is a stand-off).
+            step = ws.backoff_delay if waited < 4 * ws.replan_after else waited
+            step = min(step, limit - waited)
+            yield self._pause | ws.env.timeout(step)
+            waited += step
             if self._pause.triggered:
                 return
             if not any(c in o.route for o in others if not o.parked for c in vacated):

@@ -11,29 +11,49 @@ AGV index)``) gives way.  It re-plans with the cells held by every other AGV
 blocked; where that finds no route, it backs off to a vacant neighbour that is
 not held by the cycle, preferring one off the others' routes, and then pauses
 briefly so that the same cycle does not re-form at once.  If it can do
-neither, the next-lowest AGV is tried.  Every deadlock and its resolution is
-logged as a ``deadlock`` event, with its kind (:mod:`workshop_sim.deadlock_kinds`).
+neither, the next-lowest AGV is tried.  A gridlock, where the cycle's
+neighbours are all taken, is cleared by an AGV next to it making room, or else
+by a *push*: the AGVs queued in a chain behind a cycle member all back off
+towards the nearest vacant cell off the others' routes.  Every deadlock and its
+resolution is logged as a ``deadlock`` event, with its kind
+(:mod:`workshop_sim.deadlock_kinds`).  When nothing can break a cycle
+(``action=none``, counted as ``deadlocks_unresolved`` in the metrics) it is
+looked at again after ``backoff_delay``, twice that, ... up to :data:`RETRIES`
+times, while its AGV still waits; a retry is logged with ``retry=K``.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
-from typing import TYPE_CHECKING
+from collections.abc import Generator, Iterator
+from typing import TYPE_CHECKING, Any
+
+import simpy
 
 from workshop_sim.deadlock_kinds import deadlock_kind
 from workshop_sim.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
-from workshop_sim.sim.fleet import busy_routes, retreat_route
-from workshop_sim.sim.messages import BackOff, GiveWay, GiveWayOrder, Replan, UnknownMessageError
+from workshop_sim.sim.fleet import busy_routes, push_chain, retreat_route
+from workshop_sim.sim.messages import (
+    BackOff,
+    GiveWay,
+    GiveWayOrder,
+    Push,
+    Replan,
+    UnknownMessageError,
+)
 from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
-    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.agv import Agv, PendingWait
     from workshop_sim.sim.workshop import Workshop
 
 #: One way to clear a cycle: an order to a waiting AGV, a request to a parked one, or nothing.
-Option = Replan | BackOff | GiveWay | None
+Option = Replan | BackOff | GiveWay | Push | None
+
+#: How often a cycle that nothing could break is looked at again, ``backoff_delay * 2**k``
+#: T after the attempt ``k`` (0, 1, ...) failed.
+RETRIES = 8
 
 
 def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
@@ -67,6 +87,9 @@ class DeadlockResolver:
 
     def on_wait(self, agv: Agv) -> GiveWayOrder | None:
         """Check the new wait of ``agv``; returns the order if ``agv`` itself must give way."""
+        return self._check(agv, 0)
+
+    def _check(self, agv: Agv, attempt: int) -> GiveWayOrder | None:
         cycle = find_cycle(self.ws, agv)
         if cycle is None:
             return None
@@ -77,8 +100,9 @@ class DeadlockResolver:
             ((v, self.resolution(v, cycle)) for v in ranked),
             ((v, self.step_back(v, cycle)) for v in ranked),
             self.make_room(ranked),
+            ((v, self.push(v, cycle)) for v in ranked),
         ):
-            where = self._carry_out(agv, victim, option)
+            where, mine = self._carry_out(agv, victim, option)
             if where is None:
                 continue
             kind = self.kind(cycle, option.name, victim)
@@ -87,18 +111,43 @@ class DeadlockResolver:
                 victim.task_id,
                 "deadlock",
                 format_detail(
-                    cycle=names, victim=victim.id, action=option.name, via=where, kind=kind
+                    cycle=names,
+                    victim=victim.id,
+                    action=option.name,
+                    via=where,
+                    kind=kind,
+                    retry=attempt or False,
                 ),
             )
-            if victim is agv and isinstance(option, Replan | BackOff):
-                return option
-            return None
+            return mine
         self.unresolved += 1
         kind = self.kind(cycle, "none", None)
         self.ws.log(
-            agv.id, agv.task_id, "deadlock", format_detail(cycle=names, action="none", kind=kind)
+            agv.id,
+            agv.task_id,
+            "deadlock",
+            format_detail(cycle=names, action="none", kind=kind, retry=attempt or False),
         )
+        if attempt < RETRIES and agv.wait is not None:
+            self.ws.env.process(self._retry(agv, agv.wait, attempt))
         return None
+
+    def _retry(
+        self, agv: Agv, wait: PendingWait, attempt: int
+    ) -> Generator[simpy.Event, Any, None]:
+        """Look at ``agv``'s cycle again later, while it still waits with ``wait``.
+
+        The AGVs around a gridlock move on (a queued AGV stops, a moving one
+        arrives), so a cycle that nothing could break may be breakable soon
+        after; without a retry it would stand until one of its members times
+        out, and their patience grows.
+        """
+        yield self.ws.env.timeout(self.ws.backoff_delay * 2**attempt)
+        if agv.wait is not wait or wait.order is not None or wait.request.triggered:
+            return
+        order = self._check(agv, attempt + 1)
+        if order is not None:
+            agv.interrupt_wait(order)
 
     def kind(self, cycle: list[Agv], action: str, victim: Agv | None) -> str:
         """The kind of this deadlock (:func:`workshop_sim.deadlock_kinds.deadlock_kind`).
@@ -119,20 +168,29 @@ class DeadlockResolver:
         )
 
     @staticmethod
-    def _carry_out(agv: Agv, victim: Agv, option: Option) -> Cell | None:
-        """Send ``option`` to ``victim``; the cell it gives way via, or None if it was not sent.
-
-        An order for ``agv`` itself is not sent: :meth:`on_wait` returns it.
-        """
+    def _carry_out(
+        agv: Agv, victim: Agv, option: Option
+    ) -> tuple[Cell | None, GiveWayOrder | None]:
+        """Send ``option``: the cell the victim gives way via (None if nothing was sent),
+        and the order for ``agv`` itself, which is not sent but returned by :meth:`on_wait`."""
         match option:
             case None:
-                return None
+                return None, None
             case GiveWay(waiter=waiter, avoid=avoid):
-                return victim.cell if victim.ask_to_yield(waiter, avoid) else None
+                return (victim.cell if victim.ask_to_yield(waiter, avoid) else None), None
             case Replan(path=path) | BackOff(path=path):
                 if victim is not agv and not victim.interrupt_wait(option):
-                    return None
-                return path[1] if isinstance(option, Replan) else path[-1]
+                    return None, None
+                via = path[1] if isinstance(option, Replan) else path[-1]
+                return via, option if victim is agv else None
+            case Push(orders=orders):
+                mine = None
+                for other, order in orders:
+                    if other is agv:
+                        mine = order
+                    else:
+                        other.interrupt_wait(order)
+                return orders[-1][1].path[-1], mine
             case _:
                 raise UnknownMessageError(option)
 
@@ -171,6 +229,65 @@ class DeadlockResolver:
                 )
                 if path:
                     yield blocker, BackOff(path, [member], "deadlock")
+
+    def push(self, victim: Agv, cycle: list[Agv]) -> Push | None:
+        """Gridlock behind the victim: the AGVs queued between it and the nearest
+        vacant cell off the others' routes all back off, the farthest first.
+
+        Each gets, where it can, a retreat of its own to a distinct vacant cell
+        off the others' routes, through the cells of those farther out (they
+        move first); then the whole queue leaves the cycle's way.  Otherwise
+        they close up along the chain, the farthest AGV on its vacant cell, so
+        that the victim at least moves as far from the cycle as the chain
+        allows.  Only AGVs that stand waiting are on a chain, so every order can
+        be sent.
+        """
+        ws = self.ws
+        others = [a for a in cycle if a is not victim]
+        closed = {c for a in cycle for c in a.held}
+        theirs = {c for a in others for c in (*a.route, *a.held)}
+        chain = push_chain(ws, victim, closed, theirs)
+        if not chain:
+            return None
+        at = [i for i, c in enumerate(chain) if ws.holder(c) is not None]
+        queue = [ws.holder(chain[i]) for i in reversed(at)]
+        orders = self._clear_out(queue, theirs, closed - set(victim.held), others)
+        if orders is None:
+            orders = []
+            last = len(chain) - 1
+            for j, i in enumerate(at):
+                end = last - (len(at) - 1 - j)
+                if end > i:
+                    orders.append(
+                        (ws.holder(chain[i]), BackOff(chain[i : end + 1], others, "deadlock"))
+                    )
+            orders.reverse()
+        return Push(tuple(orders)) if orders else None
+
+    def _clear_out(
+        self, queue: list[Agv], theirs: set[Cell], closed: set[Cell], others: list[Agv]
+    ) -> list[tuple[Agv, BackOff]] | None:
+        """A retreat off ``theirs`` to a distinct cell for every AGV of ``queue``
+        (the farthest first), or None if one of them has none."""
+        reserved: set[Cell] = set()
+        ahead: set[Cell] = set()
+        orders = []
+        for agv in queue:
+            route = retreat_route(
+                self.ws,
+                agv,
+                theirs | reserved,
+                busy_routes(self.ws, agv),
+                fallback=True,
+                passable=ahead - reserved,
+                closed=reserved | closed,
+            )
+            if len(route) < 2:
+                return None
+            reserved.add(route[-1])
+            ahead.update(agv.held)
+            orders.append((agv, BackOff(route, others, "deadlock")))
+        return orders
 
     def step_back(self, victim: Agv, cycle: list[Agv]) -> BackOff | None:
         """Last resort: ``victim`` steps to any vacant neighbour not held by the cycle."""

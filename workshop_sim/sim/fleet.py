@@ -82,9 +82,50 @@ def retreat_route(
                 queue.append(n)
     if target is None and fallback:
         target = second
+    return _walk_back(parent, target)
+
+
+def push_chain(ws: Workshop, victim: Agv, closed: set[Cell], avoid: set[Cell]) -> list[Cell]:
+    """Shortest chain of cells from ``victim`` to a vacant cell outside ``avoid``.
+
+    The chain runs through vacant cells and through cells held by AGVs that
+    stand waiting for a cell on their leg (so they can be told to back off); it
+    never enters ``closed``.  Returns ``[]`` when there is none within
+    :data:`ASIDE_SEARCH_LIMIT` cells.  This is the way out of a gridlock in
+    which every AGV near the cycle is queued behind another.
+    """
+
+    def queued(agv: Agv | None) -> bool:
+        # Driving: only a leg's wait acts on a back-off order (moving aside ignores it).
+        return (
+            agv is not None
+            and agv.state is AgvState.DRIVING
+            and agv.waiting_for is not None
+            and not agv.giving_way
+        )
+
+    parent: dict[Cell, Cell | None] = {victim.cell: None}
+    queue = deque([victim.cell])
+    target = None
+    while queue and len(parent) < ASIDE_SEARCH_LIMIT:
+        cell = queue.popleft()
+        if cell != victim.cell and cell not in avoid and ws.holder(cell) is None:
+            target = cell
+            break
+        for n in ws.graph.neighbors(cell):
+            if n not in parent and n not in closed:
+                holder = ws.holder(n)
+                if holder is None or (queued(holder) and len(holder.held) == 1):
+                    parent[n] = cell
+                    queue.append(n)
+    return _walk_back(parent, target)
+
+
+def _walk_back(parent: dict[Cell, Cell | None], target: Cell | None) -> list[Cell]:
+    """The breadth-first search's route from its start to ``target`` ([] for None)."""
     if target is None:
         return []
     path = [target]
     while parent[path[-1]] is not None:
-        path.append(parent[path[-1]])
+        path.append(parent[path[-1]])  # type: ignore[arg-type]
     return path[::-1]

@@ -12,7 +12,8 @@ Three channels carry them:
   :class:`Replan` / :class:`BackOff` it was interrupted with.
 
 The deadlock resolver weighs :class:`GiveWay` (ask a parked or pausing AGV to
-make room) against the two orders.  ``name`` is the word the event log uses for
+make room) and :class:`Push` (a chain of queued AGVs backs off together)
+against the two orders.  ``name`` is the word the event log uses for
 a message (``wait_end ... outcome=NAME``, ``deadlock ... action=NAME``).
 
 Examples
@@ -111,6 +112,16 @@ class BackOff:
     others: Sequence[Agv]
     reason: str
     name: ClassVar[str] = "backoff"
+
+
+@dataclass(frozen=True)
+class Push:
+    """Deadlock resolver's option for a gridlock: every AGV queued along one chain of
+    cells backs off along it, the farthest first, so that the victim at its start
+    leaves the cycle's way.  ``orders`` pairs each of them with its :class:`BackOff`."""
+
+    orders: tuple[tuple[Agv, BackOff], ...]
+    name: ClassVar[str] = "push"
 
 
 #: What may interrupt a wait: an order to give way.

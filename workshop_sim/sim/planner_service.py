@@ -3,6 +3,14 @@
 It wraps :func:`workshop_sim.planning.plan`, hides cells that must be avoided
 (cells held by other AGVs when re-planning), gives every call its own
 reproducible random stream and keeps count of plans and their CPU time.
+
+``astar`` runs on the fast grid search
+(:class:`~workshop_sim.planning.grid_search.GridSearch`): arrays that follow
+the graph's weights, exact distance tables per goal, and the hidden cells as a
+mask.  Its routes cost what :func:`workshop_sim.planning.astar.astar` (networkx)
+finds; among equal-cost routes it may pick another (its tie-breaking is
+documented in ``docs/algorithms.md``).  The other planners get the graph with
+the hidden cells removed (a ``restricted_view``).
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ import networkx as nx
 from workshop_sim.grid import Cell
 from workshop_sim.planning import PlanResult, get_planner
 from workshop_sim.planning.base import Weight
+from workshop_sim.planning.grid_search import grid_search_for
 from workshop_sim.seeding import derive_rng
 
 
@@ -49,6 +58,7 @@ class PlannerService:
         self.params = dict(params)
         self.seed = seed
         self._planner = get_planner(algorithm)
+        self._search = grid_search_for(graph) if algorithm == "astar" else None
         self.plans = 0
         self.failures = 0
         self.cpu_time = 0.0
@@ -67,17 +77,20 @@ class PlannerService:
         self._calls[agv_id] = k + 1
         graph = self.graph
         hidden = [c for c in blocked if c != start and c != goal and c in graph]
-        if hidden:
-            graph = nx.restricted_view(graph, hidden, [])
         t0 = time.process_time()
-        result = self._planner(
-            graph,
-            start,
-            goal,
-            weight=weight,
-            rng=derive_rng(self.seed, "plan", agv_id, k),
-            **self.params,
-        )
+        if self._search is not None:
+            result = self._search.astar(start, goal, weight, hidden)
+        else:
+            if hidden:
+                graph = nx.restricted_view(graph, hidden, [])
+            result = self._planner(
+                graph,
+                start,
+                goal,
+                weight=weight,
+                rng=derive_rng(self.seed, "plan", agv_id, k),
+                **self.params,
+            )
         self.cpu_time += time.process_time() - t0
         self.plans += 1
         self.failures += not result.success

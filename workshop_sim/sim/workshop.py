@@ -123,6 +123,11 @@ class Workshop:
         users = self.cells[cell].users
         return users[0].agv if users else None
 
+    def in_motion(self, cell: Cell) -> bool:
+        """Whether ``cell`` is held by an AGV that is moving into or out of it right now."""
+        holder = self.holder(cell)
+        return holder is not None and len(holder.held) == 2
+
     def is_vacant(self, cell: Cell) -> bool:
         """Whether nobody holds or has requested ``cell``."""
         res = self.cells[cell]
