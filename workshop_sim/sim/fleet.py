@@ -36,14 +36,24 @@ def parked_cells(ws: Workshop, agv: Agv) -> set[Cell]:
     return {c for a in ws.agvs if a is not agv and a.state is AgvState.PARKED for c in a.held}
 
 
+def queued(agv: Agv | None) -> bool:
+    """Whether ``agv`` waits for a cell on a leg and can be told to back off.
+
+    Only a leg's wait acts on a back-off order: an AGV moving aside whose wait
+    is interrupted just stops there, so it does not count (two parked AGVs
+    letting each other out would otherwise take turns for ever).
+    """
+    return (
+        agv is not None
+        and agv.state is AgvState.DRIVING
+        and agv.waiting_for is not None
+        and not agv.giving_way
+    )
+
+
 def queued_cells(ws: Workshop, agv: Agv) -> dict[Cell, Agv]:
-    """``cell -> AGV`` for the cells of AGVs (not ``agv``) waiting for a cell and not giving way."""
-    return {
-        c: a
-        for a in ws.agvs
-        if a is not agv and a.waiting_for is not None and not a.giving_way
-        for c in a.held
-    }
+    """``cell -> AGV`` for the cells of the :func:`queued` AGVs other than ``agv``."""
+    return {c: a for a in ws.agvs if a is not agv and queued(a) for c in a.held}
 
 
 def retreat_route(
@@ -94,15 +104,6 @@ def push_chain(ws: Workshop, victim: Agv, closed: set[Cell], avoid: set[Cell]) -
     :data:`ASIDE_SEARCH_LIMIT` cells.  This is the way out of a gridlock in
     which every AGV near the cycle is queued behind another.
     """
-
-    def queued(agv: Agv | None) -> bool:
-        # Driving: only a leg's wait acts on a back-off order (moving aside ignores it).
-        return (
-            agv is not None
-            and agv.state is AgvState.DRIVING
-            and agv.waiting_for is not None
-            and not agv.giving_way
-        )
 
     parent: dict[Cell, Cell | None] = {victim.cell: None}
     queue = deque([victim.cell])
