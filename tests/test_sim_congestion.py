@@ -40,12 +40,12 @@ def test_a_corridor_gridlock_is_pushed_apart_and_every_job_completes():
     scenario = gridlock(until=1e6)
     result = simulate(scenario)
     assert event_lines(result, {"deadlock", "yielded", "completed"})[:6] == [
-        "0.000 E1 J1 deadlock cycle=W1>E1>W1 victim=E1 action=push via=2,2",
+        "0.000 E1 J1 deadlock cycle=W1>E1>W1 victim=E1 action=push via=2,2 kind=gridlock",
         "0.000 E3 J3 yielded reason=deadlock from=1,3 to=0,1",
         "0.000 E2 J2 yielded reason=deadlock from=1,4 to=0,2",
         "0.000 E1 J1 yielded reason=deadlock from=1,5 to=2,2",
         "9.414 W1 J4 completed at=1,0",
-        "9.414 E1 J1 deadlock cycle=E1>W2>E1 victim=E1 action=backoff via=1,1",
+        "9.414 E1 J1 deadlock cycle=E1>W2>E1 victim=E1 action=backoff via=1,1 kind=head-on",
     ]
     m = result.metrics
     assert m["tasks_completed"] == 6 and m["unfinished_tasks"] == []
