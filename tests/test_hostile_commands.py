@@ -503,12 +503,6 @@ def test_pibt_on_an_8_connected_scenario_fails_before_simulating(box):
     assert "4-connected" in err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="validate approves coordination.policy=pibt on an 8-connected map, which run then "
-    "refuses: the 4-connected rule lives in the policy (workshop_sim/pibt.py NEEDS_4_CONNECTED), "
-    "not in the scenario checks (owner mapf)",
-)
 def test_validate_agrees_with_run_on_pibt_8_connected(box):
     assert "4-connected" in refused(box, "validate", "s.yaml", "--set", "coordination.policy=pibt")
 
@@ -561,12 +555,6 @@ def test_the_new_policies_write_only_their_output(box, policy):
     assert json.loads((box / "o" / "metrics.json").read_text())["scenario"]["name"] == "tiny"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a sweep with coordination.policy=pibt on an 8-connected scenario starts running (each "
-    "pibt run then fails): load_sweep checks scenarios like validate, and the 4-connected rule "
-    "is only in the policy (workshop_sim/pibt.py NEEDS_4_CONNECTED; owner mapf)",
-)
 def test_sweep_of_pibt_on_8_connected_is_refused_before_running(box):
     body = "scenario: s.yaml\nfactors:\n  coordination.policy: [none, pibt]\n"
     err = sweep_refused(box, body, "--out", "o", lines=None)

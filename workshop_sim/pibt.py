@@ -35,6 +35,28 @@ NIL = -1
 NEEDS_4_CONNECTED = "pibt needs a 4-connected map (unit-time steps); use --connectivity 4"
 
 
+def workshop_problem(connectivity: int, speeds: Sequence[float]) -> str | None:
+    """Why the workshop's ``pibt`` policy cannot drive AGVs of ``speeds`` on this map, or ``None``.
+
+    The one home of the rule, used by the scenario check (so ``validate`` and
+    ``sweep`` refuse it before anything runs) and by the policy itself.
+
+    Examples
+    --------
+    >>> workshop_problem(4, [1.0, 1.0]) is None
+    True
+    >>> workshop_problem(8, [1.0])
+    'pibt needs a 4-connected map (unit-time steps); set map.connectivity: 4'
+    >>> workshop_problem(4, [1.0, 2.0])
+    'pibt needs one speed for all AGVs'
+    """
+    if connectivity != 4:
+        return "pibt needs a 4-connected map (unit-time steps); set map.connectivity: 4"
+    if len(set(speeds)) > 1:
+        return "pibt needs one speed for all AGVs"
+    return None
+
+
 class PibtError(ValueError):
     """PIBT cannot be used on this map or instance."""
 

@@ -583,6 +583,12 @@ def resolve(
     run.check_limits(len(tasks) + len(generated))
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
+    if doc.coordination.policy == "pibt" and run.grid is not None and present.map_exact:
+        from workshop_sim.pibt import workshop_problem
+
+        problem = workshop_problem(run.grid.connectivity, [a.speed for a in agvs])
+        if problem:
+            run.error(("coordination", "policy"), problem)
     sim = doc.simulation
     if sim.warmup >= sim.until and "simulation" not in present.failed:
         run.error(

@@ -21,7 +21,7 @@ import simpy
 
 from workshop_sim.cell import Cell
 from workshop_sim.errors import UserError
-from workshop_sim.pibt import NEEDS_4_CONNECTED, Pibt
+from workshop_sim.pibt import Pibt, workshop_problem
 from workshop_sim.sim.policy import Policy
 
 if TYPE_CHECKING:
@@ -62,11 +62,10 @@ class PibtTraffic(Policy):
 
     def start(self, workshop: Workshop, seed: int) -> None:
         grid = workshop.grid
-        if grid.connectivity != 4:
-            raise UserError(f"coordination.policy: {NEEDS_4_CONNECTED}")
+        problem = workshop_problem(grid.connectivity, [a.speed for a in workshop.agvs])
+        if problem:
+            raise UserError(f"coordination.policy: {problem}")
         speeds = {a.speed for a in workshop.agvs}
-        if len(speeds) > 1:
-            raise UserError("coordination.policy: pibt needs one speed for all AGVs")
         self.ws = workshop
         self.tick = grid.cell_size / (speeds.pop() if speeds else 1.0)
         cells = [a.cell for a in workshop.agvs]
