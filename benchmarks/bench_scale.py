@@ -1,0 +1,196 @@
+"""Scale benchmark: fleets of 25-200 AGVs on the warehouse map, several instance seeds, per policy.
+
+Each run is ``benchmarks/bench_sim.py``'s ``fleet_scenario(agvs, jobs_per_agv, seed)``
+(``tests/data/warehouse-10-20-10-2-1.map``, A*, random starts, pickup-and-dropoff jobs in
+waves of one per AGV every 20 T) under one coordination policy.  Every run is its own
+child process with a CPU-time limit (``--cpu-cap`` seconds, ``RLIMIT_CPU``), a memory
+limit and a wall-clock limit, so the benchmark always terminates; a run that hits a limit
+is reported as such, with the limit, never left out.
+
+Reported per run: jobs completed, makespan, conflict wait and planned wait (T; summed over
+AGVs), deadlocks detected and unresolved, whether the trace passes ``check``, simulated
+moves, CPU seconds of the simulation (``run_info["cpu_time_s"]``, the child's own process
+time, so other load on the machine does not inflate it) and CPU per simulated move.  Then,
+per policy, jobs per AGV and seed, the growth of CPU per move from the smallest to the
+largest fleet.
+
+Run from the repository root::
+
+    python benchmarks/bench_scale.py                       # the whole matrix (hours)
+    python benchmarks/bench_scale.py --fleets 100 200 --jobs 5 --policies none load-balancing
+    python benchmarks/bench_scale.py --fleets 25 --seeds 1 --cpu-cap 30
+
+Policies are names for ``coordination.policy``; ``NAME+WEIGHTS`` (for example
+``reservation+load-balancing``) also sets ``coordination.weights``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+
+#: Bytes of address space a child may use (a runaway run fails instead of swapping).
+MEMORY_CAP = 3 * 2**30
+
+FLEETS = (25, 50, 100, 200)
+JOBS = (5, 10)
+SEEDS = (1, 2, 3)
+POLICIES = ("none", "load-balancing", "reservation", "reservation+load-balancing")
+
+
+def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
+    """Simulate one instance in this process and return its figures."""
+    from bench_sim import fleet_scenario
+
+    from workshop_sim.check import check_trace
+    from workshop_sim.scenario.model import CoordinationSpec
+    from workshop_sim.sim import simulate
+
+    scenario = fleet_scenario(agvs, jobs_per_agv=jobs, seed=seed)
+    name, _, weights = policy.partition("+")
+    coordination = CoordinationSpec(policy=name)
+    if weights:
+        coordination = replace(coordination, weights=weights)  # type: ignore[call-arg]
+    scenario = replace(scenario, coordination=coordination)
+    result = simulate(scenario)
+    m, info = result.metrics, result.run_info
+    starts = {a.id: a.start for a in scenario.agvs}
+    problems = check_trace(result.moves, scenario.grid, starts)
+    moves = len(result.moves)
+    return {
+        "completed": m["tasks_completed"],
+        "total": m["tasks_total"],
+        "makespan": m["makespan"],
+        "conflict_wait": m.get("conflict_wait_time", m.get("total_wait_time")),
+        "planned_wait": m.get("planned_wait_time", 0.0),
+        "deadlocks": m["deadlocks"],
+        "unresolved": m.get("deadlocks_unresolved", info.get("deadlocks_unresolved")),
+        "check": "clean" if not problems else f"{len(problems)} violations",
+        "moves": moves,
+        "cpu_s": info["cpu_time_s"],
+        "cpu_per_move_ms": 1e3 * info["cpu_time_s"] / moves if moves else None,
+        "plans": info["planner"]["plans"],
+    }
+
+
+def run_capped(policy: str, agvs: int, jobs: int, seed: int, cpu_cap: float) -> dict:
+    """:func:`run_one` in a child process under CPU, memory and wall-clock limits."""
+
+    def limits() -> None:
+        cap = int(cpu_cap)
+        resource.setrlimit(resource.RLIMIT_CPU, (cap, cap + 5))
+        resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP, MEMORY_CAP))
+
+    cmd = [sys.executable, __file__, "--child", policy, str(agvs), str(jobs), str(seed)]
+    base = {"policy": policy, "agvs": agvs, "jobs": jobs, "seed": seed}
+    try:
+        # The machine is shared, so wall time may be several times the CPU time.
+        done = subprocess.run(
+            cmd, capture_output=True, text=True, preexec_fn=limits, timeout=8 * cpu_cap + 60
+        )
+    except subprocess.TimeoutExpired:
+        return {**base, "status": f"wall limit {8 * cpu_cap + 60:.0f} s"}
+    if done.returncode == 0:
+        try:
+            return {**base, "status": "ok", **json.loads(done.stdout.splitlines()[-1])}
+        except (IndexError, ValueError):
+            pass
+    if done.returncode in (-24, 152, -9):  # SIGXCPU, or SIGKILL at the hard limit
+        return {**base, "status": f"CPU cap {cpu_cap:.0f} s"}
+    last = (done.stderr.strip().splitlines() or ["?"])[-1]
+    return {**base, "status": f"error: {last[:120]}"}
+
+
+def _fmt(x: object, spec: str = "") -> str:
+    if x is None:
+        return "–"
+    return format(x, spec) if spec else str(x)
+
+
+HEADER = (
+    "| policy | AGVs | jobs/AGV | seed | status | jobs done | makespan T | conflict wait T | "
+    "planned wait T | deadlocks | unresolved | check | moves | CPU s | CPU ms/move |\n"
+    "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"
+)
+
+
+def row(r: dict) -> str:
+    done = f"{r['completed']}/{r['total']}" if "completed" in r else "–"
+    return (
+        f"| {r['policy']} | {r['agvs']} | {r['jobs']} | {r['seed']} | {r['status']} | {done} | "
+        f"{_fmt(r.get('makespan'), '.1f')} | {_fmt(r.get('conflict_wait'), '.1f')} | "
+        f"{_fmt(r.get('planned_wait'), '.1f')} | {_fmt(r.get('deadlocks'))} | "
+        f"{_fmt(r.get('unresolved'))} | {_fmt(r.get('check'))} | {_fmt(r.get('moves'))} | "
+        f"{_fmt(r.get('cpu_s'), '.2f')} | {_fmt(r.get('cpu_per_move_ms'), '.4f')} |"
+    )
+
+
+def growth(results: list[dict]) -> list[str]:
+    """CPU per move at the largest fleet over the smallest, per policy, jobs and seed."""
+    lines = [
+        "| policy | jobs/AGV | seed | fleets | CPU ms/move small | CPU ms/move large | growth |",
+        "|---|---:|---:|---|---:|---:|---:|",
+    ]
+    keys = sorted({(r["policy"], r["jobs"], r["seed"]) for r in results})
+    for policy, jobs, seed in keys:
+        runs = sorted(
+            (r for r in results if (r["policy"], r["jobs"], r["seed"]) == (policy, jobs, seed)),
+            key=lambda r: r["agvs"],
+        )
+        if len(runs) < 2:
+            continue
+        small, large = runs[0], runs[-1]
+        fleets = f"{small['agvs']}→{large['agvs']}"
+        a, b = small.get("cpu_per_move_ms"), large.get("cpu_per_move_ms")
+        if small["status"] != "ok" or large["status"] != "ok" or not a or not b:
+            lines.append(
+                f"| {policy} | {jobs} | {seed} | {fleets} | {_fmt(a, '.4f')} | – | "
+                f"not measured ({large['status']}) |"
+            )
+            continue
+        lines.append(
+            f"| {policy} | {jobs} | {seed} | {fleets} | {a:.4f} | {b:.4f} | {b / a:.2f}× |"
+        )
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fleets", type=int, nargs="+", default=list(FLEETS))
+    parser.add_argument("--jobs", type=int, nargs="+", default=list(JOBS))
+    parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
+    parser.add_argument("--policies", nargs="+", default=list(POLICIES))
+    parser.add_argument(
+        "--cpu-cap", type=float, default=120.0, help="CPU seconds per run (default 120)"
+    )
+    parser.add_argument(
+        "--child", nargs=4, metavar=("POLICY", "AGVS", "JOBS", "SEED"), help=argparse.SUPPRESS
+    )
+    args = parser.parse_args()
+    if args.child:
+        policy, agvs, jobs, seed = args.child
+        print(json.dumps(run_one(policy, int(agvs), int(jobs), int(seed))))
+        return
+    print(HEADER, flush=True)
+    results = []
+    for policy in args.policies:
+        for jobs in args.jobs:
+            for agvs in args.fleets:
+                for seed in args.seeds:
+                    r = run_capped(policy, agvs, jobs, seed, args.cpu_cap)
+                    results.append(r)
+                    print(row(r), flush=True)
+    print()
+    print("\n".join(growth(results)))
+
+
+if __name__ == "__main__":
+    main()
