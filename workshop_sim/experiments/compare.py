@@ -245,7 +245,12 @@ def compare_policies(
             f"--policies: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
             f"choose from {', '.join(POLICIES)}"
         )
-    base = load_scenario(scenario_path, list(overrides))
+    # Every policy's scenario is checked before any run (coordination.weights, for
+    # instance, is valid only with some policies); the baseline's gives the seeds.
+    checked = [
+        load_scenario(scenario_path, [*overrides, f"coordination.policy={p}"]) for p in policies
+    ]
+    base = checked[0]
     seeds = seed_list(base.seed, seeds)
     note = no_randomness_note(base, len(seeds))
     if note:
