@@ -44,6 +44,23 @@ def _is_cell(value: Any) -> bool:
     return isinstance(value, list) and len(value) == 2 and all(_is_count(v) for v in value)
 
 
+def _entry_problem(entry: Any, where: str, cell_key: str) -> str | None:
+    """How ``entry`` (an AGV or task of the scenario at ``where``) lacks its id or cell.
+
+    Examples
+    --------
+    >>> _entry_problem({"id": "A", "start": [0, 1]}, "scenario.agvs.0", "start") is None
+    True
+    >>> _entry_problem({"id": "T"}, "scenario.tasks.2", "dropoff")
+    'scenario.tasks.2.dropoff: expected [row, col]'
+    """
+    if not isinstance(entry, dict) or not isinstance(entry.get("id"), str):
+        return f"{where}: expected an object with an id"
+    if not _is_cell(entry.get(cell_key)):
+        return f"{where}.{cell_key}: expected [row, col]"
+    return None
+
+
 def _shape_problem(data: Any) -> str | None:
     """The first way ``data`` differs from the metrics.json that ``check`` needs."""
     if not isinstance(data, dict):
@@ -64,10 +81,8 @@ def _shape_problem(data: Any) -> str | None:
     if not isinstance(agvs, list) or not agvs:
         return "scenario.agvs: expected a list of AGVs"
     for k, a in enumerate(agvs):
-        if not isinstance(a, dict) or not isinstance(a.get("id"), str):
-            return f"scenario.agvs.{k}: expected an object with an id"
-        if not _is_cell(a.get("start")):
-            return f"scenario.agvs.{k}.start: expected [row, col]"
+        if (problem := _entry_problem(a, f"scenario.agvs.{k}", "start")) is not None:
+            return problem
         speed = a.get("speed", 1.0)
         if not (_is_number(speed) and math.isfinite(speed) and speed > 0):
             return f"scenario.agvs.{k}.speed: expected a positive number"
@@ -75,10 +90,8 @@ def _shape_problem(data: Any) -> str | None:
     if not isinstance(tasks, list):
         return "scenario.tasks: expected a list"
     for k, t in enumerate(tasks):
-        if not isinstance(t, dict) or not isinstance(t.get("id"), str):
-            return f"scenario.tasks.{k}: expected an object with an id"
-        if not _is_cell(t.get("dropoff")):
-            return f"scenario.tasks.{k}.dropoff: expected [row, col]"
+        if (problem := _entry_problem(t, f"scenario.tasks.{k}", "dropoff")) is not None:
+            return problem
     per_agv = data.get("per_agv")
     if not isinstance(per_agv, dict):
         return "per_agv: expected an object"

@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from workshop_sim.cli.common import add_command
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "check",
-        help="check a results folder's trace for collisions and illegal moves",
-        description="Check moves.csv of a results folder (map, starts and speeds from its "
+        run,
+        "check a results folder's trace for collisions and illegal moves",
+        "Check moves.csv of a results folder (map, starts and speeds from its "
         "metrics.json): cell overlaps between AGVs, diagonal crossings, contiguity, obstacles, "
         "the corner rule, finite times and no move faster than length / speed; and cross-check "
         "it against metrics.json (each AGV's moves, distance, completed tasks and final cell), "
@@ -18,7 +22,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "violations, 2 when a file is missing or malformed.",
     )
     p.add_argument("results", type=Path, help="results folder written by workshop-sim run")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from workshop_sim.cli.common import add_set_option, int_arg, out_arg
+from workshop_sim.cli.common import add_command, add_set_option, int_arg, out_arg
 
 
 def policies_arg(text: str) -> list[str]:
@@ -18,10 +18,12 @@ def policies_arg(text: str) -> list[str]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "compare",
-        help="run a scenario under several coordination policies and seeds",
-        description="Run SCENARIO under each policy with the same seeds. Prints the means over "
+        run,
+        "run a scenario under several coordination policies and seeds",
+        "Run SCENARIO under each policy with the same seeds. Prints the means over "
         "seeds; with --out writes compare.csv, runs.csv, compare.json and compare.png.",
     )
     p.add_argument("scenario", type=Path, help="scenario YAML file")
@@ -44,7 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="results folder; replaces only an earlier results folder",
     )
     add_set_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from workshop_sim.cli.common import cell_arg, float_arg, int_arg, seed_arg
+from workshop_sim.cli.common import add_command, cell_arg, float_arg, int_arg, seed_arg
 from workshop_sim.limits import MAX_ANTS, MAX_EXPONENT, MAX_ITERATIONS, STEP_GUARD_PATTERN
 
 STEP_GUARD = re.compile(STEP_GUARD_PATTERN)
@@ -70,10 +70,12 @@ ACO_OPTIONS = {
 def register(sub: argparse._SubParsersAction) -> None:
     from workshop_sim.planning import PLANNERS
 
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "plan",
-        help="plan one route on a .map file",
-        description="Plan one AGV route on a MovingAI .map file.",
+        run,
+        "plan one route on a .map file",
+        "Plan one AGV route on a MovingAI .map file.",
     )
     p.add_argument("--map", required=True, type=Path, help="MovingAI .map file")
     p.add_argument("--start", required=True, type=cell_arg, help="start cell ROW,COL (0-based)")
@@ -88,7 +90,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     for flag, (_key, typ, text) in ACO_OPTIONS.items():
         p.add_argument(flag, type=typ, default=None, help=text)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,15 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from workshop_sim.cli.common import int_arg, window_arg
+from workshop_sim.cli.common import add_command, int_arg, window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "plot",
-        help="redraw the Gantt charts, layout, heatmap, deadlocks (and animation) of a results "
-        "folder",
-        description="Redraw gantt.png, agv_gantt.png, layout.png, heatmap.png and deadlocks.png "
+        run,
+        "redraw the Gantt charts, layout, heatmap, deadlocks (and animation) of a results folder",
+        "Redraw gantt.png, agv_gantt.png, layout.png, heatmap.png and deadlocks.png "
         "(and, with --animate, animation.gif) in a results folder, from its moves.csv and "
         "events.csv (metrics.json, if present, adds the map, the stations and the loads).",
     )
@@ -45,7 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "passages, or all three",
     )
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from workshop_sim.cli.common import add_command
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "replay",
-        help="write replay.html, an interactive replay of a results folder",
-        description="Write replay.html into a results folder (or --out): one self-contained page "
+        run,
+        "write replay.html, an interactive replay of a results folder",
+        "Write replay.html into a results folder (or --out): one self-contained page "
         "with the trace embedded that replays the run in any browser, offline. Open it with "
         "?t=T to start at time T.",
     )
@@ -22,7 +26,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="page to write (default: DIR/replay.html)",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

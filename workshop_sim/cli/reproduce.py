@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from workshop_sim.cli.common import int_arg, out_arg, seed_arg
+from workshop_sim.cli.common import add_command, int_arg, out_arg, seed_arg
 from workshop_sim.limits import MAX_ITERATIONS
 
 TARGETS = ("table1", "table2", "example")
@@ -17,10 +17,12 @@ def _positive(high: int):
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "reproduce",
-        help="reproduce the paper's Tables 1 and 2 or its worked example",
-        description=(
+        run,
+        "reproduce the paper's Tables 1 and 2 or its worked example",
+        (
             "Reproduce the paper's Table 1 (CACO, CACOS, CACOIS) or Table 2 (MNCTACO, "
             "MNCTACOIPVC) on random 20x20 maps with 30% obstacles, with several seeds per map "
             "and paired statistics; or the worked multi-AGV example (target 'example')."
@@ -69,7 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also compare the double-step guards (table1) or the four rho schedules (table2)",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,14 +6,16 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.cli.common import add_set_option, out_arg, seed_arg, window_arg
+from workshop_sim.cli.common import add_command, add_set_option, out_arg, seed_arg, window_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "run",
-        help="simulate a scenario and write moves, events, metrics and plots",
-        description="Simulate a scenario YAML file. Writes moves.csv, events.csv, metrics.json, "
+        run,
+        "simulate a scenario and write moves, events, metrics and plots",
+        "Simulate a scenario YAML file. Writes moves.csv, events.csv, metrics.json, "
         "deadlocks.csv, run.json, the plots and replay.html into --out, atomically, and prints "
         "a summary.",
     )
@@ -35,7 +37,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--window", type=window_arg, default=None, metavar="T0,T1", help="plot only [T0, T1]"
     )
     p.add_argument("--animate", action="store_true", help="also write an animation")
-    p.set_defaults(func=run)
 
 
 def _by_kind(metrics: dict[str, Any]) -> str:

@@ -5,14 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 
+from workshop_sim.cli.common import add_command
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    add_command(
+        sub,
         "schema",
-        help="print the scenario JSON Schema",
-        description="Print the JSON Schema of scenario files, e.g. for YAML editor completion.",
+        run,
+        "print the scenario JSON Schema",
+        "Print the JSON Schema of scenario files, e.g. for YAML editor completion.",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

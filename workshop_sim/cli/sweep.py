@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from workshop_sim.cli.common import positive_arg
+from workshop_sim.cli.common import add_command, positive_arg
 
 
 def scheduler_arg(text: str) -> str:
@@ -18,10 +18,12 @@ def scheduler_arg(text: str) -> str:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "sweep",
-        help="run a scenario over factor levels and replications (processes or Dask)",
-        description="Run the sweep file SWEEP: every combination of its factors, replicated, "
+        run,
+        "run a scenario over factor levels and replications (processes or Dask)",
+        "Run the sweep file SWEEP: every combination of its factors, replicated, "
         "each run with its replication's seed. Writes results.csv (appended as runs finish), "
         "summary.csv (means and 95%% CIs), sweep.png and run.json into --out.",
     )
@@ -60,7 +62,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="progress bar (default: when standard error is a terminal)",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

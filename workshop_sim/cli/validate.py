@@ -6,22 +6,23 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from workshop_sim.cli.common import add_set_option
+from workshop_sim.cli.common import add_command, add_set_option
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import Scenario
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "validate",
-        help="check a scenario file",
-        description="Check scenario files and print every problem as "
+        run,
+        "check a scenario file",
+        "Check scenario files and print every problem as "
         "FILE:LINE:COL: dotted.key: message (exit 2), or one summary line per file (exit 0).",
     )
     p.add_argument("scenarios", nargs="+", type=Path, metavar="FILE", help="scenario YAML file(s)")
     add_set_option(p)
-    p.set_defaults(func=run)
 
 
 def summary(scenario: Scenario) -> str:

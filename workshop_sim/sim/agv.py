@@ -42,7 +42,7 @@ from workshop_sim.sim.messages import (
     UnknownMessageError,
     WaitOutcome,
 )
-from workshop_sim.trace import Move, format_detail
+from workshop_sim.trace import DetailValue, Move, format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec
@@ -433,6 +433,10 @@ class Agv:
         self.held.append(nxt)
         return req
 
+    def _log(self, event: str, **detail: DetailValue) -> None:
+        """Log ``event`` of the current task; ``detail`` as in :func:`format_detail`."""
+        self.ws.log(self.id, self.task_id, event, format_detail(**detail))
+
     def _wait(
         self, req: simpy.Event, nxt: Cell, patience: float
     ) -> Generator[simpy.Event, Any, WaitOutcome]:
@@ -441,12 +445,7 @@ class Agv:
         holder = ws.holder(nxt)
         self.wait = PendingWait(nxt, req)
         t0 = env.now
-        ws.log(
-            self.id,
-            self.task_id,
-            "wait_start",
-            format_detail(cell=nxt, holder=holder.id if holder else ""),
-        )
+        self._log("wait_start", cell=nxt, holder=holder.id if holder else "")
         if holder is not None:
             holder.ask_to_yield(self)
         order = self.deadlocks.on_wait(self)
@@ -466,12 +465,7 @@ class Agv:
         else:
             req.cancel()
             outcome = order or Timeout()
-        ws.log(
-            self.id,
-            self.task_id,
-            "wait_end",
-            format_detail(cell=nxt, waited=float(env.now - t0), outcome=outcome.name),
-        )
+        self._log("wait_end", cell=nxt, waited=float(env.now - t0), outcome=outcome.name)
         return outcome
 
     def _wait_block(
@@ -482,14 +476,9 @@ class Agv:
         t0 = ws.now
         user = ws.block(src, nxt).users[0]
         block = diagonal_block(src, nxt)
-        ws.log(self.id, self.task_id, "wait_start", format_detail(block=block, holder=user.agv.id))
+        self._log("wait_start", block=block, holder=user.agv.id)
         yield req
-        ws.log(
-            self.id,
-            self.task_id,
-            "wait_end",
-            format_detail(block=block, waited=float(ws.now - t0), outcome=Granted.name),
-        )
+        self._log("wait_end", block=block, waited=float(ws.now - t0), outcome=Granted.name)
 
     def _follow(self, path: list[Cell], patience: float) -> Generator[simpy.Event, Any, None]:
         """Step along ``path`` until its end or the first step that does not move."""
