@@ -332,6 +332,10 @@ def test_a_failed_run_removes_the_parents_it_created(box, monkeypatch):
     assert tree(box) == before
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _slow_run_script(flag: Path, out: Path, scenario: Path) -> str:
     return textwrap.dedent(
         f"""
@@ -360,6 +364,9 @@ def test_a_signal_while_plotting_leaves_no_debris(box, sig, code, word):
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
+        # A shell starts background jobs with SIGINT ignored, and Python keeps an ignored
+        # SIGINT ignored; the child must see the signal as a user at a terminal would.
+        preexec_fn=_default_sigint,
     )
     deadline = time.monotonic() + 60
     while not flag.exists() and time.monotonic() < deadline and proc.poll() is None:
