@@ -6,6 +6,7 @@ import pytest
 
 from workshop_sim.operations import UTILISATION_STATES, operations_metrics
 from workshop_sim.sim import simulate
+from workshop_sim.sim.testing import crossing_scenario
 from workshop_sim.sim.testing import event_lines as log
 from workshop_sim.sim.testing import move_lines as moves
 from workshop_sim.sim.testing import tiny_scenario as scenario
@@ -108,17 +109,7 @@ def test_jobs_open_at_the_cap_and_the_cut_move():
 def test_crossing_waits_count_as_waiting():
     # The crossing of tests/test_sim_events.py: B waits 0-1 T, A waits 0-3 T, all jobs
     # without pickup (moving loaded), end at 5 T.
-    s = scenario(
-        "#.#\n...\n#.#",
-        [("C", (1, 1)), ("A", (0, 1)), ("B", (2, 1))],
-        [
-            dict(id="JC", dropoff=(1, 2), priority=2, agv="C"),
-            dict(id="JA", dropoff=(2, 1), priority=1, agv="A"),
-            dict(id="JB", dropoff=(1, 0), priority=0, agv="B"),
-        ],
-        connectivity=4,
-        replan_after=10,
-    )
+    s = crossing_scenario()
     r = simulate(s)
     assert r.metrics["end_time"] == 5.0
     m = ops(r, s)

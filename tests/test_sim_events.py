@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from workshop_sim.check import check_trace
 from workshop_sim.sim import simulate
+from workshop_sim.sim.testing import crossing_scenario
 from workshop_sim.sim.testing import event_lines as log
 from workshop_sim.sim.testing import move_lines as moves
 from workshop_sim.sim.testing import tiny_scenario as scenario
@@ -39,17 +40,7 @@ def test_one_agv_three_orthogonal_cells_arrives_at_exactly_3_t():
 def test_urgent_agv_goes_first_and_the_other_waits_exactly_the_expected_time():
     # C leaves the centre at 1 T; A (priority 1) and B (priority 0) both queue for it.
     # B takes it at 1 T and leaves it arriving at (1, 0) at 3 T, so A waits 3 T.
-    s = scenario(
-        "#.#\n...\n#.#",
-        [("C", (1, 1)), ("A", (0, 1)), ("B", (2, 1))],
-        [
-            dict(id="JC", dropoff=(1, 2), priority=2, agv="C"),
-            dict(id="JA", dropoff=(2, 1), priority=1, agv="A"),
-            dict(id="JB", dropoff=(1, 0), priority=0, agv="B"),
-        ],
-        connectivity=4,
-        replan_after=10,
-    )
+    s = crossing_scenario()
     r = run(s)
     assert log(r) == [
         "0.000  JC released priority=2",

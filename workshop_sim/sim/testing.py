@@ -111,3 +111,27 @@ def random_workshops():
         )
 
     return workshops()
+
+
+def crossing_scenario() -> Scenario:
+    """A plus-shaped crossing: C leaves the centre, then A and B (more urgent) queue for it.
+
+    The event-log tests and the operations tests share this instance.
+
+    Examples
+    --------
+    >>> s = crossing_scenario()
+    >>> [(a.id, a.start) for a in s.agvs]
+    [('C', (1, 1)), ('A', (0, 1)), ('B', (2, 1))]
+    """
+    return tiny_scenario(
+        "#.#\n...\n#.#",
+        [("C", (1, 1)), ("A", (0, 1)), ("B", (2, 1))],
+        [
+            dict(id="JC", dropoff=(1, 2), priority=2, agv="C"),
+            dict(id="JA", dropoff=(2, 1), priority=1, agv="A"),
+            dict(id="JB", dropoff=(1, 0), priority=0, agv="B"),
+        ],
+        connectivity=4,
+        replan_after=10,
+    )
