@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,12 +13,15 @@ from hypothesis import strategies as st
 
 from workshop_sim.balancing import (
     BALANCED_ATTR,
+    BalancedWeights,
     Schedule,
     apply_balanced_lengths,
     balanced_lengths,
     preset_range,
 )
 from workshop_sim.grid import GridMap
+from workshop_sim.planning.grid_search import VERSIONS_KEY
+from workshop_sim.segment import segment_key
 
 E = math.e
 SQRT_E = math.exp(0.5)
@@ -193,3 +197,87 @@ def test_balanced_length_is_never_shorter(scene):
     apply_balanced_lengths(graph, table)
     for _, _, d in graph.edges(data=True):
         assert d[BALANCED_ATTR] >= d["length"]
+
+
+def reference_factors(graph, schedules, window, occupied):
+    """Eqs. 7-8 read literally, one passage at a time: the oracle of the array counts."""
+    holders = dict(occupied.items()) if isinstance(occupied, dict) else dict.fromkeys(occupied)
+    passages = [
+        (agv, segment_key(u, v), u, v, t)
+        for agv, schedule in schedules.items()
+        for u, v, t in schedule.passages()
+    ]
+    out: dict = {}
+    for agv, seg, u, v, t in passages:
+        mine = [(s, x) for a, s, *_, x in passages if a == agv and t <= x < t + window]
+        near = preset_range(graph, u, v)
+        m = 0
+        for s in near:
+            held = {h for c, h in holders.items() if c in s}
+            others = [
+                a for a, s2, *_, x in passages if s2 == s and a != agv and t <= x < t + window
+            ]
+            m += bool(len(held) > 1 or (held and agv not in held) or others)
+        n = sum(1 for s, _ in mine if s == seg)
+        out.setdefault(seg, []).append((agv, t, len(near), m, n, len(mine)))
+    return out
+
+
+@settings(max_examples=200, deadline=None)
+@given(scenes())
+def test_array_counts_equal_the_literal_equations(scene):
+    graph, schedules, occupied, window = scene
+    table = balanced_lengths(graph, schedules, window=window, occupied=occupied)
+    expected = reference_factors(graph, schedules, window, occupied)
+    assert list(table) == list(expected)
+    for seg, out in table.items():
+        assert [(p.agv, p.time, p.M, p.m, p.n, p.N) for p in out.passages] == expected[seg]
+        alpha = math.prod(math.exp(m / big_m) for _a, _t, big_m, m, _n, _N in expected[seg])
+        pen = math.prod(math.exp(n / big_n) for *_, n, big_n in expected[seg])
+        assert alpha * pen * graph.edges[seg]["length"] == out.L  # bit for bit
+
+
+def balanced(graph):
+    return {segment_key(u, v): d.get(BALANCED_ATTR) for u, v, d in graph.edges(data=True)}
+
+
+def announced(graph):
+    return graph.graph.get(VERSIONS_KEY, {}).get(BALANCED_ATTR, (0, None))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(scenes(), min_size=1, max_size=4))
+def test_balanced_weights_rewrite_and_announce_exactly_what_changed(drawn):
+    # Updates of one graph leave it as a full rewrite would, and announce just the edges changed.
+    graph = drawn[0][0]
+    lengths = {(u, v): d["length"] for u, v, d in graph.edges(data=True)}
+    weights = BalancedWeights(graph)
+    for k, (_, schedules, occupied, window) in enumerate(drawn):
+        schedules = {
+            a: s
+            for a, s in schedules.items()
+            if all(graph.has_edge(u, v) for u, v, _ in s.passages())
+        }
+        occupied = {c: h for c, h in occupied.items() if c in graph}
+        before = balanced(graph)
+        version = announced(graph)[0]
+        passages = {a: s.passages() for a, s in schedules.items()}
+        changed = weights.update(passages, window, occupied=occupied)
+
+        now = announced(graph)
+        after = balanced(graph)
+        truth = balanced_lengths(graph, schedules, window, occupied=occupied)
+        full = nx.Graph(graph.edges(data=True))  # copies the edge data, not graph.graph
+        apply_balanced_lengths(full, truth)
+        assert after == balanced(full)
+        assert {(u, v): d["length"] for u, v, d in graph.edges(data=True)} == lengths
+        assert weights.table() == truth
+        moved = {e for e in after if after[e] != before[e]}
+        if k == 0:
+            assert changed == graph.number_of_edges() and now == (version + 1, None)
+        elif moved:
+            new_version, edges = now
+            assert new_version == version + 1 and changed == len(moved)
+            assert {segment_key(u, v) for u, v in edges} == moved
+        else:
+            assert changed == 0 and now[0] == version

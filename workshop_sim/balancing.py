@@ -23,14 +23,15 @@ writes them to the edge attribute ``balanced_length``, never over ``length``.
 
 from __future__ import annotations
 
-import bisect
 import itertools
 import math
+import weakref
 from collections import defaultdict
 from collections.abc import Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
+import numpy as np
 
 from workshop_sim.grid import Cell, GridMap
 from workshop_sim.planning.base import Weight, weight_function
@@ -155,13 +156,288 @@ def preset_range(graph: nx.Graph, u: Cell, v: Cell) -> set[Segment]:
     return {segment_key(a, b) for a in (u, v) for b in graph[a]}
 
 
+class SegmentIndex:
+    """Integer codes for the segments of one graph, and their preset ranges as flat arrays.
+
+    Built once per graph (:func:`segment_index` keeps one per graph), so that
+    the balancer counts passages with array operations instead of walking the
+    graph for every passage.
+
+    Attributes
+    ----------
+    segments : list of Segment
+        Segment of each code, in sorted order.
+    code : dict
+        ``(a, b) -> code`` for both directions of every segment.
+    near_start, near_count, near : numpy.ndarray
+        The preset range of segment ``s`` is
+        ``near[near_start[s] : near_start[s] + near_count[s]]``
+        (the codes of :func:`preset_range`, ``s`` included).
+    incident : dict
+        ``cell -> codes`` of the segments ending at the cell.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> index = SegmentIndex(GridMap(np.zeros((1, 4), dtype=bool)).to_graph())
+    >>> index.segments[1], index.near_count.tolist()
+    (((0, 1), (0, 2)), [2, 3, 2])
+    """
+
+    def __init__(self, graph: nx.Graph) -> None:
+        self.graph = graph
+        self.segments: list[Segment] = sorted({segment_key(u, v) for u, v in graph.edges()})
+        self.code: dict[tuple[Cell, Cell], int] = {}
+        for k, (u, v) in enumerate(self.segments):
+            self.code[u, v] = self.code[v, u] = k
+        self.incident: dict[Cell, list[int]] = {
+            c: sorted({self.code[c, b] for b in graph[c]}) for c in graph.nodes
+        }
+        ranges = [sorted(self.code[s] for s in preset_range(graph, u, v)) for u, v in self.segments]
+        self.near_count = np.array([len(r) for r in ranges], dtype=np.int64)
+        self.near_start = np.concatenate(([0], np.cumsum(self.near_count)[:-1])).astype(np.int64)
+        self.near = np.array([s for r in ranges for s in r], dtype=np.int64)
+        self._structure = (graph.number_of_nodes(), graph.number_of_edges())
+        self._lengths: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        """Number of segments."""
+        return len(self.segments)
+
+    def matches(self, graph: nx.Graph) -> bool:
+        """Whether this index was built for ``graph`` as it is now (nodes and edges)."""
+        return graph is self.graph and self._structure == (
+            graph.number_of_nodes(),
+            graph.number_of_edges(),
+        )
+
+    def base(self, weight: Weight = "length") -> np.ndarray:
+        """The base length of every segment under ``weight`` (cached for ``length``)."""
+        if weight == "length" and self._lengths is not None:
+            return self._lengths
+        wf = weight_function(self.graph, weight)
+        adj = self.graph.adj
+        out = np.array([float(wf(u, v, adj[u][v])) for u, v in self.segments], dtype=float)
+        if weight == "length":
+            self._lengths = out
+        return out
+
+
+_INDEXES: weakref.WeakKeyDictionary[nx.Graph, SegmentIndex] = weakref.WeakKeyDictionary()
+
+
+def segment_index(graph: nx.Graph) -> SegmentIndex:
+    """The :class:`SegmentIndex` of ``graph``, built on first use and rebuilt if its edges changed.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap.from_text("...").to_graph()
+    >>> segment_index(g) is segment_index(g)
+    True
+    """
+    index = _INDEXES.get(graph)
+    if index is None or not index.matches(graph):
+        index = _INDEXES[graph] = SegmentIndex(graph)
+    return index
+
+
+@dataclass(frozen=True)
+class PassageCounts:
+    """Eqs. 7–8's counts for a batch of passages, one array entry per passage (input order).
+
+    ``agv`` holds small integer codes of the AGVs, ``segment`` the
+    :class:`SegmentIndex` codes, ``time`` the entry times; ``M``, ``m``, ``n``
+    and ``N`` are the counts of :class:`PassageFactors`.
+    """
+
+    agv: np.ndarray
+    segment: np.ndarray
+    time: np.ndarray
+    M: np.ndarray
+    m: np.ndarray
+    n: np.ndarray
+    N: np.ndarray
+
+
+def _in_window(
+    sorted_keys: np.ndarray, group: np.ndarray, lo: np.ndarray, hi: np.ndarray, rank_count: int
+) -> np.ndarray:
+    """How many ``sorted_keys`` (``group * R + time rank``) fall in each group's ``[lo, hi)``."""
+    base = group * rank_count
+    return np.searchsorted(sorted_keys, base + hi) - np.searchsorted(sorted_keys, base + lo)
+
+
+def count_passages(
+    index: SegmentIndex,
+    agv: np.ndarray,
+    segment: np.ndarray,
+    time: np.ndarray,
+    window: float,
+    held: tuple[np.ndarray, np.ndarray] | None = None,
+) -> PassageCounts:
+    """Count, for every passage, what eqs. 7–8 need over its window ``[t, t + W)``.
+
+    Parameters
+    ----------
+    index : SegmentIndex
+        The graph's segment codes and preset ranges.
+    agv, segment, time : numpy.ndarray
+        One entry per passage: a non-negative AGV code, a segment code, the entry time.
+    window : float
+        The preset time range W.
+    held : pair of numpy.ndarray, optional
+        ``(segment codes, holder codes)``: the segments touching a cell held by
+        someone, once per holder (repeats are harmless).  A holder code equal
+        to an AGV code is that AGV (its own cells do not block it); other
+        holders have negative codes.
+
+    Returns
+    -------
+    PassageCounts
+
+    Notes
+    -----
+    Every window count is a difference of two binary searches over keys
+    ``group * R + rank(time)``, where the ranks number the distinct values of
+    the entry times and the window ends ``t + W`` (so ``lo <= x < hi`` is
+    decided on the exact floats, as :func:`bisect.bisect_left` does).
+
+    Examples
+    --------
+    Two AGVs in a corridor ``(0,0)-(0,1)-(0,2)``: B enters the second segment
+    within A's window, which makes it impassable for A (``m = 1`` of ``M = 2``):
+
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> index = SegmentIndex(GridMap(np.zeros((1, 3), dtype=bool)).to_graph())
+    >>> c = count_passages(index, np.array([0, 1]), np.array([0, 1]), np.array([0.0, 1.0]), 2.0)
+    >>> c.M.tolist(), c.m.tolist(), c.n.tolist(), c.N.tolist()
+    ([2, 2], [1, 0], [1, 1], [1, 1])
+    """
+    agv = np.asarray(agv, dtype=np.int64)
+    segment = np.asarray(segment, dtype=np.int64)
+    time = np.asarray(time, dtype=float)
+    count = len(time)
+    if count == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return PassageCounts(agv, segment, time, empty, empty, empty, empty)
+    hi_time = time + window
+    values, ranks = np.unique(np.concatenate((time, hi_time)), return_inverse=True)
+    r = len(values)
+    lo, hi = ranks[:count], ranks[count:]
+    own = agv * index.size + segment  # one group per (AGV, segment)
+    by_agv = np.sort(agv * r + lo)
+    by_own = np.sort(own * r + lo)
+    by_segment = np.sort(segment * r + lo)
+    big_n = _in_window(by_agv, agv, lo, hi, r)
+    small_n = _in_window(by_own, own, lo, hi, r)
+
+    # One pair (passage, segment of its preset range) per entry of the ranges.
+    big_m = index.near_count[segment]
+    which = np.repeat(np.arange(count), big_m)
+    offset = np.arange(len(which)) - np.repeat(np.cumsum(big_m) - big_m, big_m)
+    near = index.near[np.repeat(index.near_start[segment], big_m) + offset]
+    lo_p, hi_p, agv_p = lo[which], hi[which], agv[which]
+    everyone = _in_window(by_segment, near, lo_p, hi_p, r)
+    mine = _in_window(by_own, agv_p * index.size + near, lo_p, hi_p, r)
+    blocked = everyone > mine  # another AGV enters it within the window
+    if held is not None and len(held[0]):
+        pairs = np.unique(np.stack((held[0], held[1]), axis=1), axis=0)
+        holders = np.bincount(pairs[:, 0], minlength=index.size)
+        single = np.full(index.size, -1, dtype=np.int64)
+        single[pairs[:, 0]] = pairs[:, 1]  # read only where a segment has one holder
+        h = holders[near]
+        blocked |= (h > 1) | ((h == 1) & (single[near] != agv_p))
+    small_m = np.bincount(which, weights=blocked, minlength=count).astype(np.int64)
+    return PassageCounts(agv, segment, time, big_m, small_m, small_n, big_n)
+
+
+def _exp_ratios(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``math.exp(num / den)`` elementwise, evaluated once per distinct pair (as eqs. 7–8 do)."""
+    width = int(den.max()) + 1
+    pairs, where = np.unique(num * width + den, return_inverse=True)
+    table = np.array([math.exp((int(k) // width) / (int(k) % width)) for k in pairs], dtype=float)
+    return table[where]
+
+
+def segment_products(counts: PassageCounts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment passed: its code, ``alpha`` and ``P`` (the products of eq. 9).
+
+    Each product multiplies the segment's passages in input order, exactly as
+    ``math.prod`` over :attr:`BalancedSegment.passages` does (floating-point
+    products depend on the order).  Segments come in the order of their first
+    passage.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> index = SegmentIndex(GridMap(np.zeros((1, 3), dtype=bool)).to_graph())
+    >>> c = count_passages(index, np.array([0, 1]), np.array([0, 1]), np.array([0.0, 1.0]), 2.0)
+    >>> codes, alpha, P = segment_products(c)
+    >>> codes.tolist(), alpha.round(4).tolist(), P.round(4).tolist()
+    ([0, 1], [1.6487, 1.0], [2.7183, 2.7183])
+    """
+    if len(counts.time) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+    alpha_of = _exp_ratios(counts.m, counts.M)
+    p_of = _exp_ratios(counts.n, counts.N)
+    order = np.argsort(counts.segment, kind="stable")
+    grouped = counts.segment[order]
+    first = np.concatenate(([True], grouped[1:] != grouped[:-1]))
+    group = np.cumsum(first) - 1
+    starts = np.flatnonzero(first)
+    rank = np.arange(len(order)) - starts[group]
+    alpha, pen = np.ones(len(starts)), np.ones(len(starts))
+    # Layer k multiplies in every segment's k-th passage: sequential per segment, vector across.
+    layers = np.argsort(rank, kind="stable")
+    bounds = np.searchsorted(rank[layers], np.arange(int(rank.max()) + 2))
+    for k in range(len(bounds) - 1):
+        sel = layers[bounds[k] : bounds[k + 1]]
+        g, src = group[sel], order[sel]
+        alpha[g] *= alpha_of[src]
+        pen[g] *= p_of[src]
+    by_first = np.argsort(order[starts], kind="stable")
+    return grouped[starts][by_first], alpha[by_first], pen[by_first]
+
+
+def _held_pairs(
+    index: SegmentIndex, holders: Mapping[Cell, Hashable], agv_code: Mapping[Hashable, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(segment codes, holder codes)`` of the segments touching a held cell.
+
+    See :func:`count_passages`.
+    """
+    others: dict[Hashable, int] = {}
+    segs: list[int] = []
+    codes: list[int] = []
+    for c, holder in holders.items():
+        touching = index.incident.get(c)
+        if not touching:
+            continue
+        who = agv_code.get(holder)
+        if who is None:
+            who = others.setdefault(holder, -1 - len(others))
+        segs.extend(touching)
+        codes.extend([who] * len(touching))
+    return np.array(segs, dtype=np.int64), np.array(codes, dtype=np.int64)
+
+
+def _holders(occupied: Mapping[Cell, Hashable] | Iterable[Cell]) -> dict[Cell, Hashable]:
+    if isinstance(occupied, Mapping):
+        return {tuple(c): h for c, h in occupied.items()}
+    return {tuple(c): None for c in occupied}
+
+
 def balanced_lengths(
     graph: nx.Graph,
     schedules: Mapping[Hashable, Schedule | Iterable[tuple[Cell, Cell, float]]],
     window: float = 2.0,
     weight: Weight = "length",
     occupied: Mapping[Cell, Hashable] | Iterable[Cell] = (),
-    ranges: dict[Segment, frozenset[Segment]] | None = None,
 ) -> dict[Segment, BalancedSegment]:
     """Rewrite the lengths of the segments the scheduled AGVs pass (Section VI, Steps 4–5).
 
@@ -181,16 +457,13 @@ def balanced_lengths(
     occupied : mapping or iterable of cells, optional
         Cells that are impassable right now, e.g. held by parked AGVs.  A mapping
         gives each cell's holder, whose own passages ignore it.
-    ranges : dict, optional
-        A cache of :func:`preset_range` by segment, filled as needed; a caller
-        that balances the same graph many times passes the same dict.
 
     Returns
     -------
     dict
         Canonical segment (see :func:`workshop_sim.segment.segment_key`)
-        -> :class:`BalancedSegment`, for every segment that some passage enters.
-        Every other segment keeps its length.
+        -> :class:`BalancedSegment`, for every segment that some passage enters,
+        in the order of their first passage.  Every other segment keeps its length.
 
     Examples
     --------
@@ -217,70 +490,167 @@ def balanced_lengths(
     """
     if not window > 0:
         raise ValueError(f"window must be positive, got {window}")
-    holders: dict[Cell, Hashable] = (
-        {tuple(c): h for c, h in occupied.items()}
-        if isinstance(occupied, Mapping)
-        else {tuple(c): None for c in occupied}
-    )
-    wf = weight_function(graph, weight)
-
-    passages: list[tuple[Hashable, Segment, Cell, Cell, float]] = []
+    index = segment_index(graph)
+    batch = _Batch(index)
     for agv, schedule in schedules.items():
-        for u, v, t in _passages_of(schedule):
-            if not graph.has_edge(u, v):
-                raise ValueError(f"{agv}: no segment {u}-{v} in the graph")
-            passages.append((agv, segment_key(u, v), u, v, float(t)))
+        batch.add(agv, _passages_of(schedule))
+    counts = batch.count(window, _holders(occupied))
+    wf = weight_function(graph, weight)
+    return _factor_table(batch, counts, lambda seg: float(wf(seg[0], seg[1], graph.edges[seg])))
 
-    # Time-sorted entries with parallel time lists, so each window is two bisections.
-    by_agv: dict[Hashable, list[tuple[float, Segment]]] = defaultdict(list)
-    by_segment: dict[Segment, list[tuple[float, Hashable]]] = defaultdict(list)
-    for agv, seg, _u, _v, t in passages:
-        by_agv[agv].append((t, seg))
-        by_segment[seg].append((t, agv))
-    for table in (by_agv, by_segment):
-        for entries in table.values():
-            entries.sort(key=lambda e: e[0])
-    agv_times = {a: [e[0] for e in es] for a, es in by_agv.items()}
-    seg_times = {s: [e[0] for e in es] for s, es in by_segment.items()}
-    if ranges is None:
-        ranges = {}
 
-    # Who holds an endpoint of each segment touching an occupied cell.
-    held_by: dict[Segment, set[Hashable]] = defaultdict(set)
-    for c, holder in holders.items():
-        if c in graph:
-            for b in graph[c]:
-                held_by[segment_key(c, b)].add(holder)
+class _Batch:
+    """Passages gathered for one balancing: AGV codes, segment codes and times."""
 
-    factors: dict[Segment, list[PassageFactors]] = defaultdict(list)
-    for agv, seg, u, v, t in passages:
-        lo, hi = t, t + window
-        times = agv_times[agv]
-        mine = by_agv[agv][bisect.bisect_left(times, lo) : bisect.bisect_left(times, hi)]
-        near = ranges.get(seg)
-        if near is None:
-            near = ranges[seg] = frozenset(preset_range(graph, u, v))
-        m = 0
-        for s in near:
-            hs = held_by.get(s)
-            if hs is not None and (len(hs) > 1 or agv not in hs):
-                m += 1
+    def __init__(self, index: SegmentIndex) -> None:
+        self.index = index
+        self.names: list[Hashable] = []
+        self._code: dict[Hashable, int] = {}
+        self.agvs: list[int] = []
+        self.segments: list[int] = []
+        self.times: list[float] = []
+
+    def add(self, agv: Hashable, passages: Iterable[tuple[Cell, Cell, float]]) -> None:
+        """Add ``agv``'s passages; one that is not a segment of the graph is a ValueError."""
+        k = self._code.get(agv)
+        if k is None:
+            k = self._code[agv] = len(self.names)
+            self.names.append(agv)
+        code = self.index.code
+        for u, v, t in passages:
+            if u == v:
                 continue
-            ts = seg_times.get(s)
-            if ts is not None:
-                entries = by_segment[s]
-                for k in range(bisect.bisect_left(ts, lo), bisect.bisect_left(ts, hi)):
-                    if entries[k][1] != agv:
-                        m += 1
-                        break
-        n = sum(1 for _ts, s in mine if s == seg)
-        factors[seg].append(PassageFactors(agv=agv, time=t, M=len(near), m=m, n=n, N=len(mine)))
+            s = code.get((u, v))
+            if s is None:
+                raise ValueError(f"{agv}: no segment {u}-{v} in the graph")
+            self.agvs.append(k)
+            self.segments.append(s)
+            self.times.append(float(t))
 
-    result = {}
-    for seg, fs in factors.items():
-        base = wf(seg[0], seg[1], graph.edges[seg])
-        result[seg] = BalancedSegment(segment=seg, length=float(base), passages=tuple(fs))
-    return result
+    def count(self, window: float, holders: Mapping[Cell, Hashable]) -> PassageCounts:
+        """:func:`count_passages` of the batch, with ``holders``' cells impassable."""
+        return count_passages(
+            self.index,
+            np.array(self.agvs, dtype=np.int64),
+            np.array(self.segments, dtype=np.int64),
+            np.array(self.times, dtype=float),
+            window,
+            _held_pairs(self.index, holders, self._code),
+        )
+
+
+def _factor_table(batch: _Batch, counts: PassageCounts, base) -> dict[Segment, BalancedSegment]:
+    """The counts as :class:`BalancedSegment` objects, segments in order of first passage."""
+    factors: dict[int, list[PassageFactors]] = defaultdict(list)
+    names, segments = batch.names, batch.segments
+    rows = zip(
+        batch.agvs,
+        segments,
+        batch.times,
+        *(a.tolist() for a in (counts.M, counts.m, counts.n, counts.N)),
+        strict=True,
+    )
+    for a, s, t, big_m, m, n, big_n in rows:
+        factors[s].append(PassageFactors(agv=names[a], time=t, M=big_m, m=m, n=n, N=big_n))
+    out = {}
+    for s, fs in factors.items():
+        seg = batch.index.segments[s]
+        out[seg] = BalancedSegment(segment=seg, length=base(seg), passages=tuple(fs))
+    return out
+
+
+class BalancedWeights:
+    """One graph's ``balanced_length`` kept at eqs. 7–9 of the latest traffic.
+
+    Each :meth:`update` recomputes every passage's factors (with the array
+    counts of :func:`count_passages`) and writes to the graph only the edges
+    whose balanced length changed since the previous update, announcing just
+    those with :func:`~workshop_sim.planning.grid_search.weights_changed`, so
+    the fast grid search patches a few weights instead of re-reading all of
+    them.  The graph ends up exactly as :func:`apply_balanced_lengths` of
+    :func:`balanced_lengths` would leave it; this object must be the only
+    writer of ``attr``.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The road network; ``length`` is the base of every balanced length.
+    attr : str, optional
+        Edge attribute written (default ``balanced_length``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from workshop_sim.grid import GridMap
+    >>> g = GridMap(np.zeros((1, 3), dtype=bool)).to_graph()
+    >>> w = BalancedWeights(g)
+    >>> w.update({"A": [((0, 0), (0, 1), 0.0)]}, window=2.0)  # the first update writes every edge
+    2
+    >>> round(g.edges[(0, 0), (0, 1)][BALANCED_ATTR], 4), g.edges[(0, 1), (0, 2)][BALANCED_ATTR]
+    (2.7183, 1.0)
+    >>> w.update({"A": [((0, 0), (0, 1), 5.0)]}, window=2.0)  # same lengths: nothing written
+    0
+    >>> w.update({}, window=2.0)
+    1
+    >>> g.edges[(0, 0), (0, 1)][BALANCED_ATTR]
+    1.0
+    """
+
+    def __init__(self, graph: nx.Graph, attr: str = BALANCED_ATTR) -> None:
+        if attr == "length":
+            raise ValueError("the geometric 'length' attribute is never overwritten")
+        self.graph = graph
+        self.attr = attr
+        self.index = segment_index(graph)
+        self._values: np.ndarray | None = None
+        self._last: tuple[_Batch, PassageCounts] | None = None
+
+    def update(
+        self,
+        passages: Mapping[Hashable, Iterable[tuple[Cell, Cell, float]]],
+        window: float,
+        occupied: Mapping[Cell, Hashable] | Iterable[Cell] = (),
+    ) -> int:
+        """Balance on ``passages`` (see :func:`balanced_lengths`); returns the edges changed."""
+        if not window > 0:
+            raise ValueError(f"window must be positive, got {window}")
+        index = self.index
+        batch = _Batch(index)
+        for agv, ps in passages.items():
+            batch.add(agv, ps)
+        counts = batch.count(window, _holders(occupied))
+        self._last = (batch, counts)
+        codes, alpha, pen = segment_products(counts)
+        base = index.base()
+        new = base.copy()
+        new[codes] = alpha * pen * base[codes]
+        first = self._values is None
+        changed = np.arange(index.size) if first else np.flatnonzero(new != self._values)
+        self._values = new
+        adj, attr, segments, values = self.graph._adj, self.attr, index.segments, new.tolist()
+        edges = []
+        for s in changed.tolist():
+            u, v = segments[s]
+            adj[u][v][attr] = values[s]
+            edges.append((u, v))
+        hints = self.graph.graph.setdefault("min_weight_ratio", {})
+        if not bool(np.all(new[changed] >= base[changed])):
+            hints.pop(attr, None)
+        elif first:
+            hints[attr] = 1.0
+        if first:
+            weights_changed(self.graph, attr)
+        elif edges:
+            weights_changed(self.graph, attr, edges)
+        return len(edges)
+
+    def table(self) -> dict[Segment, BalancedSegment]:
+        """The latest update as :func:`balanced_lengths` returns it (empty before the first)."""
+        if self._last is None:
+            return {}
+        batch, counts = self._last
+        lengths = self.index.base()
+        return _factor_table(batch, counts, lambda seg: float(lengths[self.index.code[seg]]))
 
 
 def apply_balanced_lengths(

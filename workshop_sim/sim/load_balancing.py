@@ -26,8 +26,9 @@ from __future__ import annotations
 from collections import defaultdict
 from typing import TYPE_CHECKING
 
-from workshop_sim.balancing import BALANCED_ATTR, apply_balanced_lengths, balanced_lengths
+from workshop_sim.balancing import BALANCED_ATTR, BalancedSegment, BalancedWeights
 from workshop_sim.grid import Cell
+from workshop_sim.segment import Segment
 from workshop_sim.sim.policy import Policy
 
 if TYPE_CHECKING:
@@ -75,20 +76,21 @@ def remaining_passages(
 class LoadBalancingPolicy(Policy):
     """Plan every route on ``balanced_length`` (Section VI, Steps 1–5).
 
-    Attributes
-    ----------
-    last_table : dict
-        The balancer's output for the latest plan (segment -> BalancedSegment),
-        kept for inspection and tests.
+    The lengths are kept by one :class:`~workshop_sim.balancing.BalancedWeights`
+    per graph, which rewrites (and announces) only the edges whose balanced
+    length changed since the previous plan.
     """
 
     name = "load-balancing"
 
     def __init__(self, spec=None) -> None:
         super().__init__(spec)
-        self.last_table: dict = {}
-        self._graph = None
-        self._ranges: dict = {}
+        self._weights: BalancedWeights | None = None
+
+    @property
+    def last_table(self) -> dict[Segment, BalancedSegment]:
+        """The balancer's output for the latest plan (segment -> BalancedSegment)."""
+        return {} if self._weights is None else self._weights.table()
 
     def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
         """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
@@ -124,19 +126,7 @@ class LoadBalancingPolicy(Policy):
 
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> str:
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
-        previous = self.last_table if self._graph is workshop.graph else None
-        if previous is None:
-            self._ranges = {}
-        self.last_table = balanced_lengths(
-            workshop.graph,
-            self.traffic(workshop, agv_id, now),
-            window=workshop.window,
-            occupied=held,
-            ranges=self._ranges,
-        )
-        # Only the edges this or the previous call touched change (all on the first call).
-        apply_balanced_lengths(
-            workshop.graph, self.last_table, only=None if previous is None else previous
-        )
-        self._graph = workshop.graph
+        if self._weights is None or self._weights.graph is not workshop.graph:
+            self._weights = BalancedWeights(workshop.graph)
+        self._weights.update(self.traffic(workshop, agv_id, now), workshop.window, occupied=held)
         return BALANCED_ATTR
