@@ -31,7 +31,7 @@ from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, TypeVar
+from typing import NamedTuple, Protocol, TypeVar
 
 from workshop_sim.cell import Cell, format_cell, parse_cell
 
@@ -305,17 +305,56 @@ def holding_intervals(
     per_agv = moves_by_agv(moves)
     out: list[Hold] = []
     for agv, own in per_agv.items():
-        held, held_since = own[0].src, since
-        for m in own:
-            if m.src != held:
-                out.append(Hold(held, held_since, m.t_depart, agv))
-                held_since = m.t_depart
-            out.append(Hold(m.src, held_since, m.t_arrive, agv))
-            held, held_since = m.dst, m.t_depart
-        out.append(Hold(held, held_since, max(until, held_since), agv))
+        out.extend(agv_holding_intervals(agv, own[0].src, own, since=since, until=until))
     for agv, cell in (starts or {}).items():
         if agv not in per_agv:
             out.append(Hold(tuple(cell), since, until, agv))  # type: ignore[arg-type]
+    return out
+
+
+class TimedMove(Protocol):
+    """Anything with a move's cells and times (a :class:`Move`, a planned move, ...)."""
+
+    @property
+    def src(self) -> Cell: ...
+    @property
+    def dst(self) -> Cell: ...
+    @property
+    def t_depart(self) -> float: ...
+    @property
+    def t_arrive(self) -> float: ...
+
+
+def agv_holding_intervals(
+    agv: str,
+    start: Cell,
+    moves: Iterable[TimedMove],
+    *,
+    since: float = -math.inf,
+    until: float = math.inf,
+) -> list[Hold]:
+    """The cells one AGV holds, standing on ``start`` and then making ``moves`` in time order.
+
+    The rule of :func:`holding_intervals`, for one AGV whose moves are already
+    in order: planners that book schedules call it on their own planned moves,
+    without building trace records first.
+
+    Examples
+    --------
+    >>> mv = [Move("A", "J", (0, 0), (0, 1), 2.0, 3.0)]
+    >>> agv_holding_intervals("A", (0, 0), mv, since=0.0)  # doctest: +NORMALIZE_WHITESPACE
+    [Hold(cell=(0, 0), t_from=0.0, t_to=3.0, agv='A'),
+     Hold(cell=(0, 1), t_from=2.0, t_to=inf, agv='A')]
+    """
+    out: list[Hold] = []
+    held, held_since = start, since
+    for m in moves:
+        if m.src != held:
+            out.append(Hold(held, held_since, m.t_depart, agv))
+            held_since = m.t_depart
+        out.append(Hold(m.src, held_since, m.t_arrive, agv))
+        held, held_since = m.dst, m.t_depart
+    out.append(Hold(held, held_since, max(until, held_since), agv))
     return out
 
 

@@ -46,7 +46,7 @@ from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.coordination.sipp import MAX_EXPANSIONS, Roads, plan_aside, plan_schedule
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import Weight
-from workshop_sim.trace import holding_intervals
+from workshop_sim.trace import agv_holding_intervals
 
 
 @dataclass(frozen=True)
@@ -221,7 +221,7 @@ class ReservationPlanner:
         """Owners of open-ended holds that ``route`` would overlap, in route order."""
         tails = self.table.tails()
         out: list[str] = []
-        for h in holding_intervals(route.as_trace(owner), {owner: route.start}):
+        for h in agv_holding_intervals(owner, route.start, route.moves):
             other = tails.get(h.cell)
             if other is None or other == owner or other in out:
                 continue

@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.grid import Cell, diagonal_block
-from workshop_sim.trace import holding_intervals
+from workshop_sim.trace import agv_holding_intervals
 
 #: Minimum gap (T) between two owners' holds of the same cell or block.
 CLEARANCE = 1e-9
@@ -68,7 +68,10 @@ def _clashes(holds: list[Hold], start: float, end: float, owner: str) -> Hold | 
     Holds of one cell never overlap, so sorted by start they are sorted by end too.
     """
     k = bisect_left(holds, end, key=lambda h: free_until(h.start))
-    for h in reversed(holds[:k]):
+    # Walk back by index: a cell on a busy aisle has many future holds, and
+    # copying them for every check would make booking grow with traffic.
+    for i in range(k - 1, -1, -1):
+        h = holds[i]
         if free_from(h.end) <= start:
             break
         if h.owner != owner:
@@ -104,6 +107,9 @@ overlaps A's hold over [0, inf)
         self._cells: dict[Cell, list[Hold]] = {}
         self._blocks: dict[Cell, list[Hold]] = {}
         self._tails: dict[str, tuple[Cell, Hold]] = {}
+        # cell -> owner of the open-ended hold there, kept with _tails (the planner
+        # asks on every search whom a route runs into).
+        self._tail_owners: dict[Cell, str] = {}
         # (end, is_block, key) of every finite hold, for releasing past ones.
         self._expiry: list[tuple[float, bool, Cell]] = []
 
@@ -131,17 +137,15 @@ overlaps A's hold over [0, inf)
         return self._tails.get(owner)
 
     def tails(self) -> dict[Cell, str]:
-        """``cell -> owner`` of every open-ended hold."""
-        return {cell: owner for owner, (cell, _h) in self._tails.items()}
+        """``cell -> owner`` of every open-ended hold (read only)."""
+        return self._tail_owners
 
     def holder(self, cell: Cell, t: float) -> str | None:
         """Who holds ``cell`` at time ``t``, if anyone."""
         holds = self.holds(cell)
         k = bisect_right(holds, t, key=lambda h: h.start)
-        for h in reversed(holds[:k]):
-            if h.end > t:
-                return h.owner
-            break
+        if k and holds[k - 1].end > t:
+            return holds[k - 1].owner
         return None
 
     def __iter__(self) -> Iterator[tuple[str, Cell, Hold]]:
@@ -161,7 +165,13 @@ overlaps A's hold over [0, inf)
     def lift_tail(self, owner: str) -> Hold:
         """Take away ``owner``'s open-ended hold (to plan its next schedule) and return it."""
         cell, hold = self._tails.pop(owner)
-        self._cells[cell].remove(hold)
+        del self._tail_owners[cell]
+        # Nothing can be booked after an open-ended hold: it is the cell's last.
+        holds = self._cells[cell]
+        if holds[-1] is hold:
+            holds.pop()
+        else:
+            holds.remove(hold)
         return hold
 
     def reserve(self, owner: str, schedule: Schedule, since: float) -> None:
@@ -175,9 +185,7 @@ overlaps A's hold over [0, inf)
             raise ValueError(f"{owner}: lift its open-ended hold before reserving")
         cell_holds = [
             (h.cell, Hold(h.t_from, h.t_to, owner))
-            for h in holding_intervals(
-                schedule.as_trace(owner), {owner: schedule.start}, since=since
-            )
+            for h in agv_holding_intervals(owner, schedule.start, schedule.moves, since=since)
         ]
         block_holds = [
             (diagonal_block(m.src, m.dst), Hold(m.t_depart, m.t_arrive, owner))
@@ -204,6 +212,7 @@ overlaps A's hold over [0, inf)
                 holds.insert(bisect_right(holds, h.start, key=lambda x: x.start), h)
                 if h.end == INF:
                     self._tails[owner] = (key, h)
+                    self._tail_owners[key] = owner
                 else:
                     heapq.heappush(self._expiry, (h.end, is_block, key))
 
@@ -217,9 +226,14 @@ overlaps A's hold over [0, inf)
             _end, is_block, key = heapq.heappop(self._expiry)
             book = self._blocks if is_block else self._cells
             holds = book.get(key)
-            while holds and free_from(holds[0].end) <= t:
-                holds.pop(0)
-                dropped += 1
-            if holds is not None and not holds:
+            if holds is None:
+                continue
+            gone = 0
+            while gone < len(holds) and free_from(holds[gone].end) <= t:
+                gone += 1
+            if gone == len(holds):
                 del book[key]
+            elif gone:
+                del holds[:gone]
+            dropped += gone
         return dropped
