@@ -8,9 +8,9 @@ end (its *ready* cell and time: it parks there, holding the cell open-ended).
    (now or by the time it gets there) on a cell that route needs is
    *moved aside*: it gets a short schedule, planned in the same table, to the
    nearest cell off the route where it may stay;
-2. a second search, in which every hold counts, gives the schedule, which is
-   booked.  When the first route touches no parked AGV it is already valid and
-   is booked at once.
+2. the first route is booked if it is now valid (it touches no parked AGV,
+   or the asides cleared it, the usual case); otherwise a second search, in
+   which every hold counts, gives the schedule, which is booked.
 
 Nothing here depends on SimPy.  Schedules are committed in the order the
 calls are made: a later call plans around everything booked before it, so a
@@ -41,7 +41,11 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
-from workshop_sim.coordination.reservation_table import ReservationTable, free_until
+from workshop_sim.coordination.reservation_table import (
+    DoubleBookingError,
+    ReservationTable,
+    free_until,
+)
 from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.coordination.sipp import MAX_EXPANSIONS, Roads, plan_aside, plan_schedule
 from workshop_sim.grid import Cell
@@ -180,8 +184,9 @@ class ReservationPlanner:
         """Search for ``owner``, moving parked AGVs out of the way (``depth`` levels deep).
 
         The first search ignores other owners' open-ended holds; those it runs
-        into are moved aside (their own blockers too, while ``depth`` lasts),
-        then the search is repeated with every hold counting.  Asides are
+        into are moved aside (their own blockers too, while ``depth`` lasts).
+        The first route is then booked if the table accepts it, and otherwise
+        the search is repeated with every hold counting.  Asides are
         appended to ``outcome.asides``; the failure reason goes to ``outcome.failure``.
         """
         start, t_ready = self._ready[owner]
@@ -210,6 +215,12 @@ class ReservationPlanner:
                     involved | set(blockers),
                 )
         self.table.lift_tail(owner)
+        # Usually the asides cleared the first route: booking it then saves the
+        # second search, whose cost otherwise grows with the number of parked AGVs.
+        try:
+            return self._book(owner, route, tail.start, reason)
+        except DoubleBookingError:
+            pass
         schedule = search(start, t0, False)
         if schedule is None:
             self.table.park(owner, start, tail.start)
