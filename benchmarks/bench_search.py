@@ -61,20 +61,28 @@ def queries(graph: nx.Graph, count: int, stations: int, held: int, seed: int) ->
     return out
 
 
-def rewrite(graph: nx.Graph, edges: list, seed: int, k: int, previous: list) -> list:
-    """Lengthen ``REWRITTEN`` random edges as the balancer would; returns them.
+def rewrite(graph: nx.Graph, edges: list, seed: int, k: int, previous: list) -> tuple[list, list]:
+    """Lengthen ``REWRITTEN`` random edges as the balancer would; returns them and the
+    announcement (edges and the values written to them).
 
-    The previous query's edges get their length back, and both sets are announced.
+    The previous query's edges get their length back.  Writing the graph is common to both
+    searches and not timed; announcing it (:func:`weights_changed`) serves only the fast
+    search and is timed on its side, as :func:`~workshop_sim.balancing.apply_balanced_lengths`
+    announces every rewrite with its edges and values.
     """
     rng = derive_rng(seed, "bench-search-weights", k)
     touched = [edges[i] for i in rng.choice(len(edges), size=REWRITTEN, replace=False)]
     factors = np.exp(2.0 * rng.random(REWRITTEN))
+    written = []
     for u, v in previous:
-        graph.edges[u, v]["balanced_length"] = graph.edges[u, v]["length"]
+        data = graph.edges[u, v]
+        data["balanced_length"] = data["length"]
+        written.append(data["balanced_length"])
     for (u, v), f in zip(touched, factors, strict=True):
-        graph.edges[u, v]["balanced_length"] = graph.edges[u, v]["length"] * f
-    weights_changed(graph, "balanced_length", previous + touched)
-    return touched
+        data = graph.edges[u, v]
+        data["balanced_length"] = data["length"] * f
+        written.append(data["balanced_length"])
+    return touched, [previous + touched, written]
 
 
 def run_set(graph: nx.Graph, qs: list[tuple], mode: str, seed: int, repeat: int) -> dict:
@@ -92,14 +100,17 @@ def run_set(graph: nx.Graph, qs: list[tuple], mode: str, seed: int, repeat: int)
         search = GridSearch(graph)
         cpu_nx = cpu_fast = 0.0
         touched: list = []
+        announced = None
         for k, (start, goal, held) in enumerate(qs):
             blocked = held if mode != "length" else frozenset()
             if mode == "rewritten":
-                touched = rewrite(graph, edges, seed, k, touched)
+                touched, announced = rewrite(graph, edges, seed, k, touched)
             t0 = time.process_time()
             view = nx.restricted_view(graph, blocked, []) if blocked else graph
             ref = astar(view, start, goal, weight=weight)
             t1 = time.process_time()
+            if announced is not None:
+                weights_changed(graph, "balanced_length", *announced)
             got = search.astar(start, goal, weight=weight, blocked=blocked)
             t2 = time.process_time()
             cpu_nx += t1 - t0

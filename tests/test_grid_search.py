@@ -1,5 +1,6 @@
 """The fast grid search costs exactly what networkx's A* costs, on the same weights."""
 
+import itertools
 import math
 
 import networkx as nx
@@ -88,11 +89,21 @@ def test_equal_cost_under_rewritten_weights_and_blocked_cells(case, factors, hid
     graph = grid.to_graph()
     search = GridSearch(graph)
     hidden = [c for c in hide if c in graph and c not in (start, goal)]
-    # Three rounds of rewrites, announced in both ways, on the same index.
-    for round_ in range(3):
-        for k, (_u, _v, data) in enumerate(graph.edges(data=True)):
-            data["balanced_length"] = data["length"] * factors[(k + round_) % len(factors)]
-        weights_changed(graph, "balanced_length", None if round_ != 1 else list(graph.edges()))
+    # Four rounds of rewrites on the same index: every edge, announced without a list; then
+    # some edges (as the balancer does), announced with the list, and with the values too.
+    for round_ in range(4):
+        touched = []
+        for k, (u, v, data) in enumerate(graph.edges(data=True)):
+            if round_ == 0 or (k + round_) % 3 == 0:
+                data["balanced_length"] = data["length"] * factors[(k + round_) % len(factors)]
+                touched.append((u, v))
+        if round_ == 0:
+            weights_changed(graph, "balanced_length")
+        elif round_ % 2:
+            weights_changed(graph, "balanced_length", touched)
+        else:
+            written = [graph.edges[e]["balanced_length"] for e in touched]
+            weights_changed(graph, "balanced_length", touched, written)
         result = search.astar(start, goal, "balanced_length", hidden, heuristic=heuristic)
         reference = nx_cost(graph, start, goal, "balanced_length", hidden)
         assert_same_cost(graph, result, reference, "balanced_length")
@@ -116,6 +127,49 @@ def test_announced_edges_are_patched_and_unannounced_weights_reread():
     assert weight_version(graph, "w") == 2
     assert search.weights("w")[search._edge_id[((0, 1), (0, 2))]] == 1.0
     assert search.astar((0, 0), (0, 3), "w").path == [(0, 0), (0, 1), (0, 2), (0, 3)]
+
+
+def test_announced_values_are_used_without_reading_the_graph():
+    graph = GridMap.from_text("....\n....").to_graph()
+    search = GridSearch(graph)
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = d["length"]
+    weights_changed(graph, "w")
+    search.astar((0, 0), (0, 3), "w")
+    graph.edges[(0, 1), (0, 2)]["w"] = 7.0
+    weights_changed(graph, "w", [((0, 2), (0, 1))], [7.0])
+    assert search.weights("w")[search._edge_id[((0, 1), (0, 2))]] == 7.0
+    assert search.min_ratio("w") == 1.0
+    with pytest.raises(ValueError, match="edges"):
+        weights_changed(graph, "w", None, [1.0])
+
+
+def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    search = GridSearch(graph)
+    edges = list(graph.edges())[::7]
+    both_ways = edges + [(v, u) for u, v in edges]
+    assert search.edge_ids(both_ways).tolist() == [search._edge_id[e] for e in both_ways]
+    with pytest.raises(KeyError):
+        search.edge_ids([*edges[:3], ((0, 0), (5, 5))])
+
+
+def test_a_few_lengthened_edges_off_the_route_leave_the_geometric_route_expanded_alone(data_dir):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    search = GridSearch(graph)
+    start, goal = (1, 1), (61, 159)
+    route = search.astar(start, goal).path
+    steps = list(itertools.pairwise(route))
+    on_route = set(steps) | {(v, u) for u, v in steps}
+    far = [e for e in graph.edges() if e not in on_route][::50]
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = d["length"]
+    weights_changed(graph, "w")
+    for e in far:
+        graph.edges[e]["w"] *= 3.0
+    weights_changed(graph, "w", far)
+    r = search.astar(start, goal, "w")
+    assert r.path == route and r.stats["expanded"] == len(route) - 1
 
 
 def test_exact_tables_are_cached_per_goal_and_version():

@@ -673,7 +673,8 @@ def apply_balanced_lengths(
     tells A* that its heuristic needs no scaling, so that it does not scan every
     edge on each plan.  The rewrite is announced with
     :func:`~workshop_sim.planning.grid_search.weights_changed` (listing the
-    edges when ``only`` is given), so that the fast grid search follows it.
+    edges and their new values when ``only`` is given), so that the fast grid
+    search follows it without reading the graph back.
 
     Examples
     --------
@@ -693,9 +694,10 @@ def apply_balanced_lengths(
     if only is None:
         edges = graph.edges(data=True)
     else:
-        keys = set(only) | set(lengths)
+        keys = list(set(only) | set(lengths))
         edges = [(u, v, graph.edges[u, v]) for u, v in keys]
     never_shorter = weight == "length"
+    written = []
     for u, v, data in edges:
         base = float(wf(u, v, data))
         value = lengths.get(segment_key(u, v))
@@ -704,10 +706,14 @@ def apply_balanced_lengths(
         else:
             data[attr] = float(value.L if isinstance(value, BalancedSegment) else value)
             never_shorter = never_shorter and data[attr] >= base
+        written.append(data[attr])
     hints = graph.graph.setdefault("min_weight_ratio", {})
     if not never_shorter:
         hints.pop(attr, None)
     elif only is None:
         hints[attr] = 1.0
-    # The fast grid search patches its copy of the weights from this list.
-    weights_changed(graph, attr, None if only is None else keys)
+    # The fast grid search patches its copy of the weights from these edges and values.
+    if only is None:
+        weights_changed(graph, attr)
+    else:
+        weights_changed(graph, attr, keys, written)

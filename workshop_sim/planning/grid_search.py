@@ -28,6 +28,9 @@ evaluated afresh on every query.
 Blocked cells are a boolean mask over the nodes (or a collection of cells),
 never a ``restricted_view``: a blocked cell is never entered, and a blocked
 start or goal means there is no route, as for a node missing from the graph.
+Cells are ``(row, col)`` pairs; on such a graph, announced edges and blocked
+cells are mapped to indices with array lookups rather than per-cell dictionary
+lookups.
 
 Tie-breaking
 ------------
@@ -40,17 +43,27 @@ has many equal-cost routes); among equal ``f`` the node with the smaller
 heuristic ``h`` (the one nearer the goal, so with an exact table the search
 runs straight down the route); then first pushed, first popped (``n`` counts
 pushes).  Neighbours are pushed in ascending ``(row, col)`` order, and a
-neighbour's parent changes only on a strictly shorter ``g``.
+neighbour's parent changes only on a strictly shorter ``g``.  (Least ``h`` among
+equal ``f`` is largest ``g`` among equal ``f``.)
+
+Each table gives every node a *next hop* (least rounded ``w + h``, then least
+``h``, then lowest index).  The search stops at the first node popped whose
+chain of usable next hops reaches the goal past every blocked cell, and takes
+that chain: every hop of an exact table, and of the geometric table those whose
+edge kept its length while ``h`` is not scaled down.  With the start's chain
+clear, the route is the chain itself.
 """
 
 from __future__ import annotations
 
+import array
 import heapq
 import math
 import weakref
 from collections import OrderedDict
 from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
+from itertools import chain as _chains
 from typing import Any
 
 import networkx as nx
@@ -61,7 +74,7 @@ from scipy.sparse.csgraph import dijkstra
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 
-#: ``graph.graph`` key holding ``attr -> (version, touched edges or None)``.
+#: ``graph.graph`` key holding ``attr -> (version, touched edges or None, values or None)``.
 VERSIONS_KEY = "weight_versions"
 
 #: Distance tables kept per :class:`GridSearch` (least recently used dropped first).
@@ -72,18 +85,28 @@ TABLE_CACHE_SIZE = 256
 F_DIGITS = 9
 F_SCALE = 10.0**F_DIGITS
 
+#: Expansions after which A* checks once whether blocked cells box the goal in, and the
+#: largest region around the goal that check explores (a warehouse aisle is ~10 cells).
+ENCLOSURE_AFTER = 128
+ENCLOSURE_SIZE = 64
+
 #: Heuristic choices of :meth:`GridSearch.astar`.
 HEURISTICS = ("geometric", "exact")
 
 
 def weights_changed(
-    graph: nx.Graph, attr: str, edges: Iterable[tuple[Cell, Cell]] | None = None
+    graph: nx.Graph,
+    attr: str,
+    edges: Iterable[tuple[Cell, Cell]] | None = None,
+    values: Iterable[float] | None = None,
 ) -> int:
     """Announce that edge attribute ``attr`` of ``graph`` was rewritten; returns its new version.
 
     ``edges`` lists the edges whose value changed, when the writer knows them
     (``None``: any edge may have changed).  A :class:`GridSearch` that holds
-    the previous version patches just those edges.
+    the previous version patches just those edges.  ``values``, one per edge
+    of ``edges``, are the values just written: with them the patch need not
+    read the graph back (they must be what the graph now holds).
 
     Examples
     --------
@@ -96,9 +119,15 @@ def weights_changed(
     """
     if attr == "length":
         raise ValueError("the geometric 'length' attribute is never overwritten")
+    touched = None if edges is None else tuple(edges)
+    written = None
+    if values is not None:
+        if touched is None:
+            raise ValueError("values need the edges they were written to")
+        written = np.fromiter(values, dtype=float, count=len(touched))
     versions = graph.graph.setdefault(VERSIONS_KEY, {})
-    version = versions.get(attr, (0, None))[0] + 1
-    versions[attr] = (version, None if edges is None else tuple(edges))
+    version = versions.get(attr, (0,))[0] + 1
+    versions[attr] = (version, touched, written)
     return version
 
 
@@ -114,12 +143,24 @@ def weight_version(graph: nx.Graph, attr: Weight) -> int | None:
 
 @dataclass
 class _Weights:
-    """Edge weights under one attribute at one version, as an array and a list."""
+    """Edge weights under one attribute at one version.
+
+    ``values`` is what the search loop indexes (a Python sequence of floats);
+    ``array`` is a numpy view of the same memory, so that a patch is one
+    vectorised assignment and the loop still reads plain floats.
+    """
 
     version: int | None
+    values: array.array
     array: np.ndarray
-    values: list[float]
     ratio: float | None = None
+    #: ``(version, reversed arcs, weights by slot)`` of :meth:`GridSearch._graph_arrays`.
+    arrays: tuple[int, csr_matrix, np.ndarray] | None = None
+
+    @classmethod
+    def of(cls, version: int | None, weights: np.ndarray) -> _Weights:
+        values = array.array("d", np.ascontiguousarray(weights, dtype=float).tobytes())
+        return cls(version, values, np.frombuffer(values, dtype=float))
 
 
 @dataclass
@@ -128,9 +169,17 @@ class _Table:
 
     dist: np.ndarray
     values: list[float]
+    #: 1 where there is no route to the goal (``dist`` is ``inf``), one byte per node.
+    hopeless: np.ndarray
+    #: The weights the table was computed with, by ``(neighbour slot, node)``.
+    slot_weights: np.ndarray
     next_hop: list[int] | None = None
     next_edge: list[int] | None = None
+    #: The next edges again, with 0 where there is none (``downhill`` is 0 there).
+    next_edge_array: np.ndarray | None = None
     downhill: bytes | None = None
+    #: ``((weights, version), bytes)`` of :meth:`GridSearch._unchanged_hops`' latest answer.
+    unchanged: tuple[tuple[Any, int | None], bytes] | None = None
 
 
 class GridSearch:
@@ -194,14 +243,34 @@ class GridSearch:
         for i, pairs in enumerate(adjacency):
             for k, (j, e) in enumerate(pairs):
                 self._nbr[i, k], self._nbr_edge[i, k] = j, e
+        self._slot_nbr = np.ascontiguousarray(self._nbr.T)
+        self._slot_edge = np.ascontiguousarray(self._nbr_edge.T)
         real = self._nbr < self.n
         self._tails = np.nonzero(real)[0]
         self._heads = self._nbr[real]
         self._arc_edge = self._nbr_edge[real]
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
+        self._code = _cell_codes(self.cells)
+        self._slots = self._slot_table()
+        self._predecessors: list[tuple[int, ...]] | None = None
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
+
+    def _slot_table(self) -> np.ndarray | None:
+        """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
+        neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
+        integers and every edge joins neighbouring cells; otherwise None."""
+        if self._code is None:
+            return None
+        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
+        dr = rc[self._heads, 0] - rc[self._tails, 0]
+        dc = rc[self._heads, 1] - rc[self._tails, 1]
+        if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
+            return None
+        slots = np.full((self.n + 1, 9), -1, dtype=np.intp)
+        slots[self._tails, (dr + 1) * 3 + dc + 1] = self._arc_edge
+        return slots
 
     # -- the arrays ---------------------------------------------------------------
     def matches(self, graph: nx.Graph) -> bool:
@@ -232,37 +301,86 @@ class GridSearch:
     def _current(self, weight: Weight) -> _Weights:
         version = weight_version(self.graph, weight)
         if version is None:
-            arr = self._read(weight)
-            return _Weights(None, arr, arr.tolist())
+            return _Weights.of(None, self._read(weight))
         cached = self._weights.get(weight)  # type: ignore[arg-type]
         if cached is not None and cached.version == version:
             return cached
-        touched = self.graph.graph.get(VERSIONS_KEY, {}).get(weight, (0, None))[1]
+        _version, touched, written = self.graph.graph.get(VERSIONS_KEY, {}).get(
+            weight, (0, None, None)
+        )
         if cached is not None and cached.version == version - 1 and touched is not None:
-            adj, eid, values = self.graph._adj, self._edge_id, cached.values
-            ids = [eid[u, v] for u, v in touched]
-            new = [_as_float(adj[u][v].get(weight, 1)) for u, v in touched]
-            _check_non_negative(new)
-            for e, x in zip(ids, new, strict=True):
-                values[e] = x
-            cached.array[ids] = new
-            fresh = _Weights(version, cached.array, values)
+            self._patch(cached, weight, touched, written)  # type: ignore[arg-type]
+            cached.version = version
+            fresh = cached
         else:
-            arr = self._read(weight)
-            fresh = _Weights(version, arr, arr.tolist())
+            fresh = _Weights.of(version, self._read(weight))
         self._weights[weight] = fresh  # type: ignore[index]
         return fresh
 
+    def _patch(
+        self,
+        cached: _Weights,
+        weight: str,
+        touched: tuple[tuple[Cell, Cell], ...],
+        written: np.ndarray | None,
+    ) -> None:
+        """Bring ``cached`` to the next version: only the announced edges changed."""
+        ids = self.edge_ids(touched)
+        if written is None:
+            adj = self.graph._adj
+            written = np.fromiter(
+                (_as_float(adj[u][v].get(weight, 1)) for u, v in touched),
+                dtype=float,
+                count=len(touched),
+            )
+        _check_non_negative(written)
+        cached.array[ids] = written
+        if cached.ratio is not None:
+            # Still a lower bound of weight / length: the other edges kept their values.
+            cached.ratio = min(cached.ratio, _least_ratio(written, self.weights("length")[ids]))
+
+    def edge_ids(self, edges: Sequence[tuple[Cell, Cell]]) -> np.ndarray:
+        """Edge id of each ``(u, v)`` (as in :meth:`weights`); KeyError for a missing edge.
+
+        Cells that are pairs of integers are mapped with array lookups rather
+        than one dictionary lookup per edge (a balancer announces hundreds of
+        edges before every plan).
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> s = GridSearch(GridMap.from_text("...").to_graph())
+        >>> s.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
+        [1, 0]
+        """
+        count = len(edges)
+        if self._slots is not None and count:
+            flat = _integers(_chain(_chain(edges)), 4 * count)
+            if flat is not None:
+                r0, c0, r1, c1 = flat.reshape(count, 4).T
+                code = self._code
+                rows, cols = code.shape  # type: ignore[union-attr]
+                inside = (np.minimum(r0, c0) >= 0) & (r0 < rows) & (c0 < cols)
+                slot = (r1 - r0 + 1) * 3 + (c1 - c0 + 1)
+                adjacent = (np.abs(r1 - r0) <= 1) & (np.abs(c1 - c0) <= 1)
+                if inside.all() and adjacent.all():
+                    ids = self._slots[code[r0, c0], slot]  # type: ignore[index]
+                    if (ids >= 0).all():
+                        return ids
+        eid = self._edge_id
+        return np.fromiter((eid[u, v] for u, v in edges), dtype=np.intp, count=count)
+
     def min_ratio(self, weight: Weight) -> float:
-        """Smallest ``weight / length`` over the edges (1.0 for ``length``), for scaling ``h``."""
+        """A lower bound of ``weight / length`` over the edges (1.0 for ``length``), to scale ``h``.
+
+        The least ratio itself when the weights were read whole; after a patch,
+        the least of the previous bound and the patched edges' ratios.
+        """
         if weight == "length":
             return 1.0
         current = self._current(weight)
         if current.ratio is None:
-            w, length = current.array, self.weights("length")
-            finite = np.isfinite(w) & (length > 0)
-            ratio = float(np.min(w[finite] / length[finite])) if finite.any() else 0.0
-            current.ratio = max(ratio, 0.0)
+            current.ratio = _least_ratio(current.array, self.weights("length"))
         return current.ratio
 
     # -- distance tables ----------------------------------------------------------
@@ -297,7 +415,7 @@ class GridSearch:
         out[where[:, 0], where[:, 1]] = self.distances(goal, weight)
         return out
 
-    def _table(self, goal: Cell, weight: Weight) -> _Table:
+    def _table(self, goal: Cell, weight: Weight, current: _Weights | None = None) -> _Table:
         t = self.index[goal]
         version = weight_version(self.graph, weight)
         key = None if version is None else (t, weight, version)
@@ -306,47 +424,66 @@ class GridSearch:
             if hit is not None:
                 self._tables.move_to_end(key)  # type: ignore[arg-type]
                 return hit
-        w = self.weights(weight)[self._arc_edge]
-        keep = np.isfinite(w)
-        # Reversed arcs (head -> tail): a Dijkstra from the goal gives distances *to* it.
-        reverse = csr_matrix(
-            (w[keep], (self._heads[keep], self._tails[keep])), shape=(self.n, self.n)
-        )
+        reverse, slot_weights = self._graph_arrays(current or self._current(weight))
         self.dijkstras += 1
         dist = dijkstra(reverse, directed=True, indices=t)
-        entry = _Table(dist, dist.tolist())
+        entry = _Table(dist, dist.tolist(), np.isinf(dist).view(np.uint8), slot_weights)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
                 self._tables.popitem(last=False)
         return entry
 
-    def _downhill(self, table: _Table, w: np.ndarray) -> _Table:
+    def _graph_arrays(self, current: _Weights) -> tuple[csr_matrix, np.ndarray]:
+        """The reversed arcs as a sparse matrix (a Dijkstra from the goal then gives distances
+        *to* it) and the weights by ``(neighbour slot, node)``, ``inf`` in unused slots;
+        kept while the weights keep their version."""
+        kept = current.arrays
+        if kept is not None and kept[0] == current.version:
+            return kept[1], kept[2]
+        w = current.array[self._arc_edge]
+        keep = np.isfinite(w)
+        reverse = csr_matrix(
+            (w[keep], (self._heads[keep], self._tails[keep])), shape=(self.n, self.n)
+        )
+        slot_weights = np.append(current.array, np.inf)[self._slot_edge]
+        if current.version is not None:
+            current.arrays = (current.version, reverse, slot_weights)
+        return reverse, slot_weights
+
+    def _downhill(self, table: _Table) -> _Table:
         """Fill in the table's next hops (the tie-breaking rule of the module docstring)."""
-        inf = np.inf
-        hx = np.append(table.dist, inf)
-        wx = np.append(w, inf)
-        h_nbr = hx[self._nbr]
-        via = wx[self._nbr_edge] + h_nbr
+        n, dist = self.n, table.dist
+        # Slot-major (slot, node) arrays: the reductions over a node's slots run along rows.
+        h_nbr = np.append(dist, np.inf)[self._slot_nbr]
+        via = table.slot_weights + h_nbr
         key = np.floor(via * F_SCALE)
         # Least rounded w + h, then least h; argmin keeps the first (lowest index) of equals.
-        best = np.where(key == key.min(axis=1, keepdims=True), h_nbr, inf)
-        k = np.argmin(best, axis=1)
-        rows = np.arange(self.n)
-        h_next = h_nbr[rows, k]
-        dist = table.dist
+        k = np.where(key == key.min(axis=0), h_nbr, np.inf).argmin(axis=0)
+        flat = k * n + np.arange(n)
         tolerance = 10.0**-F_DIGITS * np.maximum(1.0, dist)
-        with np.errstate(invalid="ignore"):  # inf - inf off the goal's region
-            gap = np.abs(via[rows, k] - dist)
-        ok = np.isfinite(dist) & (h_next < dist) & (gap <= tolerance)
-        table.next_hop = self._nbr[rows, k].tolist()
-        table.next_edge = self._nbr_edge[rows, k].tolist()
+        with np.errstate(invalid="ignore"):  # inf - inf off the goal's region: not downhill
+            ok = (h_nbr.ravel()[flat] < dist) & (np.abs(via.ravel()[flat] - dist) <= tolerance)
+        next_edge = self._slot_edge.ravel()[flat]
+        table.next_hop = self._slot_nbr.ravel()[flat].tolist()
+        table.next_edge = next_edge.tolist()
+        table.next_edge_array = np.where(next_edge < len(self._edges), next_edge, 0)
         table.downhill = ok.astype(np.uint8).tobytes()
         return table
 
     # -- search -------------------------------------------------------------------
     def blocked_mask(self, cells: Collection[Cell]) -> bytearray:
         """A mask (one byte per node) with ``cells`` set; cells off the graph are ignored."""
+        if self._code is not None and cells:
+            flat = _integers(_chain(cells), 2 * len(cells))
+            if flat is not None:
+                r, c = flat[0::2], flat[1::2]
+                rows, cols = self._code.shape
+                inside = (r >= 0) & (c >= 0) & (r < rows) & (c < cols)
+                # Index -1 (a cell off the graph) sets the spare last byte.
+                spare = np.zeros(self.n + 1, dtype=np.uint8)
+                spare[self._code[r[inside], c[inside]]] = 1
+                return bytearray(spare[: self.n].tobytes())
         mask = bytearray(self.n)
         index = self.index
         for c in cells:
@@ -404,18 +541,21 @@ class GridSearch:
             return PlanResult.failure("astar", expanded=0)
         current = self._current(weight)
         exact = heuristic == "exact" or weight == "length"
-        table = self._table(goal, weight if exact else "length")
-        found = None
+        table = self._table(goal, weight, current) if exact else self._table(goal, "length")
+        if table.downhill is None:
+            self._downhill(table)
+        scale = 1.0 if exact else self.min_ratio(weight)
         if exact:
-            if table.downhill is None:
-                self._downhill(table, current.array)
+            hops = table.downhill
+        else:
+            # With h = length exactly (no scaling), hops over unchanged edges cost h.
+            hops = self._unchanged_hops(table, current) if scale == 1.0 else None
+        found = None
+        if hops is not None:
             # The unblocked optimum is still optimal when the mask misses it.
-            found = self._descend(s, t, current.values, table, mask)
+            found = self._descend(s, t, current.values, table, hops, mask)
         if found is None:
-            scale = 1.0 if exact else self.min_ratio(weight)
-            found = self._search(
-                s, t, current.values, table.values, scale, mask, table if exact else None
-            )
+            found = self._search(s, t, current.values, table, scale, mask, hops)
         route, cost, expanded = found
         if route is None:
             return PlanResult.failure("astar", expanded=expanded)
@@ -428,13 +568,30 @@ class GridSearch:
             stats={"expanded": expanded},
         )
 
+    def _unchanged_hops(self, table: _Table, current: _Weights) -> bytes:
+        """Per node, 1 when its next hop down the geometric ``table`` is usable under
+        ``current``: downhill, and its edge kept its length.
+
+        Following such hops costs exactly ``h``.  A balancer lengthens a few
+        hundred edges before each plan and leaves the rest, so most hops stay usable.
+        """
+        key = (current, current.version)
+        if table.unchanged is not None and table.unchanged[0] == key:
+            return table.unchanged[1]
+        edge = table.next_edge_array
+        same = current.array[edge] == self.weights("length")[edge]
+        usable = (np.frombuffer(table.downhill, dtype=np.uint8) & same).tobytes()  # type: ignore[arg-type]
+        if current.version is not None:
+            table.unchanged = (key, usable)
+        return usable
+
     def _descend(
-        self, s: int, t: int, w: list[float], table: _Table, mask: bytearray
+        self, s: int, t: int, w: Sequence[float], table: _Table, ok: bytes, mask: bytearray
     ) -> tuple[list[int] | None, float, int] | None:
         """Follow the table's next hops to the goal; None when they do not lead there unblocked."""
         if table.values[s] == math.inf:
             return None, math.inf, 0
-        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
+        nxt, edge = table.next_hop, table.next_edge
         route = [s]
         u, g = s, 0.0
         for _ in range(self.n):
@@ -453,20 +610,22 @@ class GridSearch:
         self,
         s: int,
         t: int,
-        w: list[float],
-        h: list[float],
+        w: Sequence[float],
+        table: _Table,
         scale: float,
         mask: bytearray,
-        table: _Table | None,
+        hops: bytes | None,
     ) -> tuple[list[int] | None, float, int]:
-        """A* proper; with an exact ``table``, it stops at the first node popped whose
-        next hops lead to the goal past every blocked cell.
+        """A* proper, with ``h = scale * table``.  Given usable ``hops`` (down which the
+        table's ``h`` is what the route costs), it stops at the first node popped whose
+        hops lead to the goal past every blocked cell.
 
         That node has the least ``f`` in the open list and ``h`` is a lower
         bound, so no route costs less than ``f``; the route through it and down
         the table costs exactly ``f``.
         """
         inf = math.inf
+        h = table.values
         if h[s] == inf:
             return None, inf, 0
         adjacency = self._adjacency
@@ -475,10 +634,11 @@ class GridSearch:
         g = [inf] * n
         parent = [-1] * n
         g[s] = 0.0
-        # Blocked and expanded nodes alike are never pushed again.
-        closed = bytearray(mask)
-        if table is not None:
-            nxt, ok = table.next_hop, table.downhill
+        # Blocked, expanded and hopeless (no route to the goal even unblocked) nodes alike
+        # are never pushed.
+        closed = bytearray((np.frombuffer(mask, dtype=np.uint8) | table.hopeless).tobytes())
+        if hops is not None:
+            nxt, ok = table.next_hop, hops
             # Per node: 0 not known yet, 1 its next hops reach the goal unblocked, 2 they do not.
             chain = mask.translate(_DIRTY)
             chain[t] = 1
@@ -492,7 +652,9 @@ class GridSearch:
                 continue
             if u == t:
                 break
-            if table is not None:
+            if expanded == ENCLOSURE_AFTER and self._enclosed(t, s, mask):
+                return None, inf, expanded
+            if hops is not None:
                 v, walked = u, []
                 while not chain[v]:
                     if not ok[v]:  # type: ignore[index]
@@ -511,15 +673,11 @@ class GridSearch:
             for v, e in adjacency[u]:
                 if closed[v]:
                     continue
-                hv = h[v]
-                if hv == inf:
-                    # No route from v to the goal even with nothing blocked.
-                    continue
                 gv = gu + w[e]
                 if gv < g[v]:
                     g[v] = gv
                     parent[v] = u
-                    hv *= scale
+                    hv = h[v] * scale
                     push(heap, ((gv + hv) * F_SCALE // 1.0, hv, pushes, v))
                     pushes += 1
         else:
@@ -529,6 +687,41 @@ class GridSearch:
             route.append(parent[route[-1]])
         route.reverse()
         return route, g[t], expanded
+
+    def _enclosed(self, t: int, s: int, mask: bytearray) -> bool:
+        """Whether ``t`` lies in a small region (at most :data:`ENCLOSURE_SIZE` nodes) that
+        the blocked cells cut off from ``s``.
+
+        A goal boxed in by held cells (a dead-end aisle with an AGV at its
+        mouth) would otherwise cost A* a flood of every node it can reach.
+        """
+        into = self._into
+        seen = {t}
+        frontier = [t]
+        while frontier:
+            v = frontier.pop()
+            for u in into[v]:
+                if u == s:
+                    return False
+                if u not in seen and not mask[u]:
+                    if len(seen) == ENCLOSURE_SIZE:
+                        return False
+                    seen.add(u)
+                    frontier.append(u)
+        return True
+
+    @property
+    def _into(self) -> list[tuple[int, ...]]:
+        """Per node, the nodes with an arc into it (the neighbours, when undirected)."""
+        if self._predecessors is None:
+            if self.graph.is_directed():
+                into: list[list[int]] = [[] for _ in range(self.n)]
+                for a, b in zip(self._tails.tolist(), self._heads.tolist(), strict=True):
+                    into[b].append(a)
+                self._predecessors = [tuple(sorted(p)) for p in into]
+            else:
+                self._predecessors = [tuple(v for v, _e in pairs) for pairs in self._adjacency]
+        return self._predecessors
 
     @staticmethod
     def _through(
@@ -557,6 +750,27 @@ class GridSearch:
 _DIRTY = bytes([0] + [2] * 255)
 
 
+_chain = _chains.from_iterable
+
+
+def _integers(items: Iterable[Any], count: int) -> np.ndarray | None:
+    """``count`` integers as an array, or None when the items are not exactly that many
+    integers (``np.fromiter`` would truncate ``1.5`` and parse ``"3"``; ``array`` refuses)."""
+    try:
+        flat = array.array("q", items)
+    except (TypeError, OverflowError):
+        return None
+    return np.frombuffer(flat, dtype=np.int64) if len(flat) == count else None
+
+
+def _least_ratio(weights: np.ndarray, lengths: np.ndarray) -> float:
+    """Least ``weights / lengths`` over finite weights of positive length (0 when none)."""
+    finite = np.isfinite(weights) & (lengths > 0)
+    if not finite.any():
+        return 0.0
+    return max(float(np.min(weights[finite] / lengths[finite])), 0.0)
+
+
 def _check_non_negative(values: Sequence[float] | np.ndarray) -> None:
     if np.any(np.asarray(values) < 0):
         raise ValueError("edge weights must be non-negative")
@@ -565,6 +779,21 @@ def _check_non_negative(values: Sequence[float] | np.ndarray) -> None:
 def _as_float(value: Any) -> float:
     # A callable weight returning None hides the edge, as in networkx.
     return math.inf if value is None else float(value)
+
+
+def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
+    """``(rows, cols)`` array of node indices (-1 off the graph) when every cell is a pair of
+    non-negative integers; otherwise None."""
+    try:
+        rc = np.array(cells, dtype=np.intp).reshape(len(cells), 2)
+    except (TypeError, ValueError):
+        return None
+    if not all(type(a) is int and type(b) is int for a, b in cells) or (rc < 0).any():
+        return None
+    shape = rc.max(axis=0) + 1 if len(cells) else (0, 0)
+    code = np.full(tuple(shape), -1, dtype=np.intp)
+    code[rc[:, 0], rc[:, 1]] = np.arange(len(cells))
+    return code
 
 
 _INDEXES: weakref.WeakKeyDictionary[nx.Graph, GridSearch] = weakref.WeakKeyDictionary()
