@@ -242,7 +242,11 @@ def balanced(graph):
 
 
 def announced(graph):
-    return graph.graph.get(VERSIONS_KEY, {}).get(BALANCED_ATTR, (0, None))
+    """``(version, edges)`` of the latest announcement; its values must be what was written."""
+    version, edges, values = graph.graph.get(VERSIONS_KEY, {}).get(BALANCED_ATTR, (0, None, None))
+    if values is not None:
+        assert values.tolist() == [graph.edges[e][BALANCED_ATTR] for e in edges]
+    return version, edges
 
 
 @settings(max_examples=60, deadline=None)

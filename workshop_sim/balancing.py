@@ -565,9 +565,10 @@ class BalancedWeights:
     Each :meth:`update` recomputes every passage's factors (with the array
     counts of :func:`count_passages`) and writes to the graph only the edges
     whose balanced length changed since the previous update, announcing just
-    those with :func:`~workshop_sim.planning.grid_search.weights_changed`, so
-    the fast grid search patches a few weights instead of re-reading all of
-    them.  The graph ends up exactly as :func:`apply_balanced_lengths` of
+    those and their values with
+    :func:`~workshop_sim.planning.grid_search.weights_changed`, so the fast
+    grid search patches a few weights instead of re-reading all of them.
+    The graph ends up exactly as :func:`apply_balanced_lengths` of
     :func:`balanced_lengths` would leave it; this object must be the only
     writer of ``attr``.
 
@@ -641,7 +642,7 @@ class BalancedWeights:
         if first:
             weights_changed(self.graph, attr)
         elif edges:
-            weights_changed(self.graph, attr, edges)
+            weights_changed(self.graph, attr, edges, new[changed])
         return len(edges)
 
     def table(self) -> dict[Segment, BalancedSegment]:

@@ -124,7 +124,12 @@ def weights_changed(
     if values is not None:
         if touched is None:
             raise ValueError("values need the edges they were written to")
-        written = np.fromiter(values, dtype=float, count=len(touched))
+        if isinstance(values, np.ndarray):
+            written = values.astype(float)  # a copy: the writer may reuse its array
+        else:
+            written = np.fromiter(values, dtype=float)
+        if written.shape != (len(touched),):
+            raise ValueError(f"{len(touched)} edges but {written.size} values")
     versions = graph.graph.setdefault(VERSIONS_KEY, {})
     version = versions.get(attr, (0,))[0] + 1
     versions[attr] = (version, touched, written)
