@@ -233,6 +233,16 @@ CASES = [
         ["4:24: coordination.policy: unknown policy 'balanced'"],
     ),
     (
+        "refine without reservation",
+        GRID3 + OK_TAIL + "coordination: {refine: 10}\n",
+        ["4:24: coordination.refine: refine needs policy 'reservation'"],
+    ),
+    (
+        "refine over the limit",
+        GRID3 + OK_TAIL + "coordination: {policy: reservation, refine: 100001}\n",
+        ["4:45: coordination.refine: input should be less than or equal to 100000"],
+    ),
+    (
         "unknown station",
         GRID3 + "stations: [{name: Home, cell: [0, 0]}]\nagvs: [{id: A, start: Hom}]\n",
         ["4:23: agvs.0.start: unknown station 'Hom'; did you mean 'Home'?"],

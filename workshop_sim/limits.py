@@ -55,6 +55,9 @@ MAX_ACO_WORK = 10**10
 #: ACO exponents alpha and beta: larger ones overflow the colony's float weights.
 MAX_EXPONENT = 100
 
+#: Refinement rounds of one batch of the ``reservation`` policy (``coordination.refine``).
+MAX_REFINE = 100_000
+
 #: Longest simulated time (T); ``simulation.until`` may not exceed it.
 MAX_UNTIL = 10**7
 

@@ -8,10 +8,13 @@ import sys
 from pathlib import Path
 
 from workshop_sim.cli.common import add_command, float_arg, int_arg, out_arg, seed_arg
-from workshop_sim.limits import MAX_AGVS, MAX_UNTIL
+from workshop_sim.limits import MAX_AGVS, MAX_REFINE, MAX_UNTIL
 
 #: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
 POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
+
+#: workshop_sim.mapf.solve.DEFAULT_REFINE (kept here to keep --help light; a test checks).
+DEFAULT_REFINE = 2000
 
 
 SUMMARY = "solve a MovingAI MAPF instance (first N scen rows) with one policy"
@@ -52,6 +55,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="pibt: allow entering a cell in the step its occupant leaves it (the MAPF rule); "
         "the workshop forbids it, so no trace can be written (not with --out)",
     )
+    p.add_argument(
+        "--refine",
+        type=int_arg(0, MAX_REFINE),
+        default=None,
+        metavar="R",
+        help=f"reservation: refinement rounds of the joint plan (default {DEFAULT_REFINE}; "
+        "0 keeps the prioritised plan)",
+    )
     p.add_argument("--out", type=out_arg, default=None, help="results folder (moves, metrics)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -69,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.following and args.policy != "pibt":
         raise UserError("--following: only --policy pibt has a following rule to choose")
+    if args.refine is not None and args.policy != "reservation":
+        raise UserError("--refine: only --policy reservation refines its plans")
     if not args.until > 0:
         raise UserError(f"--until: must be positive, got {args.until:g}")
     if args.policy == "pibt" and args.connectivity != 4:
@@ -83,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
     )
     with reserved:
         instance = load_instance(args.map, args.scen, args.agents, args.connectivity)
-        result = solve_instance(instance, args.policy, args.until, args.seed, args.following)
+        result = solve_instance(
+            instance, args.policy, args.until, args.seed, args.following, args.refine
+        )
         if args.out is not None:
             write_result(result, args.out)
     summary = result.summary()

@@ -10,6 +10,8 @@ shorter).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import networkx as nx
 
 from workshop_sim.grid import Cell
@@ -38,3 +40,19 @@ class DistanceTables:
         if table is None:
             table = self._cache[goal] = self._search.distances(goal).tolist()
         return table
+
+    def tour(self, start: Cell, waypoints: Sequence[Cell]) -> float:
+        """Shortest distance from ``start`` through ``waypoints`` in order.
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> tables = DistanceTables(GridMap.from_text("...").to_graph())
+        >>> tables.tour((0, 0), [(0, 2), (0, 1)])
+        3.0
+        """
+        total, here = 0.0, start
+        for w in waypoints:
+            total += self.to(w)[self.index[here]]
+            here = w
+        return total

@@ -127,14 +127,30 @@ class ReservationPlanner:
 
     def _book(self, owner: str, schedule: Schedule, since: float, reason: str) -> Commitment:
         self.table.reserve(owner, schedule, since)
+        return self.record(owner, schedule, reason)
+
+    def record(self, owner: str, schedule: Schedule, reason: str) -> Commitment:
+        """Make ``schedule``, already reserved in the table, ``owner``'s latest commitment."""
         self._ready[owner] = (schedule.end, schedule.t_end)
         done = Commitment(owner, schedule, reason)
         self.timeline[owner].append(done)
         return done
 
-    def _search(
-        self, owner: str, start: Cell, t0: float, waypoints, weight, soft
+    def search(
+        self,
+        owner: str,
+        start: Cell,
+        t0: float,
+        waypoints: Sequence[Cell],
+        weight: Weight = "length",
+        soft: bool = False,
+        stay: bool | None = None,
     ) -> Schedule | None:
+        """One SIPP search for ``owner`` in the table as it is (its own tail lifted).
+
+        ``soft`` ignores other owners' open-ended holds; ``stay`` defaults to
+        the planner's.  Nothing is booked.
+        """
         return plan_schedule(
             self.table,
             self.roads,
@@ -145,24 +161,30 @@ class ReservationPlanner:
             self.speed[owner],
             weight,
             soft_tails=soft,
-            stay=self.stay,
+            stay=self.stay if stay is None else stay,
             max_expansions=self.max_expansions,
             suboptimality=self.suboptimality,
         )
 
     def plan(
-        self, owner: str, waypoints: Sequence[Cell], now: float, weight: Weight = "length"
+        self,
+        owner: str,
+        waypoints: Sequence[Cell],
+        now: float,
+        weight: Weight = "length",
+        stay: bool | None = None,
     ) -> PlanOutcome:
         """Book a schedule for ``owner`` from where it is ready through ``waypoints``.
 
         It starts at ``max(now, ready time)``.  See the module docs for how
-        parked AGVs are moved aside.
+        parked AGVs are moved aside.  ``stay`` (default: the planner's) says
+        whether ``owner`` stays at the last waypoint for good.
         """
         self.table.release_before(now)
         waypoints = [tuple(w) for w in waypoints]
 
         def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
-            return self._search(owner, start, t0, waypoints, weight, soft)
+            return self.search(owner, start, t0, waypoints, weight, soft, stay)
 
         outcome = PlanOutcome(None)
         booked = self._make_way(owner, search, set(), now, "task", outcome, ASIDE_DEPTH, {owner})

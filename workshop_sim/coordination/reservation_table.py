@@ -20,6 +20,11 @@ away for planning and :meth:`ReservationTable.reserve` books the schedule,
 holding its start cell from the tail's start.  :meth:`ReservationTable.reserve`
 refuses (:class:`DoubleBookingError`, nothing changed) any schedule that overlaps
 another owner's hold, so the table cannot double-book.
+
+A schedule can also be taken back: :meth:`ReservationTable.withdraw` removes
+exactly the holds :meth:`ReservationTable.reserve` booked and returns them as
+a :class:`Booking`, which :meth:`ReservationTable.reinstate` puts back as they
+were (the batch planner tries alternatives this way).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import heapq
 import math
 from bisect import bisect_left, bisect_right
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from workshop_sim.coordination.schedule import Schedule
@@ -46,6 +52,14 @@ class Hold(NamedTuple):
     start: float
     end: float
     owner: str
+
+
+@dataclass(frozen=True)
+class Booking:
+    """The holds of one withdrawn schedule: ``(is_block, key, hold)`` each."""
+
+    owner: str
+    holds: tuple[tuple[bool, Cell, Hold], ...]
 
 
 class DoubleBookingError(ValueError):
@@ -183,15 +197,7 @@ overlaps A's hold over [0, inf)
         """
         if owner in self._tails:
             raise ValueError(f"{owner}: lift its open-ended hold before reserving")
-        cell_holds = [
-            (h.cell, Hold(h.t_from, h.t_to, owner))
-            for h in agv_holding_intervals(owner, schedule.start, schedule.moves, since=since)
-        ]
-        block_holds = [
-            (diagonal_block(m.src, m.dst), Hold(m.t_depart, m.t_arrive, owner))
-            for m in schedule.moves
-            if m.diagonal
-        ]
+        cell_holds, block_holds = _holds_of(owner, schedule, since)
         for what, book, new in (
             ("cell", self._cells, cell_holds),
             ("block", self._blocks, block_holds),
@@ -216,6 +222,51 @@ overlaps A's hold over [0, inf)
                 else:
                     heapq.heappush(self._expiry, (h.end, is_block, key))
 
+    def withdraw(self, owner: str, schedule: Schedule, since: float) -> Booking:
+        """Take back the holds that ``reserve(owner, schedule, since)`` booked.
+
+        The owner is left with no hold of that schedule (nor a tail); the
+        returned :class:`Booking` puts them back with :meth:`reinstate`.
+
+        Examples
+        --------
+        >>> from workshop_sim.coordination.schedule import PlannedMove, Schedule
+        >>> table = ReservationTable()
+        >>> s = Schedule((0, 0), 0.0, (PlannedMove((0, 0), (0, 1), 0.0, 1.0),))
+        >>> table.reserve("A", s, 0.0)
+        >>> booking = table.withdraw("A", s, 0.0)
+        >>> table.holds((0, 0)), table.holds((0, 1)), table.tail("A")
+        ([], [], None)
+        >>> table.reinstate(booking)
+        >>> table.holds((0, 1)), table.tail("A")
+        ([Hold(start=0.0, end=inf, owner='A')], ((0, 1), Hold(start=0.0, end=inf, owner='A')))
+        """
+        cell_holds, block_holds = _holds_of(owner, schedule, since)
+        taken = [(False, k, h) for k, h in cell_holds] + [(True, k, h) for k, h in block_holds]
+        for is_block, key, h in taken:
+            book = self._blocks if is_block else self._cells
+            holds = book[key]
+            holds.remove(h)
+            if not holds:
+                del book[key]
+            if h.end == INF:
+                del self._tails[owner]
+        return Booking(owner, tuple(taken))
+
+    def reinstate(self, booking: Booking) -> None:
+        """Put back the holds of a withdrawn schedule.
+
+        No clash check: they were valid when booked, and the caller must have
+        withdrawn everything booked since (re-checking them in another order
+        could disagree by a rounding error of the clearance test).
+        """
+        for is_block, key, h in booking.holds:
+            book = self._blocks if is_block else self._cells
+            holds = book.setdefault(key, [])
+            holds.insert(bisect_right(holds, h.start, key=lambda x: x.start), h)
+            if h.end == INF:
+                self._tails[booking.owner] = (key, h)
+
     def release_before(self, t: float) -> int:
         """Forget every hold that ended more than :data:`CLEARANCE` before ``t``; returns how many.
 
@@ -237,3 +288,19 @@ overlaps A's hold over [0, inf)
                 del holds[:gone]
             dropped += gone
         return dropped
+
+
+def _holds_of(
+    owner: str, schedule: Schedule, since: float
+) -> tuple[list[tuple[Cell, Hold]], list[tuple[Cell, Hold]]]:
+    """The cell holds and the block holds of ``schedule``, its start held from ``since``."""
+    cell_holds = [
+        (h.cell, Hold(h.t_from, h.t_to, owner))
+        for h in agv_holding_intervals(owner, schedule.start, schedule.moves, since=since)
+    ]
+    block_holds = [
+        (diagonal_block(m.src, m.dst), Hold(m.t_depart, m.t_arrive, owner))
+        for m in schedule.moves
+        if m.diagonal
+    ]
+    return cell_holds, block_holds

@@ -65,12 +65,14 @@ class MapfInstance:
         until: float = 1000.0,
         starts: Sequence[Cell] | None = None,
         send: Sequence[int] | None = None,
+        refine: int = 0,
     ) -> Scenario:
         """The workshop scenario: AGV ``a<i>`` at its start, task ``g<i>`` to its goal, fixed.
 
         Every task is released at 0; the AGV parks at its goal afterwards.
         ``starts`` overrides where the AGVs stand and ``send`` which agents
         get their task (default: all), for a run that continues another.
+        ``refine`` is ``coordination.refine`` (policy ``reservation``).
         """
         from workshop_sim.scenario.model import CoordinationSpec
 
@@ -84,7 +86,7 @@ class MapfInstance:
                 TaskSpec(self.task_ids[i], dropoff=self.goals[i], agv=self.agent_ids[i])
                 for i in send
             ),
-            coordination=CoordinationSpec(policy=policy),
+            coordination=CoordinationSpec(policy=policy, refine=refine),
             simulation=SimulationSpec(until=until),
         )
 

@@ -33,6 +33,9 @@ from workshop_sim.trace import Event, Move, format_detail
 #: Policies ``workshop-sim mapf`` offers; all but ``pibt`` run the SimPy workshop.
 POLICIES = ("none", "load-balancing", "reservation", "pibt")
 
+#: Refinement rounds ``reservation`` gives the batch of all agents by default.
+DEFAULT_REFINE = 2000
+
 
 def final_arrivals(instance: MapfInstance, moves: Sequence[Move]) -> list[float | None]:
     """Each agent's final arrival time at its goal, or None if it ends elsewhere.
@@ -70,6 +73,7 @@ class MapfResult:
     runtime_s: float
     optima: list[float]
     following: bool = False
+    refine: int = 0
     arrivals: list[float | None] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -101,7 +105,7 @@ class MapfResult:
         from workshop_sim.lower_bounds import lower_bounds
         from workshop_sim.metrics import compute_metrics
 
-        scenario = self.instance.scenario(self.policy, self.end_time)
+        scenario = self.instance.scenario(self.policy, self.end_time, refine=self.refine)
         out = compute_metrics(
             self.moves,
             self.events,
@@ -148,6 +152,7 @@ def solve_instance(
     until: float = 1000.0,
     seed: int = 0,
     following: bool = False,
+    refine: int | None = None,
 ) -> MapfResult:
     """Run ``policy`` on ``instance`` until every agent is at its goal or ``until`` T.
 
@@ -162,6 +167,9 @@ def solve_instance(
     following : bool
         PIBT only: allow the MAPF following rule, whose trace the workshop's
         occupancy model (and ``check``) rejects.
+    refine : int, optional
+        ``reservation`` only: refinement rounds of the batch of all agents
+        (:mod:`workshop_sim.coordination.batch`); default :data:`DEFAULT_REFINE`.
 
     Examples
     --------
@@ -176,6 +184,8 @@ def solve_instance(
         raise UserError(f"policy: unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
     if following and policy != "pibt":
         raise UserError("following: only pibt has a following rule to choose")
+    if refine is not None and policy != "reservation":
+        raise UserError("refine: only the reservation policy refines its plans")
     optima = instance.single_agent_optima()
     t0 = time.perf_counter()
     if policy == "pibt":
@@ -207,13 +217,15 @@ def solve_instance(
                 events.append(Event(arrival, agv, task, "completed", format_detail(at=goal)))
         events.sort(key=lambda e: e.t)
         return MapfResult(instance, policy, moves, events, end, runtime, optima, following)
-    moves, events, end = _workshop_run(instance, policy, until, seed)
+    if refine is None:
+        refine = DEFAULT_REFINE if policy == "reservation" else 0
+    moves, events, end = _workshop_run(instance, policy, until, seed, refine)
     runtime = time.perf_counter() - t0
-    return MapfResult(instance, policy, moves, events, end, runtime, optima)
+    return MapfResult(instance, policy, moves, events, end, runtime, optima, refine=refine)
 
 
 def _workshop_run(
-    instance: MapfInstance, policy: str, until: float, seed: int
+    instance: MapfInstance, policy: str, until: float, seed: int, refine: int
 ) -> tuple[list[Move], list[Event], float]:
     """Simulate the workshop until every AGV is parked at its goal, or ``until`` T.
 
@@ -222,7 +234,8 @@ def _workshop_run(
     """
     from workshop_sim.sim import simulate
 
-    r = simulate(instance.scenario(policy, until), seed=seed, standing=instance.task_ids)
+    scenario = instance.scenario(policy, until, refine=refine)
+    r = simulate(scenario, seed=seed, standing=instance.task_ids)
     return r.moves, r.events, float(r.metrics["end_time"])
 
 

@@ -528,6 +528,11 @@ class _Resolution:
                 f"weights {self.doc.coordination.weights!r} needs policy 'reservation' "
                 f"(policy {policy!r} plans on its own weights)",
             )
+        if self.doc.coordination.refine and policy != "reservation":
+            self.error(
+                ("coordination", "refine"),
+                f"refine needs policy 'reservation' (policy {policy!r} plans no batches)",
+            )
 
 
 def resolve(
@@ -605,7 +610,10 @@ def resolve(
         seed=doc.seed,
         planner=PlannerSpec(doc.planner.algorithm, doc.planner.params()),
         coordination=CoordinationSpec(
-            doc.coordination.policy, doc.coordination.window, doc.coordination.weights
+            doc.coordination.policy,
+            doc.coordination.window,
+            doc.coordination.weights,
+            doc.coordination.refine,
         ),
         simulation=SimulationSpec(
             doc.simulation.until,

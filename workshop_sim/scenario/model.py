@@ -65,16 +65,20 @@ class CoordinationSpec:
     policy: str = "none"
     window: float = 2.0
     weights: str = "length"
+    #: ``reservation`` only: refinement rounds of each batch of same-instant tasks (0: none).
+    refine: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        """As saved with every result; ``weights`` only when it is not ``length``.
+        """As saved with every result; ``weights`` and ``refine`` only when not the default.
 
-        Leaving the default out keeps ``metrics.json`` of every earlier scenario
+        Leaving the defaults out keeps ``metrics.json`` of every earlier scenario
         byte-identical.
         """
         out = asdict(self)
         if self.weights == "length":
             del out["weights"]
+        if not self.refine:
+            del out["refine"]
         return out
 
 

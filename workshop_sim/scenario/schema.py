@@ -250,6 +250,11 @@ class CoordinationDoc(_Section):
         default="length",
         description="spatial weights of the reservation policy: geometric, or eqs. 7-9",
     )
+    refine: Annotated[int, Field(ge=0, le=limits.MAX_REFINE)] = Field(
+        default=0,
+        description="reservation policy: plan the AGVs given tasks in one instant together, "
+        "with this many refinement rounds (0: one after another)",
+    )
 
 
 class SimulationDoc(_Section):

@@ -32,6 +32,18 @@ held open-ended by AGVs that cannot move aside), the AGV logs ``plan_failed``
 and retries after ``simulation.replan_after`` T; meanwhile it drives anything
 booked for it.  Nobody ever waits for a cell, so there is no deadlock.
 
+Batches: with ``coordination.refine: R`` (R > 0), the AGVs that get their
+tasks in the same instant are planned together at the end of that instant
+(:func:`~workshop_sim.coordination.batch.plan_batch`: a prioritised pass
+that moves nobody aside, then R rounds of refinement that lower the sum of
+their ready times), instead of one after another with asides.  Each batch
+draws from its own stream of the root seed (``derive_rng(seed, "batch", k)``).
+With R = 0 (the default) every task is planned the moment it is assigned.
+
+A standing task (one-shot MAPF: ``workshop-sim mapf``) is planned to end at
+its dropoff for good; any other ends at the nearest cell where the AGV may
+park.
+
 With ``coordination.weights: load-balancing`` the spatial cost of each move is
 the balanced length of eqs. 7-9 (:class:`~workshop_sim.sim.load_balancing.LoadBalancingPolicy`
 computes it right before each plan), combining the paper's mechanism with time
@@ -47,10 +59,12 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from workshop_sim.coordination.planner import Commitment, ReservationPlanner
+from workshop_sim.coordination.batch import Request, plan_batch
+from workshop_sim.coordination.planner import Commitment, PlanOutcome, ReservationPlanner
 from workshop_sim.coordination.schedule import Schedule
 from workshop_sim.grid import diagonal_block
 from workshop_sim.planning.base import Weight
+from workshop_sim.seeding import derive_rng
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy
 from workshop_sim.sim.messages import Booked
 from workshop_sim.sim.policy import Policy, WorkshopView
@@ -95,6 +109,14 @@ class ReservationPolicy(Policy):
         self._news: dict[str, simpy.Event] = {}
         self.misses = 0
         self.failures = 0
+        self.refine = getattr(spec, "refine", 0) if spec is not None else 0
+        self._seed = 0
+        self._batch: list[Request] = []
+        self._batch_done: simpy.Event | None = None
+        self._batches = 0
+
+    def start(self, workshop: Any, seed: int) -> None:
+        self._seed = seed
 
     # -- weights ----------------------------------------------------------------------
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
@@ -130,8 +152,14 @@ class ReservationPolicy(Policy):
         attempt = 0
         while True:
             weight = self.plan_weight(ws, agv.id, ws.now)
-            outcome = planner.plan(agv.id, stops, ws.now, weight)
-            self._deliver(ws, outcome.asides)
+            stay = agv.dispatcher.is_standing(task)
+            if self.refine:
+                outcome, own = yield from self._plan_in_batch(
+                    ws, Request(agv.id, tuple(stops), task.priority, weight, stay)
+                )
+            else:
+                outcome, own = planner.plan(agv.id, stops, ws.now, weight, stay), None
+                self._deliver(ws, outcome.asides)
             if outcome.schedule is not None:
                 break
             attempt += 1
@@ -148,8 +176,9 @@ class ReservationPolicy(Policy):
             yield from self.drive_booked(agv)
         s = outcome.schedule
         self._log_leg(agv, task, s, 0)
-        own = Commitment(agv.id, s, "task")
-        self._deliver(ws, [own])
+        if own is None:
+            own = Commitment(agv.id, s, "task")
+            self._deliver(ws, [own])
         # Drive up to the dropoff; what is booked after it (the way to a
         # parking cell, asides) is driven as a parked AGV, so that the
         # dispatcher may give this AGV its next task at once.
@@ -161,6 +190,40 @@ class ReservationPolicy(Policy):
                 break
         if queue:
             ws.env.process(self._resume(agv))
+
+    def _plan_in_batch(
+        self, ws: Workshop, request: Request
+    ) -> Generator[simpy.Event, Any, tuple[PlanOutcome, Commitment | None]]:
+        """Join this instant's batch; its outcome for ``request.owner``, and the task's booking.
+
+        The batch has queued everything it booked (asides included) for every
+        AGV, so the booking returned is already in the AGV's queue.
+        """
+        self._batch.append(request)
+        if self._batch_done is None:
+            self._batch_done = ws.env.event()
+            ws.env.process(self._run_batch(ws))
+        outcomes, owns = yield self._batch_done
+        return outcomes[request.owner], owns.get(request.owner)
+
+    def _run_batch(self, ws: Workshop) -> Generator[simpy.Event, Any, None]:
+        # Every AGV given a task in this instant joins before this timeout fires.
+        yield ws.env.timeout(0)
+        requests, done = self._batch, self._batch_done
+        self._batch, self._batch_done = [], None
+        rng = derive_rng(self._seed, "batch", self._batches)
+        self._batches += 1
+        planner = self._attach(ws)
+        known = {owner: len(timeline) for owner, timeline in planner.timeline.items()}
+        outcomes = plan_batch(planner, requests, ws.now, self.refine, rng)
+        # Each AGV drives its bookings in the order they were made (an AGV the
+        # fallback moved aside before its own task was planned drives the aside first).
+        owns: dict[str, Commitment] = {}
+        for owner, timeline in planner.timeline.items():
+            booked = timeline[known[owner] :]
+            self._deliver(ws, booked)
+            owns.update((c.owner, c) for c in booked if c.reason == "task")
+        done.succeed((outcomes, owns))
 
     def _resume(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
         # After the AGV has parked and the dispatcher has had its chance, in this instant.

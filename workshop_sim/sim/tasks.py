@@ -128,6 +128,10 @@ class Dispatcher:
                 return
         self.done.succeed()
 
+    def is_standing(self, task: TaskSpec) -> bool:
+        """Whether ``task`` is standing: its AGV must end the run parked at its dropoff."""
+        return self._standing.get(task.agv) is task
+
     def completed(self, task: TaskSpec, agv: Agv) -> None:
         self.completed_ids.append(task.id)
         self._check_done()
