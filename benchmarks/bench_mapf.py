@@ -23,6 +23,7 @@ Run from the repository root::
     python benchmarks/bench_mapf.py                 # everything (tens of minutes)
     python benchmarks/bench_mapf.py --quick         # N <= 100, pibt and none only
     python benchmarks/bench_mapf.py --json out.json # also keep the raw figures
+    python benchmarks/bench_mapf.py --policies reservation --maps random  # some rows only
 """
 
 from __future__ import annotations
@@ -160,14 +161,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--until", type=float, default=1000.0, help="simulated-time cap (T)")
     ap.add_argument("--quick", action="store_true", help="N <= 100, pibt and none only")
     ap.add_argument("--json", type=Path, default=None, help="also write the raw rows here")
+    ap.add_argument(
+        "--policies", nargs="+", default=None, help="only these policies (pibt: both rules)"
+    )
+    ap.add_argument("--maps", nargs="+", choices=("random", "warehouse"), default=None)
     args = ap.parse_args(argv)
-    workshop = ["none"] if args.quick else available_policies()
+    chosen = set(args.policies or ["pibt", *available_policies()])
+    workshop = ["none"] if args.quick else [p for p in available_policies() if p in chosen]
+    maps = [
+        m
+        for m, key in ((RANDOM, "random"), (WAREHOUSE, "warehouse"))
+        if args.maps is None or key in args.maps
+    ]
     rows, following = [], []
-    for map_name, scen, sizes in (RANDOM, WAREHOUSE):
+    for map_name, scen, sizes in maps:
         for n in sizes:
             if args.quick and n > 100:
                 continue
-            for seed in (0, 1, 2):
+            for seed in (0, 1, 2) if "pibt" in chosen else ():
                 for fol in (False, True):
                     r = run(map_name, scen, n, "pibt", 4, args.cap, args.until, seed, fol)
                     following.append(r)
@@ -180,8 +191,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"done {map_name} N={n}", file=sys.stderr, flush=True)
     print("## Every policy\n")
     print(table(rows))
-    print("\n## The following rule: PIBT with and without it\n")
-    print(following_table(following))
+    if following:
+        print("\n## The following rule: PIBT with and without it\n")
+        print(following_table(following))
     if args.json is not None:
         args.json.write_text(json.dumps({"rows": rows, "following": following}, indent=1) + "\n")
     return 0
