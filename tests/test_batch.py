@@ -192,6 +192,8 @@ def test_refine_with_another_policy_is_refused(capsys):
         ]
     )
     assert code == 2
-    assert capsys.readouterr().err.strip().endswith(
-        "--refine: only --policy reservation refines its plans"
+    assert (
+        capsys.readouterr()
+        .err.strip()
+        .endswith("--refine: only --policy reservation refines its plans")
     )
