@@ -8,12 +8,14 @@ import math
 from pathlib import Path
 from types import SimpleNamespace
 
+import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import workshop_sim.sim
+from workshop_sim.balancing import apply_balanced_lengths, balanced_lengths
 from workshop_sim.check import check_trace
 from workshop_sim.cli import main
 from workshop_sim.errors import UserError
@@ -21,8 +23,10 @@ from workshop_sim.experiments.compare import METRICS, compare_policies
 from workshop_sim.grid import GridMap
 from workshop_sim.scenario.load import load_scenario
 from workshop_sim.scenario.model import AgvSpec, CoordinationSpec, Scenario, TaskSpec
+from workshop_sim.segment import segment_key
 from workshop_sim.sim import RecordPoints, simulate
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy, remaining_passages
+from workshop_sim.sim.policies import POLICIES
 from workshop_sim.trace import Move
 
 PAPER = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"
@@ -249,3 +253,33 @@ def test_run_seed_draws_the_generated_tasks(tmp_path):
         return json.loads((out / "metrics.json").read_text())["tasks"]
 
     assert released(1) != released(2)
+
+
+class CheckedBalancing(LoadBalancingPolicy):
+    """Load balancing that, at every plan, recomputes the weights from ``traffic()`` in full."""
+
+    plans = 0
+
+    def plan_weight(self, workshop, agv_id, now):
+        attr = super().plan_weight(workshop, agv_id, now)
+        graph = nx.Graph((u, v, {"length": d}) for u, v, d in workshop.graph.edges(data="length"))
+        held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
+        table = balanced_lengths(
+            graph, self.traffic(workshop, agv_id, now), workshop.window, occupied=held
+        )
+        apply_balanced_lengths(graph, table)
+        assert {segment_key(u, v): d[attr] for u, v, d in workshop.graph.edges(data=True)} == {
+            segment_key(u, v): d[attr] for u, v, d in graph.edges(data=True)
+        }
+        assert self.last_table == table
+        CheckedBalancing.plans += 1
+        return attr
+
+
+def test_incremental_weights_equal_a_full_rewrite_at_every_plan(monkeypatch):
+    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "workshop_6agv.yaml")
+    assert scenario.coordination.policy == "load-balancing"
+    monkeypatch.setitem(POLICIES, "load-balancing", CheckedBalancing)
+    CheckedBalancing.plans = 0
+    simulate(scenario)
+    assert CheckedBalancing.plans > 20

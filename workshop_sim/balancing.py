@@ -340,17 +340,28 @@ def count_passages(
     which = np.repeat(np.arange(count), big_m)
     offset = np.arange(len(which)) - np.repeat(np.cumsum(big_m) - big_m, big_m)
     near = index.near[np.repeat(index.near_start[segment], big_m) + offset]
-    lo_p, hi_p, agv_p = lo[which], hi[which], agv[which]
-    everyone = _in_window(by_segment, near, lo_p, hi_p, r)
-    mine = _in_window(by_own, agv_p * index.size + near, lo_p, hi_p, r)
-    blocked = everyone > mine  # another AGV enters it within the window
+    blocked = np.zeros(len(near), dtype=bool)
+    # Another AGV enters the segment within the window.  Only segments entered by
+    # someone can say so, and only those entered within the window need the
+    # passage's own entries subtracted.
+    entered = np.zeros(index.size, dtype=bool)
+    entered[segment] = True
+    pair = np.flatnonzero(entered[near])
+    of, seg = which[pair], near[pair]
+    everyone = _in_window(by_segment, seg, lo[of], hi[of], r)
+    busy = everyone > 0
+    pair, of, seg, everyone = pair[busy], of[busy], seg[busy], everyone[busy]
+    mine = _in_window(by_own, agv[of] * index.size + seg, lo[of], hi[of], r)
+    blocked[pair[everyone > mine]] = True
     if held is not None and len(held[0]):
         pairs = np.unique(np.stack((held[0], held[1]), axis=1), axis=0)
         holders = np.bincount(pairs[:, 0], minlength=index.size)
         single = np.full(index.size, -1, dtype=np.int64)
         single[pairs[:, 0]] = pairs[:, 1]  # read only where a segment has one holder
-        h = holders[near]
-        blocked |= (h > 1) | ((h == 1) & (single[near] != agv_p))
+        pair = np.flatnonzero(holders[near] > 0)
+        seg = near[pair]
+        h = holders[seg]
+        blocked[pair[(h > 1) | (single[seg] != agv[which[pair]])]] = True
     small_m = np.bincount(which, weights=blocked, minlength=count).astype(np.int64)
     return PassageCounts(agv, segment, time, big_m, small_m, small_n, big_n)
 
@@ -500,15 +511,35 @@ def balanced_lengths(
 
 
 class _Batch:
-    """Passages gathered for one balancing: AGV codes, segment codes and times."""
+    """Passages gathered for one balancing: AGV codes (into ``names``), segment codes, times.
+
+    Filled passage by passage with :meth:`add`, or given whole as arrays
+    (:meth:`of_codes`) by a caller that already has the codes.
+    """
 
     def __init__(self, index: SegmentIndex) -> None:
         self.index = index
         self.names: list[Hashable] = []
         self._code: dict[Hashable, int] = {}
-        self.agvs: list[int] = []
-        self.segments: list[int] = []
-        self.times: list[float] = []
+        self.agvs: list[int] | np.ndarray = []
+        self.segments: list[int] | np.ndarray = []
+        self.times: list[float] | np.ndarray = []
+
+    @classmethod
+    def of_codes(
+        cls,
+        index: SegmentIndex,
+        names: Sequence[Hashable],
+        agvs: np.ndarray,
+        segments: np.ndarray,
+        times: np.ndarray,
+    ) -> _Batch:
+        """A batch of passages already coded: ``agvs[i]`` indexes ``names``."""
+        batch = cls(index)
+        batch.names = list(names)
+        batch._code = {name: k for k, name in enumerate(batch.names)}
+        batch.agvs, batch.segments, batch.times = agvs, segments, times
+        return batch
 
     def add(self, agv: Hashable, passages: Iterable[tuple[Cell, Cell, float]]) -> None:
         """Add ``agv``'s passages; one that is not a segment of the graph is a ValueError."""
@@ -517,23 +548,25 @@ class _Batch:
             k = self._code[agv] = len(self.names)
             self.names.append(agv)
         code = self.index.code
+        agvs, segments, times = self.agvs, self.segments, self.times
+        assert isinstance(agvs, list), "add() is for batches filled passage by passage"
         for u, v, t in passages:
             if u == v:
                 continue
             s = code.get((u, v))
             if s is None:
                 raise ValueError(f"{agv}: no segment {u}-{v} in the graph")
-            self.agvs.append(k)
-            self.segments.append(s)
-            self.times.append(float(t))
+            agvs.append(k)
+            segments.append(s)
+            times.append(float(t))
 
     def count(self, window: float, holders: Mapping[Cell, Hashable]) -> PassageCounts:
         """:func:`count_passages` of the batch, with ``holders``' cells impassable."""
         return count_passages(
             self.index,
-            np.array(self.agvs, dtype=np.int64),
-            np.array(self.segments, dtype=np.int64),
-            np.array(self.times, dtype=float),
+            np.asarray(self.agvs, dtype=np.int64),
+            np.asarray(self.segments, dtype=np.int64),
+            np.asarray(self.times, dtype=float),
             window,
             _held_pairs(self.index, holders, self._code),
         )
@@ -544,9 +577,9 @@ def _factor_table(batch: _Batch, counts: PassageCounts, base) -> dict[Segment, B
     factors: dict[int, list[PassageFactors]] = defaultdict(list)
     names, segments = batch.names, batch.segments
     rows = zip(
-        batch.agvs,
-        segments,
-        batch.times,
+        np.asarray(batch.agvs).tolist(),
+        np.asarray(segments).tolist(),
+        np.asarray(batch.times, dtype=float).tolist(),
         *(a.tolist() for a in (counts.M, counts.m, counts.n, counts.N)),
         strict=True,
     )
@@ -613,12 +646,33 @@ class BalancedWeights:
         occupied: Mapping[Cell, Hashable] | Iterable[Cell] = (),
     ) -> int:
         """Balance on ``passages`` (see :func:`balanced_lengths`); returns the edges changed."""
+        batch = _Batch(self.index)
+        for agv, ps in passages.items():
+            batch.add(agv, ps)
+        return self._update(batch, window, occupied)
+
+    def update_codes(
+        self,
+        names: Sequence[Hashable],
+        agvs: np.ndarray,
+        segments: np.ndarray,
+        times: np.ndarray,
+        window: float,
+        occupied: Mapping[Cell, Hashable] | Iterable[Cell] = (),
+    ) -> int:
+        """:meth:`update` on passages already coded (``agvs[i]`` indexes ``names``;
+        ``segments`` are :class:`SegmentIndex` codes), in the order :meth:`update` would see them.
+        """
+        return self._update(
+            _Batch.of_codes(self.index, names, agvs, segments, times), window, occupied
+        )
+
+    def _update(
+        self, batch: _Batch, window: float, occupied: Mapping[Cell, Hashable] | Iterable[Cell]
+    ) -> int:
         if not window > 0:
             raise ValueError(f"window must be positive, got {window}")
         index = self.index
-        batch = _Batch(index)
-        for agv, ps in passages.items():
-            batch.add(agv, ps)
         counts = batch.count(window, _holders(occupied))
         self._last = (batch, counts)
         codes, alpha, pen = segment_products(counts)
@@ -628,11 +682,11 @@ class BalancedWeights:
         first = self._values is None
         changed = np.arange(index.size) if first else np.flatnonzero(new != self._values)
         self._values = new
-        adj, attr, segments, values = self.graph._adj, self.attr, index.segments, new.tolist()
+        adj, attr, segments = self.graph._adj, self.attr, index.segments
         edges = []
-        for s in changed.tolist():
+        for s, value in zip(changed.tolist(), new[changed].tolist(), strict=True):
             u, v = segments[s]
-            adj[u][v][attr] = values[s]
+            adj[u][v][attr] = value
             edges.append((u, v))
         hints = self.graph.graph.setdefault("min_weight_ratio", {})
         if not bool(np.all(new[changed] >= base[changed])):

@@ -23,10 +23,13 @@ usual: the urgent AGV first, the other waits or re-plans.
 
 from __future__ import annotations
 
-from collections import defaultdict
+import itertools
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from workshop_sim.balancing import BALANCED_ATTR, BalancedSegment, BalancedWeights
+import numpy as np
+
+from workshop_sim.balancing import BALANCED_ATTR, BalancedSegment, BalancedWeights, SegmentIndex
 from workshop_sim.grid import Cell
 from workshop_sim.segment import Segment
 from workshop_sim.sim.policy import Policy
@@ -36,16 +39,76 @@ if TYPE_CHECKING:
 
 Passage = tuple[Cell, Cell, float]
 
+_NONE = np.zeros(0, dtype=np.intp)
+
+
+def _code(index: SegmentIndex, a: Cell, b: Cell) -> int:
+    """The segment code of a passage ``a`` -> ``b`` (-1: a wait in place, not a passage)."""
+    if a == b:
+        return -1
+    code = index.code.get((a, b))
+    if code is None:
+        raise ValueError(f"no segment {a}-{b} in the graph")
+    return code
+
+
+class PlannedRoute:
+    """A planned schedule taken apart once: its cells, entry times and segment codes.
+
+    Parameters
+    ----------
+    schedule : list of (cell, time)
+        When the AGV is planned to be at each cell of its route.
+    index : SegmentIndex, optional
+        Gives :attr:`segments`, the code of each passage (``-1`` for a wait in place).
+
+    Examples
+    --------
+    >>> plan = PlannedRoute([((0, 0), 0.0), ((0, 1), 1.0), ((0, 2), 2.0)])
+    >>> idx, shift = plan.remaining([(0, 1), (0, 2)], moving=False, now=1.5)
+    >>> idx.tolist(), shift
+    ([1], 0.5)
+    """
+
+    def __init__(
+        self, schedule: Sequence[tuple[Cell, float]], index: SegmentIndex | None = None
+    ) -> None:
+        self.schedule = schedule
+        self.cells: list[Cell] = [c for c, _t in schedule]
+        self.times: list[float] = [t for _c, t in schedule]
+        self.entry = np.array(self.times[:-1], dtype=float)
+        self.segments: np.ndarray | None = None
+        if index is not None:
+            self.segments = np.array(
+                [_code(index, a, b) for a, b in itertools.pairwise(self.cells)], dtype=np.int64
+            )
+
+    def remaining(
+        self, route: Sequence[Cell], moving: bool, now: float
+    ) -> tuple[np.ndarray, float]:
+        """The passages still to come (indices) and the delay added to their planned times.
+
+        ``route`` is the AGV's remaining route (starting at the cell it stands on or
+        is leaving); when it is not a suffix of the schedule the AGV left its plan
+        (e.g. it backed off) and only the schedule's passages from ``now`` on count,
+        undelayed.  A ``moving`` AGV's first passage is already in the record points.
+        """
+        cells = self.cells
+        k = len(cells) - len(route)
+        if route and k >= 0 and cells[k:] == list(route):
+            k += 1 if moving else 0
+            if k >= len(cells) - 1:
+                return _NONE, 0.0
+            return np.arange(k, len(cells) - 1), max(0.0, now - self.times[k])
+        return np.flatnonzero(self.entry >= now), 0.0
+
 
 def remaining_passages(
     schedule: list[tuple[Cell, float]], route: list[Cell], moving: bool, now: float
 ) -> list[Passage]:
     """The passages still to come of a planned ``schedule``, re-timed for the delay so far.
 
-    ``route`` is the AGV's remaining route (starting at the cell it stands on or
-    is leaving); when it is not a suffix of the schedule the AGV left its plan
-    (e.g. it backed off) and only the schedule's passages from ``now`` on count.
-    A ``moving`` AGV's first passage is already in the record points.
+    See :meth:`PlannedRoute.remaining` for which passages these are.
 
     Examples
     --------
@@ -55,22 +118,10 @@ def remaining_passages(
     >>> remaining_passages(plan, [(0, 1), (0, 2), (0, 3)], moving=False, now=3.0)
     [((0, 1), (0, 2), 3.0), ((0, 2), (0, 3), 4.0)]
     """
-    cells = [c for c, _t in schedule]
-    k = len(cells) - len(route)
-    if route and k >= 0 and cells[k:] == list(route):
-        k += 1 if moving else 0
-        if k >= len(cells) - 1:
-            return []
-        shift = max(0.0, now - schedule[k][1])
-        return [
-            (schedule[i][0], schedule[i + 1][0], schedule[i][1] + shift)
-            for i in range(k, len(cells) - 1)
-        ]
-    return [
-        (schedule[i][0], schedule[i + 1][0], schedule[i][1])
-        for i in range(len(cells) - 1)
-        if schedule[i][1] >= now
-    ]
+    plan = PlannedRoute(schedule)
+    idx, shift = plan.remaining(route, moving, now)
+    cells, times = plan.cells, plan.times
+    return [(cells[i], cells[i + 1], times[i] + shift) for i in idx.tolist()]
 
 
 class LoadBalancingPolicy(Policy):
@@ -86,47 +137,96 @@ class LoadBalancingPolicy(Policy):
     def __init__(self, spec=None) -> None:
         super().__init__(spec)
         self._weights: BalancedWeights | None = None
+        self._plans: dict[str, PlannedRoute] = {}
 
     @property
     def last_table(self) -> dict[Segment, BalancedSegment]:
         """The balancer's output for the latest plan (segment -> BalancedSegment)."""
         return {} if self._weights is None else self._weights.table()
 
-    def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
-        """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
+    def _gather(
+        self, workshop: WorkshopView, agv_id: str, now: float, index: SegmentIndex | None
+    ) -> dict[str, tuple[list[Passage], list[tuple[PlannedRoute, np.ndarray, float]]]]:
+        """Per other AGV: its driven passages (trace order) and its planned ones still to come.
 
         Finished moves come from the trace, newest first (it is appended on
         arrival, so the scan stops at the first arrival before ``now - W``); a
         move in progress is the AGV's latest passage in its segment's record point.
+        Schedules are taken apart once each (:class:`PlannedRoute`, cached until
+        the AGV plans again).
         """
         lo = now - workshop.window
-        out: dict[str, list[Passage]] = defaultdict(list)
+        out: dict[str, tuple[list[Passage], list]] = {}
         for move in reversed(workshop.moves):
             if move.t_arrive < lo:
                 break
             if move.agv != agv_id and lo <= move.t_depart < now:
-                out[move.agv].append((move.src, move.dst, move.t_depart))
+                out.setdefault(move.agv, ([], []))[0].append((move.src, move.dst, move.t_depart))
+        plans = self._plans
         for other, schedule in workshop.schedules.items():
             agv = workshop.by_id.get(other)
             if other == agv_id or agv is None or agv.parked:
                 continue
-            route = list(agv.route)
+            driven, planned = out.setdefault(other, ([], []))
+            route = agv.route
             moving = len(agv.held) > 1 and len(route) > 1
             if moving:
                 # Its latest passage of the segment it is on (entered at or before now).
                 a, b = route[0], route[1]
-                t = next(
-                    (t for who, t in reversed(workshop.record_points.log(a, b)) if who == other),
-                    None,
-                )
+                t = workshop.record_points.latest(a, b, other)
                 if t is not None and t >= lo:
-                    out[other].append((a, b, t))
-            out[other].extend(remaining_passages(schedule, route, moving, now))
-        return {a: sorted(ps, key=lambda p: p[2]) for a, ps in sorted(out.items())}
+                    driven.append((a, b, t))
+            plan = plans.get(other)
+            if (
+                plan is None
+                or plan.schedule is not schedule
+                or (index is not None and plan.segments is None)
+            ):
+                plan = plans[other] = PlannedRoute(schedule, index)
+            idx, shift = plan.remaining(route, moving, now)
+            planned.append((plan, idx, shift))
+        return out
+
+    def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
+        """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
+
+        Each AGV's passages are in time order (ties: driven first, newest first),
+        the AGVs in id order: the order in which the balancer multiplies them.
+        """
+        out = {}
+        for name, (driven, planned) in sorted(self._gather(workshop, agv_id, now, None).items()):
+            ps = list(driven)
+            for plan, idx, shift in planned:
+                cells, times = plan.cells, plan.times
+                ps.extend((cells[i], cells[i + 1], times[i] + shift) for i in idx.tolist())
+            out[name] = sorted(ps, key=lambda p: p[2])
+        return out
 
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> str:
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
         if self._weights is None or self._weights.graph is not workshop.graph:
             self._weights = BalancedWeights(workshop.graph)
-        self._weights.update(self.traffic(workshop, agv_id, now), workshop.window, occupied=held)
+            self._plans = {}
+        index = self._weights.index
+        names = sorted(self._gather(workshop, agv_id, now, index).items())
+        counts, segments, times = [], [], []
+        for _name, (driven, planned) in names:
+            n = len(driven)
+            if driven:
+                segments.append(np.array([_code(index, u, v) for u, v, _t in driven], np.int64))
+                times.append(np.array([t for _u, _v, t in driven], dtype=float))
+            for plan, idx, shift in planned:
+                n += len(idx)
+                segments.append(plan.segments[idx])
+                times.append(plan.entry[idx] + shift)
+            counts.append(n)
+        agv = np.repeat(np.arange(len(names), dtype=np.int64), counts)
+        seg = np.concatenate(segments) if segments else np.zeros(0, dtype=np.int64)
+        t = np.concatenate(times) if times else np.zeros(0)
+        # By AGV, then time; stable, so ties keep the order gathered (as traffic() sorts).
+        order = np.lexsort((t, agv))
+        order = order[seg[order] >= 0]  # waits in place are no passages
+        self._weights.update_codes(
+            [n for n, _ in names], agv[order], seg[order], t[order], workshop.window, held
+        )
         return BALANCED_ATTR

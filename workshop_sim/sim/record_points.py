@@ -71,3 +71,20 @@ class RecordPoints:
         """The full passage log ``(agv, entry time)`` of segment ``a``-``b``."""
         key = segment_key(a, b)
         return list(zip(self._agvs.get(key, []), self._times.get(key, []), strict=True))
+
+    def latest(self, a: Cell, b: Cell, agv: str) -> float | None:
+        """When ``agv`` last entered segment ``a``-``b`` (None: never), scanning from the newest.
+
+        Examples
+        --------
+        >>> rp = RecordPoints()
+        >>> rp.record((0, 0), (0, 1), "A", 1.0); rp.record((0, 1), (0, 0), "B", 2.0)
+        >>> rp.latest((0, 0), (0, 1), "A"), rp.latest((0, 0), (0, 1), "C")
+        (1.0, None)
+        """
+        key = segment_key(a, b)
+        agvs = self._agvs.get(key, [])
+        for k in range(len(agvs) - 1, -1, -1):
+            if agvs[k] == agv:
+                return self._times[key][k]
+        return None
