@@ -331,7 +331,6 @@ def count_passages(
     own = agv * index.size + segment  # one group per (AGV, segment)
     by_agv = np.sort(agv * r + lo)
     by_own = np.sort(own * r + lo)
-    by_segment = np.sort(segment * r + lo)
     big_n = _in_window(by_agv, agv, lo, hi, r)
     small_n = _in_window(by_own, own, lo, hi, r)
 
@@ -341,23 +340,39 @@ def count_passages(
     offset = np.arange(len(which)) - np.repeat(np.cumsum(big_m) - big_m, big_m)
     near = index.near[np.repeat(index.near_start[segment], big_m) + offset]
     blocked = np.zeros(len(near), dtype=bool)
-    # Another AGV enters the segment within the window.  Only segments entered by
-    # someone can say so, and only those entered within the window need the
-    # passage's own entries subtracted.
+
+    # Another AGV enters the segment within the window: the first entry of the
+    # segment at or after t that is not the passage's own AGV's is before t + W.
+    # Entries sorted by (segment, time); a run of one AGV's consecutive entries is
+    # skipped in one step.  Only segments entered by someone need a search.
+    key = segment * r + lo
+    by_segment = np.argsort(key, kind="stable")
+    keys = key[by_segment]
+    seg_at = np.append(segment[by_segment], -1)  # a sentinel past the end
+    agv_at = np.append(agv[by_segment], -1)
+    rank_at = np.append(lo[by_segment], r)
+    new_run = np.concatenate(
+        ([True], (seg_at[1:-1] != seg_at[:-2]) | (agv_at[1:-1] != agv_at[:-2]))
+    )
+    run_end = np.append(np.flatnonzero(new_run)[1:], count)
+    after_run = np.append(run_end[np.cumsum(new_run) - 1], count)
     entered = np.zeros(index.size, dtype=bool)
     entered[segment] = True
     pair = np.flatnonzero(entered[near])
     of, seg = which[pair], near[pair]
-    everyone = _in_window(by_segment, seg, lo[of], hi[of], r)
-    busy = everyone > 0
-    pair, of, seg, everyone = pair[busy], of[busy], seg[busy], everyone[busy]
-    mine = _in_window(by_own, agv[of] * index.size + seg, lo[of], hi[of], r)
-    blocked[pair[everyone > mine]] = True
+    first = np.searchsorted(keys, seg * r + lo[of])
+    mine = (seg_at[first] == seg) & (agv_at[first] == agv[of])
+    first[mine] = after_run[first[mine]]
+    blocked[pair[(seg_at[first] == seg) & (rank_at[first] < hi[of])]] = True
     if held is not None and len(held[0]):
-        pairs = np.unique(np.stack((held[0], held[1]), axis=1), axis=0)
-        holders = np.bincount(pairs[:, 0], minlength=index.size)
+        # Holders per segment: distinct (segment, holder) pairs, holder codes shifted >= 0.
+        shift = 1 - int(held[1].min(initial=0))
+        width = int(held[1].max(initial=0)) + shift + 1
+        pairs = np.unique(held[0] * width + held[1] + shift)
+        held_seg = pairs // width
+        holders = np.bincount(held_seg, minlength=index.size)
         single = np.full(index.size, -1, dtype=np.int64)
-        single[pairs[:, 0]] = pairs[:, 1]  # read only where a segment has one holder
+        single[held_seg] = pairs % width - shift  # read only where a segment has one holder
         pair = np.flatnonzero(holders[near] > 0)
         seg = near[pair]
         h = holders[seg]
@@ -366,21 +381,28 @@ def count_passages(
     return PassageCounts(agv, segment, time, big_m, small_m, small_n, big_n)
 
 
+#: ``_EXP[i, j] = math.exp(i / j)``, grown on demand (eqs. 7-8 only ever need small counts).
+_EXP = np.zeros((0, 0))
+
+
 def _exp_ratios(num: np.ndarray, den: np.ndarray) -> np.ndarray:
-    """``math.exp(num / den)`` elementwise, evaluated once per distinct pair (as eqs. 7–8 do)."""
-    width = int(den.max()) + 1
-    pairs, where = np.unique(num * width + den, return_inverse=True)
-    table = np.array([math.exp((int(k) // width) / (int(k) % width)) for k in pairs], dtype=float)
-    return table[where]
+    """``math.exp(num / den)`` elementwise, each value exactly as ``math.exp`` gives it."""
+    global _EXP
+    size = int(max(num.max(), den.max())) + 1
+    if size > len(_EXP):
+        _EXP = np.array(
+            [[math.exp(i / j) if j else math.nan for j in range(size)] for i in range(size)]
+        )
+    return _EXP[num, den]
 
 
-def segment_products(counts: PassageCounts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per segment passed: its code, ``alpha`` and ``P`` (the products of eq. 9).
+def segment_factors(counts: PassageCounts, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``alpha`` and ``P`` (the products of eq. 9) of every segment code below ``size``.
 
     Each product multiplies the segment's passages in input order, exactly as
     ``math.prod`` over :attr:`BalancedSegment.passages` does (floating-point
-    products depend on the order).  Segments come in the order of their first
-    passage.
+    products depend on the order; ``numpy.multiply.at`` applies its factors one
+    by one in index order).  A segment no passage enters gets 1 and 1.
 
     Examples
     --------
@@ -388,31 +410,15 @@ def segment_products(counts: PassageCounts) -> tuple[np.ndarray, np.ndarray, np.
     >>> from workshop_sim.grid import GridMap
     >>> index = SegmentIndex(GridMap(np.zeros((1, 3), dtype=bool)).to_graph())
     >>> c = count_passages(index, np.array([0, 1]), np.array([0, 1]), np.array([0.0, 1.0]), 2.0)
-    >>> codes, alpha, P = segment_products(c)
-    >>> codes.tolist(), alpha.round(4).tolist(), P.round(4).tolist()
-    ([0, 1], [1.6487, 1.0], [2.7183, 2.7183])
+    >>> alpha, P = segment_factors(c, index.size)
+    >>> alpha.round(4).tolist(), P.round(4).tolist()
+    ([1.6487, 1.0], [2.7183, 2.7183])
     """
-    if len(counts.time) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
-    alpha_of = _exp_ratios(counts.m, counts.M)
-    p_of = _exp_ratios(counts.n, counts.N)
-    order = np.argsort(counts.segment, kind="stable")
-    grouped = counts.segment[order]
-    first = np.concatenate(([True], grouped[1:] != grouped[:-1]))
-    group = np.cumsum(first) - 1
-    starts = np.flatnonzero(first)
-    rank = np.arange(len(order)) - starts[group]
-    alpha, pen = np.ones(len(starts)), np.ones(len(starts))
-    # Layer k multiplies in every segment's k-th passage: sequential per segment, vector across.
-    layers = np.argsort(rank, kind="stable")
-    bounds = np.searchsorted(rank[layers], np.arange(int(rank.max()) + 2))
-    for k in range(len(bounds) - 1):
-        sel = layers[bounds[k] : bounds[k + 1]]
-        g, src = group[sel], order[sel]
-        alpha[g] *= alpha_of[src]
-        pen[g] *= p_of[src]
-    by_first = np.argsort(order[starts], kind="stable")
-    return grouped[starts][by_first], alpha[by_first], pen[by_first]
+    alpha, pen = np.ones(size), np.ones(size)
+    if len(counts.time):
+        np.multiply.at(alpha, counts.segment, _exp_ratios(counts.m, counts.M))
+        np.multiply.at(pen, counts.segment, _exp_ratios(counts.n, counts.N))
+    return alpha, pen
 
 
 def _held_pairs(
@@ -675,10 +681,9 @@ class BalancedWeights:
         index = self.index
         counts = batch.count(window, _holders(occupied))
         self._last = (batch, counts)
-        codes, alpha, pen = segment_products(counts)
+        alpha, pen = segment_factors(counts, index.size)
         base = index.base()
-        new = base.copy()
-        new[codes] = alpha * pen * base[codes]
+        new = alpha * pen * base  # eq. 9; a segment nobody enters keeps 1 * 1 * length
         first = self._values is None
         changed = np.arange(index.size) if first else np.flatnonzero(new != self._values)
         self._values = new
