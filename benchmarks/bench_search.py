@@ -3,34 +3,42 @@
 Map ``tests/data/warehouse-10-20-10-2-1.map`` (63 x 161, 8-connected).  Station-like
 goals: ``--stations`` (default 20) fixed free cells of the largest region; each of the
 ``--queries`` (default 1,000) queries goes from a random free cell of that region to one of
-them.  Three query sets, each run by both searches side by side in this process:
+them.  Query sets, each run by both searches side by side in this process:
 
 * ``length`` -- geometric lengths, nothing blocked (a first plan under policy ``none``);
 * ``held`` -- as above with ``--held`` (default 100) random cells blocked per query, as
   when an AGV re-plans around the cells other AGVs hold;
 * ``rewritten`` -- before each query, ``REWRITTEN`` (400) random edges get
   ``balanced_length = length * exp(2u)``, ``u`` uniform in [0, 1), and the previous query's
-  edges get their length back, announced with
-  :func:`~workshop_sim.planning.grid_search.weights_changed` (as the load balancer's
-  incremental rewrite does), plus the held cells.
+  edges get their length back, plus the held cells.  The rewrite is announced with
+  :func:`~workshop_sim.planning.grid_search.weights_changed` listing the 800 edges and the
+  values written, as :class:`~workshop_sim.balancing.BalancedWeights` announces its own;
+* ``fleet`` -- the plans of a simulated fleet, replayed: ``fleet_scenario(--fleet, 5,
+  seed)`` of ``benchmarks/bench_sim.py`` under ``load-balancing`` with A* is simulated once,
+  recording every plan (start, goal, weight, held cells) and every announced rewrite of the
+  balanced lengths, in order.  Its goals are the jobs' random pickup and dropoff cells, not
+  stations, and its weights are the balancer's.
 
-The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simulator uses
-today (``nx.astar_path`` with the scaled octile heuristic, blocked cells hidden by a
+The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simulator used
+(``nx.astar_path`` with the scaled octile heuristic, blocked cells hidden by a
 ``restricted_view``).  The fast search is :class:`~workshop_sim.planning.grid_search.GridSearch`
 with its default ``geometric`` heuristic; its CPU includes the distance tables it builds
-(one Dijkstra per station) and, for ``rewritten``, re-reading the weights.  Costs are
-compared query by query.  Times are CPU (process) seconds, the least of ``--repeat`` rounds.
+and the announcements of rewrites (which serve only it); writing the rewritten weights into
+the graph is common to both and not timed.  Costs are compared query by query.  Times are
+CPU (process) seconds, the least of ``--repeat`` rounds, each round on a fresh index.
 
 Run from the repository root::
 
     python benchmarks/bench_search.py
-    python benchmarks/bench_search.py --queries 200 --repeat 1
+    python benchmarks/bench_search.py --queries 200 --repeat 1 --fleet 0
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import networkx as nx
@@ -45,6 +53,27 @@ from workshop_sim.seeding import derive_rng
 REWRITTEN = 400
 
 MAP = Path(__file__).parents[1] / "tests/data/warehouse-10-20-10-2-1.map"
+ATTR = "balanced_length"
+
+
+@dataclass(frozen=True)
+class Query:
+    """One plan: both searches answer it."""
+
+    start: tuple
+    goal: tuple
+    weight: str
+    blocked: frozenset
+
+
+@dataclass(frozen=True)
+class Rewrite:
+    """Weights written before a query: ``values`` go to ``edges`` of attribute ``ATTR``,
+    announced with the list (``listed``) or as a rewrite of any edge."""
+
+    edges: tuple
+    values: tuple
+    listed: bool
 
 
 def queries(graph: nx.Graph, count: int, stations: int, held: int, seed: int) -> list[tuple]:
@@ -61,57 +90,95 @@ def queries(graph: nx.Graph, count: int, stations: int, held: int, seed: int) ->
     return out
 
 
-def rewrite(graph: nx.Graph, edges: list, seed: int, k: int, previous: list) -> tuple[list, list]:
-    """Lengthen ``REWRITTEN`` random edges as the balancer would; returns them and the
-    announcement (edges and the values written to them).
-
-    The previous query's edges get their length back.  Writing the graph is common to both
-    searches and not timed; announcing it (:func:`weights_changed`) serves only the fast
-    search and is timed on its side, as :func:`~workshop_sim.balancing.apply_balanced_lengths`
-    announces every rewrite with its edges and values.
-    """
-    rng = derive_rng(seed, "bench-search-weights", k)
-    touched = [edges[i] for i in rng.choice(len(edges), size=REWRITTEN, replace=False)]
-    factors = np.exp(2.0 * rng.random(REWRITTEN))
-    written = []
-    for u, v in previous:
-        data = graph.edges[u, v]
-        data["balanced_length"] = data["length"]
-        written.append(data["balanced_length"])
-    for (u, v), f in zip(touched, factors, strict=True):
-        data = graph.edges[u, v]
-        data["balanced_length"] = data["length"] * f
-        written.append(data["balanced_length"])
-    return touched, [previous + touched, written]
-
-
-def run_set(graph: nx.Graph, qs: list[tuple], mode: str, seed: int, repeat: int) -> dict:
-    weight = "length" if mode != "rewritten" else "balanced_length"
+def station_steps(graph: nx.Graph, qs: list[tuple], mode: str, seed: int) -> list:
+    """The ``length``, ``held`` or ``rewritten`` set as a list of steps."""
+    if mode == "length":
+        return [Query(s, g, "length", frozenset()) for s, g, _ in qs]
+    if mode == "held":
+        return [Query(s, g, "length", held) for s, g, held in qs]
     edges = list(graph.edges())
-    for _u, _v, data in graph.edges(data=True):
-        data["balanced_length"] = data["length"]
-    # What the load balancer records, so that the baseline does not scan every edge per plan.
-    graph.graph.setdefault("min_weight_ratio", {})["balanced_length"] = 1.0
+    length = {e: graph.edges[e]["length"] for e in edges}
+    steps: list = [Rewrite(tuple(edges), tuple(length[e] for e in edges), listed=False)]
+    previous: list = []
+    for k, (s, g, held) in enumerate(qs):
+        rng = derive_rng(seed, "bench-search-weights", k)
+        touched = [edges[i] for i in rng.choice(len(edges), size=REWRITTEN, replace=False)]
+        factors = np.exp(2.0 * rng.random(REWRITTEN))
+        values = [length[e] for e in previous]
+        values += [length[e] * f for e, f in zip(touched, factors, strict=True)]
+        steps.append(Rewrite(tuple(previous + touched), tuple(values), listed=True))
+        steps.append(Query(s, g, ATTR, held))
+        previous = touched
+    return steps
+
+
+def fleet_steps(agvs: int, seed: int) -> list:
+    """Simulate ``fleet_scenario(agvs, 5, seed)`` under ``load-balancing`` and record its plans
+    and announced rewrites, in order (see the module docstring)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_sim import fleet_scenario
+
+    import workshop_sim.balancing as balancing
+    from workshop_sim.scenario.model import CoordinationSpec
+    from workshop_sim.sim import planner_service, simulate
+
+    steps: list = []
+    announce, plan = balancing.weights_changed, planner_service.PlannerService.plan
+
+    def recording_announce(graph, attr, edges=None, values=None):
+        listed = edges is not None
+        edges = list(graph.edges()) if edges is None else list(edges)
+        written = tuple(graph.edges[e][attr] for e in edges)
+        steps.append(Rewrite(tuple(edges), written, listed))
+        return announce(graph, attr, edges if listed else None, values)
+
+    def recording_plan(self, agv_id, start, goal, weight="length", blocked=()):
+        hidden = frozenset(c for c in blocked if c != start and c != goal and c in self.graph)
+        steps.append(Query(start, goal, weight, hidden))
+        return plan(self, agv_id, start, goal, weight, blocked)
+
+    scenario = fleet_scenario(agvs, jobs_per_agv=5, seed=seed)
+    scenario = replace(scenario, coordination=CoordinationSpec(policy="load-balancing"))
+    balancing.weights_changed = recording_announce
+    planner_service.PlannerService.plan = recording_plan
+    try:
+        simulate(scenario)
+    finally:
+        balancing.weights_changed = announce
+        planner_service.PlannerService.plan = plan
+    return steps
+
+
+def run_set(graph: nx.Graph, mode: str, steps: list, repeat: int) -> dict:
+    """Replay ``steps`` ``repeat`` times, timing both searches on every query."""
     best_nx = best_fast = float("inf")
     worst = 0.0
     failures = 0
+    count = sum(isinstance(step, Query) for step in steps)
     for _ in range(repeat):
+        for _u, _v, data in graph.edges(data=True):
+            data[ATTR] = data["length"]
+        # What the balancer records, so that the baseline does not scan every edge per plan.
+        graph.graph.setdefault("min_weight_ratio", {})[ATTR] = 1.0
         # A fresh index per round, so its tables are built inside the timing.
         search = GridSearch(graph)
         cpu_nx = cpu_fast = 0.0
-        touched: list = []
-        announced = None
-        for k, (start, goal, held) in enumerate(qs):
-            blocked = held if mode != "length" else frozenset()
-            if mode == "rewritten":
-                touched, announced = rewrite(graph, edges, seed, k, touched)
+        for step in steps:
+            if isinstance(step, Rewrite):
+                for (u, v), x in zip(step.edges, step.values, strict=True):
+                    graph.edges[u, v][ATTR] = x
+                t0 = time.process_time()
+                if step.listed:
+                    weights_changed(graph, ATTR, step.edges, step.values)
+                else:
+                    weights_changed(graph, ATTR)
+                cpu_fast += time.process_time() - t0
+                continue
             t0 = time.process_time()
-            view = nx.restricted_view(graph, blocked, []) if blocked else graph
-            ref = astar(view, start, goal, weight=weight)
+            view = nx.restricted_view(graph, step.blocked, []) if step.blocked else graph
+            ref = astar(view, step.start, step.goal, weight=step.weight)
             t1 = time.process_time()
-            if announced is not None:
-                weights_changed(graph, "balanced_length", *announced)
-            got = search.astar(start, goal, weight=weight, blocked=blocked)
+            got = search.astar(step.start, step.goal, weight=step.weight, blocked=step.blocked)
             t2 = time.process_time()
             cpu_nx += t1 - t0
             cpu_fast += t2 - t1
@@ -122,13 +189,27 @@ def run_set(graph: nx.Graph, qs: list[tuple], mode: str, seed: int, repeat: int)
         best_fast = min(best_fast, cpu_fast)
     return {
         "mode": mode,
-        "queries": len(qs),
+        "queries": count,
         "nx_s": best_nx,
         "fast_s": best_fast,
         "ratio": best_nx / best_fast,
         "worst_diff": worst,
         "success_mismatches": failures,
     }
+
+
+def describe_fleet(steps: list) -> str:
+    """Goals, held cells and announced edges of the ``fleet`` set, for the reader."""
+    plans = [s for s in steps if isinstance(s, Query)]
+    listed = [len(s.edges) for s in steps if isinstance(s, Rewrite) and s.listed]
+    goals = len({s.goal for s in plans})
+    held = np.median([len(s.blocked) for s in plans if s.blocked]) if plans else 0
+    edges = np.median(listed) if listed else 0
+    return (
+        f"fleet set: {len(plans)} plans to {goals} distinct goals, "
+        f"{sum(bool(s.blocked) for s in plans)} with held cells (median {held:.0f}), "
+        f"{len(listed)} announced rewrites (median {edges:.0f} edges)"
+    )
 
 
 def main() -> None:
@@ -138,8 +219,12 @@ def main() -> None:
     parser.add_argument("--held", type=int, default=100)
     parser.add_argument("--repeat", type=int, default=3, help="rounds; least CPU kept")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--fleet", type=int, default=50, help="AGVs of the fleet set (0: none)")
     parser.add_argument(
-        "--modes", nargs="+", default=["length", "held", "rewritten"], help="query sets to run"
+        "--modes",
+        nargs="+",
+        default=["length", "held", "rewritten", "fleet"],
+        help="query sets to run",
     )
     args = parser.parse_args()
     graph = read_map(MAP).to_graph()
@@ -147,19 +232,29 @@ def main() -> None:
     GridSearch(graph)
     build = time.process_time() - t0
     qs = queries(graph, args.queries, args.stations, args.held, args.seed)
+    sets = {}
+    for mode in args.modes:
+        if mode == "fleet":
+            if args.fleet:
+                sets[mode] = fleet_steps(args.fleet, args.seed)
+        else:
+            sets[mode] = station_steps(graph, qs, mode, args.seed)
     print(f"index build: {build * 1e3:.1f} ms CPU ({graph.number_of_nodes()} cells)")
+    if "fleet" in sets:
+        print(describe_fleet(sets["fleet"]))
     print(
         "| query set | queries | nx.astar_path CPU s | fast CPU s | CPU ratio | "
         "nx ms/query | fast ms/query | largest cost difference | success mismatches |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for mode in args.modes:
-        r = run_set(graph, qs, mode, args.seed, args.repeat)
+    for mode, steps in sets.items():
+        r = run_set(graph, mode, steps, args.repeat)
         n = r["queries"]
         print(
             f"| {mode} | {n} | {r['nx_s']:.3f} | {r['fast_s']:.3f} | {r['ratio']:.1f}× | "
             f"{1e3 * r['nx_s'] / n:.2f} | {1e3 * r['fast_s'] / n:.3f} | "
-            f"{r['worst_diff']:.1e} | {r['success_mismatches']} |"
+            f"{r['worst_diff']:.1e} | {r['success_mismatches']} |",
+            flush=True,
         )
 
 
