@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from workshop_sim.grid import GridMap, random_grid
 from workshop_sim.movingai import read_map, read_scen
-from workshop_sim.planning import path_length, path_problems
+from workshop_sim.planning import grid_search, path_length, path_problems
 from workshop_sim.planning.astar import octile_heuristic
 from workshop_sim.planning.grid_search import (
     GridSearch,
@@ -154,6 +154,19 @@ def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
         search.edge_ids([*edges[:3], ((0, 0), (5, 5))])
 
 
+def test_blocked_masks_by_arrays_agree_with_the_cell_index():
+    graph = GridMap.from_text("..#.\n....\n.#..").to_graph()
+    search = GridSearch(graph)
+    cells = [(0, 0), (2, 3), (0, 2), (7, 7), (-1, 0), (1, 1)]
+    expected = bytearray(search.n)
+    for c in cells:
+        if c in search.index:
+            expected[search.index[c]] = 1
+    assert search.blocked_mask(cells) == expected
+    # Not pairs of integers: looked up one by one (a float cell is not a node).
+    assert search.blocked_mask([(0.5, 1), (1, 1)]) == search.blocked_mask([(1, 1)])
+
+
 def test_a_few_lengthened_edges_off_the_route_leave_the_geometric_route_expanded_alone(data_dir):
     graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
     search = GridSearch(graph)
@@ -170,6 +183,34 @@ def test_a_few_lengthened_edges_off_the_route_leave_the_geometric_route_expanded
     weights_changed(graph, "w", far)
     r = search.astar(start, goal, "w")
     assert r.path == route and r.stats["expanded"] == len(route) - 1
+
+
+def test_a_goal_boxed_in_by_held_cells_fails_without_a_flood(data_dir):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    search = GridSearch(graph)
+    # (16, 39) lies in an aisle of row 16; held cells at both of its ends box it in.
+    r = search.astar((22, 108), (16, 39), blocked={(16, 36), (16, 47)})
+    assert not r.success and r.stats["expanded"] == grid_search.ENCLOSURE_AFTER
+    assert nx_cost(graph, (22, 108), (16, 39), hidden={(16, 36), (16, 47)}) == math.inf
+
+
+@pytest.mark.parametrize("size", [3, 10**6])
+def test_the_enclosure_check_never_changes_an_answer(data_dir, monkeypatch, size):
+    # Checked at the first expansion, with a tiny and an unbounded region.
+    monkeypatch.setattr(grid_search, "ENCLOSURE_AFTER", 0)
+    monkeypatch.setattr(grid_search, "ENCLOSURE_SIZE", size)
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    search = GridSearch(graph)
+    free = sorted(graph.nodes)
+    rng = np.random.default_rng(7)
+    cases = [((22, 108), (16, 39), {(16, 36), (16, 47)}), ((22, 108), (16, 39), {(16, 36)})]
+    for _ in range(12):
+        start, goal = (free[k] for k in rng.choice(len(free), size=2, replace=False))
+        held = {free[k] for k in rng.choice(len(free), size=300, replace=False)} - {start, goal}
+        cases.append((start, goal, held))
+    for start, goal, held in cases:
+        result = search.astar(start, goal, blocked=held)
+        assert_same_cost(graph, result, nx_cost(graph, start, goal, hidden=held))
 
 
 def test_exact_tables_are_cached_per_goal_and_version():

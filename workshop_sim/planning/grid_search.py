@@ -86,9 +86,10 @@ F_DIGITS = 9
 F_SCALE = 10.0**F_DIGITS
 
 #: Expansions after which A* checks once whether blocked cells box the goal in, and the
-#: largest region around the goal that check explores (a warehouse aisle is ~10 cells).
-ENCLOSURE_AFTER = 128
-ENCLOSURE_SIZE = 64
+#: largest region around the goal that check explores (a warehouse aisle is ~10 cells; one in
+#: eight re-plans on the warehouse map with 100 cells held expands more than 256 nodes).
+ENCLOSURE_AFTER = 256
+ENCLOSURE_SIZE = 32
 
 #: Heuristic choices of :meth:`GridSearch.astar`.
 HEURISTICS = ("geometric", "exact")
