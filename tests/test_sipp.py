@@ -140,3 +140,14 @@ def test_every_schedule_replays_clean(seed, connectivity, agvs, w):
             assert s.t_start == max(now, s.t_start)
         now += float(rng.integers(0, 3))
     assert check_trace(fleet_trace(planner, starts), grid, starts) == []
+
+
+def test_max_cost_gives_up_instead_of_returning_a_later_schedule():
+    from workshop_sim.coordination.reservation_table import ReservationTable
+    from workshop_sim.coordination.sipp import Roads, plan_schedule
+    from workshop_sim.grid import GridMap
+
+    roads = Roads(GridMap.from_text("....", connectivity=4).to_graph())
+    table = ReservationTable()
+    assert plan_schedule(table, roads, "A", (0, 0), 2.0, [(0, 3)], max_cost=3.0).t_end == 5.0
+    assert plan_schedule(table, roads, "A", (0, 0), 2.0, [(0, 3)], max_cost=2.999) is None

@@ -52,6 +52,7 @@ off, and A follows it:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -204,6 +205,8 @@ def _refine(
         new: list[tuple[_Member, Schedule]] = []
         for k in rng.permutation(len(group)):
             m = group[k]
+            # Later than this, the group's sum cannot go down: let the search stop there.
+            latest = before - 1e-9 - (hope - m.bound)
             s = planner.search(
                 m.request.owner,
                 m.start,
@@ -211,6 +214,7 @@ def _refine(
                 m.request.waypoints,
                 m.request.weight,
                 stay=m.request.stay,
+                max_cost=latest - m.t0 if m.request.weight == "length" else math.inf,
             )
             if s is None:
                 break

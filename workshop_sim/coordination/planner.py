@@ -36,6 +36,7 @@ for A to clear the lower row:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -145,11 +146,13 @@ class ReservationPlanner:
         weight: Weight = "length",
         soft: bool = False,
         stay: bool | None = None,
+        max_cost: float = math.inf,
     ) -> Schedule | None:
         """One SIPP search for ``owner`` in the table as it is (its own tail lifted).
 
         ``soft`` ignores other owners' open-ended holds; ``stay`` defaults to
-        the planner's.  Nothing is booked.
+        the planner's; ``max_cost`` as in :func:`~workshop_sim.coordination.sipp.plan_schedule`.
+        Nothing is booked.
         """
         return plan_schedule(
             self.table,
@@ -164,6 +167,7 @@ class ReservationPlanner:
             stay=self.stay if stay is None else stay,
             max_expansions=self.max_expansions,
             suboptimality=self.suboptimality,
+            max_cost=max_cost,
         )
 
     def plan(

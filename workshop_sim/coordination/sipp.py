@@ -162,8 +162,13 @@ def _search(
     weight: Weight = "length",
     soft_tails: bool = False,
     max_expansions: int = MAX_EXPANSIONS,
+    max_cost: float = INF,
+    h_weight: float = 1.0,
 ) -> tuple[Schedule, list[int]] | None:
     soft = owner if soft_tails else None
+    # States whose cost plus the unweighted (admissible) heuristic exceeds max_cost
+    # can only lead to schedules costing more: they are never generated.
+    h_unweight = 1.0 / h_weight
     is_goal, heuristic, advance = target.is_goal, target.heuristic, target.advance
     stops = target.stops
     first = next(
@@ -230,7 +235,7 @@ def _search(
                 if best.get(state, INF) <= g2:
                     continue
                 h = heuristic(v, new_leg)
-                if h == INF:
+                if h == INF or g2 + h * h_unweight > max_cost:
                     continue
                 best[state] = g2
                 nodes.append((v, new_leg, t + d, t, k))
@@ -267,6 +272,7 @@ def plan_schedule(
     stay: bool = True,
     max_expansions: int = MAX_EXPANSIONS,
     suboptimality: float = 1.0,
+    max_cost: float = INF,
 ) -> Schedule | None:
     """The earliest schedule from ``start`` at ``t_start`` through ``waypoints`` in order.
 
@@ -299,6 +305,10 @@ def plan_schedule(
         Heuristic weight ``w >= 1`` (weighted A*): 1 finds the cheapest
         schedule; ``w`` finds one costing at most ``w`` times as much, usually
         expanding far fewer states when traffic makes AGVs wait.
+    max_cost : float
+        Give up (return None) rather than return a schedule costing more
+        (with ``weight="length"``: ending later than ``t_start + max_cost``);
+        the search then stops as soon as it knows.
 
     Returns
     -------
@@ -376,6 +386,8 @@ def plan_schedule(
         weight,
         soft_tails,
         max_expansions,
+        max_cost,
+        suboptimality,
     )
     if found is None:
         return None
