@@ -140,8 +140,8 @@ def test_a_batch_in_the_workshop_exact_log():
     assert event_lines(r) == [
         "0.000  J1 released priority=0",
         "0.000  J2 released priority=0",
-        "0.000 A J1 assigned from=0,0 distance=2.000000",
-        "0.000 B J2 assigned from=0,2 distance=1.000000",
+        "0.000 A J1 assigned from=0,0 distance=2.000000 eta=2.000000",
+        "0.000 B J2 assigned from=0,2 distance=1.000000 eta=1.000000",
         "0.000 A J1 planned reason=dropoff to=0,2 cells=3 length=2.000000 wait=0.000000",
         "0.000 B J2 planned reason=dropoff to=0,3 cells=2 length=1.000000 wait=0.000000",
         "1.000 B J2 completed at=0,3",

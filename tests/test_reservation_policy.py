@@ -28,22 +28,42 @@ def test_crossing_waits_as_planned_not_as_a_conflict():
         [dict(id="J1", dropoff=(2, 1)), dict(id="J2", dropoff=(1, 2))],
     )
     r, _ = run(s)
+    # Both AGVs are 2 m from either goal (no corner cutting): ties go to the AGV index.
     assert event_lines(r) == [
         "0.000  J1 released priority=0",
         "0.000  J2 released priority=0",
-        "0.000 B J1 assigned from=1,0 distance=1.414214",
-        "0.000 A J2 assigned from=0,1 distance=1.414214",
-        "0.000 B J1 planned reason=dropoff to=2,1 cells=3 length=2.000000 wait=0.000000",
-        "0.000 A J2 planned reason=dropoff to=1,2 cells=3 length=4.000000 wait=2.000000",
-        "0.000 A J2 planned_wait cell=0,1 until=2.000000",
-        "2.000 B J1 completed at=2,1",
-        "4.000 A J2 completed at=1,2",
+        "0.000 A J1 assigned from=0,1 distance=2.000000 eta=2.000000",
+        "0.000 B J2 assigned from=1,0 distance=2.000000 eta=2.000000",
+        "0.000 A J1 planned reason=dropoff to=2,1 cells=3 length=2.000000 wait=0.000000",
+        "0.000 B J2 planned reason=dropoff to=1,2 cells=3 length=4.000000 wait=2.000000",
+        "0.000 B J2 planned_wait cell=1,0 until=2.000000",
+        "2.000 A J1 completed at=2,1",
+        "4.000 B J2 completed at=1,2",
     ]
     assert move_lines(r) == [
-        "B 1,0->1,1 0-1",
-        "B 1,1->2,1 1-2",
-        "A 0,1->1,1 2-3",
-        "A 1,1->1,2 3-4",
+        "A 0,1->1,1 0-1",
+        "A 1,1->2,1 1-2",
+        "B 1,0->1,1 2-3",
+        "B 1,1->1,2 3-4",
+    ]
+
+
+def test_a_task_waits_for_the_busy_agv_planned_to_arrive_first():
+    # At 1 T, B is booked to finish J1 at (0, 6) at 2 T, 1 m from J2's goal (eta 3 T);
+    # the idle A is 7 m away (eta 8 T). J2 stays queued until B parks.
+    s = tiny_scenario(
+        "........\n........",
+        [("A", (1, 0)), ("B", (0, 4))],
+        [dict(id="J1", dropoff=(0, 6), agv="B"), dict(id="J2", dropoff=(0, 7), release=1.0)],
+    )
+    r, _ = run(s)
+    assert event_lines(r, {"released", "assigned", "completed"}) == [
+        "0.000  J1 released priority=0",
+        "0.000 B J1 assigned from=0,4 distance=2.000000 eta=2.000000",
+        "1.000  J2 released priority=0",
+        "2.000 B J1 completed at=0,6",
+        "2.000 B J2 assigned from=0,6 distance=1.000000 eta=3.000000",
+        "3.000 B J2 completed at=0,7",
     ]
 
 
@@ -65,7 +85,7 @@ def test_a_parked_agv_is_moved_aside_through_the_table():
     r, _ = run(s)
     assert event_lines(r) == [
         "0.000  J released priority=0",
-        "0.000 A J assigned from=0,0 distance=3.000000",
+        "0.000 A J assigned from=0,0 distance=3.000000 eta=3.000000",
         "0.000 A J planned reason=dropoff to=0,3 cells=4 length=5.000000 wait=2.000000",
         "0.000 A J planned_wait cell=0,0 until=2.000000",
         "0.000 P  yielded reason=aside-for-A from=0,2 to=1,1",

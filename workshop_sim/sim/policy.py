@@ -11,7 +11,7 @@ against a hand-made view.  Registered policies are in
 
 from __future__ import annotations
 
-from collections.abc import Generator, Mapping, Sequence
+from collections.abc import Callable, Generator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
 from workshop_sim.grid import Cell
@@ -106,6 +106,9 @@ class Policy:
     name = "none"
     #: Whether the policy moves the AGVs itself (a traffic controller) instead of routes.
     controls_motion = False
+    #: Whether the policy knows when each AGV's committed work ends (:meth:`arrival`);
+    #: otherwise the dispatcher gives tasks to idle AGVs only, the nearest first.
+    plans_ahead = False
 
     def __init__(self, spec: CoordinationSpec | None = None) -> None:
         self.spec = spec
@@ -126,6 +129,18 @@ class Policy:
         self, workshop: WorkshopView, agv_id: str, route: Sequence[Cell], times: Sequence[float]
     ) -> None:
         """Notification: ``agv_id`` will follow ``route``, reaching ``route[k]`` at ``times[k]``."""
+
+    def arrival_times(
+        self, workshop: Any, agvs: Sequence[Agv]
+    ) -> Callable[[Cell], Sequence[float]]:
+        """A :attr:`plans_ahead` policy's estimates: when each of ``agvs`` could reach a cell.
+
+        Returns a function of the cell giving one time per AGV, counting the
+        work each has committed to; it is valid until the next booking (the
+        dispatcher asks again on each assignment round, see
+        :mod:`workshop_sim.sim.tasks`).
+        """
+        raise NotImplementedError(f"policy {self.name!r} does not estimate arrivals")
 
     def serve(self, agv: Agv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
         """How ``agv`` serves ``task``: by default the reactive core's :meth:`Agv.serve`.

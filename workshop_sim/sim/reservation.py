@@ -22,10 +22,12 @@ re-planning, deadlock resolution, give-way) is never involved.
 
 Order: tasks are planned when they are assigned, and the dispatcher assigns the
 most urgent released tasks first, so within one instant urgent tasks book
-first.  A more urgent task that arrives later is planned around the bookings
-already made: committed schedules are never re-planned, which is what makes
-their execution conflict-free.  It is still assigned before less urgent tasks
-waiting in the queue.
+first.  It gives each task to the AGV with the earliest estimated arrival at
+its first stop (:meth:`ReservationPolicy.arrival_times`), which may be an AGV
+still busy: the task then waits in the queue for it.  A more urgent task that
+arrives later is planned around the bookings already made: committed schedules
+are never re-planned, which is what makes their execution conflict-free.  It is
+still assigned before less urgent tasks waiting in the queue.
 
 Failures: when no schedule is found (for instance every way to the goal is
 held open-ended by AGVs that cannot move aside), the AGV logs ``plan_failed``
@@ -54,7 +56,8 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from collections.abc import Generator
+from collections.abc import Callable, Generator, Sequence
+from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
 import simpy
@@ -62,7 +65,7 @@ import simpy
 from workshop_sim.coordination.batch import Request, plan_batch
 from workshop_sim.coordination.planner import Commitment, PlanOutcome, ReservationPlanner
 from workshop_sim.coordination.schedule import Schedule
-from workshop_sim.grid import diagonal_block
+from workshop_sim.grid import Cell, diagonal_block
 from workshop_sim.planning.base import Weight
 from workshop_sim.seeding import derive_rng
 from workshop_sim.sim.load_balancing import LoadBalancingPolicy
@@ -99,6 +102,7 @@ class ReservationPolicy(Policy):
     """
 
     name = "reservation"
+    plans_ahead = True
 
     def __init__(self, spec: CoordinationSpec | None = None) -> None:
         super().__init__(spec)
@@ -123,6 +127,41 @@ class ReservationPolicy(Policy):
         if self._balancer is None:
             return "length"
         return self._balancer.plan_weight(workshop, agv_id, now)
+
+    # -- dispatch ---------------------------------------------------------------------
+    def arrival_times(
+        self, workshop: Workshop, agvs: Sequence[Agv]
+    ) -> Callable[[Cell], list[float]]:
+        """Where and when each AGV's bookings end, plus the shortest drive from there.
+
+        Waits for other AGVs are not counted: these are the estimates the
+        dispatcher compares, not bookings.
+
+        Examples
+        --------
+        >>> from workshop_sim.sim.runner import build_simulation
+        >>> from workshop_sim.sim.testing import tiny_scenario
+        >>> policy = ReservationPolicy()
+        >>> scenario = tiny_scenario(".....", [("A", (0, 0)), ("B", (0, 4))], [])
+        >>> ws = build_simulation(scenario, policy=policy).workshop
+        >>> policy.arrival_times(ws, ws.agvs)((0, 3))
+        [3.0, 1.0]
+        """
+        planner = self._attach(workshop)
+        distances = planner.roads.distances
+        ready = [planner.ready(a.id) for a in agvs]
+        at = itemgetter(*(distances.index[cell] for cell, _t in ready))
+        now = workshop.now
+        starts = [max(now, t) for _cell, t in ready]
+        speeds = [a.speed for a in agvs]
+
+        def times(cell: Cell) -> list[float]:
+            drives = at(distances.to(cell))
+            if len(agvs) == 1:
+                drives = (drives,)
+            return [t + d / v for t, d, v in zip(starts, drives, speeds, strict=True)]
+
+        return times
 
     # -- booking ------------------------------------------------------------------------
     def _attach(self, ws: Workshop) -> ReservationPlanner:

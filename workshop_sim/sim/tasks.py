@@ -7,12 +7,18 @@ are released or an AGV parks, the dispatcher hands the most urgent released
 tasks to idle AGVs: the nearest idle AGV (octile distance to the task's first
 stop, then AGV index) wins, and a task with a fixed ``agv`` waits for that AGV
 while less urgent tasks may go to others.
+
+A policy that plans ahead (:attr:`~workshop_sim.sim.policy.Policy.plans_ahead`,
+``reservation``) knows when every AGV's committed work ends; then each task goes
+to the AGV with the earliest estimated arrival at its first stop, busy or not
+(then AGV index).  A task whose earliest AGV is busy stays queued until the
+next round, and that AGV is not counted for less urgent tasks meanwhile.
 """
 
 from __future__ import annotations
 
 import heapq
-from collections.abc import Collection, Generator, Sequence
+from collections.abc import Callable, Collection, Generator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import simpy
@@ -20,9 +26,14 @@ import simpy
 from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
+    from workshop_sim.grid import Cell
     from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
+
+
+#: Picks the AGV for a task (given its first stop) and the extra ``assigned`` fields, or None.
+Chooser = Callable[["TaskSpec", "Cell"], "tuple[Agv, dict[str, float]] | None"]
 
 
 class Dispatcher:
@@ -78,13 +89,14 @@ class Dispatcher:
             self._release_standing(idle)
         if not idle or not self.store.items:
             return
+        choose = self._by_arrival(idle) if self.ws.policy.plans_ahead else self._nearest(idle)
         for item in sorted(self.store.items):
             task = item.item
-            candidates = idle if task.agv is None else [a for a in idle if a.id == task.agv]
-            if not candidates:
-                continue
             first = tuple(task.pickup if task.pickup is not None else task.dropoff)
-            agv = min(candidates, key=lambda a: (self.ws.grid.octile(a.cell, first), a.index))
+            chosen = choose(task, first)
+            if chosen is None:
+                continue
+            agv, why = chosen
             self._take(item)
             idle.remove(agv)
             self.ws.log(
@@ -92,12 +104,52 @@ class Dispatcher:
                 task.id,
                 "assigned",
                 format_detail(
-                    **{"from": agv.cell}, distance=float(self.ws.grid.octile(agv.cell, first))
+                    **{"from": agv.cell},
+                    distance=float(self.ws.grid.octile(agv.cell, first)),
+                    **why,
                 ),
             )
             agv.assign(task)
             if not idle:
                 break
+
+    def _nearest(self, idle: list[Agv]) -> Chooser:
+        """The nearest idle AGV by octile distance, then AGV index."""
+        octile = self.ws.grid.octile
+
+        def choose(task: TaskSpec, first: Cell) -> tuple[Agv, dict[str, float]] | None:
+            candidates = idle if task.agv is None else [a for a in idle if a.id == task.agv]
+            if not candidates:
+                return None
+            return min(candidates, key=lambda a: (octile(a.cell, first), a.index)), {}
+
+        return choose
+
+    def _by_arrival(self, idle: list[Agv]) -> Chooser:
+        """The AGV the policy expects at the first stop soonest, busy or not, then AGV index.
+
+        When that AGV is busy nothing is chosen (the task stays queued), and the
+        AGV is not counted for the less urgent tasks of this round.
+        """
+        agvs = self.ws.agvs  # in index order
+        times = self.ws.policy.arrival_times(self.ws, agvs)
+        unclaimed = set(range(len(agvs)))
+
+        def choose(task: TaskSpec, first: Cell) -> tuple[Agv, dict[str, float]] | None:
+            if task.agv is None:
+                candidates = unclaimed
+            else:
+                candidates = {k for k in unclaimed if agvs[k].id == task.agv}
+            if not candidates:
+                return None
+            eta = times(first)
+            k = min(candidates, key=lambda k: (eta[k], k))
+            unclaimed.discard(k)
+            if agvs[k] not in idle:
+                return None
+            return agvs[k], {"eta": float(eta[k])}
+
+        return choose
 
     def _take(self, item: simpy.PriorityItem) -> None:
         # The store is a heap; removing an arbitrary item needs a re-heapify.
