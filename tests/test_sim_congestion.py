@@ -72,3 +72,119 @@ def test_a_stand_off_that_can_never_clear_does_a_bounded_amount_of_work():
     assert m["deadlocks"] < 50
     assert result.run_info["planner"]["plans"] < 600
     assert len(result.events) < 1500
+
+
+def test_a_queue_pushed_into_a_side_passage_files_in_and_every_job_completes():
+    # E1-E3 face W1-W3 in a corridor; the only room is down the passage at (1, 3), off
+    # the W queue's way.  Retreats chosen one by one, the first AGV out taking the
+    # nearest cell, left the others no way out, so the queue closed up by one cell
+    # instead and the run never ended (0 of 6 jobs in 10,000 T).  Now the queue files
+    # into the passage, the first AGV in line to the deepest cell.
+    scenario = tiny_scenario(
+        "...........\n###.#######\n###.#######\n##.....####",
+        [
+            ("E1", (0, 5)),
+            ("E2", (0, 4)),
+            ("E3", (0, 3)),
+            ("W1", (0, 6)),
+            ("W2", (0, 7)),
+            ("W3", (0, 8)),
+        ],
+        [
+            dict(id="J1", dropoff=(0, 10), agv="E1"),
+            dict(id="J2", dropoff=(0, 9), agv="E2"),
+            dict(id="J3", dropoff=(0, 8), agv="E3"),
+            dict(id="J4", dropoff=(0, 0), agv="W1"),
+            dict(id="J5", dropoff=(0, 1), agv="W2"),
+            dict(id="J6", dropoff=(0, 2), agv="W3"),
+        ],
+        connectivity=4,
+        until=1e6,
+    )
+    result = simulate(scenario)
+    assert event_lines(result, {"deadlock", "yielded", "completed"})[:7] == [
+        "0.000 E1 J1 deadlock cycle=W1>E1>W1 victim=E1 action=push via=1,3 kind=gridlock",
+        "0.000 E3 J3 yielded reason=deadlock from=0,3 to=3,3",
+        "0.000 E2 J2 yielded reason=deadlock from=0,4 to=2,3",
+        "0.000 E1 J1 yielded reason=deadlock from=0,5 to=1,3",
+        "8.000 E1 J1 deadlock cycle=E1>W2>E1 victim=E1 action=backoff via=1,3 kind=head-on",
+        "8.000 E1 J1 yielded reason=deadlock from=0,3 to=1,3",
+        "9.000 W1 J4 completed at=0,0",
+    ]
+    m = result.metrics
+    assert m["tasks_completed"] == 6 and m["makespan"] == 25.0
+    assert m["deadlocks"] == 3 and m["deadlocks_unresolved"] == 0
+    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
+
+
+# A plus-shaped crossing of one-cell aisles between four yards, 4-connected.  Each
+# aisle holds a queue of three facing the centre, and every queue wants to go on
+# through the next aisle clockwise: U (from the north) east, R west, L south, D north.
+CROSSING = "\n".join(
+    [
+        "####...####",
+        "####...####",
+        "####...####",
+        "#####.#####",
+        "...##.##...",
+        "...........",
+        "...##.##...",
+        "#####.#####",
+        "####...####",
+        "####...####",
+        "####...####",
+    ]
+)
+
+
+def crossing_gridlock():
+    agvs, tasks = [], []
+    for k in range(3):
+        agvs += [
+            (f"U{k + 1}", (4 - k, 5)),
+            (f"R{k + 1}", (5, 6 + k)),
+            (f"L{k + 1}", (5, 4 - k)),
+            (f"D{k + 1}", (6 + k, 5)),
+        ]
+        tasks += [
+            dict(id=f"JU{k + 1}", dropoff=(5, 10 - k), agv=f"U{k + 1}"),
+            dict(id=f"JR{k + 1}", dropoff=(5, k), agv=f"R{k + 1}"),
+            dict(id=f"JL{k + 1}", dropoff=(10 - k, 5), agv=f"L{k + 1}"),
+            dict(id=f"JD{k + 1}", dropoff=(k, 5), agv=f"D{k + 1}"),
+        ]
+    return tiny_scenario(CROSSING, agvs, tasks, connectivity=4, until=1e6)
+
+
+def test_a_cycle_that_keeps_re_forming_at_a_crossing_is_pushed_apart():
+    # The centre is the only vacant cell near the crossing.  Each cycle is a head-on
+    # pair, cleared by one AGV backing off into the centre's neighbour it came from;
+    # then the next head drives into the centre and the next pair locks: the hole went
+    # round for ever (fleet_scenario(200, 5, seed=2) in miniature: 1 of 12 jobs and
+    # 4,999 deadlocks in 10,000 T).  On R1's fifth cycle in its leg the push comes first,
+    # and the R queue backs off into its yard.
+    scenario = crossing_gridlock()
+    result = simulate(scenario)
+    assert event_lines(result, {"deadlock", "yielded", "completed"})[:17] == [
+        "1.000 U1 JU1 deadlock cycle=U1>R1>U1 victim=U1 action=backoff via=4,5 kind=head-on",
+        "1.000 U1 JU1 yielded reason=deadlock from=5,5 to=4,5",
+        "3.000 R1 JR1 deadlock cycle=R1>L1>R1 victim=R1 action=backoff via=5,6 kind=head-on",
+        "3.000 R1 JR1 yielded reason=deadlock from=5,5 to=5,6",
+        "5.000 U1 JU1 deadlock cycle=R1>U1>R1 victim=U1 action=backoff via=4,5 kind=head-on",
+        "5.000 U1 JU1 yielded reason=deadlock from=5,5 to=4,5",
+        "7.000 R1 JR1 deadlock cycle=R1>L1>R1 victim=R1 action=backoff via=5,6 kind=head-on",
+        "7.000 R1 JR1 yielded reason=deadlock from=5,5 to=5,6",
+        "9.000 L1 JL1 deadlock cycle=L1>D1>L1 victim=L1 action=backoff via=5,4 kind=head-on",
+        "9.000 L1 JL1 yielded reason=deadlock from=5,5 to=5,4",
+        "11.000 R1 JR1 deadlock cycle=U1>R1>U1 victim=R1 action=push via=4,9 kind=gridlock",
+        "11.000 R3 JR3 yielded reason=deadlock from=5,8 to=4,8",
+        "11.000 R2 JR2 yielded reason=deadlock from=5,7 to=6,8",
+        "11.000 R1 JR1 yielded reason=deadlock from=5,6 to=4,9",
+        "16.000 D1 JD1 deadlock cycle=D1>U2>D1 victim=D1 action=backoff via=6,5 kind=head-on",
+        "16.000 D1 JD1 yielded reason=deadlock from=5,5 to=6,5",
+        "19.000 U1 JU1 completed at=5,10",
+    ]
+    m = result.metrics
+    assert m["tasks_completed"] == 12 and m["makespan"] == 56.0
+    assert m["deadlocks"] == 15 and m["deadlocks_unresolved"] == 0
+    assert result.run_info["planner"]["plans"] < 150
+    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []

@@ -33,7 +33,7 @@ import simpy
 from workshop_sim.deadlock_kinds import deadlock_kind
 from workshop_sim.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
-from workshop_sim.sim.fleet import busy_routes, push_chain, retreat_route
+from workshop_sim.sim.fleet import busy_routes, push_chain, retreat_route, spread_out
 from workshop_sim.sim.messages import (
     BackOff,
     GiveWay,
@@ -54,6 +54,10 @@ Option = Replan | BackOff | GiveWay | Push | None
 #: How often a cycle that nothing could break is looked at again, ``backoff_delay * 2**k``
 #: T after the attempt ``k`` (0, 1, ...) failed.
 RETRIES = 8
+
+#: A cycle with a member that has been in this many cycles on its current leg is a
+#: livelock in the making: its push options are tried first.
+ESCALATE_AFTER = 5
 
 
 def find_cycle(ws: Workshop, agv: Agv) -> list[Agv] | None:
@@ -84,6 +88,8 @@ class DeadlockResolver:
         self.ws = workshop
         self.detected = 0
         self.unresolved = 0
+        # agv -> (its leg, how many cycles it has been in on that leg)
+        self._strikes: dict[Agv, tuple[tuple[str, Cell | None], int]] = {}
 
     def on_wait(self, agv: Agv) -> GiveWayOrder | None:
         """Check the new wait of ``agv``; returns the order if ``agv`` itself must give way."""
@@ -96,12 +102,7 @@ class DeadlockResolver:
         self.detected += 1
         names = ">".join(a.id for a in [*cycle, cycle[0]])
         ranked = sorted(cycle, key=lambda a: a.key, reverse=True)
-        for victim, option in itertools.chain(
-            ((v, self.resolution(v, cycle)) for v in ranked),
-            ((v, self.step_back(v, cycle)) for v in ranked),
-            self.make_room(ranked),
-            ((v, self.push(v, cycle)) for v in ranked),
-        ):
+        for victim, option in self.options(cycle, ranked):
             where, mine = self._carry_out(agv, victim, option)
             if where is None:
                 continue
@@ -131,6 +132,36 @@ class DeadlockResolver:
         if attempt < RETRIES and agv.wait is not None:
             self.ws.env.process(self._retry(agv, agv.wait, attempt))
         return None
+
+    def options(self, cycle: list[Agv], ranked: list[Agv]) -> Iterator[tuple[Agv, Option]]:
+        """The ways to clear ``cycle``, in the order they are tried.
+
+        One AGV giving way on its own comes first, then making room next to the
+        cycle, then a push.  When a member has been in :data:`ESCALATE_AFTER`
+        cycles on its current leg, the pushes come first: the cycle keeps
+        re-forming around the one vacant cell it rotates through (the livelock
+        at the centre of a four-way gridlock, ``fleet_scenario(200, 5, seed=2)``).
+        """
+        pushes = ((v, self.push(v, cycle)) for v in ranked)
+        rest = itertools.chain(
+            ((v, self.resolution(v, cycle)) for v in ranked),
+            ((v, self.step_back(v, cycle)) for v in ranked),
+            self.make_room(ranked),
+        )
+        if self._count_strikes(cycle) >= ESCALATE_AFTER:
+            return itertools.chain(pushes, rest)
+        return itertools.chain(rest, pushes)
+
+    def _count_strikes(self, cycle: list[Agv]) -> int:
+        """Count this cycle for each member's leg; the most any member has on its leg."""
+        most = 0
+        for agv in cycle:
+            leg = (agv.task_id, agv.goal)
+            last, n = self._strikes.get(agv, (leg, 0))
+            n = n + 1 if last == leg else 1
+            self._strikes[agv] = (leg, n)
+            most = max(most, n)
+        return most
 
     def _retry(
         self, agv: Agv, wait: PendingWait, attempt: int
@@ -236,11 +267,13 @@ class DeadlockResolver:
 
         Each gets, where it can, a retreat of its own to a distinct vacant cell
         off the others' routes, through the cells of those farther out (they
-        move first); then the whole queue leaves the cycle's way.  Otherwise
-        they close up along the chain, the farthest AGV on its vacant cell, so
-        that the victim at least moves as far from the cycle as the chain
-        allows.  Only AGVs that stand waiting are on a chain, so every order can
-        be sent.
+        move first); then the whole queue leaves the cycle's way.  Where such
+        retreats cut each other off (the first ones taking the only way out),
+        the queue files out through the chain's vacant cell instead
+        (:meth:`_file_out`).  Otherwise they close up along the chain, the
+        farthest AGV on its vacant cell, so that the victim at least moves as
+        far from the cycle as the chain allows.  Only AGVs that stand waiting
+        are on a chain, so every order can be sent.
         """
         ws = self.ws
         others = [a for a in cycle if a is not victim]
@@ -253,16 +286,34 @@ class DeadlockResolver:
         queue = [ws.holder(chain[i]) for i in reversed(at)]
         orders = self._clear_out(queue, theirs, closed - set(victim.held), others)
         if orders is None:
-            orders = []
-            last = len(chain) - 1
-            for j, i in enumerate(at):
-                end = last - (len(at) - 1 - j)
-                if end > i:
-                    orders.append(
-                        (ws.holder(chain[i]), BackOff(chain[i : end + 1], others, "deadlock"))
-                    )
-            orders.reverse()
+            orders = self._file_out(chain, at, theirs, closed, others)
         return Push(tuple(orders)) if orders else None
+
+    def _file_out(
+        self,
+        chain: list[Cell],
+        at: list[int],
+        theirs: set[Cell],
+        closed: set[Cell],
+        others: list[Agv],
+    ) -> list[tuple[Agv, BackOff]]:
+        """The AGVs standing at ``chain[i]`` for ``i`` in ``at`` leave along the chain, the
+        farthest first: out through its vacant last cell to as many vacant cells off
+        ``theirs`` (:func:`~workshop_sim.sim.fleet.spread_out`), the farthest AGV to the
+        farthest cell, or, without room for all, closing up along the chain."""
+        ws = self.ws
+        busy = busy_routes(ws, ws.holder(chain[0]))
+        routes = spread_out(ws, chain[-1], len(at), theirs, closed | set(chain[:-1]), busy)
+        paths = []
+        if routes:
+            for i, route in zip(reversed(at), reversed(routes), strict=True):
+                paths.append((ws.holder(chain[i]), chain[i:-1] + route))
+        else:
+            last = len(chain) - 1
+            for j, i in enumerate(reversed(at)):
+                if last - j > i:
+                    paths.append((ws.holder(chain[i]), chain[i : last - j + 1]))
+        return [(agv, BackOff(path, others, "deadlock")) for agv, path in paths]  # type: ignore[misc]
 
     def _clear_out(
         self, queue: list[Agv], theirs: set[Cell], closed: set[Cell], others: list[Agv]

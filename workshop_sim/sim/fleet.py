@@ -122,6 +122,46 @@ def push_chain(ws: Workshop, victim: Agv, closed: set[Cell], avoid: set[Cell]) -
     return _walk_back(parent, target)
 
 
+def spread_out(
+    ws: Workshop,
+    start: Cell,
+    n: int,
+    avoid: set[Cell],
+    closed: set[Cell],
+    prefer_off: set[Cell] | frozenset[Cell] = frozenset(),
+) -> list[list[Cell]]:
+    """Routes from ``start`` to ``n`` nearby vacant cells outside ``avoid``, nearest first.
+
+    Breadth-first from the vacant cell ``start`` through vacant cells, never
+    entering ``closed``; the nearest cells outside ``prefer_off`` as well are
+    taken, and the nearest others where those are too few.  Every route is a
+    branch of the one search tree, so no route passes through the end of a
+    route after it in the list (that end is at least as deep in the tree): AGVs
+    in a line leaving through ``start`` all reach their cells when the first in
+    line takes the last route, the second the last but one, and so on.
+    Returns ``[]`` when fewer than ``n`` cells outside ``avoid`` lie within
+    :data:`ASIDE_SEARCH_LIMIT` cells.
+    """
+    parent: dict[Cell, Cell | None] = {start: None}
+    queue = deque([start])
+    best: list[Cell] = []
+    spare: list[Cell] = []
+    while queue and len(best) < n and len(parent) < ASIDE_SEARCH_LIMIT:
+        cell = queue.popleft()
+        if cell not in avoid:
+            (spare if cell in prefer_off else best).append(cell)
+        for nb in ws.graph.neighbors(cell):
+            if nb not in parent and nb not in closed and ws.holder(nb) is None:
+                parent[nb] = cell
+                queue.append(nb)
+    if len(best) + len(spare) < n:
+        return []
+    # Dicts keep insertion order: ``parent`` lists the cells in the order they were reached.
+    depth = {c: i for i, c in enumerate(parent)}
+    chosen = sorted(best + spare[: n - len(best)], key=depth.__getitem__)
+    return [_walk_back(parent, t) for t in chosen]
+
+
 def _walk_back(parent: dict[Cell, Cell | None], target: Cell | None) -> list[Cell]:
     """The breadth-first search's route from its start to ``target`` ([] for None)."""
     if target is None:
