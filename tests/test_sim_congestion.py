@@ -10,26 +10,29 @@ from workshop_sim.sim.testing import event_lines, tiny_scenario
 CORRIDOR = "...#####...\n...........\n...#####..."
 
 
+def violations(result, scenario):
+    return check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs})
+
+
+def facing_queues(grid_text, east, west, until, connectivity=8):
+    """Queues E1, E2, ... and W1, W2, ... head to head; ``east`` and ``west`` are their
+    ``(start, dropoff)`` pairs, heads first.  Jobs J1, J2, ... in the same order."""
+    agvs = [(f"E{i + 1}", start) for i, (start, _) in enumerate(east)]
+    agvs += [(f"W{i + 1}", start) for i, (start, _) in enumerate(west)]
+    goals = [dropoff for _, dropoff in (*east, *west)]
+    tasks = [
+        dict(id=f"J{j + 1}", dropoff=goal, agv=agv)
+        for j, ((agv, _), goal) in enumerate(zip(agvs, goals, strict=True))
+    ]
+    return tiny_scenario(grid_text, agvs, tasks, connectivity=connectivity, until=until)
+
+
 def gridlock(until: float):
-    return tiny_scenario(
+    return facing_queues(
         CORRIDOR,
-        [
-            ("E1", (1, 5)),
-            ("E2", (1, 4)),
-            ("E3", (1, 3)),
-            ("W1", (1, 6)),
-            ("W2", (1, 7)),
-            ("W3", (1, 8)),
-        ],
-        [
-            dict(id="J1", dropoff=(1, 10), agv="E1"),
-            dict(id="J2", dropoff=(1, 9), agv="E2"),
-            dict(id="J3", dropoff=(0, 10), agv="E3"),
-            dict(id="J4", dropoff=(1, 0), agv="W1"),
-            dict(id="J5", dropoff=(2, 0), agv="W2"),
-            dict(id="J6", dropoff=(0, 0), agv="W3"),
-        ],
-        until=until,
+        [((1, 5), (1, 10)), ((1, 4), (1, 9)), ((1, 3), (0, 10))],
+        [((1, 6), (1, 0)), ((1, 7), (2, 0)), ((1, 8), (0, 0))],
+        until,
     )
 
 
@@ -52,7 +55,7 @@ def test_a_corridor_gridlock_is_pushed_apart_and_every_job_completes():
     assert m["makespan"] < 40
     assert m["deadlocks_unresolved"] == 0
     assert result.run_info["planner"]["plans"] < 60
-    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
+    assert violations(result, scenario) == []
 
 
 def test_a_stand_off_that_can_never_clear_does_a_bounded_amount_of_work():
@@ -80,26 +83,12 @@ def test_a_queue_pushed_into_a_side_passage_files_in_and_every_job_completes():
     # nearest cell, left the others no way out, so the queue closed up by one cell
     # instead and the run never ended (0 of 6 jobs in 10,000 T).  Now the queue files
     # into the passage, the first AGV in line to the deepest cell.
-    scenario = tiny_scenario(
+    scenario = facing_queues(
         "...........\n###.#######\n###.#######\n##.....####",
-        [
-            ("E1", (0, 5)),
-            ("E2", (0, 4)),
-            ("E3", (0, 3)),
-            ("W1", (0, 6)),
-            ("W2", (0, 7)),
-            ("W3", (0, 8)),
-        ],
-        [
-            dict(id="J1", dropoff=(0, 10), agv="E1"),
-            dict(id="J2", dropoff=(0, 9), agv="E2"),
-            dict(id="J3", dropoff=(0, 8), agv="E3"),
-            dict(id="J4", dropoff=(0, 0), agv="W1"),
-            dict(id="J5", dropoff=(0, 1), agv="W2"),
-            dict(id="J6", dropoff=(0, 2), agv="W3"),
-        ],
+        [((0, 5), (0, 10)), ((0, 4), (0, 9)), ((0, 3), (0, 8))],
+        [((0, 6), (0, 0)), ((0, 7), (0, 1)), ((0, 8), (0, 2))],
+        1e6,
         connectivity=4,
-        until=1e6,
     )
     result = simulate(scenario)
     assert event_lines(result, {"deadlock", "yielded", "completed"})[:7] == [
@@ -114,7 +103,7 @@ def test_a_queue_pushed_into_a_side_passage_files_in_and_every_job_completes():
     m = result.metrics
     assert m["tasks_completed"] == 6 and m["makespan"] == 25.0
     assert m["deadlocks"] == 3 and m["deadlocks_unresolved"] == 0
-    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
+    assert violations(result, scenario) == []
 
 
 # A plus-shaped crossing of one-cell aisles between four yards, 4-connected.  Each
@@ -187,4 +176,4 @@ def test_a_cycle_that_keeps_re_forming_at_a_crossing_is_pushed_apart():
     assert m["tasks_completed"] == 12 and m["makespan"] == 56.0
     assert m["deadlocks"] == 15 and m["deadlocks_unresolved"] == 0
     assert result.run_info["planner"]["plans"] < 150
-    assert check_trace(result.moves, scenario.grid, {a.id: a.start for a in scenario.agvs}) == []
+    assert violations(result, scenario) == []
