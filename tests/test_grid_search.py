@@ -213,6 +213,29 @@ def test_the_enclosure_check_never_changes_an_answer(data_dir, monkeypatch, size
         assert_same_cost(graph, result, nx_cost(graph, start, goal, hidden=held))
 
 
+@pytest.mark.parametrize("weighted", [False, True])
+def test_next_hops_derived_one_by_one_are_those_derived_at_once(data_dir, weighted):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    weight = "length"
+    if weighted:
+        rng = np.random.default_rng(3)
+        for _u, _v, d in graph.edges(data=True):
+            d["w"] = d["length"] * float(rng.choice([1.0, 1.0, 2.5]))
+        weights_changed(graph, "w")
+        weight = "w"
+    search = GridSearch(graph)
+    goal = (61, 159)
+    search.astar((1, 1), goal, weight, heuristic="exact")  # first search: hops one by one
+    table = search._table(goal, weight)
+    single = [search._hop(table, u) for u in range(search.n)]
+    one_by_one = (list(table.next_hop), list(table.next_edge))
+    search._downhill(table)
+    assert single == list(table.downhill)
+    for u, ok in enumerate(single):
+        if ok:
+            assert (one_by_one[0][u], one_by_one[1][u]) == (table.next_hop[u], table.next_edge[u])
+
+
 def test_exact_tables_are_cached_per_goal_and_version():
     graph = GridMap.from_text("....\n....").to_graph()
     search = GridSearch(graph)

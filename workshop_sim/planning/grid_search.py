@@ -171,7 +171,7 @@ class _Weights:
 
 @dataclass
 class _Table:
-    """Distances to one goal; the next hop down the table is derived on first use."""
+    """Distances to one goal, and the next hops down them (see ``GridSearch._downhill``)."""
 
     dist: np.ndarray
     values: list[float]
@@ -179,13 +179,15 @@ class _Table:
     hopeless: np.ndarray
     #: The weights the table was computed with, by ``(neighbour slot, node)``.
     slot_weights: np.ndarray
+    #: The same weights by edge id, for next hops derived one node at a time.
+    edge_weights: Sequence[float]
+    #: Per node: its next hop and that hop's edge, and whether the hop is downhill (1), not
+    #: (0) or not derived yet (2).  Derived node by node on the table's first search, all at
+    #: once (with numpy) from its second.
     next_hop: list[int] | None = None
     next_edge: list[int] | None = None
-    #: The next edges again, with 0 where there is none (``downhill`` is 0 there).
-    next_edge_array: np.ndarray | None = None
-    downhill: bytes | None = None
-    #: ``((weights, version), bytes)`` of :meth:`GridSearch._unchanged_hops`' latest answer.
-    unchanged: tuple[tuple[Any, int | None], bytes] | None = None
+    downhill: bytearray | None = None
+    searches: int = 0
 
 
 class GridSearch:
@@ -430,10 +432,13 @@ class GridSearch:
             if hit is not None:
                 self._tables.move_to_end(key)  # type: ignore[arg-type]
                 return hit
-        reverse, slot_weights = self._graph_arrays(current or self._current(weight))
+        current = current or self._current(weight)
+        reverse, slot_weights = self._graph_arrays(current)
         self.dijkstras += 1
         dist = dijkstra(reverse, directed=True, indices=t)
-        entry = _Table(dist, dist.tolist(), np.isinf(dist).view(np.uint8), slot_weights)
+        # Valid while the table is: a table is looked up only at its own weight version.
+        values = current.values
+        entry = _Table(dist, dist.tolist(), np.isinf(dist).view(np.uint8), slot_weights, values)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
@@ -470,12 +475,30 @@ class GridSearch:
         tolerance = 10.0**-F_DIGITS * np.maximum(1.0, dist)
         with np.errstate(invalid="ignore"):  # inf - inf off the goal's region: not downhill
             ok = (h_nbr.ravel()[flat] < dist) & (np.abs(via.ravel()[flat] - dist) <= tolerance)
-        next_edge = self._slot_edge.ravel()[flat]
         table.next_hop = self._slot_nbr.ravel()[flat].tolist()
-        table.next_edge = next_edge.tolist()
-        table.next_edge_array = np.where(next_edge < len(self._edges), next_edge, 0)
-        table.downhill = ok.astype(np.uint8).tobytes()
+        table.next_edge = self._slot_edge.ravel()[flat].tolist()
+        table.downhill = bytearray(ok.astype(np.uint8).tobytes())
         return table
+
+    def _hop(self, table: _Table, u: int) -> int:
+        """Derive ``u``'s next hop down ``table`` alone, by the rule of :meth:`_downhill`
+        (the same floating-point operations, so the same hop); 1 when it is downhill."""
+        inf = math.inf
+        h, w = table.values, table.edge_weights
+        best_key = best_h = best_via = inf
+        best_v = best_e = -1
+        for v, e in self._adjacency[u]:
+            hv = h[v]
+            via = w[e] + hv
+            key = math.floor(via * F_SCALE) if via < inf else inf
+            if key < best_key or (key == best_key and hv < best_h):
+                best_key, best_h, best_via, best_v, best_e = key, hv, via, v, e
+        du = h[u]
+        ok = int(best_h < du and abs(best_via - du) <= 10.0**-F_DIGITS * max(1.0, du))
+        table.next_hop[u] = best_v  # type: ignore[index]
+        table.next_edge[u] = best_e  # type: ignore[index]
+        table.downhill[u] = ok  # type: ignore[index]
+        return ok
 
     # -- search -------------------------------------------------------------------
     def blocked_mask(self, cells: Collection[Cell]) -> bytearray:
@@ -548,20 +571,25 @@ class GridSearch:
         current = self._current(weight)
         exact = heuristic == "exact" or weight == "length"
         table = self._table(goal, weight, current) if exact else self._table(goal, "length")
-        if table.downhill is None:
+        table.searches += 1
+        if table.searches == 1:
+            # Derived as the search walks: a table searched once (a one-off goal) needs the
+            # hops of its route only.
+            table.next_hop, table.next_edge = [-1] * self.n, [-1] * self.n
+            table.downhill = bytearray(b"\x02") * self.n
+        elif table.searches == 2:
             self._downhill(table)
         scale = 1.0 if exact else self.min_ratio(weight)
-        if exact:
-            hops = table.downhill
-        else:
-            # With h = length exactly (no scaling), hops over unchanged edges cost h.
-            hops = self._unchanged_hops(table, current) if scale == 1.0 else None
+        # Chains of next hops cost exactly h: every hop of an exact table; of the geometric
+        # table under other weights, with h not scaled down, the hops whose edge kept its length.
+        hops = exact or scale == 1.0
+        lengths = None if exact else self._current("length").values
         found = None
-        if hops is not None:
+        if hops:
             # The unblocked optimum is still optimal when the mask misses it.
-            found = self._descend(s, t, current.values, table, hops, mask)
+            found = self._descend(s, t, current.values, table, lengths, mask)
         if found is None:
-            found = self._search(s, t, current.values, table, scale, mask, hops)
+            found = self._search(s, t, current.values, table, scale, mask, hops, lengths)
         route, cost, expanded = found
         if route is None:
             return PlanResult.failure("astar", expanded=expanded)
@@ -574,38 +602,32 @@ class GridSearch:
             stats={"expanded": expanded},
         )
 
-    def _unchanged_hops(self, table: _Table, current: _Weights) -> bytes:
-        """Per node, 1 when its next hop down the geometric ``table`` is usable under
-        ``current``: downhill, and its edge kept its length.
-
-        Following such hops costs exactly ``h``.  A balancer lengthens a few
-        hundred edges before each plan and leaves the rest, so most hops stay usable.
-        """
-        key = (current, current.version)
-        if table.unchanged is not None and table.unchanged[0] == key:
-            return table.unchanged[1]
-        edge = table.next_edge_array
-        same = current.array[edge] == self.weights("length")[edge]
-        usable = (np.frombuffer(table.downhill, dtype=np.uint8) & same).tobytes()  # type: ignore[arg-type]
-        if current.version is not None:
-            table.unchanged = (key, usable)
-        return usable
-
     def _descend(
-        self, s: int, t: int, w: Sequence[float], table: _Table, ok: bytes, mask: bytearray
+        self,
+        s: int,
+        t: int,
+        w: Sequence[float],
+        table: _Table,
+        lengths: Sequence[float] | None,
+        mask: bytearray,
     ) -> tuple[list[int] | None, float, int] | None:
-        """Follow the table's next hops to the goal; None when they do not lead there unblocked."""
+        """Follow the table's next hops to the goal; None when they do not lead there unblocked
+        (or, given ``lengths``, over an edge whose weight is not its length)."""
         if table.values[s] == math.inf:
             return None, math.inf, 0
-        nxt, edge = table.next_hop, table.next_edge
+        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
         route = [s]
         u, g = s, 0.0
         for _ in range(self.n):
             if u == t:
                 return route, g, len(route) - 1
-            if not ok[u]:  # type: ignore[index]
+            o = ok[u]  # type: ignore[index]
+            if o == 2:
+                o = self._hop(table, u)
+            e = edge[u]  # type: ignore[index]
+            if not o or (lengths is not None and w[e] != lengths[e]):
                 return None
-            g += w[edge[u]]  # type: ignore[index]
+            g += w[e]
             u = nxt[u]  # type: ignore[index]
             if mask[u]:
                 return None
@@ -620,11 +642,13 @@ class GridSearch:
         table: _Table,
         scale: float,
         mask: bytearray,
-        hops: bytes | None,
+        hops: bool,
+        lengths: Sequence[float] | None,
     ) -> tuple[list[int] | None, float, int]:
-        """A* proper, with ``h = scale * table``.  Given usable ``hops`` (down which the
-        table's ``h`` is what the route costs), it stops at the first node popped whose
-        hops lead to the goal past every blocked cell.
+        """A* proper, with ``h = scale * table``.  With ``hops`` (the table's chains of next
+        hops cost exactly ``h``; given ``lengths``, those over edges that kept their length),
+        it stops at the first node popped whose chain leads to the goal past every blocked
+        cell.
 
         That node has the least ``f`` in the open list and ``h`` is a lower
         bound, so no route costs less than ``f``; the route through it and down
@@ -643,8 +667,8 @@ class GridSearch:
         # Blocked, expanded and hopeless (no route to the goal even unblocked) nodes alike
         # are never pushed.
         closed = bytearray((np.frombuffer(mask, dtype=np.uint8) | table.hopeless).tobytes())
-        if hops is not None:
-            nxt, ok = table.next_hop, hops
+        if hops:
+            nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
             # Per node: 0 not known yet, 1 its next hops reach the goal unblocked, 2 they do not.
             chain = mask.translate(_DIRTY)
             chain[t] = 1
@@ -660,10 +684,13 @@ class GridSearch:
                 break
             if expanded == ENCLOSURE_AFTER and self._enclosed(t, s, mask):
                 return None, inf, expanded
-            if hops is not None:
+            if hops:
                 v, walked = u, []
                 while not chain[v]:
-                    if not ok[v]:  # type: ignore[index]
+                    o = ok[v]  # type: ignore[index]
+                    if o == 2:
+                        o = self._hop(table, v)
+                    if not o or (lengths is not None and w[edge[v]] != lengths[edge[v]]):  # type: ignore[index]
                         chain[v] = 2
                         break
                     walked.append(v)
