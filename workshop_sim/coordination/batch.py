@@ -67,7 +67,7 @@ from workshop_sim.limits import MAX_REFINE
 from workshop_sim.planning.base import Weight
 
 #: AGVs re-planned together in one refinement round.
-NEIGHBOURHOOD = 8
+NEIGHBOURHOOD = 6
 
 
 @dataclass(frozen=True)
