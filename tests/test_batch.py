@@ -197,3 +197,31 @@ def test_refine_with_another_policy_is_refused(capsys):
         .err.strip()
         .endswith("--refine: only --policy reservation refines its plans")
     )
+
+
+@st.composite
+def _crowded_instances(draw):
+    rows, cols = draw(st.integers(3, 5)), draw(st.integers(3, 6))
+    cells = [(r, c) for r in range(rows) for c in range(cols)]
+    blocked = draw(st.sets(st.sampled_from(cells), max_size=len(cells) // 5))
+    text = "\n".join(
+        "".join("#" if (r, c) in blocked else "." for c in range(cols)) for r in range(rows)
+    )
+    grid = GridMap.from_text(text, connectivity=draw(st.sampled_from([4, 8])))
+    import networkx as nx
+
+    free = sorted(max(nx.connected_components(grid.to_graph()), key=len))
+    n = draw(st.integers(2, max(2, min(12, 2 * len(free) // 3))))
+    starts = draw(st.lists(st.sampled_from(free), min_size=n, max_size=n, unique=True))
+    goals = draw(st.lists(st.sampled_from(free), min_size=n, max_size=n, unique=True))
+    return MapfInstance("crowded", grid, tuple(starts), tuple(goals))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_crowded_instances(), st.integers(0, 3))
+def test_crowded_one_shot_batches_execute_as_booked(inst, seed):
+    """Dense one-shot instances exercise the fallback: still no miss, every trace clean."""
+    r = solve_instance(inst, "reservation", until=300.0, seed=seed, refine=10)
+    assert [e for e in r.events if e.event == "reservation_miss"] == []
+    starts = dict(zip(inst.agent_ids, inst.starts, strict=True))
+    assert check_trace(r.moves, inst.grid, starts) == []

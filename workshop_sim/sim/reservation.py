@@ -210,6 +210,9 @@ class ReservationPolicy(Policy):
                 format_detail(reason=outcome.failure, attempt=attempt, retry_in=ws.replan_after),
             )
             self._news[agv.id] = news = ws.env.event()
+            if self._booked[agv.id]:
+                # Booked for it before it failed (an aside from its own batch): drive it now.
+                news.succeed()
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
             yield from self.drive_booked(agv)
