@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -81,20 +82,35 @@ def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
     }
 
 
-def run_capped(policy: str, agvs: int, jobs: int, seed: int, cpu_cap: float) -> dict:
-    """:func:`run_one` in a child process under CPU, memory and wall-clock limits."""
+def run_capped(
+    policy: str, agvs: int, jobs: int, seed: int, cpu_cap: float, code: Path | None = None
+) -> dict:
+    """:func:`run_one` in a child process under CPU, memory and wall-clock limits.
+
+    ``code``: the root of another checkout whose benchmark and package the child
+    runs instead of this one's (a baseline measured side by side).
+    """
 
     def limits() -> None:
         cap = int(cpu_cap)
         resource.setrlimit(resource.RLIMIT_CPU, (cap, cap + 5))
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP, MEMORY_CAP))
 
-    cmd = [sys.executable, __file__, "--child", policy, str(agvs), str(jobs), str(seed)]
+    script, env = __file__, None
+    if code is not None:
+        script = str(code / "benchmarks" / "bench_scale.py")
+        env = {**os.environ, "PYTHONPATH": str(code)}
+    cmd = [sys.executable, script, "--child", policy, str(agvs), str(jobs), str(seed)]
     base = {"policy": policy, "agvs": agvs, "jobs": jobs, "seed": seed}
     try:
         # The machine is shared, so wall time may be several times the CPU time.
         done = subprocess.run(
-            cmd, capture_output=True, text=True, preexec_fn=limits, timeout=8 * cpu_cap + 60
+            cmd,
+            capture_output=True,
+            text=True,
+            preexec_fn=limits,
+            timeout=8 * cpu_cap + 60,
+            env=env,
         )
     except subprocess.TimeoutExpired:
         return {**base, "status": f"wall limit {8 * cpu_cap + 60:.0f} s"}

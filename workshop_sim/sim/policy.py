@@ -20,6 +20,7 @@ from workshop_sim.sim.messages import Booked, UnknownMessageError
 
 if TYPE_CHECKING:
     import networkx as nx
+    import numpy as np
     import simpy
 
     from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
@@ -130,12 +131,10 @@ class Policy:
     ) -> None:
         """Notification: ``agv_id`` will follow ``route``, reaching ``route[k]`` at ``times[k]``."""
 
-    def arrival_times(
-        self, workshop: Any, agvs: Sequence[Agv]
-    ) -> Callable[[Cell], Sequence[float]]:
+    def arrival_times(self, workshop: Any, agvs: Sequence[Agv]) -> Callable[[Cell], np.ndarray]:
         """A :attr:`plans_ahead` policy's estimates: when each of ``agvs`` could reach a cell.
 
-        Returns a function of the cell giving one time per AGV, counting the
+        Returns a function of the cell giving one time per AGV (an array), counting the
         work each has committed to; it is valid until the next booking (the
         dispatcher asks again on each assignment round, see
         :mod:`workshop_sim.sim.tasks`).

@@ -60,6 +60,7 @@ from collections.abc import Callable, Generator, Sequence
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import simpy
 
 from workshop_sim.coordination.batch import Request, plan_batch
@@ -131,7 +132,7 @@ class ReservationPolicy(Policy):
     # -- dispatch ---------------------------------------------------------------------
     def arrival_times(
         self, workshop: Workshop, agvs: Sequence[Agv]
-    ) -> Callable[[Cell], list[float]]:
+    ) -> Callable[[Cell], np.ndarray]:
         """Where and when each AGV's bookings end, plus the shortest drive from there.
 
         Waits for other AGVs are not counted: these are the estimates the
@@ -144,22 +145,19 @@ class ReservationPolicy(Policy):
         >>> policy = ReservationPolicy()
         >>> scenario = tiny_scenario(".....", [("A", (0, 0)), ("B", (0, 4))], [])
         >>> ws = build_simulation(scenario, policy=policy).workshop
-        >>> policy.arrival_times(ws, ws.agvs)((0, 3))
+        >>> policy.arrival_times(ws, ws.agvs)((0, 3)).tolist()
         [3.0, 1.0]
         """
         planner = self._attach(workshop)
         distances = planner.roads.distances
         ready = [planner.ready(a.id) for a in agvs]
-        at = itemgetter(*(distances.index[cell] for cell, _t in ready))
-        now = workshop.now
-        starts = [max(now, t) for _cell, t in ready]
-        speeds = [a.speed for a in agvs]
+        # One C-level gather per cell: the dispatcher asks for many cells per round.
+        at = itemgetter(*(distances.index[cell] for cell, _t in ready), -1)
+        starts = np.maximum(workshop.now, np.array([t for _cell, t in ready]))
+        speeds = np.array([a.speed for a in agvs])
 
-        def times(cell: Cell) -> list[float]:
-            drives = at(distances.to(cell))
-            if len(agvs) == 1:
-                drives = (drives,)
-            return [t + d / v for t, d, v in zip(starts, drives, speeds, strict=True)]
+        def times(cell: Cell) -> np.ndarray:
+            return starts + np.array(at(distances.to(cell))[:-1]) / speeds
 
         return times
 

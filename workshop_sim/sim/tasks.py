@@ -21,6 +21,7 @@ import heapq
 from collections.abc import Callable, Collection, Generator, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import simpy
 
 from workshop_sim.trace import format_detail
@@ -133,18 +134,24 @@ class Dispatcher:
         """
         agvs = self.ws.agvs  # in index order
         times = self.ws.policy.arrival_times(self.ws, agvs)
-        unclaimed = set(range(len(agvs)))
+        unclaimed = np.ones(len(agvs), dtype=bool)
+        by_id = {a.id: k for k, a in enumerate(agvs)}
 
         def choose(task: TaskSpec, first: Cell) -> tuple[Agv, dict[str, float]] | None:
             if task.agv is None:
                 candidates = unclaimed
             else:
-                candidates = {k for k in unclaimed if agvs[k].id == task.agv}
-            if not candidates:
+                candidates = np.zeros(len(agvs), dtype=bool)
+                candidates[by_id[task.agv]] = unclaimed[by_id[task.agv]]
+            if not candidates.any():
                 return None
             eta = times(first)
-            k = min(candidates, key=lambda k: (eta[k], k))
-            unclaimed.discard(k)
+            # The earliest, then the lowest index (argmin's first minimum); an
+            # unreachable cell (inf for all) goes to the first candidate.
+            k = int(np.argmin(np.where(candidates, eta, np.inf)))
+            if not candidates[k]:
+                k = int(np.flatnonzero(candidates)[0])
+            unclaimed[k] = False
             if agvs[k] not in idle:
                 return None
             return agvs[k], {"eta": float(eta[k])}
