@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Callable, Collection, Generator, Sequence
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -91,7 +92,8 @@ class Dispatcher:
         if not idle or not self.store.items:
             return
         choose = self._by_arrival(idle) if self.ws.policy.plans_ahead else self._nearest(idle)
-        for item in sorted(self.store.items):
+        # By key: simpy's PriorityItem compares in Python, and the queue is long at scale.
+        for item in sorted(self.store.items, key=attrgetter("priority")):
             task = item.item
             first = tuple(task.pickup if task.pickup is not None else task.dropoff)
             chosen = choose(task, first)
