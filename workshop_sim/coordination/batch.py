@@ -126,7 +126,7 @@ def plan_batch(
     -------
     dict
         ``owner -> PlanOutcome``: first the AGVs planned in the prioritised
-        pass, then those of the fallback, in request order.
+        pass, in the order they were planned, then those of the fallback.
     """
     if not 0 <= refine <= MAX_REFINE:
         raise ValueError(f"refine must be in [0, {MAX_REFINE}], not {refine}")
