@@ -170,19 +170,24 @@ def _first_pass(planner: ReservationPlanner, r: Request, now: float) -> _Member 
         planner.table.park(r.owner, start, tail.start)
         return None
     planner.table.reserve(r.owner, s, tail.start)
-    bound = _tour_time(planner, r, now)
+    return _Member(r, start, t0, tail.start, _tour_time(planner, r, now), s)
+
+
+def _route_alone(planner: ReservationPlanner, m: _Member) -> tuple[Cell, ...]:
+    """The cells of ``m``'s schedule with nobody else on the map (refinement only)."""
+    r = m.request
     alone = plan_schedule(
         ReservationTable(),
         planner.roads,
         r.owner,
-        start,
-        t0,
+        m.start,
+        m.t0,
         r.waypoints,
         planner.speed[r.owner],
         r.weight,
         stay=planner.stay if r.stay is None else r.stay,
     )
-    return _Member(r, start, t0, tail.start, bound, s, tuple(alone.cells) if alone else ())
+    return () if alone is None else tuple(alone.cells)
 
 
 def _refine(
@@ -194,6 +199,8 @@ def _refine(
     """Large-neighbourhood search over ``members`` (schedules already reserved)."""
     table = planner.table
     by_owner = {m.request.owner: m for m in members}
+    for m in members:
+        m.free_route = _route_alone(planner, m)
     for _ in range(rounds):
         group = _neighbourhood(table, members, by_owner, rng)
         if len(group) < 2:
