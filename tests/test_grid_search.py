@@ -154,7 +154,7 @@ def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
         search.edge_ids([*edges[:3], ((0, 0), (5, 5))])
 
 
-def test_blocked_masks_by_arrays_agree_with_the_cell_index():
+def test_blocked_masks_set_the_cells_of_the_graph_only():
     graph = GridMap.from_text("..#.\n....\n.#..").to_graph()
     search = GridSearch(graph)
     cells = [(0, 0), (2, 3), (0, 2), (7, 7), (-1, 0), (1, 1)]
@@ -163,7 +163,7 @@ def test_blocked_masks_by_arrays_agree_with_the_cell_index():
         if c in search.index:
             expected[search.index[c]] = 1
     assert search.blocked_mask(cells) == expected
-    # Not pairs of integers: looked up one by one (a float cell is not a node).
+    # A float cell is not a node.
     assert search.blocked_mask([(0.5, 1), (1, 1)]) == search.blocked_mask([(1, 1)])
 
 

@@ -157,14 +157,20 @@ class _Weights:
     """
 
     version: int | None
-    values: array.array
+    values: array.array | list[float]
     array: np.ndarray
     ratio: float | None = None
     #: ``(version, reversed arcs, weights by slot)`` of :meth:`GridSearch._graph_arrays`.
     arrays: tuple[int, csr_matrix, np.ndarray] | None = None
 
     @classmethod
-    def of(cls, version: int | None, weights: np.ndarray) -> _Weights:
+    def of(cls, version: int | None, weights: np.ndarray, patchable: bool = True) -> _Weights:
+        """Weights that a patch may rewrite share their memory with the numpy view; others
+        are a list, which the search loop indexes faster (no float boxed per read)."""
+        if not patchable:
+            frozen = np.array(weights, dtype=float)
+            canonical: dict[float, float] = {}
+            return cls(version, [canonical.setdefault(x, x) for x in frozen.tolist()], frozen)
         values = array.array("d", np.ascontiguousarray(weights, dtype=float).tobytes())
         return cls(version, values, np.frombuffer(values, dtype=float))
 
@@ -174,7 +180,9 @@ class _Table:
     """Distances to one goal, and the next hops down them (see ``GridSearch._downhill``)."""
 
     dist: np.ndarray
-    values: list[float]
+    #: ``dist`` as an ``array("d")``: the search loop reads it per node, and compact arrays
+    #: keep the search's memory small (it shares the caches with the simulation).
+    values: array.array
     #: 1 where there is no route to the goal (``dist`` is ``inf``), one byte per node.
     hopeless: np.ndarray
     #: The weights the table was computed with, by ``(neighbour slot, node)``.
@@ -184,10 +192,12 @@ class _Table:
     #: Per node: its next hop and that hop's edge, and whether the hop is downhill (1), not
     #: (0) or not derived yet (2).  Derived node by node on the table's first search, all at
     #: once (with numpy) from its second.
-    next_hop: list[int] | None = None
-    next_edge: list[int] | None = None
+    next_hop: array.array | None = None
+    next_edge: array.array | None = None
     downhill: bytearray | None = None
     searches: int = 0
+    #: ``(scale, scale * dist)`` of the last search with ``h`` scaled down.
+    scaled: tuple[float, array.array] | None = None
 
 
 class GridSearch:
@@ -309,7 +319,7 @@ class GridSearch:
     def _current(self, weight: Weight) -> _Weights:
         version = weight_version(self.graph, weight)
         if version is None:
-            return _Weights.of(None, self._read(weight))
+            return _Weights.of(None, self._read(weight), patchable=False)
         cached = self._weights.get(weight)  # type: ignore[arg-type]
         if cached is not None and cached.version == version:
             return cached
@@ -321,7 +331,8 @@ class GridSearch:
             cached.version = version
             fresh = cached
         else:
-            fresh = _Weights.of(version, self._read(weight))
+            # ``length`` is never rewritten (version 0 for ever), so never patched.
+            fresh = _Weights.of(version, self._read(weight), patchable=weight != "length")
         self._weights[weight] = fresh  # type: ignore[index]
         return fresh
 
@@ -438,7 +449,8 @@ class GridSearch:
         dist = dijkstra(reverse, directed=True, indices=t)
         # Valid while the table is: a table is looked up only at its own weight version.
         values = current.values
-        entry = _Table(dist, dist.tolist(), np.isinf(dist).view(np.uint8), slot_weights, values)
+        h = array.array("d", dist.tobytes())
+        entry = _Table(dist, h, np.isinf(dist).view(np.uint8), slot_weights, values)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
@@ -475,8 +487,8 @@ class GridSearch:
         tolerance = 10.0**-F_DIGITS * np.maximum(1.0, dist)
         with np.errstate(invalid="ignore"):  # inf - inf off the goal's region: not downhill
             ok = (h_nbr.ravel()[flat] < dist) & (np.abs(via.ravel()[flat] - dist) <= tolerance)
-        table.next_hop = self._slot_nbr.ravel()[flat].tolist()
-        table.next_edge = self._slot_edge.ravel()[flat].tolist()
+        table.next_hop = array.array("q", self._slot_nbr.ravel()[flat].astype(np.int64).tobytes())
+        table.next_edge = array.array("q", self._slot_edge.ravel()[flat].astype(np.int64).tobytes())
         table.downhill = bytearray(ok.astype(np.uint8).tobytes())
         return table
 
@@ -503,20 +515,12 @@ class GridSearch:
     # -- search -------------------------------------------------------------------
     def blocked_mask(self, cells: Collection[Cell]) -> bytearray:
         """A mask (one byte per node) with ``cells`` set; cells off the graph are ignored."""
-        if self._code is not None and cells:
-            flat = _integers(_chain(cells), 2 * len(cells))
-            if flat is not None:
-                r, c = flat[0::2], flat[1::2]
-                rows, cols = self._code.shape
-                inside = (r >= 0) & (c >= 0) & (r < rows) & (c < cols)
-                # Index -1 (a cell off the graph) sets the spare last byte.
-                spare = np.zeros(self.n + 1, dtype=np.uint8)
-                spare[self._code[r[inside], c[inside]]] = 1
-                return bytearray(spare[: self.n].tobytes())
+        # One dictionary lookup per cell: for the hundred-odd cells of a re-plan, three times
+        # cheaper than mapping them with numpy (whose per-call costs dominate at that size).
         mask = bytearray(self.n)
-        index = self.index
+        get = self.index.get
         for c in cells:
-            i = index.get(c)
+            i = get(c)
             if i is not None:
                 mask[i] = 1
         return mask
@@ -575,7 +579,8 @@ class GridSearch:
         if table.searches == 1:
             # Derived as the search walks: a table searched once (a one-off goal) needs the
             # hops of its route only.
-            table.next_hop, table.next_edge = [-1] * self.n, [-1] * self.n
+            table.next_hop = array.array("q", [-1]) * self.n
+            table.next_edge = array.array("q", [-1]) * self.n
             table.downhill = bytearray(b"\x02") * self.n
         elif table.searches == 2:
             self._downhill(table)
@@ -584,12 +589,16 @@ class GridSearch:
         # table under other weights, with h not scaled down, the hops whose edge kept its length.
         hops = exact or scale == 1.0
         lengths = None if exact else self._current("length").values
-        found = None
+        dirty: list[int] = []
         if hops:
             # The unblocked optimum is still optimal when the mask misses it.
-            found = self._descend(s, t, current.values, table, lengths, mask)
+            walked, cost = self._descend(s, t, current.values, table, lengths, mask)
+            found = (walked, cost, len(walked) - 1) if walked[-1] == t else None
+            dirty = walked
+        else:
+            found = None
         if found is None:
-            found = self._search(s, t, current.values, table, scale, mask, hops, lengths)
+            found = self._search(s, t, current.values, table, scale, mask, hops, lengths, dirty)
         route, cost, expanded = found
         if route is None:
             return PlanResult.failure("astar", expanded=expanded)
@@ -610,29 +619,31 @@ class GridSearch:
         table: _Table,
         lengths: Sequence[float] | None,
         mask: bytearray,
-    ) -> tuple[list[int] | None, float, int] | None:
-        """Follow the table's next hops to the goal; None when they do not lead there unblocked
-        (or, given ``lengths``, over an edge whose weight is not its length)."""
-        if table.values[s] == math.inf:
-            return None, math.inf, 0
-        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
+    ) -> tuple[list[int], float]:
+        """Follow the table's next hops from ``s``: the nodes walked and their cost.
+
+        The walk reaches ``t`` unless a hop is blocked, not downhill or (given
+        ``lengths``) over an edge whose weight is not its length; then every node
+        walked has a chain that does not lead to the goal.
+        """
         route = [s]
+        if table.values[s] == math.inf:
+            return route, math.inf
+        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
         u, g = s, 0.0
-        for _ in range(self.n):
-            if u == t:
-                return route, g, len(route) - 1
+        while u != t:
             o = ok[u]  # type: ignore[index]
             if o == 2:
                 o = self._hop(table, u)
             e = edge[u]  # type: ignore[index]
             if not o or (lengths is not None and w[e] != lengths[e]):
-                return None
-            g += w[e]
+                break
             u = nxt[u]  # type: ignore[index]
             if mask[u]:
-                return None
+                break
+            g += w[e]
             route.append(u)
-        return None
+        return route, g
 
     def _search(
         self,
@@ -644,20 +655,21 @@ class GridSearch:
         mask: bytearray,
         hops: bool,
         lengths: Sequence[float] | None,
+        dirty: Sequence[int] = (),
     ) -> tuple[list[int] | None, float, int]:
         """A* proper, with ``h = scale * table``.  With ``hops`` (the table's chains of next
         hops cost exactly ``h``; given ``lengths``, those over edges that kept their length),
         it stops at the first node popped whose chain leads to the goal past every blocked
-        cell.
+        cell; the chains of ``dirty`` nodes are known not to.
 
         That node has the least ``f`` in the open list and ``h`` is a lower
         bound, so no route costs less than ``f``; the route through it and down
         the table costs exactly ``f``.
         """
         inf = math.inf
-        h = table.values
-        if h[s] == inf:
+        if table.values[s] == inf:
             return None, inf, 0
+        h = self._scaled(table, scale)
         adjacency = self._adjacency
         push, pop = heapq.heappush, heapq.heappop
         n = self.n
@@ -671,20 +683,27 @@ class GridSearch:
             nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
             # Per node: 0 not known yet, 1 its next hops reach the goal unblocked, 2 they do not.
             chain = mask.translate(_DIRTY)
+            for v in dirty:
+                chain[v] = 2
             chain[t] = 1
-        expanded = 0
-        hs = h[s] * scale
-        heap = [(hs * F_SCALE // 1.0, hs, 0, s)]
+        scale_f, enclosure_after = F_SCALE, ENCLOSURE_AFTER
+        heap: list[tuple[float, float, int, int]] = []
+        key = (h[s] * scale_f // 1.0, h[s], 0, s)
         pushes = 1
-        while heap:
-            _f, _h, _n, u = pop(heap)
+        u = s
+        expanded = 0
+        while True:
             if closed[u]:
+                if not heap:
+                    return None, inf, expanded
+                key = pop(heap)
+                u = key[3]
                 continue
             if u == t:
                 break
-            if expanded == ENCLOSURE_AFTER and self._enclosed(t, s, mask):
+            if expanded == enclosure_after and self._enclosed(t, s, mask):
                 return None, inf, expanded
-            if hops:
+            if hops and chain[u] != 2:
                 v, walked = u, []
                 while not chain[v]:
                     o = ok[v]  # type: ignore[index]
@@ -703,6 +722,9 @@ class GridSearch:
             closed[u] = 1
             expanded += 1
             gu = g[u]
+            # The neighbour with the least key, when less than the key just popped, is the
+            # next node popped: it skips the heap (same order, fewer heap operations).
+            best = key
             for v, e in adjacency[u]:
                 if closed[v]:
                     continue
@@ -710,16 +732,36 @@ class GridSearch:
                 if gv < g[v]:
                     g[v] = gv
                     parent[v] = u
-                    hv = h[v] * scale
-                    push(heap, ((gv + hv) * F_SCALE // 1.0, hv, pushes, v))
+                    hv = h[v]
+                    k = ((gv + hv) * scale_f // 1.0, hv, pushes, v)
                     pushes += 1
-        else:
-            return None, inf, expanded
+                    if k < best:
+                        if best is not key:
+                            push(heap, best)
+                        best = k
+                    else:
+                        push(heap, k)
+            if best is not key:
+                key = best
+            elif heap:
+                key = pop(heap)
+            else:
+                return None, inf, expanded
+            u = key[3]
         route = [t]
         while route[-1] != s:
             route.append(parent[route[-1]])
         route.reverse()
         return route, g[t], expanded
+
+    def _scaled(self, table: _Table, scale: float) -> array.array:
+        """``scale * table.dist``, the heuristic (kept on the table for the next search)."""
+        if scale == 1.0:
+            return table.values
+        kept = table.scaled
+        if kept is None or kept[0] != scale:
+            kept = table.scaled = (scale, array.array("d", (table.dist * scale).tobytes()))
+        return kept[1]
 
     def _enclosed(self, t: int, s: int, mask: bytearray) -> bool:
         """Whether ``t`` lies in a small region (at most :data:`ENCLOSURE_SIZE` nodes) that
