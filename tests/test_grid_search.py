@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
 
 from workshop_sim.grid import GridMap, random_grid
 from workshop_sim.movingai import read_map, read_scen
@@ -234,6 +235,28 @@ def test_next_hops_derived_one_by_one_are_those_derived_at_once(data_dir, weight
     for u, ok in enumerate(single):
         if ok:
             assert (one_by_one[0][u], one_by_one[1][u]) == (table.next_hop[u], table.next_edge[u])
+
+
+@pytest.mark.parametrize("special", [None, 0.0, math.inf])
+def test_refilled_arc_matrix_is_the_one_built_from_coordinates(special):
+    graph = random_grid(12, 12, 0.2, np.random.default_rng(5)).to_graph()
+    rng = np.random.default_rng(6)
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = d["length"] * float(rng.choice([1.0, 1.5, 4.0]))
+    if special is not None:
+        for u, v in list(graph.edges())[::9]:
+            graph.edges[u, v]["w"] = special
+    weights_changed(graph, "w")
+    search = GridSearch(graph)
+    current = search._current("w")
+    arc = current.array[search._arc_edge]
+    keep = np.isfinite(arc)
+    expected = csr_matrix(
+        (arc[keep], (search._heads[keep], search._tails[keep])), shape=(search.n, search.n)
+    )
+    got = search._reversed(current)
+    for name in ("data", "indices", "indptr"):
+        assert np.array_equal(getattr(got, name), getattr(expected, name))
 
 
 def test_exact_tables_are_cached_per_goal_and_version():

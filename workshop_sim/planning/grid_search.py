@@ -160,8 +160,10 @@ class _Weights:
     values: array.array | list[float]
     array: np.ndarray
     ratio: float | None = None
-    #: ``(version, reversed arcs, weights by slot)`` of :meth:`GridSearch._graph_arrays`.
-    arrays: tuple[int, csr_matrix, np.ndarray] | None = None
+    #: ``(version, array)`` kept while the weights keep their version: the reversed arcs of
+    #: :meth:`GridSearch._reversed` and the weights by slot of :meth:`GridSearch._by_slot`.
+    reverse: tuple[int | None, csr_matrix] | None = None
+    slots: tuple[int | None, np.ndarray] | None = None
 
     @classmethod
     def of(cls, version: int | None, weights: np.ndarray, patchable: bool = True) -> _Weights:
@@ -185,10 +187,8 @@ class _Table:
     values: array.array
     #: 1 where there is no route to the goal (``dist`` is ``inf``), one byte per node.
     hopeless: np.ndarray
-    #: The weights the table was computed with, by ``(neighbour slot, node)``.
-    slot_weights: np.ndarray
-    #: The same weights by edge id, for next hops derived one node at a time.
-    edge_weights: Sequence[float]
+    #: The weights the table was computed with (a table is looked up only at their version).
+    weights: _Weights
     #: Per node: its next hop and that hop's edge, and whether the hop is downhill (1), not
     #: (0) or not derived yet (2).  Derived node by node on the table's first search, all at
     #: once (with numpy) from its second.
@@ -271,6 +271,7 @@ class GridSearch:
         self._code = _cell_codes(self.cells)
         self._slots = self._slot_table()
         self._predecessors: list[tuple[int, ...]] | None = None
+        self._csr: tuple[csr_matrix, np.ndarray] | None = None
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
@@ -444,42 +445,66 @@ class GridSearch:
                 self._tables.move_to_end(key)  # type: ignore[arg-type]
                 return hit
         current = current or self._current(weight)
-        reverse, slot_weights = self._graph_arrays(current)
         self.dijkstras += 1
-        dist = dijkstra(reverse, directed=True, indices=t)
-        # Valid while the table is: a table is looked up only at its own weight version.
-        values = current.values
+        dist = dijkstra(self._reversed(current), directed=True, indices=t)
         h = array.array("d", dist.tobytes())
-        entry = _Table(dist, h, np.isinf(dist).view(np.uint8), slot_weights, values)
+        entry = _Table(dist, h, np.isinf(dist).view(np.uint8), current)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
                 self._tables.popitem(last=False)
         return entry
 
-    def _graph_arrays(self, current: _Weights) -> tuple[csr_matrix, np.ndarray]:
-        """The reversed arcs as a sparse matrix (a Dijkstra from the goal then gives distances
-        *to* it) and the weights by ``(neighbour slot, node)``, ``inf`` in unused slots;
-        kept while the weights keep their version."""
-        kept = current.arrays
+    def _reversed(self, current: _Weights) -> csr_matrix:
+        """The reversed arcs as a sparse matrix under ``current`` (a Dijkstra from the goal
+        then gives distances *to* it), kept while the weights keep their version.
+
+        The matrix's structure is built once; a new version only refills its
+        values (eight times cheaper than building from coordinates, and the
+        same matrix).  Hidden edges (``inf``) are left out of the structure, so
+        weights with some rebuild it.
+        """
+        kept = current.reverse
         if kept is not None and kept[0] == current.version:
-            return kept[1], kept[2]
-        w = current.array[self._arc_edge]
-        keep = np.isfinite(w)
-        reverse = csr_matrix(
-            (w[keep], (self._heads[keep], self._tails[keep])), shape=(self.n, self.n)
-        )
-        slot_weights = np.append(current.array, np.inf)[self._slot_edge]
+            return kept[1]
+        w = current.array
+        if self._csr is None:
+            # The position of each arc in the matrix, found by building it once from the positions.
+            order = np.arange(1, len(self._heads) + 1, dtype=float)
+            template = csr_matrix((order, (self._heads, self._tails)), shape=(self.n, self.n))
+            self._csr = (template, self._arc_edge[template.data.astype(np.intp) - 1])
+        template, edge_of = self._csr
+        if np.isfinite(w).all():
+            reverse = csr_matrix(
+                (w[edge_of], template.indices, template.indptr), shape=(self.n, self.n)
+            )
+        else:
+            arc = w[self._arc_edge]
+            keep = np.isfinite(arc)
+            reverse = csr_matrix(
+                (arc[keep], (self._heads[keep], self._tails[keep])), shape=(self.n, self.n)
+            )
         if current.version is not None:
-            current.arrays = (current.version, reverse, slot_weights)
-        return reverse, slot_weights
+            current.reverse = (current.version, reverse)
+        return reverse
+
+    def _by_slot(self, current: _Weights) -> np.ndarray:
+        """The weights by ``(neighbour slot, node)``, ``inf`` in unused slots; kept while the
+        weights keep their version."""
+        kept = current.slots
+        if kept is not None and kept[0] == current.version:
+            return kept[1]
+        slots = np.append(current.array, np.inf)[self._slot_edge]
+        if current.version is not None:
+            current.slots = (current.version, slots)
+        return slots
 
     def _downhill(self, table: _Table) -> _Table:
         """Fill in the table's next hops (the tie-breaking rule of the module docstring)."""
         n, dist = self.n, table.dist
         # Slot-major (slot, node) arrays: the reductions over a node's slots run along rows.
         h_nbr = np.append(dist, np.inf)[self._slot_nbr]
-        via = table.slot_weights + h_nbr
+        via = self._by_slot(table.weights) + h_nbr
         key = np.floor(via * F_SCALE)
         # Least rounded w + h, then least h; argmin keeps the first (lowest index) of equals.
         k = np.where(key == key.min(axis=0), h_nbr, np.inf).argmin(axis=0)
@@ -496,7 +521,7 @@ class GridSearch:
         """Derive ``u``'s next hop down ``table`` alone, by the rule of :meth:`_downhill`
         (the same floating-point operations, so the same hop); 1 when it is downhill."""
         inf = math.inf
-        h, w = table.values, table.edge_weights
+        h, w = table.values, table.weights.values
         best_key = best_h = best_via = inf
         best_v = best_e = -1
         for v, e in self._adjacency[u]:
