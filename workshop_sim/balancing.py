@@ -262,14 +262,6 @@ class PassageCounts:
     N: np.ndarray
 
 
-def _in_window(
-    sorted_keys: np.ndarray, group: np.ndarray, lo: np.ndarray, hi: np.ndarray, rank_count: int
-) -> np.ndarray:
-    """How many ``sorted_keys`` (``group * R + time rank``) fall in each group's ``[lo, hi)``."""
-    base = group * rank_count
-    return np.searchsorted(sorted_keys, base + hi) - np.searchsorted(sorted_keys, base + lo)
-
-
 def count_passages(
     index: SegmentIndex,
     agv: np.ndarray,
@@ -300,10 +292,11 @@ def count_passages(
 
     Notes
     -----
-    Every window count is a difference of two binary searches over keys
-    ``group * R + rank(time)``, where the ranks number the distinct values of
-    the entry times and the window ends ``t + W`` (so ``lo <= x < hi`` is
-    decided on the exact floats, as :func:`bisect.bisect_left` does).
+    The loops are compiled (:mod:`workshop_sim.passage_window`): passages are
+    grouped by AGV and by segment in time order, and each window is found with
+    a binary search and a short scan, deciding ``t <= x < t + W`` on the exact
+    floats as :func:`bisect.bisect_left` does.  The work is about one step per
+    (passage, segment of its preset range) pair.
 
     Examples
     --------
@@ -317,67 +310,33 @@ def count_passages(
     >>> c.M.tolist(), c.m.tolist(), c.n.tolist(), c.N.tolist()
     ([2, 2], [1, 0], [1, 1], [1, 1])
     """
-    agv = np.asarray(agv, dtype=np.int64)
-    segment = np.asarray(segment, dtype=np.int64)
-    time = np.asarray(time, dtype=float)
+    # Imported here so that runs without load balancing never load the compiler.
+    from workshop_sim.passage_window import blocked_counts, own_counts
+
+    agv = np.ascontiguousarray(agv, dtype=np.int64)
+    segment = np.ascontiguousarray(segment, dtype=np.int64)
+    time = np.ascontiguousarray(time, dtype=float)
     count = len(time)
-    if count == 0:
-        empty = np.zeros(0, dtype=np.int64)
-        return PassageCounts(agv, segment, time, empty, empty, empty, empty)
-    hi_time = time + window
-    values, ranks = np.unique(np.concatenate((time, hi_time)), return_inverse=True)
-    r = len(values)
-    lo, hi = ranks[:count], ranks[count:]
-    own = agv * index.size + segment  # one group per (AGV, segment)
-    by_agv = np.sort(agv * r + lo)
-    by_own = np.sort(own * r + lo)
-    big_n = _in_window(by_agv, agv, lo, hi, r)
-    small_n = _in_window(by_own, own, lo, hi, r)
-
-    # One pair (passage, segment of its preset range) per entry of the ranges.
     big_m = index.near_count[segment]
-    which = np.repeat(np.arange(count), big_m)
-    offset = np.arange(len(which)) - np.repeat(np.cumsum(big_m) - big_m, big_m)
-    near = index.near[np.repeat(index.near_start[segment], big_m) + offset]
-    blocked = np.zeros(len(near), dtype=bool)
-
-    # Another AGV enters the segment within the window: the first entry of the
-    # segment at or after t that is not the passage's own AGV's is before t + W.
-    # Entries sorted by (segment, time); a run of one AGV's consecutive entries is
-    # skipped in one step.  Only segments entered by someone need a search.
-    key = segment * r + lo
-    by_segment = np.argsort(key, kind="stable")
-    keys = key[by_segment]
-    seg_at = np.append(segment[by_segment], -1)  # a sentinel past the end
-    agv_at = np.append(agv[by_segment], -1)
-    rank_at = np.append(lo[by_segment], r)
-    new_run = np.concatenate(
-        ([True], (seg_at[1:-1] != seg_at[:-2]) | (agv_at[1:-1] != agv_at[:-2]))
-    )
-    run_end = np.append(np.flatnonzero(new_run)[1:], count)
-    after_run = np.append(run_end[np.cumsum(new_run) - 1], count)
-    entered = np.zeros(index.size, dtype=bool)
-    entered[segment] = True
-    pair = np.flatnonzero(entered[near])
-    of, seg = which[pair], near[pair]
-    first = np.searchsorted(keys, seg * r + lo[of])
-    mine = (seg_at[first] == seg) & (agv_at[first] == agv[of])
-    first[mine] = after_run[first[mine]]
-    blocked[pair[(seg_at[first] == seg) & (rank_at[first] < hi[of])]] = True
-    if held is not None and len(held[0]):
-        # Holders per segment: distinct (segment, holder) pairs, holder codes shifted >= 0.
-        shift = 1 - int(held[1].min(initial=0))
-        width = int(held[1].max(initial=0)) + shift + 1
-        pairs = np.unique(held[0] * width + held[1] + shift)
-        held_seg = pairs // width
-        holders = np.bincount(held_seg, minlength=index.size)
-        single = np.full(index.size, -1, dtype=np.int64)
-        single[held_seg] = pairs % width - shift  # read only where a segment has one holder
-        pair = np.flatnonzero(holders[near] > 0)
-        seg = near[pair]
-        h = holders[seg]
-        blocked[pair[(h > 1) | (single[seg] != agv[which[pair]])]] = True
-    small_m = np.bincount(which, weights=blocked, minlength=count).astype(np.int64)
+    small_m = np.zeros(count, dtype=np.int64)
+    small_n = np.zeros(count, dtype=np.int64)
+    big_n = np.zeros(count, dtype=np.int64)
+    if count:
+        own_counts(agv, segment, time, float(window), int(agv.max()) + 1, small_n, big_n)
+        if held is None:
+            held = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        blocked_counts(
+            agv,
+            segment,
+            time,
+            float(window),
+            index.near_start,
+            index.near_count,
+            index.near,
+            np.ascontiguousarray(held[0], dtype=np.int64),
+            np.ascontiguousarray(held[1], dtype=np.int64),
+            small_m,
+        )
     return PassageCounts(agv, segment, time, big_m, small_m, small_n, big_n)
 
 
