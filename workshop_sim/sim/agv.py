@@ -269,8 +269,11 @@ class Agv:
     # -- planning ---------------------------------------------------------------------
     def propose(self, goal: Cell, blocked: set[Cell] | Sequence[Cell] = ()) -> PlanResult:
         """Ask the planner service for a route to ``goal`` (not yet adopted)."""
-        weight = self.ws.policy.plan_weight(self.ws, self.id, self.ws.now)
-        return self.ws.planner.plan(self.id, self.cell, goal, weight=weight, blocked=blocked)
+        policy = self.ws.policy
+        weight = policy.plan_weight(self.ws, self.id, self.ws.now)
+        return self.ws.planner.plan(
+            self.id, self.cell, goal, weight=weight, blocked=blocked, heuristic=policy.heuristic
+        )
 
     def adopt(self, path: list[Cell], event: str, reason: str) -> list[Cell]:
         """Take ``path`` as the route: log it and tell the policy the planned times."""

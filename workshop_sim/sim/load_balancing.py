@@ -133,6 +133,10 @@ class LoadBalancingPolicy(Policy):
     """
 
     name = "load-balancing"
+    # In a crowded workshop the balancer lengthens a large part of the map, where A* on
+    # the geometric table expands thousands of nodes; a table of the balanced lengths
+    # themselves costs one compiled Dijkstra per plan (docs/performance.md).
+    heuristic = "exact"
 
     def __init__(self, spec=None) -> None:
         super().__init__(spec)

@@ -71,15 +71,20 @@ class PlannerService:
         goal: Cell,
         weight: Weight = "length",
         blocked: Collection[Cell] = (),
+        heuristic: str = "geometric",
     ) -> PlanResult:
-        """A route from ``start`` to ``goal`` that avoids the ``blocked`` cells."""
+        """A route from ``start`` to ``goal`` that avoids the ``blocked`` cells.
+
+        ``heuristic`` is the fast search's (``astar`` only; see
+        :meth:`~workshop_sim.planning.grid_search.GridSearch.astar`).
+        """
         k = self._calls.get(agv_id, 0)
         self._calls[agv_id] = k + 1
         graph = self.graph
         hidden = [c for c in blocked if c != start and c != goal and c in graph]
         t0 = time.process_time()
         if self._search is not None:
-            result = self._search.astar(start, goal, weight, hidden)
+            result = self._search.astar(start, goal, weight, hidden, heuristic)
         else:
             if hidden:
                 graph = nx.restricted_view(graph, hidden, [])

@@ -110,6 +110,11 @@ class Policy:
     #: Whether the policy knows when each AGV's committed work ends (:meth:`arrival`);
     #: otherwise the dispatcher gives tasks to idle AGVs only, the nearest first.
     plans_ahead = False
+    #: The fast search's heuristic for this policy's plans (see
+    #: :meth:`~workshop_sim.planning.grid_search.GridSearch.astar`): ``"exact"`` pays a
+    #: distance table per weight version and suits weights that differ from ``length``
+    #: on much of the map.
+    heuristic = "geometric"
 
     def __init__(self, spec: CoordinationSpec | None = None) -> None:
         self.spec = spec
