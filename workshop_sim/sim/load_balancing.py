@@ -65,8 +65,8 @@ class PlannedRoute:
     Examples
     --------
     >>> plan = PlannedRoute([((0, 0), 0.0), ((0, 1), 1.0), ((0, 2), 2.0)])
-    >>> idx, shift = plan.remaining([(0, 1), (0, 2)], moving=False, now=1.5)
-    >>> idx.tolist(), shift
+    >>> which, shift = plan.remaining([(0, 1), (0, 2)], moving=False, now=1.5)
+    >>> plan.passages(which), shift
     ([1], 0.5)
     """
 
@@ -77,6 +77,9 @@ class PlannedRoute:
         self.cells: list[Cell] = [c for c, _t in schedule]
         self.times: list[float] = [t for _c, t in schedule]
         self.entry = np.array(self.times[:-1], dtype=float)
+        # Entry times of a route never go down, so "from now on" is a suffix (found by
+        # bisection); a schedule that does go back in time is scanned whole.
+        self._ordered = bool(np.all(self.entry[1:] >= self.entry[:-1]))
         self.segments: np.ndarray | None = None
         if index is not None:
             self.segments = np.array(
@@ -85,22 +88,33 @@ class PlannedRoute:
 
     def remaining(
         self, route: Sequence[Cell], moving: bool, now: float
-    ) -> tuple[np.ndarray, float]:
-        """The passages still to come (indices) and the delay added to their planned times.
+    ) -> tuple[slice | np.ndarray, float]:
+        """The passages still to come and the delay added to their planned times.
 
-        ``route`` is the AGV's remaining route (starting at the cell it stands on or
-        is leaving); when it is not a suffix of the schedule the AGV left its plan
-        (e.g. it backed off) and only the schedule's passages from ``now`` on count,
-        undelayed.  A ``moving`` AGV's first passage is already in the record points.
+        The passages are an index into :attr:`entry` and :attr:`segments` (a
+        slice, or an array of indices).  ``route`` is the AGV's remaining route
+        (starting at the cell it stands on or is leaving); when it is not a
+        suffix of the schedule the AGV left its plan (e.g. it backed off) and
+        only the schedule's passages from ``now`` on count, undelayed.  A
+        ``moving`` AGV's first passage is already in the record points.
         """
         cells = self.cells
+        last = len(cells) - 1
         k = len(cells) - len(route)
-        if route and k >= 0 and cells[k:] == list(route):
+        if route and k >= 0 and cells[k:] == (route if isinstance(route, list) else list(route)):
             k += 1 if moving else 0
-            if k >= len(cells) - 1:
+            if k >= last:
                 return _NONE, 0.0
-            return np.arange(k, len(cells) - 1), max(0.0, now - self.times[k])
+            return slice(k, last), max(0.0, now - self.times[k])
+        if self._ordered:
+            return slice(int(np.searchsorted(self.entry, now, side="left")), last), 0.0
         return np.flatnonzero(self.entry >= now), 0.0
+
+    def passages(self, which: slice | np.ndarray) -> list[int]:
+        """The passage numbers of an index returned by :meth:`remaining`."""
+        if isinstance(which, slice):
+            return list(range(*which.indices(len(self.entry))))
+        return which.tolist()
 
 
 def remaining_passages(
@@ -119,9 +133,9 @@ def remaining_passages(
     [((0, 1), (0, 2), 3.0), ((0, 2), (0, 3), 4.0)]
     """
     plan = PlannedRoute(schedule)
-    idx, shift = plan.remaining(route, moving, now)
+    which, shift = plan.remaining(route, moving, now)
     cells, times = plan.cells, plan.times
-    return [(cells[i], cells[i + 1], times[i] + shift) for i in idx.tolist()]
+    return [(cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which)]
 
 
 class LoadBalancingPolicy(Policy):
@@ -150,7 +164,7 @@ class LoadBalancingPolicy(Policy):
 
     def _gather(
         self, workshop: WorkshopView, agv_id: str, now: float, index: SegmentIndex | None
-    ) -> dict[str, tuple[list[Passage], list[tuple[PlannedRoute, np.ndarray, float]]]]:
+    ) -> dict[str, tuple[list[Passage], list[tuple[PlannedRoute, slice | np.ndarray, float]]]]:
         """Per other AGV: its driven passages (trace order) and its planned ones still to come.
 
         Finished moves come from the trace, newest first (it is appended on
@@ -187,8 +201,8 @@ class LoadBalancingPolicy(Policy):
                 or (index is not None and plan.segments is None)
             ):
                 plan = plans[other] = PlannedRoute(schedule, index)
-            idx, shift = plan.remaining(route, moving, now)
-            planned.append((plan, idx, shift))
+            which, shift = plan.remaining(route, moving, now)
+            planned.append((plan, which, shift))
         return out
 
     def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
@@ -200,9 +214,11 @@ class LoadBalancingPolicy(Policy):
         out = {}
         for name, (driven, planned) in sorted(self._gather(workshop, agv_id, now, None).items()):
             ps = list(driven)
-            for plan, idx, shift in planned:
+            for plan, which, shift in planned:
                 cells, times = plan.cells, plan.times
-                ps.extend((cells[i], cells[i + 1], times[i] + shift) for i in idx.tolist())
+                ps.extend(
+                    (cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which)
+                )
             out[name] = sorted(ps, key=lambda p: p[2])
         return out
 
@@ -217,20 +233,22 @@ class LoadBalancingPolicy(Policy):
         for _name, (driven, planned) in names:
             n = len(driven)
             if driven:
+                # Driven passages come before every planned one (those start at now), so
+                # each AGV's passages are in time order once its driven ones are; ties keep
+                # the order gathered (as traffic() sorts them).
+                driven = sorted(driven, key=lambda p: p[2])
                 segments.append(np.array([_code(index, u, v) for u, v, _t in driven], np.int64))
                 times.append(np.array([t for _u, _v, t in driven], dtype=float))
-            for plan, idx, shift in planned:
-                n += len(idx)
-                segments.append(plan.segments[idx])
-                times.append(plan.entry[idx] + shift)
+            for plan, which, shift in planned:
+                segs = plan.segments[which]
+                n += len(segs)
+                segments.append(segs)
+                times.append(plan.entry[which] + shift)
             counts.append(n)
         agv = np.repeat(np.arange(len(names), dtype=np.int64), counts)
         seg = np.concatenate(segments) if segments else np.zeros(0, dtype=np.int64)
         t = np.concatenate(times) if times else np.zeros(0)
-        # By AGV, then time; stable, so ties keep the order gathered (as traffic() sorts).
-        order = np.lexsort((t, agv))
-        order = order[seg[order] >= 0]  # waits in place are no passages
-        self._weights.update_codes(
-            [n for n, _ in names], agv[order], seg[order], t[order], workshop.window, held
-        )
+        keep = seg >= 0  # waits in place are no passages
+        agv, seg, t = agv[keep], seg[keep], t[keep]
+        self._weights.update_codes([n for n, _ in names], agv, seg, t, workshop.window, held)
         return BALANCED_ATTR
