@@ -269,10 +269,14 @@ class Agv:
     # -- planning ---------------------------------------------------------------------
     def propose(self, goal: Cell, blocked: set[Cell] | Sequence[Cell] = ()) -> PlanResult:
         """Ask the planner service for a route to ``goal`` (not yet adopted)."""
-        policy = self.ws.policy
-        weight = policy.plan_weight(self.ws, self.id, self.ws.now)
-        return self.ws.planner.plan(
-            self.id, self.cell, goal, weight=weight, blocked=blocked, heuristic=policy.heuristic
+        ws, policy = self.ws, self.ws.policy
+        return ws.planner.plan_on(
+            self.id,
+            self.cell,
+            goal,
+            lambda: policy.plan_weight(ws, self.id, ws.now),
+            blocked,
+            policy.heuristic,
         )
 
     def adopt(self, path: list[Cell], event: str, reason: str) -> list[Cell]:

@@ -216,9 +216,7 @@ class LoadBalancingPolicy(Policy):
             ps = list(driven)
             for plan, which, shift in planned:
                 cells, times = plan.cells, plan.times
-                ps.extend(
-                    (cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which)
-                )
+                ps.extend((cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which))
             out[name] = sorted(ps, key=lambda p: p[2])
         return out
 

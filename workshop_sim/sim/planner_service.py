@@ -16,7 +16,7 @@ the hidden cells removed (a ``restricted_view``).
 from __future__ import annotations
 
 import time
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from typing import Any
 
 import networkx as nx
@@ -100,6 +100,40 @@ class PlannerService:
         self.plans += 1
         self.failures += not result.success
         return result
+
+    def plan_on(
+        self,
+        agv_id: str,
+        start: Cell,
+        goal: Cell,
+        weight_of: Callable[[], Weight],
+        blocked: Collection[Cell] = (),
+        heuristic: str = "geometric",
+    ) -> PlanResult:
+        """:meth:`plan` on the weight ``weight_of()`` returns, computed only when it can matter.
+
+        With cells blocked, ``astar`` first asks whether any route avoids them
+        (a search on ``length``, whose distance tables are kept for good).  When
+        none does, every weight fails alike, so the plan fails without calling
+        ``weight_of`` -- a load balancer's pass over the whole fleet's traffic.
+        Results and counts are those of :meth:`plan` on ``weight_of()``.
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> svc = PlannerService(GridMap.from_text("....").to_graph(), "astar", {}, seed=1)
+        >>> svc.plan_on("A", (0, 0), (0, 3), lambda: 1 / 0, blocked={(0, 2)}).success
+        False
+        >>> svc.plan_on("A", (0, 0), (0, 1), lambda: "length", blocked={(0, 2)}).path
+        [(0, 0), (0, 1)]
+        >>> svc.plans, svc.failures
+        (2, 1)
+        """
+        if self._search is not None and blocked:
+            hidden = [c for c in blocked if c != start and c != goal and c in self.graph]
+            if hidden and not self._search.astar(start, goal, "length", hidden).success:
+                return self.plan(agv_id, start, goal, "length", blocked, heuristic)
+        return self.plan(agv_id, start, goal, weight_of(), blocked, heuristic)
 
     def stats(self) -> dict[str, Any]:
         """Plan count, failures and CPU seconds (timings: for ``run.json`` only)."""
