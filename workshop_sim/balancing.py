@@ -200,6 +200,7 @@ class SegmentIndex:
         self.near = np.array([s for r in ranges for s in r], dtype=np.int64)
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
         self._lengths: np.ndarray | None = None
+        self._data: list[dict] | None = None
 
     @property
     def size(self) -> int:
@@ -212,6 +213,13 @@ class SegmentIndex:
             graph.number_of_nodes(),
             graph.number_of_edges(),
         )
+
+    def edge_data(self) -> list[dict]:
+        """The attribute dictionary of every segment's edge (both directions share it)."""
+        if self._data is None:
+            adj = self.graph._adj
+            self._data = [adj[u][v] for u, v in self.segments]
+        return self._data
 
     def base(self, weight: Weight = "length") -> np.ndarray:
         """The base length of every segment under ``weight`` (cached for ``length``)."""
@@ -646,12 +654,13 @@ class BalancedWeights:
         first = self._values is None
         changed = np.arange(index.size) if first else np.flatnonzero(new != self._values)
         self._values = new
-        adj, attr, segments = self.graph._adj, self.attr, index.segments
-        edges = []
-        for s, value in zip(changed.tolist(), new[changed].tolist(), strict=True):
-            u, v = segments[s]
-            adj[u][v][attr] = value
-            edges.append((u, v))
+        attr, data, segments = self.attr, index.edge_data(), index.segments
+        codes = changed.tolist()
+        # Hundreds of edges change before every plan in a crowded fleet: write through the
+        # edges' own dictionaries instead of looking each one up by its cells.
+        for s, value in zip(codes, new[changed].tolist(), strict=True):
+            data[s][attr] = value
+        edges = [segments[s] for s in codes]
         hints = self.graph.graph.setdefault("min_weight_ratio", {})
         if not bool(np.all(new[changed] >= base[changed])):
             hints.pop(attr, None)
