@@ -226,27 +226,45 @@ class LoadBalancingPolicy(Policy):
             self._weights = BalancedWeights(workshop.graph)
             self._plans = {}
         index = self._weights.index
-        names = sorted(self._gather(workshop, agv_id, now, index).items())
-        counts, segments, times = [], [], []
-        for _name, (driven, planned) in names:
-            n = len(driven)
-            if driven:
-                # Driven passages come before every planned one (those start at now), so
-                # each AGV's passages are in time order once its driven ones are; ties keep
-                # the order gathered (as traffic() sorts them).
-                driven = sorted(driven, key=lambda p: p[2])
-                segments.append(np.array([_code(index, u, v) for u, v, _t in driven], np.int64))
-                times.append(np.array([t for _u, _v, t in driven], dtype=float))
+        gathered = self._gather(workshop, agv_id, now, index)
+        names = sorted(gathered)
+        driven_agv, driven_seg, driven_t = [], [], []
+        planned_agv, planned_seg, planned_t, planned_shift = [], [], [], []
+        for k, name in enumerate(names):
+            driven, planned = gathered[name]
+            for u, v, t in driven:
+                driven_agv.append(k)
+                driven_seg.append(_code(index, u, v))
+                driven_t.append(t)
             for plan, which, shift in planned:
-                segs = plan.segments[which]
-                n += len(segs)
-                segments.append(segs)
-                times.append(plan.entry[which] + shift)
-            counts.append(n)
-        agv = np.repeat(np.arange(len(names), dtype=np.int64), counts)
-        seg = np.concatenate(segments) if segments else np.zeros(0, dtype=np.int64)
-        t = np.concatenate(times) if times else np.zeros(0)
-        keep = seg >= 0  # waits in place are no passages
-        agv, seg, t = agv[keep], seg[keep], t[keep]
-        self._weights.update_codes([n for n, _ in names], agv, seg, t, workshop.window, held)
+                planned_agv.append(k)
+                planned_seg.append(plan.segments[which])
+                planned_t.append(plan.entry[which])
+                planned_shift.append(shift)
+        lengths = np.array([len(a) for a in planned_seg], dtype=np.int64)
+        agv = np.concatenate(
+            (
+                np.array(driven_agv, dtype=np.int64),
+                np.repeat(np.array(planned_agv, np.int64), lengths),
+            )
+        )
+        seg = np.concatenate((np.array(driven_seg, dtype=np.int64), *planned_seg))
+        t = np.concatenate(
+            (
+                np.array(driven_t, dtype=float),
+                np.concatenate((*planned_t, np.zeros(0)))
+                + np.repeat(np.array(planned_shift, dtype=float), lengths),
+            )
+        )
+        # By AGV, then time, ties in the order gathered (as traffic() sorts them): the
+        # driven passages are sorted, and all come before the AGV's planned ones, which
+        # start at now and are in time order already.
+        n_driven = len(driven_t)
+        order = np.concatenate(
+            (np.lexsort((t[:n_driven], agv[:n_driven])), np.arange(n_driven, len(t)))
+        )
+        order = order[np.argsort(agv[order], kind="stable")]
+        order = order[seg[order] >= 0]  # waits in place are no passages
+        agv, seg, t = agv[order], seg[order], t[order]
+        self._weights.update_codes(names, agv, seg, t, workshop.window, held)
         return BALANCED_ATTR
