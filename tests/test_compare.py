@@ -283,3 +283,44 @@ def test_incremental_weights_equal_a_full_rewrite_at_every_plan(monkeypatch):
     CheckedBalancing.plans = 0
     simulate(scenario)
     assert CheckedBalancing.plans > 20
+
+
+def test_passages_kept_within_an_instant_equal_a_full_gathering(monkeypatch):
+    """A crowded open floor: many AGVs plan at the same instant (the first batch, the
+    candidates of each deadlock), so most passages come from the per-instant store; the
+    weights must still equal a full rewrite from ``traffic()`` at every plan."""
+    from workshop_sim.scenario.model import PlannerSpec, SimulationSpec
+    from workshop_sim.sim import load_balancing
+
+    rng = np.random.default_rng(7)
+    grid = GridMap.from_text("\n".join(["." * 10] * 8))
+    free = sorted(grid.to_graph().nodes)
+    picks = rng.choice(len(free), size=18, replace=False)
+    agvs = tuple(AgvSpec(f"A{k:02d}", free[int(p)]) for k, p in enumerate(picks))
+    stops = rng.choice(len(free), size=(36, 2))
+    tasks = tuple(
+        TaskSpec(f"J{j}", pickup=free[int(a)], dropoff=free[int(b)], release=float(j // 18))
+        for j, (a, b) in enumerate(stops)
+    )
+    scenario = Scenario(
+        "crowded",
+        grid,
+        agvs,
+        tasks,
+        seed=3,
+        planner=PlannerSpec(algorithm="astar"),
+        coordination=CoordinationSpec(policy="load-balancing"),
+        simulation=SimulationSpec(until=2000, replan_after=3.0),
+    )
+    taken_apart = []
+    of = load_balancing._Passages.of
+    monkeypatch.setattr(
+        load_balancing._Passages, "of", classmethod(lambda cls, *a: taken_apart.append(1) or of(*a))
+    )
+    monkeypatch.setitem(POLICIES, "load-balancing", CheckedBalancing)
+    CheckedBalancing.plans = 0
+    result = simulate(scenario)
+    assert result.metrics["tasks_completed"] == 36
+    assert CheckedBalancing.plans > 60
+    # Without the store every plan takes apart all 17 other AGVs' passages.
+    assert len(taken_apart) < 0.8 * 17 * CheckedBalancing.plans

@@ -24,8 +24,8 @@ usual: the urgent AGV first, the other waits or re-plans.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from workshop_sim.segment import Segment
 from workshop_sim.sim.policy import Policy
 
 if TYPE_CHECKING:
+    from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.policy import WorkshopView
 
 Passage = tuple[Cell, Cell, float]
@@ -81,10 +82,13 @@ class PlannedRoute:
         # bisection); a schedule that does go back in time is scanned whole.
         self._ordered = bool(np.all(self.entry[1:] >= self.entry[:-1]))
         self.segments: np.ndarray | None = None
+        #: Whether the schedule waits in place somewhere (a passage ``-1``).
+        self.waits = False
         if index is not None:
             self.segments = np.array(
                 [_code(index, a, b) for a, b in itertools.pairwise(self.cells)], dtype=np.int64
             )
+            self.waits = bool((self.segments < 0).any())
 
     def remaining(
         self, route: Sequence[Cell], moving: bool, now: float
@@ -138,6 +142,36 @@ def remaining_passages(
     return [(cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which)]
 
 
+class _Passages(NamedTuple):
+    """One AGV's passages as the balancer counts them: in time order, waits left out."""
+
+    segments: np.ndarray
+    times: np.ndarray
+
+    @classmethod
+    def of(
+        cls,
+        index: SegmentIndex,
+        driven: list[Passage],
+        planned: tuple[PlannedRoute, slice | np.ndarray, float] | None,
+    ) -> _Passages:
+        """``driven`` (any order) then the ``planned`` ones, which start at now.
+
+        Ties keep the order given (as :meth:`LoadBalancingPolicy.traffic` sorts).
+        """
+        driven = sorted(driven, key=lambda p: p[2])
+        seg = np.array([_code(index, u, v) for u, v, _t in driven], dtype=np.int64)
+        t = np.array([p[2] for p in driven], dtype=float)
+        if planned is not None:
+            plan, which, shift = planned
+            seg = np.concatenate((seg, plan.segments[which]))
+            t = np.concatenate((t, plan.entry[which] + shift))
+            if plan.waits:
+                keep = seg >= 0
+                seg, t = seg[keep], t[keep]
+        return cls(seg, t)
+
+
 class LoadBalancingPolicy(Policy):
     """Plan every route on ``balanced_length`` (Section VI, Steps 1–5).
 
@@ -156,6 +190,9 @@ class LoadBalancingPolicy(Policy):
         super().__init__(spec)
         self._weights: BalancedWeights | None = None
         self._plans: dict[str, PlannedRoute] = {}
+        # Per AGV, at one instant: what its passages were taken from, and the passages.
+        self._instant: float | None = None
+        self._passages: dict[str, tuple[object, object, int, list[Passage], _Passages]] = {}
 
     @property
     def last_table(self) -> dict[Segment, BalancedSegment]:
@@ -173,37 +210,62 @@ class LoadBalancingPolicy(Policy):
         Schedules are taken apart once each (:class:`PlannedRoute`, cached until
         the AGV plans again).
         """
+        out: dict[str, tuple[list[Passage], list]] = {
+            name: (driven, []) for name, driven in self._driven(workshop, agv_id, now).items()
+        }
+        for other, agv, schedule in self._others(workshop, agv_id):
+            driven, planned = out.setdefault(other, ([], []))
+            planned.append(self._planned(workshop, other, agv, schedule, driven, now, index))
+        return out
+
+    @staticmethod
+    def _driven(workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
+        """Other AGVs' finished moves entered within ``[now - W, now)``, newest first."""
         lo = now - workshop.window
-        out: dict[str, tuple[list[Passage], list]] = {}
+        out: dict[str, list[Passage]] = {}
         for move in reversed(workshop.moves):
             if move.t_arrive < lo:
                 break
             if move.agv != agv_id and lo <= move.t_depart < now:
-                out.setdefault(move.agv, ([], []))[0].append((move.src, move.dst, move.t_depart))
-        plans = self._plans
+                out.setdefault(move.agv, []).append((move.src, move.dst, move.t_depart))
+        return out
+
+    @staticmethod
+    def _others(workshop: WorkshopView, agv_id: str) -> Iterator[tuple[str, Agv, list]]:
+        """The other AGVs with a schedule that are not parked: (id, AGV, schedule)."""
         for other, schedule in workshop.schedules.items():
             agv = workshop.by_id.get(other)
-            if other == agv_id or agv is None or agv.parked:
-                continue
-            driven, planned = out.setdefault(other, ([], []))
-            route = agv.route
-            moving = len(agv.held) > 1 and len(route) > 1
-            if moving:
-                # Its latest passage of the segment it is on (entered at or before now).
-                a, b = route[0], route[1]
-                t = workshop.record_points.latest(a, b, other)
-                if t is not None and t >= lo:
-                    driven.append((a, b, t))
-            plan = plans.get(other)
-            if (
-                plan is None
-                or plan.schedule is not schedule
-                or (index is not None and plan.segments is None)
-            ):
-                plan = plans[other] = PlannedRoute(schedule, index)
-            which, shift = plan.remaining(route, moving, now)
-            planned.append((plan, which, shift))
-        return out
+            if other != agv_id and agv is not None and not agv.parked:
+                yield other, agv, schedule
+
+    def _planned(
+        self,
+        workshop: WorkshopView,
+        other: str,
+        agv: Agv,
+        schedule: list,
+        driven: list[Passage],
+        now: float,
+        index: SegmentIndex | None,
+    ) -> tuple[PlannedRoute, slice | np.ndarray, float]:
+        """``other``'s planned passages still to come; a move in progress joins ``driven``."""
+        route = agv.route
+        moving = len(agv.held) > 1 and len(route) > 1
+        if moving:
+            # Its latest passage of the segment it is on (entered at or before now).
+            a, b = route[0], route[1]
+            t = workshop.record_points.latest(a, b, other)
+            if t is not None and t >= now - workshop.window:
+                driven.append((a, b, t))
+        plan = self._plans.get(other)
+        if (
+            plan is None
+            or plan.schedule is not schedule
+            or (index is not None and plan.segments is None)
+        ):
+            plan = self._plans[other] = PlannedRoute(schedule, index)
+        which, shift = plan.remaining(route, moving, now)
+        return plan, which, shift
 
     def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
         """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
@@ -220,51 +282,58 @@ class LoadBalancingPolicy(Policy):
             out[name] = sorted(ps, key=lambda p: p[2])
         return out
 
+    def _coded(
+        self, workshop: WorkshopView, agv_id: str, now: float, index: SegmentIndex
+    ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """The passages :meth:`traffic` lists, as arrays: AGV names, and per passage the
+        AGV's code (its place in the names), the segment code and the entry time.
+
+        Several AGVs plan at the same instant (a batch of tasks, a deadlock's
+        candidates), and between their plans most of the others do not change.
+        So each AGV's passages are kept for the instant, with what they were
+        taken from -- its schedule and route (the very objects: a move, a
+        re-plan or a back-off replaces them), how many cells it holds and its
+        finished moves in the window -- and are taken apart again only when
+        one of those differs.
+        """
+        if now != self._instant:
+            self._instant, self._passages = now, {}
+        kept = self._passages
+        driven_by = self._driven(workshop, agv_id, now)
+        found: dict[str, _Passages] = {}
+        for other, agv, schedule in self._others(workshop, agv_id):
+            driven = driven_by.pop(other, [])
+            route, holds = agv.route, len(agv.held)
+            hit = kept.get(other)
+            if (
+                hit is not None
+                and hit[0] is schedule
+                and hit[1] is route
+                and hit[2] == holds
+                and hit[3] == driven
+            ):
+                found[other] = hit[4]
+                continue
+            finished = list(driven)
+            planned = self._planned(workshop, other, agv, schedule, driven, now, index)
+            found[other] = _Passages.of(index, driven, planned)
+            kept[other] = (schedule, route, holds, finished, found[other])
+        for other, driven in driven_by.items():  # parked, or without a schedule
+            found[other] = _Passages.of(index, driven, None)
+        names = sorted(found)
+        parts = [found[name] for name in names]
+        counts = np.array([len(p.segments) for p in parts], dtype=np.int64)
+        agv = np.repeat(np.arange(len(names), dtype=np.int64), counts)
+        seg = np.concatenate([p.segments for p in parts]) if parts else np.zeros(0, np.int64)
+        t = np.concatenate([p.times for p in parts]) if parts else np.zeros(0)
+        return names, agv, seg, t
+
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> str:
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
         if self._weights is None or self._weights.graph is not workshop.graph:
             self._weights = BalancedWeights(workshop.graph)
             self._plans = {}
         index = self._weights.index
-        gathered = self._gather(workshop, agv_id, now, index)
-        names = sorted(gathered)
-        driven_agv, driven_seg, driven_t = [], [], []
-        planned_agv, planned_seg, planned_t, planned_shift = [], [], [], []
-        for k, name in enumerate(names):
-            driven, planned = gathered[name]
-            for u, v, t in driven:
-                driven_agv.append(k)
-                driven_seg.append(_code(index, u, v))
-                driven_t.append(t)
-            for plan, which, shift in planned:
-                planned_agv.append(k)
-                planned_seg.append(plan.segments[which])
-                planned_t.append(plan.entry[which])
-                planned_shift.append(shift)
-        lengths = np.array([len(a) for a in planned_seg], dtype=np.int64)
-        agv = np.concatenate(
-            (
-                np.array(driven_agv, dtype=np.int64),
-                np.repeat(np.array(planned_agv, np.int64), lengths),
-            )
-        )
-        seg = np.concatenate((np.array(driven_seg, dtype=np.int64), *planned_seg))
-        t = np.concatenate(
-            (
-                np.array(driven_t, dtype=float),
-                np.concatenate((*planned_t, np.zeros(0)))
-                + np.repeat(np.array(planned_shift, dtype=float), lengths),
-            )
-        )
-        # By AGV, then time, ties in the order gathered (as traffic() sorts them): the
-        # driven passages are sorted, and all come before the AGV's planned ones, which
-        # start at now and are in time order already.
-        n_driven = len(driven_t)
-        order = np.concatenate(
-            (np.lexsort((t[:n_driven], agv[:n_driven])), np.arange(n_driven, len(t)))
-        )
-        order = order[np.argsort(agv[order], kind="stable")]
-        order = order[seg[order] >= 0]  # waits in place are no passages
-        agv, seg, t = agv[order], seg[order], t[order]
+        names, agv, seg, t = self._coded(workshop, agv_id, now, index)
         self._weights.update_codes(names, agv, seg, t, workshop.window, held)
         return BALANCED_ATTR
