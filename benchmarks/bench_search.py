@@ -24,13 +24,18 @@ The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simul
 ``restricted_view``).  The fast search is :class:`~workshop_sim.planning.grid_search.GridSearch`
 with its default ``geometric`` heuristic; its CPU includes the distance tables it builds
 and the announcements of rewrites (which serve only it); writing the rewritten weights into
-the graph is common to both and not timed.  Costs are compared query by query.  Times are
-CPU (process) seconds, the least of ``--repeat`` rounds, each round on a fresh index.
+the graph is common to both and not timed.  ``--announce ids`` names the announced edges by
+their ids (:func:`~workshop_sim.planning.grid_search.edge_order`, the balancer's segment
+codes) instead of their cells, as a balancer that passes its codes would; the ids are taken
+from the recorded edges outside the timing (the balancer has them for free).  Costs are
+compared query by query.  Times are CPU (process) seconds, the least of ``--repeat`` rounds,
+each round on a fresh index.
 
 Run from the repository root::
 
     python benchmarks/bench_search.py
     python benchmarks/bench_search.py --queries 200 --repeat 1 --fleet 0
+    python benchmarks/bench_search.py --announce ids
 """
 
 from __future__ import annotations
@@ -46,8 +51,9 @@ import numpy as np
 
 from workshop_sim.movingai import read_map
 from workshop_sim.planning.astar import astar
-from workshop_sim.planning.grid_search import GridSearch, weights_changed
+from workshop_sim.planning.grid_search import GridSearch, edge_order, weights_changed
 from workshop_sim.seeding import derive_rng
+from workshop_sim.segment import segment_key
 
 #: Edges the ``rewritten`` set lengthens per query.
 REWRITTEN = 400
@@ -149,8 +155,15 @@ def fleet_steps(agvs: int, seed: int) -> list:
     return steps
 
 
-def run_set(graph: nx.Graph, mode: str, steps: list, repeat: int) -> dict:
-    """Replay ``steps`` ``repeat`` times, timing both searches on every query."""
+def run_set(graph: nx.Graph, mode: str, steps: list, repeat: int, announce: str = "edges") -> dict:
+    """Replay ``steps`` ``repeat`` times, timing both searches on every query; rewrites are
+    announced with their edges' cells or (``announce="ids"``) their ids."""
+    code = {segment_key(u, v): k for k, (u, v) in enumerate(edge_order(graph))}
+    ids = {
+        id(step): np.array([code[segment_key(u, v)] for u, v in step.edges], dtype=np.intp)
+        for step in steps
+        if isinstance(step, Rewrite) and step.listed and announce == "ids"
+    }
     best_nx = best_fast = float("inf")
     worst = 0.0
     failures = 0
@@ -168,7 +181,9 @@ def run_set(graph: nx.Graph, mode: str, steps: list, repeat: int) -> dict:
                 for (u, v), x in zip(step.edges, step.values, strict=True):
                     graph.edges[u, v][ATTR] = x
                 t0 = time.process_time()
-                if step.listed:
+                if step.listed and announce == "ids":
+                    weights_changed(graph, ATTR, ids=ids[id(step)], values=step.values)
+                elif step.listed:
                     weights_changed(graph, ATTR, step.edges, step.values)
                 else:
                     weights_changed(graph, ATTR)
@@ -221,6 +236,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--fleet", type=int, default=50, help="AGVs of the fleet set (0: none)")
     parser.add_argument(
+        "--announce",
+        choices=["edges", "ids"],
+        default="edges",
+        help="name announced edges by their cells (as the balancer does) or by their ids",
+    )
+    parser.add_argument(
         "--modes",
         nargs="+",
         default=["length", "held", "rewritten", "fleet"],
@@ -248,7 +269,7 @@ def main() -> None:
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for mode, steps in sets.items():
-        r = run_set(graph, mode, steps, args.repeat)
+        r = run_set(graph, mode, steps, args.repeat, args.announce)
         n = r["queries"]
         print(
             f"| {mode} | {n} | {r['nx_s']:.3f} | {r['fast_s']:.3f} | {r['ratio']:.1f}× | "

@@ -10,17 +10,20 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 
+from workshop_sim.balancing import segment_index
 from workshop_sim.grid import GridMap, random_grid
 from workshop_sim.movingai import read_map, read_scen
 from workshop_sim.planning import grid_search, path_length, path_problems
 from workshop_sim.planning.astar import octile_heuristic
 from workshop_sim.planning.grid_search import (
     GridSearch,
+    edge_order,
     fast_astar,
     grid_search_for,
     weight_version,
     weights_changed,
 )
+from workshop_sim.segment import segment_key
 
 
 def nx_cost(graph, start, goal, weight="length", hidden=()):
@@ -145,7 +148,37 @@ def test_announced_values_are_used_without_reading_the_graph():
         weights_changed(graph, "w", None, [1.0])
 
 
-def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
+@pytest.mark.parametrize("with_values", [True, False])
+def test_edges_announced_by_id_are_patched_like_edges_announced_by_cells(data_dir, with_values):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    # The ids are the balancer's segment codes.
+    codes = segment_index(graph).segments
+    assert codes == [segment_key(u, v) for u, v in edge_order(graph)]
+    for _u, _v, d in graph.edges(data=True):
+        d["w"] = d["length"]
+    weights_changed(graph, "w")
+    search = GridSearch(graph)
+    search.astar((1, 1), (61, 159), "w")
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        ids = rng.choice(len(codes), size=300, replace=False)
+        values = [3.0 * graph.edges[codes[i]]["length"] for i in ids]
+        for i, x in zip(ids, values, strict=True):
+            graph.edges[codes[i]]["w"] = x
+        weights_changed(graph, "w", ids=ids, values=values if with_values else None)
+        fresh = GridSearch(graph)  # reads every weight from the graph
+        assert np.array_equal(search.weights("w"), fresh.weights("w"))
+        assert search.astar((1, 1), (61, 159), "w").length == pytest.approx(
+            nx_cost(graph, (1, 1), (61, 159), "w"), abs=1e-9
+        )
+    with pytest.raises(ValueError):
+        weights_changed(graph, "w", edges=[codes[0]], ids=[0])
+    weights_changed(graph, "w", ids=[len(codes)], values=[1.0])
+    with pytest.raises(IndexError):
+        search.weights("w")
+
+
+def test_edge_ids_agree_with_the_edge_dictionary(data_dir):
     graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
     search = GridSearch(graph)
     edges = list(graph.edges())[::7]

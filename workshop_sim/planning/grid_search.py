@@ -57,13 +57,11 @@ clear, the route is the chain itself.
 from __future__ import annotations
 
 import array
-import heapq
 import math
 import weakref
 from collections import OrderedDict
 from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
-from itertools import chain as _chains
 from typing import Any
 
 import networkx as nx
@@ -73,6 +71,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
+from workshop_sim.segment import segment_key
 
 #: ``graph.graph`` key holding ``attr -> (version, touched edges or None, values or None)``.
 VERSIONS_KEY = "weight_versions"
@@ -99,7 +98,8 @@ def weights_changed(
     graph: nx.Graph,
     attr: str,
     edges: Iterable[tuple[Cell, Cell]] | None = None,
-    values: Iterable[float] | None = None,
+    values: Iterable[float] | np.ndarray | None = None,
+    ids: Iterable[int] | np.ndarray | None = None,
 ) -> int:
     """Announce that edge attribute ``attr`` of ``graph`` was rewritten; returns its new version.
 
@@ -108,6 +108,11 @@ def weights_changed(
     the previous version patches just those edges.  ``values``, one per edge
     of ``edges``, are the values just written: with them the patch need not
     read the graph back (they must be what the graph now holds).
+
+    ``ids`` may name the edges instead of ``edges``: their numbers in
+    :func:`edge_order` (for an undirected graph, the codes of
+    :class:`~workshop_sim.balancing.SegmentIndex`), so that the patch is one
+    array assignment, with no cell to look up.
 
     Examples
     --------
@@ -120,7 +125,15 @@ def weights_changed(
     """
     if attr == "length":
         raise ValueError("the geometric 'length' attribute is never overwritten")
-    touched = None if edges is None else tuple(edges)
+    if ids is not None:
+        if edges is not None:
+            raise ValueError("give the edges or their ids, not both")
+        # A copy: the writer may reuse its array.
+        touched: tuple[tuple[Cell, Cell], ...] | np.ndarray | None = np.array(ids, dtype=np.intp)
+        if touched.ndim != 1:  # type: ignore[union-attr]
+            raise ValueError("ids must be a flat sequence of edge numbers")
+    else:
+        touched = None if edges is None else tuple(edges)
     written = None
     if values is not None:
         if touched is None:
@@ -145,6 +158,25 @@ def weight_version(graph: nx.Graph, attr: Weight) -> int | None:
         return None
     entry = graph.graph.get(VERSIONS_KEY, {}).get(attr)
     return None if entry is None else entry[0]
+
+
+def edge_order(graph: nx.Graph) -> list[tuple[Cell, Cell]]:
+    """The edges of ``graph`` in the order that numbers them (edge ids, ``weights_changed(...,
+    ids=)``): ascending by :func:`~workshop_sim.segment.segment_key`, smaller cell first
+    (arcs of a directed graph: ascending), each as networkx yields it.
+
+    The load balancer's :class:`~workshop_sim.balancing.SegmentIndex` codes
+    the segments in the same order, so its codes are these ids.
+
+    Examples
+    --------
+    >>> from workshop_sim.grid import GridMap
+    >>> edge_order(GridMap.from_text("..\\n..").to_graph())[:3]
+    [((0, 0), (0, 1)), ((0, 0), (1, 0)), ((0, 0), (1, 1))]
+    """
+    if graph.is_directed():
+        return sorted(graph.edges())
+    return sorted(graph.edges(), key=lambda e: segment_key(*e))
 
 
 @dataclass
@@ -182,9 +214,6 @@ class _Table:
     """Distances to one goal, and the next hops down them (see ``GridSearch._downhill``)."""
 
     dist: np.ndarray
-    #: ``dist`` as an ``array("d")``: the search loop reads it per node, and compact arrays
-    #: keep the search's memory small (it shares the caches with the simulation).
-    values: array.array
     #: 1 where there is no route to the goal (``dist`` is ``inf``), one byte per node.
     hopeless: np.ndarray
     #: The weights the table was computed with (a table is looked up only at their version).
@@ -192,12 +221,12 @@ class _Table:
     #: Per node: its next hop and that hop's edge, and whether the hop is downhill (1), not
     #: (0) or not derived yet (2).  Derived node by node on the table's first search, all at
     #: once (with numpy) from its second.
-    next_hop: array.array | None = None
-    next_edge: array.array | None = None
-    downhill: bytearray | None = None
+    next_hop: np.ndarray | None = None
+    next_edge: np.ndarray | None = None
+    downhill: np.ndarray | None = None
     searches: int = 0
     #: ``(scale, scale * dist)`` of the last search with ``h`` scaled down.
-    scaled: tuple[float, array.array] | None = None
+    scaled: tuple[float, np.ndarray] | None = None
 
 
 class GridSearch:
@@ -243,7 +272,7 @@ class GridSearch:
         self.cells: list[Cell] = sorted(graph.nodes)
         self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.cells)}
         self.n = len(self.cells)
-        self._edges: list[tuple[Cell, Cell]] = list(graph.edges())
+        self._edges: list[tuple[Cell, Cell]] = edge_order(graph)
         self._edge_id: dict[tuple[Cell, Cell], int] = {}
         for e, (u, v) in enumerate(self._edges):
             self._edge_id[(u, v)] = e
@@ -268,28 +297,11 @@ class GridSearch:
         self._heads = self._nbr[real]
         self._arc_edge = self._nbr_edge[real]
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
-        self._code = _cell_codes(self.cells)
-        self._slots = self._slot_table()
-        self._predecessors: list[tuple[int, ...]] | None = None
+        self._predecessors: np.ndarray | None = None
         self._csr: tuple[csr_matrix, np.ndarray] | None = None
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
-
-    def _slot_table(self) -> np.ndarray | None:
-        """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
-        neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
-        integers and every edge joins neighbouring cells; otherwise None."""
-        if self._code is None:
-            return None
-        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
-        dr = rc[self._heads, 0] - rc[self._tails, 0]
-        dc = rc[self._heads, 1] - rc[self._tails, 1]
-        if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
-            return None
-        slots = np.full((self.n + 1, 9), -1, dtype=np.intp)
-        slots[self._tails, (dr + 1) * 3 + dc + 1] = self._arc_edge
-        return slots
 
     # -- the arrays ---------------------------------------------------------------
     def matches(self, graph: nx.Graph) -> bool:
@@ -341,17 +353,22 @@ class GridSearch:
         self,
         cached: _Weights,
         weight: str,
-        touched: tuple[tuple[Cell, Cell], ...],
+        touched: tuple[tuple[Cell, Cell], ...] | np.ndarray,
         written: np.ndarray | None,
     ) -> None:
         """Bring ``cached`` to the next version: only the announced edges changed."""
-        ids = self.edge_ids(touched)
+        if isinstance(touched, np.ndarray):
+            ids = touched
+            if ids.size and (ids.min() < 0 or ids.max() >= len(self._edges)):
+                raise IndexError(f"edge ids must lie in [0, {len(self._edges)})")
+        else:
+            ids = self.edge_ids(touched)
         if written is None:
-            adj = self.graph._adj
+            adj, edges = self.graph._adj, self._edges
             written = np.fromiter(
-                (_as_float(adj[u][v].get(weight, 1)) for u, v in touched),
+                (_as_float(adj[u][v].get(weight, 1)) for u, v in (edges[i] for i in ids.tolist())),
                 dtype=float,
-                count=len(touched),
+                count=len(ids),
             )
         _check_non_negative(written)
         cached.array[ids] = written
@@ -360,11 +377,8 @@ class GridSearch:
             cached.ratio = min(cached.ratio, _least_ratio(written, self.weights("length")[ids]))
 
     def edge_ids(self, edges: Sequence[tuple[Cell, Cell]]) -> np.ndarray:
-        """Edge id of each ``(u, v)`` (as in :meth:`weights`); KeyError for a missing edge.
-
-        Cells that are pairs of integers are mapped with array lookups rather
-        than one dictionary lookup per edge (a balancer announces hundreds of
-        edges before every plan).
+        """Edge id of each ``(u, v)`` (as in :meth:`weights` and :func:`edge_order`); KeyError
+        for a missing edge.
 
         Examples
         --------
@@ -373,22 +387,9 @@ class GridSearch:
         >>> s.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
         [1, 0]
         """
-        count = len(edges)
-        if self._slots is not None and count:
-            flat = _integers(_chain(_chain(edges)), 4 * count)
-            if flat is not None:
-                r0, c0, r1, c1 = flat.reshape(count, 4).T
-                code = self._code
-                rows, cols = code.shape  # type: ignore[union-attr]
-                inside = (np.minimum(r0, c0) >= 0) & (r0 < rows) & (c0 < cols)
-                slot = (r1 - r0 + 1) * 3 + (c1 - c0 + 1)
-                adjacent = (np.abs(r1 - r0) <= 1) & (np.abs(c1 - c0) <= 1)
-                if inside.all() and adjacent.all():
-                    ids = self._slots[code[r0, c0], slot]  # type: ignore[index]
-                    if (ids >= 0).all():
-                        return ids
-        eid = self._edge_id
-        return np.fromiter((eid[u, v] for u, v in edges), dtype=np.intp, count=count)
+        # The lookups run inside ``fromiter`` (about 80 ns an edge on the warehouse map,
+        # a third of mapping the cells with numpy).
+        return np.fromiter(map(self._edge_id.__getitem__, edges), dtype=np.intp, count=len(edges))
 
     def min_ratio(self, weight: Weight) -> float:
         """A lower bound of ``weight / length`` over the edges (1.0 for ``length``), to scale ``h``.
@@ -447,8 +448,7 @@ class GridSearch:
         current = current or self._current(weight)
         self.dijkstras += 1
         dist = dijkstra(self._reversed(current), directed=True, indices=t)
-        h = array.array("d", dist.tobytes())
-        entry = _Table(dist, h, np.isinf(dist).view(np.uint8), current)
+        entry = _Table(dist, np.isinf(dist).view(np.uint8), current)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
@@ -512,30 +512,26 @@ class GridSearch:
         tolerance = 10.0**-F_DIGITS * np.maximum(1.0, dist)
         with np.errstate(invalid="ignore"):  # inf - inf off the goal's region: not downhill
             ok = (h_nbr.ravel()[flat] < dist) & (np.abs(via.ravel()[flat] - dist) <= tolerance)
-        table.next_hop = array.array("q", self._slot_nbr.ravel()[flat].astype(np.int64).tobytes())
-        table.next_edge = array.array("q", self._slot_edge.ravel()[flat].astype(np.int64).tobytes())
-        table.downhill = bytearray(ok.astype(np.uint8).tobytes())
+        table.next_hop = self._slot_nbr.ravel()[flat].astype(np.int64)
+        table.next_edge = self._slot_edge.ravel()[flat].astype(np.int64)
+        table.downhill = ok.astype(np.uint8)
         return table
 
     def _hop(self, table: _Table, u: int) -> int:
         """Derive ``u``'s next hop down ``table`` alone, by the rule of :meth:`_downhill`
         (the same floating-point operations, so the same hop); 1 when it is downhill."""
-        inf = math.inf
-        h, w = table.values, table.weights.values
-        best_key = best_h = best_via = inf
-        best_v = best_e = -1
-        for v, e in self._adjacency[u]:
-            hv = h[v]
-            via = w[e] + hv
-            key = math.floor(via * F_SCALE) if via < inf else inf
-            if key < best_key or (key == best_key and hv < best_h):
-                best_key, best_h, best_via, best_v, best_e = key, hv, via, v, e
-        du = h[u]
-        ok = int(best_h < du and abs(best_via - du) <= 10.0**-F_DIGITS * max(1.0, du))
-        table.next_hop[u] = best_v  # type: ignore[index]
-        table.next_edge[u] = best_e  # type: ignore[index]
-        table.downhill[u] = ok  # type: ignore[index]
-        return ok
+        return int(
+            _kernels().next_hop(
+                u,
+                table.dist,
+                table.weights.array,
+                self._nbr,
+                self._nbr_edge,
+                table.next_hop,
+                table.next_edge,
+                table.downhill,
+            )
+        )
 
     # -- search -------------------------------------------------------------------
     def blocked_mask(self, cells: Collection[Cell]) -> bytearray:
@@ -604,263 +600,104 @@ class GridSearch:
         if table.searches == 1:
             # Derived as the search walks: a table searched once (a one-off goal) needs the
             # hops of its route only.
-            table.next_hop = array.array("q", [-1]) * self.n
-            table.next_edge = array.array("q", [-1]) * self.n
-            table.downhill = bytearray(b"\x02") * self.n
+            table.next_hop = np.full(self.n, -1, dtype=np.int64)
+            table.next_edge = np.full(self.n, -1, dtype=np.int64)
+            table.downhill = np.full(self.n, 2, dtype=np.uint8)
         elif table.searches == 2:
             self._downhill(table)
         scale = 1.0 if exact else self.min_ratio(weight)
         # Chains of next hops cost exactly h: every hop of an exact table; of the geometric
         # table under other weights, with h not scaled down, the hops whose edge kept its length.
         hops = exact or scale == 1.0
-        lengths = None if exact else self._current("length").values
-        dirty: list[int] = []
+        w = current.array
+        lengths = w if exact else self._current("length").array
+        blocked_nodes = np.frombuffer(mask, dtype=np.uint8)
+        kernels = _kernels()
+        th, tw = table.dist, table.weights.array
+        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
+        nbr, nbr_edge = self._nbr, self._nbr_edge
+        walked = _NO_NODES
+        route = None
         if hops:
             # The unblocked optimum is still optimal when the mask misses it.
-            walked, cost = self._descend(s, t, current.values, table, lengths, mask)
-            found = (walked, cost, len(walked) - 1) if walked[-1] == t else None
-            dirty = walked
-        else:
-            found = None
-        if found is None:
-            found = self._search(s, t, current.values, table, scale, mask, hops, lengths, dirty)
-        route, cost, expanded = found
+            walked, cost = kernels.descend(
+                s, t, w, lengths, not exact, blocked_nodes, th, tw, nbr, nbr_edge, nxt, edge, ok
+            )
+            if walked[-1] == t:
+                route, expanded = walked, len(walked) - 1
         if route is None:
-            return PlanResult.failure("astar", expanded=expanded)
+            route, cost, expanded = kernels.search(
+                s,
+                t,
+                w,
+                self._scaled(table, scale),
+                lengths,
+                not exact,
+                hops,
+                blocked_nodes,
+                walked,
+                table.hopeless,
+                th,
+                tw,
+                nbr,
+                nbr_edge,
+                self._into,
+                nxt,
+                edge,
+                ok,
+                ENCLOSURE_AFTER,
+                ENCLOSURE_SIZE,
+            )
+            if not len(route):
+                return PlanResult.failure("astar", expanded=expanded)
         cells = self.cells
         return PlanResult(
-            path=[cells[i] for i in route],
-            length=cost,
+            path=[cells[i] for i in route.tolist()],
+            length=float(cost),
             success=True,
             planner="astar",
-            stats={"expanded": expanded},
+            stats={"expanded": int(expanded)},
         )
 
-    def _descend(
-        self,
-        s: int,
-        t: int,
-        w: Sequence[float],
-        table: _Table,
-        lengths: Sequence[float] | None,
-        mask: bytearray,
-    ) -> tuple[list[int], float]:
-        """Follow the table's next hops from ``s``: the nodes walked and their cost.
-
-        The walk reaches ``t`` unless a hop is blocked, not downhill or (given
-        ``lengths``) over an edge whose weight is not its length; then every node
-        walked has a chain that does not lead to the goal.
-        """
-        route = [s]
-        if table.values[s] == math.inf:
-            return route, math.inf
-        nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
-        u, g = s, 0.0
-        while u != t:
-            o = ok[u]  # type: ignore[index]
-            if o == 2:
-                o = self._hop(table, u)
-            e = edge[u]  # type: ignore[index]
-            if not o or (lengths is not None and w[e] != lengths[e]):
-                break
-            u = nxt[u]  # type: ignore[index]
-            if mask[u]:
-                break
-            g += w[e]
-            route.append(u)
-        return route, g
-
-    def _search(
-        self,
-        s: int,
-        t: int,
-        w: Sequence[float],
-        table: _Table,
-        scale: float,
-        mask: bytearray,
-        hops: bool,
-        lengths: Sequence[float] | None,
-        dirty: Sequence[int] = (),
-    ) -> tuple[list[int] | None, float, int]:
-        """A* proper, with ``h = scale * table``.  With ``hops`` (the table's chains of next
-        hops cost exactly ``h``; given ``lengths``, those over edges that kept their length),
-        it stops at the first node popped whose chain leads to the goal past every blocked
-        cell; the chains of ``dirty`` nodes are known not to.
-
-        That node has the least ``f`` in the open list and ``h`` is a lower
-        bound, so no route costs less than ``f``; the route through it and down
-        the table costs exactly ``f``.
-        """
-        inf = math.inf
-        if table.values[s] == inf:
-            return None, inf, 0
-        h = self._scaled(table, scale)
-        adjacency = self._adjacency
-        push, pop = heapq.heappush, heapq.heappop
-        n = self.n
-        g = [inf] * n
-        parent = [-1] * n
-        g[s] = 0.0
-        # Blocked, expanded and hopeless (no route to the goal even unblocked) nodes alike
-        # are never pushed.
-        closed = bytearray((np.frombuffer(mask, dtype=np.uint8) | table.hopeless).tobytes())
-        if hops:
-            nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
-            # Per node: 0 not known yet, 1 its next hops reach the goal unblocked, 2 they do not.
-            chain = mask.translate(_DIRTY)
-            for v in dirty:
-                chain[v] = 2
-            chain[t] = 1
-        scale_f, enclosure_after = F_SCALE, ENCLOSURE_AFTER
-        heap: list[tuple[float, float, int, int]] = []
-        key = (h[s] * scale_f // 1.0, h[s], 0, s)
-        pushes = 1
-        u = s
-        expanded = 0
-        while True:
-            if closed[u]:
-                if not heap:
-                    return None, inf, expanded
-                key = pop(heap)
-                u = key[3]
-                continue
-            if u == t:
-                break
-            if expanded == enclosure_after and self._enclosed(t, s, mask):
-                return None, inf, expanded
-            if hops and chain[u] != 2:
-                v, walked = u, []
-                while not chain[v]:
-                    o = ok[v]  # type: ignore[index]
-                    if o == 2:
-                        o = self._hop(table, v)
-                    if not o or (lengths is not None and w[edge[v]] != lengths[edge[v]]):  # type: ignore[index]
-                        chain[v] = 2
-                        break
-                    walked.append(v)
-                    v = nxt[v]  # type: ignore[index]
-                state = chain[v]
-                for x in walked:
-                    chain[x] = state
-                if state == 1:
-                    return self._through(s, t, u, parent, g[u], w, table, expanded)
-            closed[u] = 1
-            expanded += 1
-            gu = g[u]
-            # The neighbour with the least key, when less than the key just popped, is the
-            # next node popped: it skips the heap (same order, fewer heap operations).
-            best = key
-            for v, e in adjacency[u]:
-                if closed[v]:
-                    continue
-                gv = gu + w[e]
-                if gv < g[v]:
-                    g[v] = gv
-                    parent[v] = u
-                    hv = h[v]
-                    k = ((gv + hv) * scale_f // 1.0, hv, pushes, v)
-                    pushes += 1
-                    if k < best:
-                        if best is not key:
-                            push(heap, best)
-                        best = k
-                    else:
-                        push(heap, k)
-            if best is not key:
-                key = best
-            elif heap:
-                key = pop(heap)
-            else:
-                return None, inf, expanded
-            u = key[3]
-        route = [t]
-        while route[-1] != s:
-            route.append(parent[route[-1]])
-        route.reverse()
-        return route, g[t], expanded
-
-    def _scaled(self, table: _Table, scale: float) -> array.array:
+    def _scaled(self, table: _Table, scale: float) -> np.ndarray:
         """``scale * table.dist``, the heuristic (kept on the table for the next search)."""
         if scale == 1.0:
-            return table.values
+            return table.dist
         kept = table.scaled
         if kept is None or kept[0] != scale:
-            kept = table.scaled = (scale, array.array("d", (table.dist * scale).tobytes()))
+            # inf * 0 is nan at hopeless nodes, which are never pushed.
+            with np.errstate(invalid="ignore"):
+                kept = table.scaled = (scale, table.dist * scale)
         return kept[1]
 
-    def _enclosed(self, t: int, s: int, mask: bytearray) -> bool:
-        """Whether ``t`` lies in a small region (at most :data:`ENCLOSURE_SIZE` nodes) that
-        the blocked cells cut off from ``s``.
-
-        A goal boxed in by held cells (a dead-end aisle with an AGV at its
-        mouth) would otherwise cost A* a flood of every node it can reach.
-        """
-        into = self._into
-        seen = {t}
-        frontier = [t]
-        while frontier:
-            v = frontier.pop()
-            for u in into[v]:
-                if u == s:
-                    return False
-                if u not in seen and not mask[u]:
-                    if len(seen) == ENCLOSURE_SIZE:
-                        return False
-                    seen.add(u)
-                    frontier.append(u)
-        return True
-
     @property
-    def _into(self) -> list[tuple[int, ...]]:
-        """Per node, the nodes with an arc into it (the neighbours, when undirected)."""
+    def _into(self) -> np.ndarray:
+        """Per node, the nodes with an arc into it (the neighbours, when undirected), as a
+        dense table padded with the sentinel node ``n``."""
         if self._predecessors is None:
             if self.graph.is_directed():
                 into: list[list[int]] = [[] for _ in range(self.n)]
                 for a, b in zip(self._tails.tolist(), self._heads.tolist(), strict=True):
                     into[b].append(a)
-                self._predecessors = [tuple(sorted(p)) for p in into]
+                width = max((len(p) for p in into), default=1) or 1
+                table = np.full((self.n, width), self.n, dtype=np.intp)
+                for b, tails in enumerate(into):
+                    table[b, : len(tails)] = sorted(tails)
+                self._predecessors = table
             else:
-                self._predecessors = [tuple(v for v, _e in pairs) for pairs in self._adjacency]
+                self._predecessors = self._nbr
         return self._predecessors
 
-    @staticmethod
-    def _through(
-        s: int,
-        t: int,
-        u: int,
-        parent: list[int],
-        g: float,
-        w: list[float],
-        table: _Table,
-        expanded: int,
-    ) -> tuple[list[int], float, int]:
-        route = [u]
-        while route[-1] != s:
-            route.append(parent[route[-1]])
-        route.reverse()
-        nxt, edge = table.next_hop, table.next_edge
-        while u != t:
-            g += w[edge[u]]  # type: ignore[index]
-            u = nxt[u]  # type: ignore[index]
-            route.append(u)
-        return route, g, expanded
+
+#: No nodes walked (a search that did not descend first).
+_NO_NODES = np.empty(0, dtype=np.int64)
 
 
-#: Byte translation for :meth:`GridSearch._search`: a blocked node (any non-zero byte) is 2.
-_DIRTY = bytes([0] + [2] * 255)
+def _kernels() -> Any:
+    """The compiled loops, imported on the first search (numba loads only then)."""
+    from workshop_sim.planning import grid_kernels
 
-
-_chain = _chains.from_iterable
-
-
-def _integers(items: Iterable[Any], count: int) -> np.ndarray | None:
-    """``count`` integers as an array, or None when the items are not exactly that many
-    integers (``np.fromiter`` would truncate ``1.5`` and parse ``"3"``; ``array`` refuses)."""
-    try:
-        flat = array.array("q", items)
-    except (TypeError, OverflowError):
-        return None
-    return np.frombuffer(flat, dtype=np.int64) if len(flat) == count else None
+    return grid_kernels
 
 
 def _least_ratio(weights: np.ndarray, lengths: np.ndarray) -> float:
@@ -879,21 +716,6 @@ def _check_non_negative(values: Sequence[float] | np.ndarray) -> None:
 def _as_float(value: Any) -> float:
     # A callable weight returning None hides the edge, as in networkx.
     return math.inf if value is None else float(value)
-
-
-def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
-    """``(rows, cols)`` array of node indices (-1 off the graph) when every cell is a pair of
-    non-negative integers; otherwise None."""
-    try:
-        rc = np.array(cells, dtype=np.intp).reshape(len(cells), 2)
-    except (TypeError, ValueError):
-        return None
-    if not all(type(a) is int and type(b) is int for a, b in cells) or (rc < 0).any():
-        return None
-    shape = rc.max(axis=0) + 1 if len(cells) else (0, 0)
-    code = np.full(tuple(shape), -1, dtype=np.intp)
-    code[rc[:, 0], rc[:, 1]] = np.arange(len(cells))
-    return code
 
 
 _INDEXES: weakref.WeakKeyDictionary[nx.Graph, GridSearch] = weakref.WeakKeyDictionary()

@@ -1,0 +1,279 @@
+"""Compiled loops behind :class:`~workshop_sim.planning.grid_search.GridSearch`.
+
+:mod:`workshop_sim.planning.grid_search` defines the search (its heap order,
+its next hops, when it stops); this module only holds its loops, compiled
+with numba, because an interpreted A* spends most of its time on the
+bookkeeping of each expanded node (see ``docs/performance.md``).  Every loop
+performs the same floating-point operations in the same order as the rules
+of that module describe, so the routes are the same as an interpreted search
+would find.
+
+The graph is passed as dense neighbour tables: ``nbr[u, k]`` is the ``k``-th
+neighbour of ``u`` in ascending order and ``nbr_edge[u, k]`` the edge to it,
+padded with the sentinel node ``n`` (every row ends at the first sentinel).
+Compiled code is cached beside the module, so a machine compiles it once.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numba
+import numpy as np
+
+#: As :data:`workshop_sim.planning.grid_search.F_SCALE` (rounding of ``f`` in the heap key).
+F_SCALE = 10.0**9
+#: Relative tolerance of a downhill hop (``10**-F_DIGITS``).
+TOLERANCE = 10.0**-9
+
+_NO_ROUTE = np.empty(0, np.int64)
+
+
+@numba.njit(cache=True)
+def next_hop(
+    u: int,
+    h: np.ndarray,
+    w: np.ndarray,
+    nbr: np.ndarray,
+    nbr_edge: np.ndarray,
+    nxt: np.ndarray,
+    edge: np.ndarray,
+    ok: np.ndarray,
+) -> int:
+    """Derive ``u``'s next hop down the distances ``h`` (computed under ``w``) into ``nxt``,
+    ``edge`` and ``ok``; returns ``ok[u]`` (1: the hop is downhill).
+
+    The least rounded ``w + h``, then the least ``h``, then the first neighbour.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> nbr = np.array([[1, 3], [0, 2], [1, 3]])  # a path 0 - 1 - 2, sentinel 3
+    >>> nbr_edge = np.array([[0, 2], [0, 1], [1, 2]])
+    >>> nxt, edge, ok = np.full(3, -1), np.full(3, -1), np.full(3, 2, np.uint8)
+    >>> h, w = np.array([2.0, 1.0, 0.0]), np.array([1.0, 1.0])
+    >>> next_hop(0, h, w, nbr, nbr_edge, nxt, edge, ok), int(nxt[0]), int(edge[0])
+    (1, 1, 0)
+    """
+    inf = np.inf
+    n = nbr.shape[0]
+    best_key = inf
+    best_h = inf
+    best_via = inf
+    best_v = -1
+    best_e = -1
+    for k in range(nbr.shape[1]):
+        v = nbr[u, k]
+        if v == n:
+            break
+        e = nbr_edge[u, k]
+        hv = h[v]
+        via = w[e] + hv
+        key = np.floor(via * F_SCALE) if via < inf else inf
+        if key < best_key or (key == best_key and hv < best_h):
+            best_key, best_h, best_via, best_v, best_e = key, hv, via, v, e
+    du = h[u]
+    downhill = 1 if best_h < du and abs(best_via - du) <= TOLERANCE * max(1.0, du) else 0
+    nxt[u] = best_v
+    edge[u] = best_e
+    ok[u] = downhill
+    return downhill
+
+
+@numba.njit(cache=True)
+def descend(
+    s: int,
+    t: int,
+    w: np.ndarray,
+    lengths: np.ndarray,
+    use_lengths: bool,
+    mask: np.ndarray,
+    th: np.ndarray,
+    tw: np.ndarray,
+    nbr: np.ndarray,
+    nbr_edge: np.ndarray,
+    nxt: np.ndarray,
+    edge: np.ndarray,
+    ok: np.ndarray,
+) -> tuple[np.ndarray, float]:
+    """The nodes walked down the next hops from ``s`` (under ``w``) and their cost.
+
+    The walk stops at ``t``, or before a blocked node, a hop that is not
+    downhill or (with ``use_lengths``) one over an edge whose weight is not
+    its length.  ``th`` and ``tw`` are the table's distances and weights.
+    """
+    route = np.empty(nbr.shape[0], np.int64)
+    route[0] = s
+    m = 1
+    if th[s] == np.inf:
+        return route[:1], np.inf
+    u = s
+    g = 0.0
+    while u != t:
+        o = ok[u]
+        if o == 2:
+            o = next_hop(u, th, tw, nbr, nbr_edge, nxt, edge, ok)
+        e = edge[u]
+        if o == 0 or (use_lengths and w[e] != lengths[e]):
+            break
+        u = nxt[u]
+        if mask[u]:
+            break
+        g += w[e]
+        route[m] = u
+        m += 1
+    return route[:m], g
+
+
+@numba.njit(cache=True)
+def enclosed(t: int, s: int, mask: np.ndarray, into: np.ndarray, size: int) -> bool:
+    """Whether ``t`` lies in a region of at most ``size`` nodes that the blocked nodes cut
+    off from ``s`` (``into[v]``: the nodes with an arc into ``v``, sentinel-padded)."""
+    n = into.shape[0]
+    seen = {t}
+    frontier = [t]
+    while len(frontier) > 0:
+        v = frontier.pop()
+        for k in range(into.shape[1]):
+            u = into[v, k]
+            if u == n:
+                break
+            if u == s:
+                return False
+            if u not in seen and not mask[u]:
+                if len(seen) == size:
+                    return False
+                seen.add(u)
+                frontier.append(u)
+    return True
+
+
+@numba.njit(cache=True)
+def search(
+    s: int,
+    t: int,
+    w: np.ndarray,
+    h: np.ndarray,
+    lengths: np.ndarray,
+    use_lengths: bool,
+    hops: bool,
+    mask: np.ndarray,
+    dirty: np.ndarray,
+    hopeless: np.ndarray,
+    th: np.ndarray,
+    tw: np.ndarray,
+    nbr: np.ndarray,
+    nbr_edge: np.ndarray,
+    into: np.ndarray,
+    nxt: np.ndarray,
+    edge: np.ndarray,
+    ok: np.ndarray,
+    enclosure_after: int,
+    enclosure_size: int,
+) -> tuple[np.ndarray, float, int]:
+    """A* from ``s`` to ``t`` under ``w`` with heuristic ``h``: ``(route, cost, expanded)``,
+    an empty route when there is none.
+
+    The heap is ordered by ``(f rounded down, h, push count)``; a blocked,
+    expanded or ``hopeless`` node is never pushed.  With ``hops``, the
+    search stops at the first node popped whose chain of next hops reaches
+    ``t`` unblocked (and, with ``use_lengths``, over edges that kept their
+    length), and takes that chain; ``dirty`` nodes' chains are known not to.
+    """
+    inf = np.inf
+    n = nbr.shape[0]
+    if th[s] == inf:
+        return _NO_ROUTE, inf, 0
+    g = np.full(n, inf)
+    parent = np.full(n, -1, np.int64)
+    g[s] = 0.0
+    closed = mask | hopeless
+    # Per node: 0 not known yet, 1 its next hops reach the goal unblocked, 2 they do not.
+    chain = np.zeros(n, np.uint8)
+    if hops:
+        for v in range(n):
+            if mask[v]:
+                chain[v] = 2
+        for v in dirty:
+            chain[v] = 2
+        chain[t] = 1
+    heap = [(np.floor(h[s] * F_SCALE), h[s], 0, s)]
+    pushes = 1
+    expanded = 0
+    reached = False
+    through = -1
+    while len(heap) > 0:
+        _f, _h, _c, u = heapq.heappop(heap)
+        if closed[u]:
+            continue
+        if u == t:
+            reached = True
+            break
+        if expanded == enclosure_after and enclosed(t, s, mask, into, enclosure_size):
+            return _NO_ROUTE, inf, expanded
+        if hops and chain[u] != 2:
+            v = u
+            while chain[v] == 0:
+                o = ok[v]
+                if o == 2:
+                    o = next_hop(v, th, tw, nbr, nbr_edge, nxt, edge, ok)
+                if o == 0 or (use_lengths and w[edge[v]] != lengths[edge[v]]):
+                    chain[v] = 2
+                    break
+                v = nxt[v]
+            state = chain[v]
+            x = u
+            while chain[x] == 0:
+                chain[x] = state
+                x = nxt[x]
+            if state == 1:
+                through = u
+                break
+        closed[u] = 1
+        expanded += 1
+        gu = g[u]
+        for k in range(nbr.shape[1]):
+            v = nbr[u, k]
+            if v == n:
+                break
+            if closed[v]:
+                continue
+            gv = gu + w[nbr_edge[u, k]]
+            if gv < g[v]:
+                g[v] = gv
+                parent[v] = u
+                hv = h[v]
+                heapq.heappush(heap, (np.floor((gv + hv) * F_SCALE), hv, pushes, v))
+                pushes += 1
+    if not reached and through < 0:
+        return _NO_ROUTE, inf, expanded
+    end = t if reached else through
+    m = 1
+    x = end
+    while x != s:
+        x = parent[x]
+        m += 1
+    cost = g[end]
+    if not reached:
+        x = end
+        while x != t:
+            x = nxt[x]
+            m += 1
+    route = np.empty(m, np.int64)
+    x = end
+    k = 0
+    while True:
+        route[k] = x
+        k += 1
+        if x == s:
+            break
+        x = parent[x]
+    route[:k] = route[:k][::-1].copy()
+    if not reached:
+        x = end
+        while x != t:
+            cost += w[edge[x]]
+            x = nxt[x]
+            route[k] = x
+            k += 1
+    return route, cost, expanded
