@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from workshop_sim.balancing import segment_index
 from workshop_sim.grid import GridMap, random_grid
@@ -271,25 +272,30 @@ def test_next_hops_derived_one_by_one_are_those_derived_at_once(data_dir, weight
 
 
 @pytest.mark.parametrize("special", [None, 0.0, math.inf])
-def test_refilled_arc_matrix_is_the_one_built_from_coordinates(special):
+@pytest.mark.parametrize("directed", [False, True])
+def test_distance_tables_are_scipys_dijkstra_bit_for_bit(special, directed):
     graph = random_grid(12, 12, 0.2, np.random.default_rng(5)).to_graph()
+    if directed:
+        graph = graph.to_directed()
+        graph.remove_edges_from(list(graph.edges())[::5])
     rng = np.random.default_rng(6)
     for _u, _v, d in graph.edges(data=True):
-        d["w"] = d["length"] * float(rng.choice([1.0, 1.5, 4.0]))
+        # Quarter steps: many routes of exactly equal cost.
+        d["w"] = d["length"] * float(rng.choice([1.0, 1.25, 4.0]))
     if special is not None:
         for u, v in list(graph.edges())[::9]:
             graph.edges[u, v]["w"] = special
     weights_changed(graph, "w")
     search = GridSearch(graph)
-    current = search._current("w")
-    arc = current.array[search._arc_edge]
+    arc = search.weights("w")[search._arc_edge]
     keep = np.isfinite(arc)
-    expected = csr_matrix(
+    # Reversed arcs: a Dijkstra from the goal gives the distances to it.
+    reverse = csr_matrix(
         (arc[keep], (search._heads[keep], search._tails[keep])), shape=(search.n, search.n)
     )
-    got = search._reversed(current)
-    for name in ("data", "indices", "indptr"):
-        assert np.array_equal(getattr(got, name), getattr(expected, name))
+    for goal in search.cells[::7]:
+        expected = dijkstra(reverse, directed=True, indices=search.index[goal])
+        assert np.array_equal(search.distances(goal, "w"), expected)
 
 
 def test_exact_tables_are_cached_per_goal_and_version():

@@ -277,3 +277,82 @@ def search(
             route[k] = x
             k += 1
     return route, cost, expanded
+
+
+@numba.njit(cache=True)
+def distances_to(t: int, w: np.ndarray, into: np.ndarray, into_edge: np.ndarray) -> np.ndarray:
+    """Dijkstra backwards from ``t``: the least cost under ``w`` from every node to ``t``
+    (``inf``: no route), over the arcs ``into[v, k] -> v`` of edge ``into_edge[v, k]``.
+
+    Each distance is the least ``dist[v] + w`` over the arcs out of its node,
+    whatever order the nodes are settled in, so the table is the one any
+    exact Dijkstra computes (``scipy.sparse.csgraph.dijkstra``'s included).
+    The heap is indexed (one entry per node, lowered in place) and keeps each
+    entry's distance beside its node, so that sifting reads no other array.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> into = np.array([[1, 3], [0, 2], [1, 3]])  # a path 0 - 1 - 2, sentinel 3
+    >>> into_edge = np.array([[0, 2], [0, 1], [1, 2]])
+    >>> distances_to(2, np.array([1.0, 2.5]), into, into_edge).tolist()
+    [3.5, 2.5, 0.0]
+    """
+    n = into.shape[0]
+    dist = np.full(n, np.inf)
+    keys = np.empty(n)
+    nodes = np.empty(n, np.int64)
+    where = np.full(n, -1, np.int64)  # heap position; -2 once settled
+    dist[t] = 0.0
+    keys[0] = 0.0
+    nodes[0] = t
+    where[t] = 0
+    size = 1
+    while size > 0:
+        v = nodes[0]
+        d = keys[0]
+        where[v] = -2
+        size -= 1
+        if size > 0:
+            # Sift the last entry down from the root.
+            x, dx = nodes[size], keys[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and keys[c + 1] < keys[c]:
+                    c += 1
+                if dx <= keys[c]:
+                    break
+                keys[i] = keys[c]
+                nodes[i] = nodes[c]
+                where[nodes[i]] = i
+                i = c
+            keys[i] = dx
+            nodes[i] = x
+            where[x] = i
+        for k in range(into.shape[1]):
+            u = into[v, k]
+            if u == n:
+                break
+            du = d + w[into_edge[v, k]]
+            if du < dist[u]:
+                dist[u] = du
+                i = where[u]
+                if i == -1:
+                    i = size
+                    size += 1
+                # Sift up from its place.
+                while i > 0:
+                    p = (i - 1) >> 1
+                    if keys[p] <= du:
+                        break
+                    keys[i] = keys[p]
+                    nodes[i] = nodes[p]
+                    where[nodes[i]] = i
+                    i = p
+                keys[i] = du
+                nodes[i] = u
+                where[u] = i
+    return dist

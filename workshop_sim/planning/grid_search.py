@@ -10,8 +10,8 @@ rewrites; :class:`GridSearch` keeps arrays that follow it:
 * **edge weights** -- one float per edge, read from the graph under a
   ``weight=`` and cached per *weight version* (see below);
 * **distance tables** -- the exact distance from every node to one goal, from
-  one backward Dijkstra (:func:`scipy.sparse.csgraph.dijkstra`), cached per
-  ``(goal, weight, version)``.  Workshops have few distinct goals (stations),
+  one backward Dijkstra (compiled, :mod:`workshop_sim.planning.grid_kernels`), cached
+  per ``(goal, weight, version)``.  Workshops have few distinct goals (stations),
   so most searches expand little more than their own route.
 
 Weight versions
@@ -56,7 +56,6 @@ clear, the route is the chain itself.
 
 from __future__ import annotations
 
-import array
 import math
 import weakref
 from collections import OrderedDict
@@ -66,8 +65,6 @@ from typing import Any
 
 import networkx as nx
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from workshop_sim.grid import Cell
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
@@ -181,32 +178,15 @@ def edge_order(graph: nx.Graph) -> list[tuple[Cell, Cell]]:
 
 @dataclass
 class _Weights:
-    """Edge weights under one attribute at one version.
-
-    ``values`` is what the search loop indexes (a Python sequence of floats);
-    ``array`` is a numpy view of the same memory, so that a patch is one
-    vectorised assignment and the loop still reads plain floats.
-    """
+    """Edge weights under one attribute at one version, one float per edge id (a patch
+    rewrites the announced entries in place)."""
 
     version: int | None
-    values: array.array | list[float]
     array: np.ndarray
     ratio: float | None = None
-    #: ``(version, array)`` kept while the weights keep their version: the reversed arcs of
-    #: :meth:`GridSearch._reversed` and the weights by slot of :meth:`GridSearch._by_slot`.
-    reverse: tuple[int | None, csr_matrix] | None = None
+    #: ``(version, weights by slot)`` of :meth:`GridSearch._by_slot`, kept while the weights
+    #: keep their version.
     slots: tuple[int | None, np.ndarray] | None = None
-
-    @classmethod
-    def of(cls, version: int | None, weights: np.ndarray, patchable: bool = True) -> _Weights:
-        """Weights that a patch may rewrite share their memory with the numpy view; others
-        are a list, which the search loop indexes faster (no float boxed per read)."""
-        if not patchable:
-            frozen = np.array(weights, dtype=float)
-            canonical: dict[float, float] = {}
-            return cls(version, [canonical.setdefault(x, x) for x in frozen.tolist()], frozen)
-        values = array.array("d", np.ascontiguousarray(weights, dtype=float).tobytes())
-        return cls(version, values, np.frombuffer(values, dtype=float))
 
 
 @dataclass
@@ -297,8 +277,7 @@ class GridSearch:
         self._heads = self._nbr[real]
         self._arc_edge = self._nbr_edge[real]
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
-        self._predecessors: np.ndarray | None = None
-        self._csr: tuple[csr_matrix, np.ndarray] | None = None
+        self._predecessors: tuple[np.ndarray, np.ndarray] | None = None
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
@@ -332,7 +311,7 @@ class GridSearch:
     def _current(self, weight: Weight) -> _Weights:
         version = weight_version(self.graph, weight)
         if version is None:
-            return _Weights.of(None, self._read(weight), patchable=False)
+            return _Weights(None, self._read(weight))
         cached = self._weights.get(weight)  # type: ignore[arg-type]
         if cached is not None and cached.version == version:
             return cached
@@ -344,8 +323,7 @@ class GridSearch:
             cached.version = version
             fresh = cached
         else:
-            # ``length`` is never rewritten (version 0 for ever), so never patched.
-            fresh = _Weights.of(version, self._read(weight), patchable=weight != "length")
+            fresh = _Weights(version, self._read(weight))
         self._weights[weight] = fresh  # type: ignore[index]
         return fresh
 
@@ -447,46 +425,14 @@ class GridSearch:
                 return hit
         current = current or self._current(weight)
         self.dijkstras += 1
-        dist = dijkstra(self._reversed(current), directed=True, indices=t)
+        into, into_edge = self._into
+        dist = _kernels().distances_to(t, current.array, into, into_edge)
         entry = _Table(dist, np.isinf(dist).view(np.uint8), current)
         if key is not None:
             self._tables[key] = entry  # type: ignore[index]
             if len(self._tables) > TABLE_CACHE_SIZE:
                 self._tables.popitem(last=False)
         return entry
-
-    def _reversed(self, current: _Weights) -> csr_matrix:
-        """The reversed arcs as a sparse matrix under ``current`` (a Dijkstra from the goal
-        then gives distances *to* it), kept while the weights keep their version.
-
-        The matrix's structure is built once; a new version only refills its
-        values (eight times cheaper than building from coordinates, and the
-        same matrix).  Hidden edges (``inf``) are left out of the structure, so
-        weights with some rebuild it.
-        """
-        kept = current.reverse
-        if kept is not None and kept[0] == current.version:
-            return kept[1]
-        w = current.array
-        if self._csr is None:
-            # The position of each arc in the matrix, found by building it once from the positions.
-            order = np.arange(1, len(self._heads) + 1, dtype=float)
-            template = csr_matrix((order, (self._heads, self._tails)), shape=(self.n, self.n))
-            self._csr = (template, self._arc_edge[template.data.astype(np.intp) - 1])
-        template, edge_of = self._csr
-        if np.isfinite(w).all():
-            reverse = csr_matrix(
-                (w[edge_of], template.indices, template.indptr), shape=(self.n, self.n)
-            )
-        else:
-            arc = w[self._arc_edge]
-            keep = np.isfinite(arc)
-            reverse = csr_matrix(
-                (arc[keep], (self._heads[keep], self._tails[keep])), shape=(self.n, self.n)
-            )
-        if current.version is not None:
-            current.reverse = (current.version, reverse)
-        return reverse
 
     def _by_slot(self, current: _Weights) -> np.ndarray:
         """The weights by ``(neighbour slot, node)``, ``inf`` in unused slots; kept while the
@@ -641,7 +587,7 @@ class GridSearch:
                 tw,
                 nbr,
                 nbr_edge,
-                self._into,
+                self._into[0],
                 nxt,
                 edge,
                 ok,
@@ -671,21 +617,25 @@ class GridSearch:
         return kept[1]
 
     @property
-    def _into(self) -> np.ndarray:
-        """Per node, the nodes with an arc into it (the neighbours, when undirected), as a
-        dense table padded with the sentinel node ``n``."""
+    def _into(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per node, the nodes with an arc into it and the edges of those arcs (the neighbours,
+        when undirected), as dense tables padded with the sentinel node ``n``."""
         if self._predecessors is None:
             if self.graph.is_directed():
-                into: list[list[int]] = [[] for _ in range(self.n)]
-                for a, b in zip(self._tails.tolist(), self._heads.tolist(), strict=True):
-                    into[b].append(a)
-                width = max((len(p) for p in into), default=1) or 1
-                table = np.full((self.n, width), self.n, dtype=np.intp)
-                for b, tails in enumerate(into):
-                    table[b, : len(tails)] = sorted(tails)
-                self._predecessors = table
+                into: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
+                for a, b, e in zip(
+                    self._tails.tolist(), self._heads.tolist(), self._arc_edge.tolist(), strict=True
+                ):
+                    into[b].append((a, e))
+                width = max(1, max((len(p) for p in into), default=1))
+                nodes = np.full((self.n, width), self.n, dtype=np.intp)
+                edges = np.full((self.n, width), len(self._edges), dtype=np.intp)
+                for b, arcs in enumerate(into):
+                    for k, (a, e) in enumerate(sorted(arcs)):
+                        nodes[b, k], edges[b, k] = a, e
+                self._predecessors = (nodes, edges)
             else:
-                self._predecessors = self._nbr
+                self._predecessors = (self._nbr, self._nbr_edge)
         return self._predecessors
 
 
