@@ -248,8 +248,23 @@ def test_the_enclosure_check_never_changes_an_answer(data_dir, monkeypatch, size
         assert_same_cost(graph, result, nx_cost(graph, start, goal, hidden=held))
 
 
+def next_hops_by_the_rule(search, table):
+    """The module docstring's next hops, with numpy: least rounded ``w + h``, then least
+    ``h``, then the first neighbour; downhill when ``h`` drops and ``w + h`` equals it."""
+    n, dist = search.n, table.dist
+    h_nbr = np.append(dist, np.inf)[search._nbr]
+    via = np.append(table.weights.array, np.inf)[search._nbr_edge] + h_nbr
+    key = np.floor(via * grid_search.F_SCALE)
+    k = np.where(key == key.min(axis=1, keepdims=True), h_nbr, np.inf).argmin(axis=1)
+    rows = np.arange(n)
+    tolerance = 10.0**-grid_search.F_DIGITS * np.maximum(1.0, dist)
+    with np.errstate(invalid="ignore"):
+        ok = (h_nbr[rows, k] < dist) & (np.abs(via[rows, k] - dist) <= tolerance)
+    return search._nbr[rows, k], search._nbr_edge[rows, k], ok
+
+
 @pytest.mark.parametrize("weighted", [False, True])
-def test_next_hops_derived_one_by_one_are_those_derived_at_once(data_dir, weighted):
+def test_next_hops_derived_one_by_one_follow_the_rule(data_dir, weighted):
     graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
     weight = "length"
     if weighted:
@@ -260,15 +275,13 @@ def test_next_hops_derived_one_by_one_are_those_derived_at_once(data_dir, weight
         weight = "w"
     search = GridSearch(graph)
     goal = (61, 159)
-    search.astar((1, 1), goal, weight, heuristic="exact")  # first search: hops one by one
+    search.astar((1, 1), goal, weight, heuristic="exact")  # derives the hops it walks
     table = search._table(goal, weight)
     single = [search._hop(table, u) for u in range(search.n)]
-    one_by_one = (list(table.next_hop), list(table.next_edge))
-    search._downhill(table)
-    assert single == list(table.downhill)
-    for u, ok in enumerate(single):
-        if ok:
-            assert (one_by_one[0][u], one_by_one[1][u]) == (table.next_hop[u], table.next_edge[u])
+    nxt, edge, ok = next_hops_by_the_rule(search, table)
+    assert single == ok.astype(int).tolist()
+    assert table.next_hop[ok].tolist() == nxt[ok].tolist()
+    assert table.next_edge[ok].tolist() == edge[ok].tolist()
 
 
 @pytest.mark.parametrize("special", [None, 0.0, math.inf])

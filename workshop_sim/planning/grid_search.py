@@ -184,14 +184,11 @@ class _Weights:
     version: int | None
     array: np.ndarray
     ratio: float | None = None
-    #: ``(version, weights by slot)`` of :meth:`GridSearch._by_slot`, kept while the weights
-    #: keep their version.
-    slots: tuple[int | None, np.ndarray] | None = None
 
 
 @dataclass
 class _Table:
-    """Distances to one goal, and the next hops down them (see ``GridSearch._downhill``)."""
+    """Distances to one goal, and the next hops down them (see ``GridSearch._hop``)."""
 
     dist: np.ndarray
     #: 1 where there is no route to the goal (``dist`` is ``inf``), one byte per node.
@@ -199,12 +196,10 @@ class _Table:
     #: The weights the table was computed with (a table is looked up only at their version).
     weights: _Weights
     #: Per node: its next hop and that hop's edge, and whether the hop is downhill (1), not
-    #: (0) or not derived yet (2).  Derived node by node on the table's first search, all at
-    #: once (with numpy) from its second.
+    #: (0) or not derived yet (2); derived node by node as searches walk them.
     next_hop: np.ndarray | None = None
     next_edge: np.ndarray | None = None
     downhill: np.ndarray | None = None
-    searches: int = 0
     #: ``(scale, scale * dist)`` of the last search with ``h`` scaled down.
     scaled: tuple[float, np.ndarray] | None = None
 
@@ -270,8 +265,6 @@ class GridSearch:
         for i, pairs in enumerate(adjacency):
             for k, (j, e) in enumerate(pairs):
                 self._nbr[i, k], self._nbr_edge[i, k] = j, e
-        self._slot_nbr = np.ascontiguousarray(self._nbr.T)
-        self._slot_edge = np.ascontiguousarray(self._nbr_edge.T)
         real = self._nbr < self.n
         self._tails = np.nonzero(real)[0]
         self._heads = self._nbr[real]
@@ -434,38 +427,9 @@ class GridSearch:
                 self._tables.popitem(last=False)
         return entry
 
-    def _by_slot(self, current: _Weights) -> np.ndarray:
-        """The weights by ``(neighbour slot, node)``, ``inf`` in unused slots; kept while the
-        weights keep their version."""
-        kept = current.slots
-        if kept is not None and kept[0] == current.version:
-            return kept[1]
-        slots = np.append(current.array, np.inf)[self._slot_edge]
-        if current.version is not None:
-            current.slots = (current.version, slots)
-        return slots
-
-    def _downhill(self, table: _Table) -> _Table:
-        """Fill in the table's next hops (the tie-breaking rule of the module docstring)."""
-        n, dist = self.n, table.dist
-        # Slot-major (slot, node) arrays: the reductions over a node's slots run along rows.
-        h_nbr = np.append(dist, np.inf)[self._slot_nbr]
-        via = self._by_slot(table.weights) + h_nbr
-        key = np.floor(via * F_SCALE)
-        # Least rounded w + h, then least h; argmin keeps the first (lowest index) of equals.
-        k = np.where(key == key.min(axis=0), h_nbr, np.inf).argmin(axis=0)
-        flat = k * n + np.arange(n)
-        tolerance = 10.0**-F_DIGITS * np.maximum(1.0, dist)
-        with np.errstate(invalid="ignore"):  # inf - inf off the goal's region: not downhill
-            ok = (h_nbr.ravel()[flat] < dist) & (np.abs(via.ravel()[flat] - dist) <= tolerance)
-        table.next_hop = self._slot_nbr.ravel()[flat].astype(np.int64)
-        table.next_edge = self._slot_edge.ravel()[flat].astype(np.int64)
-        table.downhill = ok.astype(np.uint8)
-        return table
-
     def _hop(self, table: _Table, u: int) -> int:
-        """Derive ``u``'s next hop down ``table`` alone, by the rule of :meth:`_downhill`
-        (the same floating-point operations, so the same hop); 1 when it is downhill."""
+        """Derive ``u``'s next hop down ``table`` (the rule of the module docstring); 1 when
+        it is downhill."""
         return int(
             _kernels().next_hop(
                 u,
@@ -542,15 +506,12 @@ class GridSearch:
         current = self._current(weight)
         exact = heuristic == "exact" or weight == "length"
         table = self._table(goal, weight, current) if exact else self._table(goal, "length")
-        table.searches += 1
-        if table.searches == 1:
-            # Derived as the search walks: a table searched once (a one-off goal) needs the
-            # hops of its route only.
+        if table.next_hop is None:
+            # Derived as searches walk them (a few nanoseconds each): a table searched once
+            # (a one-off goal) needs the hops of its route only.
             table.next_hop = np.full(self.n, -1, dtype=np.int64)
             table.next_edge = np.full(self.n, -1, dtype=np.int64)
             table.downhill = np.full(self.n, 2, dtype=np.uint8)
-        elif table.searches == 2:
-            self._downhill(table)
         scale = 1.0 if exact else self.min_ratio(weight)
         # Chains of next hops cost exactly h: every hop of an exact table; of the geometric
         # table under other weights, with h not scaled down, the hops whose edge kept its length.
