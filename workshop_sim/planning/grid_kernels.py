@@ -101,6 +101,19 @@ def descend(
     The walk stops at ``t``, or before a blocked node, a hop that is not
     downhill or (with ``use_lengths``) one over an edge whose weight is not
     its length.  ``th`` and ``tw`` are the table's distances and weights.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> nbr = np.array([[1, 3], [0, 2], [1, 3]])  # a path 0 - 1 - 2, sentinel 3
+    >>> nbr_edge = np.array([[0, 2], [0, 1], [1, 2]])
+    >>> hops = np.full(3, -1), np.full(3, -1), np.full(3, 2, np.uint8)
+    >>> h, w, free = np.array([2.0, 1.0, 0.0]), np.array([1.0, 1.0]), np.zeros(3, np.uint8)
+    >>> route, cost = descend(0, 2, w, w, False, free, h, w, nbr, nbr_edge, *hops)
+    >>> route.tolist(), cost
+    ([0, 1, 2], 2.0)
+    >>> descend(0, 2, w, w, False, np.array([0, 1, 0], np.uint8), h, w, nbr, nbr_edge, *hops)[0]
+    array([0])
     """
     route = np.empty(nbr.shape[0], np.int64)
     route[0] = s
@@ -128,7 +141,17 @@ def descend(
 @numba.njit(cache=True)
 def enclosed(t: int, s: int, mask: np.ndarray, into: np.ndarray, size: int) -> bool:
     """Whether ``t`` lies in a region of at most ``size`` nodes that the blocked nodes cut
-    off from ``s`` (``into[v]``: the nodes with an arc into ``v``, sentinel-padded)."""
+    off from ``s`` (``into[v]``: the nodes with an arc into ``v``, sentinel-padded).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> into = np.array([[1, 3], [0, 2], [1, 3]])  # a path 0 - 1 - 2, sentinel 3
+    >>> enclosed(2, 0, np.array([0, 1, 0], np.uint8), into, 32)
+    True
+    >>> enclosed(2, 0, np.zeros(3, np.uint8), into, 32)
+    False
+    """
     n = into.shape[0]
     seen = {t}
     frontier = [t]
@@ -179,6 +202,20 @@ def search(
     search stops at the first node popped whose chain of next hops reaches
     ``t`` unblocked (and, with ``use_lengths``, over edges that kept their
     length), and takes that chain; ``dirty`` nodes' chains are known not to.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> nbr = np.array([[1, 3], [0, 2], [1, 3]])  # a path 0 - 1 - 2, sentinel 3
+    >>> nbr_edge = np.array([[0, 2], [0, 1], [1, 2]])
+    >>> hops = np.full(3, -1), np.full(3, -1), np.full(3, 2, np.uint8)
+    >>> h, w, free = np.array([2.0, 1.0, 0.0]), np.array([1.0, 1.0]), np.zeros(3, np.uint8)
+    >>> none = np.empty(0, np.int64)
+    >>> route, cost, expanded = search(
+    ...     0, 2, w, h, w, False, False, free, none, free, h, w, nbr, nbr_edge, nbr, *hops, 256, 32
+    ... )
+    >>> route.tolist(), cost, expanded
+    ([0, 1, 2], 2.0, 2)
     """
     inf = np.inf
     n = nbr.shape[0]
