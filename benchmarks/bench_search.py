@@ -15,9 +15,10 @@ them.  Query sets, each run by both searches side by side in this process:
   values written, as :class:`~workshop_sim.balancing.BalancedWeights` announces its own;
 * ``fleet`` -- the plans of a simulated fleet, replayed: ``fleet_scenario(--fleet, 5,
   seed)`` of ``benchmarks/bench_sim.py`` under ``load-balancing`` with A* is simulated once,
-  recording every plan (start, goal, weight, held cells) and every announced rewrite of the
-  balanced lengths, in order.  Its goals are the jobs' random pickup and dropoff cells, not
-  stations, and its weights are the balancer's.
+  recording every plan (start, goal, weight, held cells, the fast search's heuristic) and every
+  announced rewrite of the balanced lengths, in order; the fast search replays each plan with
+  the heuristic it was planned with.  Its goals are the jobs' random pickup and dropoff cells,
+  not stations, and its weights are the balancer's.
 
 The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simulator used
 (``nx.astar_path`` with the scaled octile heuristic, blocked cells hidden by a
@@ -70,6 +71,8 @@ class Query:
     goal: tuple
     weight: str
     blocked: frozenset
+    #: The fast search's heuristic, as the planner service asked for it.
+    heuristic: str = "geometric"
 
 
 @dataclass(frozen=True)
@@ -138,10 +141,11 @@ def fleet_steps(agvs: int, seed: int) -> list:
         steps.append(Rewrite(tuple(edges), written, listed))
         return announce(graph, attr, edges if listed else None, values)
 
-    def recording_plan(self, agv_id, start, goal, weight="length", blocked=()):
+    def recording_plan(self, agv_id, start, goal, weight="length", blocked=(), *args, **kwargs):
         hidden = frozenset(c for c in blocked if c != start and c != goal and c in self.graph)
-        steps.append(Query(start, goal, weight, hidden))
-        return plan(self, agv_id, start, goal, weight, blocked)
+        heuristic = kwargs.get("heuristic", args[0] if args else "geometric")
+        steps.append(Query(start, goal, weight, hidden, heuristic))
+        return plan(self, agv_id, start, goal, weight, blocked, *args, **kwargs)
 
     scenario = fleet_scenario(agvs, jobs_per_agv=5, seed=seed)
     scenario = replace(scenario, coordination=CoordinationSpec(policy="load-balancing"))
@@ -193,7 +197,13 @@ def run_set(graph: nx.Graph, mode: str, steps: list, repeat: int, announce: str 
             view = nx.restricted_view(graph, step.blocked, []) if step.blocked else graph
             ref = astar(view, step.start, step.goal, weight=step.weight)
             t1 = time.process_time()
-            got = search.astar(step.start, step.goal, weight=step.weight, blocked=step.blocked)
+            got = search.astar(
+                step.start,
+                step.goal,
+                weight=step.weight,
+                blocked=step.blocked,
+                heuristic=step.heuristic,
+            )
             t2 = time.process_time()
             cpu_nx += t1 - t0
             cpu_fast += t2 - t1
