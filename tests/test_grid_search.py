@@ -179,7 +179,7 @@ def test_edges_announced_by_id_are_patched_like_edges_announced_by_cells(data_di
         search.weights("w")
 
 
-def test_edge_ids_agree_with_the_edge_dictionary(data_dir):
+def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
     graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
     search = GridSearch(graph)
     edges = list(graph.edges())[::7]

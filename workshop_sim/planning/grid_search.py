@@ -56,11 +56,13 @@ clear, the route is the chain itself.
 
 from __future__ import annotations
 
+import array
 import math
 import weakref
 from collections import OrderedDict
 from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
+from itertools import chain as _chains
 from typing import Any
 
 import networkx as nx
@@ -270,10 +272,27 @@ class GridSearch:
         self._heads = self._nbr[real]
         self._arc_edge = self._nbr_edge[real]
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
+        self._code = _cell_codes(self.cells)
+        self._slots = self._slot_table()
         self._predecessors: tuple[np.ndarray, np.ndarray] | None = None
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
+
+    def _slot_table(self) -> np.ndarray | None:
+        """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
+        neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
+        integers and every edge joins neighbouring cells; otherwise None."""
+        if self._code is None:
+            return None
+        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
+        dr = rc[self._heads, 0] - rc[self._tails, 0]
+        dc = rc[self._heads, 1] - rc[self._tails, 1]
+        if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
+            return None
+        slots = np.full((self.n + 1, 9), -1, dtype=np.intp)
+        slots[self._tails, (dr + 1) * 3 + dc + 1] = self._arc_edge
+        return slots
 
     # -- the arrays ---------------------------------------------------------------
     def matches(self, graph: nx.Graph) -> bool:
@@ -351,6 +370,13 @@ class GridSearch:
         """Edge id of each ``(u, v)`` (as in :meth:`weights` and :func:`edge_order`); KeyError
         for a missing edge.
 
+        Cells that are pairs of integers are mapped with array lookups (the
+        cells as integers, then a ``(node, offset)`` table of edge ids); others
+        with one dictionary lookup per edge.  Array lookups cost more with the
+        caches warm but less with them full of the simulation's data: 0.91
+        against 1.03 ms a query on ``bench_search.py``'s ``rewritten`` set.
+        Naming the edges by id (``weights_changed(..., ids=)``) saves both.
+
         Examples
         --------
         >>> from workshop_sim.grid import GridMap
@@ -358,9 +384,21 @@ class GridSearch:
         >>> s.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
         [1, 0]
         """
-        # The lookups run inside ``fromiter`` (about 80 ns an edge on the warehouse map,
-        # a third of mapping the cells with numpy).
-        return np.fromiter(map(self._edge_id.__getitem__, edges), dtype=np.intp, count=len(edges))
+        count = len(edges)
+        if self._slots is not None and count:
+            flat = _integers(_chain(_chain(edges)), 4 * count)
+            if flat is not None:
+                r0, c0, r1, c1 = flat.reshape(count, 4).T
+                code = self._code
+                rows, cols = code.shape  # type: ignore[union-attr]
+                inside = (np.minimum(r0, c0) >= 0) & (r0 < rows) & (c0 < cols)
+                slot = (r1 - r0 + 1) * 3 + (c1 - c0 + 1)
+                adjacent = (np.abs(r1 - r0) <= 1) & (np.abs(c1 - c0) <= 1)
+                if inside.all() and adjacent.all():
+                    ids = self._slots[code[r0, c0], slot]  # type: ignore[index]
+                    if (ids >= 0).all():
+                        return ids
+        return np.fromiter(map(self._edge_id.__getitem__, edges), dtype=np.intp, count=count)
 
     def min_ratio(self, weight: Weight) -> float:
         """A lower bound of ``weight / length`` over the edges (1.0 for ``length``), to scale ``h``.
@@ -611,6 +649,19 @@ def _kernels() -> Any:
     return grid_kernels
 
 
+_chain = _chains.from_iterable
+
+
+def _integers(items: Iterable[Any], count: int) -> np.ndarray | None:
+    """``count`` integers as an array, or None when the items are not exactly that many
+    integers (``np.fromiter`` would truncate ``1.5`` and parse ``"3"``; ``array`` refuses)."""
+    try:
+        flat = array.array("q", items)
+    except (TypeError, OverflowError):
+        return None
+    return np.frombuffer(flat, dtype=np.int64) if len(flat) == count else None
+
+
 def _least_ratio(weights: np.ndarray, lengths: np.ndarray) -> float:
     """Least ``weights / lengths`` over finite weights of positive length (0 when none)."""
     finite = np.isfinite(weights) & (lengths > 0)
@@ -627,6 +678,21 @@ def _check_non_negative(values: Sequence[float] | np.ndarray) -> None:
 def _as_float(value: Any) -> float:
     # A callable weight returning None hides the edge, as in networkx.
     return math.inf if value is None else float(value)
+
+
+def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
+    """``(rows, cols)`` array of node indices (-1 off the graph) when every cell is a pair of
+    non-negative integers; otherwise None."""
+    try:
+        rc = np.array(cells, dtype=np.intp).reshape(len(cells), 2)
+    except (TypeError, ValueError):
+        return None
+    if not all(type(a) is int and type(b) is int for a, b in cells) or (rc < 0).any():
+        return None
+    shape = rc.max(axis=0) + 1 if len(cells) else (0, 0)
+    code = np.full(tuple(shape), -1, dtype=np.intp)
+    code[rc[:, 0], rc[:, 1]] = np.arange(len(cells))
+    return code
 
 
 _INDEXES: weakref.WeakKeyDictionary[nx.Graph, GridSearch] = weakref.WeakKeyDictionary()
