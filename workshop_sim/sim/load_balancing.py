@@ -41,6 +41,7 @@ if TYPE_CHECKING:
 Passage = tuple[Cell, Cell, float]
 
 _NONE = np.zeros(0, dtype=np.intp)
+_NO_TIMES = np.zeros(0)
 
 
 def _code(index: SegmentIndex, a: Cell, b: Cell) -> int:
@@ -81,14 +82,13 @@ class PlannedRoute:
         # Entry times of a route never go down, so "from now on" is a suffix (found by
         # bisection); a schedule that does go back in time is scanned whole.
         self._ordered = bool(np.all(self.entry[1:] >= self.entry[:-1]))
+        # The latest route found to be a suffix (kept, so that its identity stays unique).
+        self._suffix: Sequence[Cell] | None = None
         self.segments: np.ndarray | None = None
-        #: Whether the schedule waits in place somewhere (a passage ``-1``).
-        self.waits = False
         if index is not None:
             self.segments = np.array(
                 [_code(index, a, b) for a, b in itertools.pairwise(self.cells)], dtype=np.int64
             )
-            self.waits = bool((self.segments < 0).any())
 
     def remaining(
         self, route: Sequence[Cell], moving: bool, now: float
@@ -105,7 +105,11 @@ class PlannedRoute:
         cells = self.cells
         last = len(cells) - 1
         k = len(cells) - len(route)
-        if route and k >= 0 and cells[k:] == (route if isinstance(route, list) else list(route)):
+        if route is self._suffix or (
+            route and k >= 0 and cells[k:] == (route if isinstance(route, list) else list(route))
+        ):
+            # A waiting AGV keeps its route object from one plan to the next: compared once.
+            self._suffix = route
             k += 1 if moving else 0
             if k >= last:
                 return _NONE, 0.0
@@ -143,10 +147,15 @@ def remaining_passages(
 
 
 class _Passages(NamedTuple):
-    """One AGV's passages as the balancer counts them: in time order, waits left out."""
+    """One AGV's passages as the balancer counts them: the driven ones in time order
+    (segment codes and times), then the planned ones (views of its :class:`PlannedRoute`,
+    before their delay ``shift`` is added; waits in place still among them)."""
 
+    driven_segments: list[int]
+    driven_times: list[float]
     segments: np.ndarray
     times: np.ndarray
+    shift: float
 
     @classmethod
     def of(
@@ -155,21 +164,51 @@ class _Passages(NamedTuple):
         driven: list[Passage],
         planned: tuple[PlannedRoute, slice | np.ndarray, float] | None,
     ) -> _Passages:
-        """``driven`` (any order) then the ``planned`` ones, which start at now.
-
-        Ties keep the order given (as :meth:`LoadBalancingPolicy.traffic` sorts).
-        """
+        """``driven`` (any order; ties keep it, as :meth:`LoadBalancingPolicy.traffic`
+        sorts), then the ``planned`` ones, which start at now."""
         driven = sorted(driven, key=lambda p: p[2])
-        seg = np.array([_code(index, u, v) for u, v, _t in driven], dtype=np.int64)
-        t = np.array([p[2] for p in driven], dtype=float)
-        if planned is not None:
-            plan, which, shift = planned
-            seg = np.concatenate((seg, plan.segments[which]))
-            t = np.concatenate((t, plan.entry[which] + shift))
-            if plan.waits:
-                keep = seg >= 0
-                seg, t = seg[keep], t[keep]
-        return cls(seg, t)
+        codes = [_code(index, u, v) for u, v, _t in driven]
+        times = [t for _u, _v, t in driven]
+        if planned is None:
+            return cls(codes, times, _NONE, _NO_TIMES, 0.0)
+        plan, which, shift = planned
+        return cls(codes, times, plan.segments[which], plan.entry[which], shift)
+
+    @staticmethod
+    def join(parts: Sequence[_Passages]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All ``parts`` one after the other: per passage its part's number, the segment
+        code and the entry time (waits in place left out)."""
+        driven = np.array([len(p.driven_times) for p in parts], dtype=np.int64)
+        planned = np.array([len(p.times) for p in parts], dtype=np.int64)
+        total = driven + planned
+        first = np.cumsum(total) - total
+        seg = np.empty(int(total.sum()), dtype=np.int64)
+        t = np.empty(len(seg))
+        # Where each driven and each planned passage goes: after its part's first slot,
+        # the driven ones first.
+        at = _placed(first, driven)
+        seg[at] = list(itertools.chain.from_iterable(p.driven_segments for p in parts))
+        t[at] = list(itertools.chain.from_iterable(p.driven_times for p in parts))
+        at = _placed(first + driven, planned)
+        seg[at] = np.concatenate([_NONE, *(p.segments for p in parts)])
+        t[at] = np.concatenate([_NO_TIMES, *(p.times for p in parts)]) + np.repeat(
+            [p.shift for p in parts], planned
+        )
+        agv = np.repeat(np.arange(len(parts), dtype=np.int64), total)
+        keep = seg >= 0
+        return agv[keep], seg[keep], t[keep]
+
+
+def _placed(start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """``start[k], start[k] + 1, ..., start[k] + count[k] - 1`` for every ``k``, in one array.
+
+    Examples
+    --------
+    >>> _placed(np.array([0, 5]), np.array([2, 3])).tolist()
+    [0, 1, 5, 6, 7]
+    """
+    offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    return np.repeat(start, count) + offset
 
 
 class LoadBalancingPolicy(Policy):
@@ -321,11 +360,7 @@ class LoadBalancingPolicy(Policy):
         for other, driven in driven_by.items():  # parked, or without a schedule
             found[other] = _Passages.of(index, driven, None)
         names = sorted(found)
-        parts = [found[name] for name in names]
-        counts = np.array([len(p.segments) for p in parts], dtype=np.int64)
-        agv = np.repeat(np.arange(len(names), dtype=np.int64), counts)
-        seg = np.concatenate([p.segments for p in parts]) if parts else np.zeros(0, np.int64)
-        t = np.concatenate([p.times for p in parts]) if parts else np.zeros(0)
+        agv, seg, t = _Passages.join([found[name] for name in names])
         return names, agv, seg, t
 
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> str:
