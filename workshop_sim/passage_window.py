@@ -17,8 +17,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-#: Longer groups out of time order are sorted with a merge sort instead.
+#: Longer groups out of time order are sorted with a merge sort instead (an AGV's
+#: passages, given in time order, are only checked).
 _INSERTION_LIMIT = 32
+#: Markers of :func:`blocked_counts`: no holder, several holders.
+_NOBODY = -(2**62)
+_SEVERAL = _NOBODY + 1
 
 
 @numba.njit(cache=True)
@@ -49,8 +53,11 @@ def group_by(keys: np.ndarray, size: int, time: np.ndarray) -> tuple[np.ndarray,
     for k in range(size):
         a, b = start[k], start[k + 1]
         if b - a > _INSERTION_LIMIT:
-            sub = order[a:b].copy()
-            order[a:b] = sub[np.argsort(time[sub], kind="mergesort")]
+            for j in range(a + 1, b):
+                if time[order[j]] < time[order[j - 1]]:
+                    sub = order[a:b].copy()
+                    order[a:b] = sub[np.argsort(time[sub], kind="mergesort")]
+                    break
             continue
         # Groups are short (a segment's few entries) or already in time order
         # (an AGV's passages), where an insertion sort is one pass.
@@ -126,16 +133,16 @@ def blocked_counts(
     order, start = group_by(segment, size, time)
     entry_time = time[order]
     entry_agv = agv[order]
-    holders = np.zeros(size, np.int64)
-    single = np.full(size, -1, np.int64)
+    # Per segment: who holds a cell of it, _NOBODY, or _SEVERAL (holder codes may be
+    # negative, AGV codes are not).
+    holder = np.full(size, _NOBODY, np.int64)
     for k in range(len(held_segment)):
         s = held_segment[k]
         h = held_by[k]
-        if holders[s] == 0:
-            holders[s] = 1
-            single[s] = h
-        elif holders[s] == 1 and single[s] != h:
-            holders[s] = 2
+        if holder[s] == _NOBODY:
+            holder[s] = h
+        elif holder[s] != h:
+            holder[s] = _SEVERAL
     for i in range(len(agv)):
         a = agv[i]
         t = time[i]
@@ -144,19 +151,19 @@ def blocked_counts(
         m = 0
         for k in range(near_start[s0], near_start[s0] + near_count[s0]):
             s = near[k]
-            h = holders[s]
-            if h > 1 or (h == 1 and single[s] != a):
+            h = holder[s]
+            if h != _NOBODY and h != a:
                 m += 1
                 continue
             lo = start[s]
-            hi = start[s + 1]
+            end = start[s + 1]
+            hi = end
             while lo < hi:  # the first entry at or after t
                 mid = (lo + hi) >> 1
                 if entry_time[mid] < t:
                     lo = mid + 1
                 else:
                     hi = mid
-            end = start[s + 1]
             while lo < end and entry_time[lo] < top:
                 if entry_agv[lo] != a:
                     m += 1
