@@ -166,9 +166,12 @@ class _Passages(NamedTuple):
     ) -> _Passages:
         """``driven`` (any order; ties keep it, as :meth:`LoadBalancingPolicy.traffic`
         sorts), then the ``planned`` ones, which start at now."""
-        driven = sorted(driven, key=lambda p: p[2])
-        codes = [_code(index, u, v) for u, v, _t in driven]
-        times = [t for _u, _v, t in driven]
+        if driven:
+            driven = sorted(driven, key=_entry_time)
+            codes = [_code(index, u, v) for u, v, _t in driven]
+            times = [t for _u, _v, t in driven]
+        else:
+            codes, times = [], []
         if planned is None:
             return cls(codes, times, _NONE, _NO_TIMES, 0.0)
         plan, which, shift = planned
@@ -197,6 +200,10 @@ class _Passages(NamedTuple):
         agv = np.repeat(np.arange(len(parts), dtype=np.int64), total)
         keep = seg >= 0
         return agv[keep], seg[keep], t[keep]
+
+
+def _entry_time(passage: Passage) -> float:
+    return passage[2]
 
 
 def _placed(start: np.ndarray, count: np.ndarray) -> np.ndarray:
