@@ -3,9 +3,10 @@
 :meth:`workshop_sim.planning.grid_search.GridSearch.distances` computes one
 table per goal (cached; workshops have few distinct goals).  SIPP reads one
 entry per generated state, so the tables are kept here as Python lists, which
-index faster than numpy arrays one element at a time.  They use geometric
-lengths, which are also admissible for the balanced lengths of eqs. 7-9 (never
-shorter).
+index faster than numpy arrays one element at a time.  Geometric lengths are
+admissible for the balanced lengths of eqs. 7-9 too (never shorter), but in a
+crowded fleet they bound little, so a search on a rewritten weight reads the
+table of that weight (:meth:`DistanceTables.to`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from collections.abc import Sequence
 import networkx as nx
 
 from workshop_sim.grid import Cell
+from workshop_sim.planning.base import Weight
 from workshop_sim.planning.grid_search import grid_search_for
 
 
@@ -34,8 +36,24 @@ class DistanceTables:
         self.index: dict[Cell, int] = self._search.index
         self._cache: dict[Cell, list[float]] = {}
 
-    def to(self, goal: Cell) -> list[float]:
-        """Distance from each cell (by :attr:`index`) to ``goal``; inf where unreachable."""
+    def to(self, goal: Cell, weight: Weight = "length") -> list[float]:
+        """Distance from each cell (by :attr:`index`) to ``goal``; inf where unreachable.
+
+        Under another ``weight`` (an edge attribute) the distances are those of
+        the weight itself, from the grid search's table for the weight's
+        current version; only the geometric ones are kept here.
+
+        Examples
+        --------
+        >>> from workshop_sim.grid import GridMap
+        >>> g = GridMap.from_text("...").to_graph()
+        >>> g.edges[(0, 0), (0, 1)]["w"] = 3.0
+        >>> g.edges[(0, 1), (0, 2)]["w"] = 1.0
+        >>> DistanceTables(g).to((0, 2), "w")
+        [4.0, 1.0, 0.0]
+        """
+        if weight != "length":
+            return self._search.distances(goal, weight).tolist()
         table = self._cache.get(goal)
         if table is None:
             table = self._cache[goal] = self._search.distances(goal).tolist()

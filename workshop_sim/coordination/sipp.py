@@ -17,8 +17,9 @@ The cost is the arrival time when ``weight="length"`` (the search then finds
 the earliest-arriving schedule), and otherwise the sum of ``weight / speed``
 over the moves plus the waiting time; with such a weight the first schedule
 found is feasible but may not be the cheapest.  The heuristic is the exact
-geometric distance to the next waypoint plus the rest of the tour (one
-backward Dijkstra per goal, :class:`~workshop_sim.coordination.heuristic.DistanceTables`).
+distance to the next waypoint plus the rest of the tour, under the weight when
+it is an edge attribute and otherwise geometric (one backward Dijkstra per goal,
+and per weight version, :class:`~workshop_sim.coordination.heuristic.DistanceTables`).
 The route must end in an open-ended safe interval: the AGV stays there.
 
 Ties between states of equal ``f`` go to the smaller heuristic, then to the
@@ -356,7 +357,10 @@ def plan_schedule(
     done = len(goals)  # the leg after the last waypoint
     dist = roads.distances
     index = dist.index
-    tables = [dist.to(g) for g in goals]
+    # Distances under the weight itself (an edge attribute): waits only add to a move's
+    # weight / speed, so they are a lower bound, and a far better one than the geometric
+    # distances once a balancer has lengthened much of the map.
+    tables = [dist.to(g, weight if isinstance(weight, str) else "length") for g in goals]
     rest = [0.0] * (done + 1)
     for k in range(done - 2, -1, -1):
         rest[k] = rest[k + 1] + tables[k + 1][index[goals[k]]]
