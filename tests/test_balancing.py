@@ -20,7 +20,7 @@ from workshop_sim.balancing import (
     preset_range,
 )
 from workshop_sim.grid import GridMap
-from workshop_sim.planning.grid_search import VERSIONS_KEY
+from workshop_sim.planning.grid_search import VERSIONS_KEY, edge_order
 from workshop_sim.segment import segment_key
 
 E = math.e
@@ -242,8 +242,13 @@ def balanced(graph):
 
 
 def announced(graph):
-    """``(version, edges)`` of the latest announcement; its values must be what was written."""
+    """``(version, edges)`` of the latest announcement; its values must be what was written.
+
+    Edges announced by id (their number in ``edge_order``) are given as cells."""
     version, edges, values = graph.graph.get(VERSIONS_KEY, {}).get(BALANCED_ATTR, (0, None, None))
+    if isinstance(edges, np.ndarray):
+        order = edge_order(graph)
+        edges = [order[i] for i in edges.tolist()]
     if values is not None:
         assert values.tolist() == [graph.edges[e][BALANCED_ATTR] for e in edges]
     return version, edges

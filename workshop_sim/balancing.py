@@ -660,7 +660,6 @@ class BalancedWeights:
         # edges' own dictionaries instead of looking each one up by its cells.
         for s, value in zip(codes, new[changed].tolist(), strict=True):
             data[s][attr] = value
-        edges = [segments[s] for s in codes]
         hints = self.graph.graph.setdefault("min_weight_ratio", {})
         if not bool(np.all(new[changed] >= base[changed])):
             hints.pop(attr, None)
@@ -668,9 +667,13 @@ class BalancedWeights:
             hints[attr] = 1.0
         if first:
             weights_changed(self.graph, attr)
-        elif edges:
-            weights_changed(self.graph, attr, edges, new[changed])
-        return len(edges)
+        elif codes and self.graph.is_directed():
+            weights_changed(self.graph, attr, [segments[s] for s in codes], new[changed])
+        elif codes:
+            # The segment codes are the grid search's edge ids (both sort the segments):
+            # its patch is then one array assignment.
+            weights_changed(self.graph, attr, ids=changed, values=new[changed])
+        return len(codes)
 
     def table(self) -> dict[Segment, BalancedSegment]:
         """The latest update as :func:`balanced_lengths` returns it (empty before the first)."""
