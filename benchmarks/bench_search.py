@@ -25,10 +25,11 @@ The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simul
 ``restricted_view``).  The fast search is :class:`~workshop_sim.planning.grid_search.GridSearch`
 with its default ``geometric`` heuristic; its CPU includes the distance tables it builds
 and the announcements of rewrites (which serve only it); writing the rewritten weights into
-the graph is common to both and not timed.  ``--announce ids`` names the announced edges by
-their ids (:func:`~workshop_sim.planning.grid_search.edge_order`, the balancer's segment
-codes) instead of their cells, as a balancer that passes its codes would; the ids are taken
-from the recorded edges outside the timing (the balancer has them for free).  Costs are
+the graph is common to both and not timed.  Announced edges are named by their ids
+(:func:`~workshop_sim.planning.grid_search.edge_order`, the balancer's segment codes), as
+the balancer names them; the ids are taken from the recorded edges outside the timing (the
+balancer has them for free).  ``--announce edges`` names them by their cells instead, as
+the balancer did before it passed its codes.  Costs are
 compared query by query.  Times are CPU (process) seconds, the least of ``--repeat`` rounds,
 each round on a fresh index.
 
@@ -36,7 +37,7 @@ Run from the repository root::
 
     python benchmarks/bench_search.py
     python benchmarks/bench_search.py --queries 200 --repeat 1 --fleet 0
-    python benchmarks/bench_search.py --announce ids
+    python benchmarks/bench_search.py --announce edges
 """
 
 from __future__ import annotations
@@ -134,7 +135,10 @@ def fleet_steps(agvs: int, seed: int) -> list:
     steps: list = []
     announce, plan = balancing.weights_changed, planner_service.PlannerService.plan
 
-    def recording_announce(graph, attr, edges=None, values=None):
+    def recording_announce(graph, attr, edges=None, values=None, ids=None):
+        if ids is not None:  # the balancer names the edges by id
+            order = edge_order(graph)
+            edges = [order[i] for i in np.asarray(ids).tolist()]
         listed = edges is not None
         edges = list(graph.edges()) if edges is None else list(edges)
         written = tuple(graph.edges[e][attr] for e in edges)
@@ -248,8 +252,8 @@ def main() -> None:
     parser.add_argument(
         "--announce",
         choices=["edges", "ids"],
-        default="edges",
-        help="name announced edges by their cells (as the balancer does) or by their ids",
+        default="ids",
+        help="name announced edges by their ids (as the balancer does) or by their cells",
     )
     parser.add_argument(
         "--modes",
