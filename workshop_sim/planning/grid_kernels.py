@@ -30,6 +30,37 @@ _NO_ROUTE = np.empty(0, np.int64)
 
 
 @numba.njit(cache=True)
+def patch(weights: np.ndarray, ids: np.ndarray, written: np.ndarray, lengths: np.ndarray) -> tuple:
+    """Write ``written`` to ``weights[ids]`` after checking them; ``(status, least ratio)``.
+
+    Status 1: an id outside the weights (nothing written); 2: a negative value
+    (nothing written); 0: written, and the least ``written / length`` over
+    finite values of positive length is returned (0.0 when there is none, and
+    never below 0), as ``grid_search._least_ratio`` computes it.
+    """
+    size = len(weights)
+    for k in range(len(ids)):
+        if ids[k] < 0 or ids[k] >= size:
+            return 1, 0.0
+    for k in range(len(written)):
+        if written[k] < 0:
+            return 2, 0.0
+    least = np.inf
+    found = False
+    for k in range(len(ids)):
+        weights[ids[k]] = written[k]
+        length = lengths[ids[k]]
+        if np.isfinite(written[k]) and length > 0:
+            ratio = written[k] / length
+            if not found or ratio < least:
+                least = ratio
+            found = True
+    if not found:
+        return 0, 0.0
+    return 0, max(least, 0.0)
+
+
+@numba.njit(cache=True)
 def next_hop(
     u: int,
     h: np.ndarray,

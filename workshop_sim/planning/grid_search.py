@@ -347,24 +347,32 @@ class GridSearch:
         written: np.ndarray | None,
     ) -> None:
         """Bring ``cached`` to the next version: only the announced edges changed."""
-        if isinstance(touched, np.ndarray):
-            ids = touched
-            if ids.size and (ids.min() < 0 or ids.max() >= len(self._edges)):
-                raise IndexError(f"edge ids must lie in [0, {len(self._edges)})")
-        else:
-            ids = self.edge_ids(touched)
+        ids = touched if isinstance(touched, np.ndarray) else self.edge_ids(touched)
+        bad_ids = IndexError(f"edge ids must lie in [0, {len(self._edges)})")
         if written is None:
+            if ids.size and (ids.min() < 0 or ids.max() >= len(self._edges)):
+                raise bad_ids
             adj, edges = self.graph._adj, self._edges
             written = np.fromiter(
                 (_as_float(adj[u][v].get(weight, 1)) for u, v in (edges[i] for i in ids.tolist())),
                 dtype=float,
                 count=len(ids),
             )
-        _check_non_negative(written)
-        cached.array[ids] = written
+        # One compiled pass checks, writes and bounds the ratio: a balancer announces
+        # hundreds of edges before every plan.
+        status, least = _kernels().patch(
+            cached.array,
+            np.ascontiguousarray(ids, dtype=np.int64),
+            np.ascontiguousarray(written, dtype=float),
+            self.weights("length"),
+        )
+        if status == 1:
+            raise bad_ids
+        if status == 2:
+            raise ValueError("edge weights must be non-negative")
         if cached.ratio is not None:
             # Still a lower bound of weight / length: the other edges kept their values.
-            cached.ratio = min(cached.ratio, _least_ratio(written, self.weights("length")[ids]))
+            cached.ratio = min(cached.ratio, least)
 
     def edge_ids(self, edges: Sequence[tuple[Cell, Cell]]) -> np.ndarray:
         """Edge id of each ``(u, v)`` (as in :meth:`weights` and :func:`edge_order`); KeyError
