@@ -202,6 +202,33 @@ class _Passages(NamedTuple):
         return agv[keep], seg[keep], t[keep]
 
 
+class _Kept(NamedTuple):
+    """An AGV's passages at one instant, and what they were taken from."""
+
+    schedule: Sequence[tuple[Cell, float]]
+    route: Sequence[Cell]
+    holds: int
+    finished: list[Passage]
+    passages: _Passages
+
+    def matches(
+        self,
+        schedule: Sequence[tuple[Cell, float]],
+        route: Sequence[Cell],
+        holds: int,
+        finished: list[Passage],
+    ) -> bool:
+        """Whether the AGV is as it was: the very schedule and route objects (a move, a
+        re-plan or a back-off replaces them, never edits them), the same number of held
+        cells and the same finished moves in the window."""
+        return (
+            schedule is self.schedule
+            and route is self.route
+            and holds == self.holds
+            and finished == self.finished
+        )
+
+
 def _entry_time(passage: Passage) -> float:
     return passage[2]
 
@@ -238,7 +265,7 @@ class LoadBalancingPolicy(Policy):
         self._plans: dict[str, PlannedRoute] = {}
         # Per AGV, at one instant: what its passages were taken from, and the passages.
         self._instant: float | None = None
-        self._passages: dict[str, tuple[object, object, int, list[Passage], _Passages]] = {}
+        self._passages: dict[str, _Kept] = {}
 
     @property
     def last_table(self) -> dict[Segment, BalancedSegment]:
@@ -351,19 +378,13 @@ class LoadBalancingPolicy(Policy):
             driven = driven_by.pop(other, [])
             route, holds = agv.route, len(agv.held)
             hit = kept.get(other)
-            if (
-                hit is not None
-                and hit[0] is schedule
-                and hit[1] is route
-                and hit[2] == holds
-                and hit[3] == driven
-            ):
-                found[other] = hit[4]
+            if hit is not None and hit.matches(schedule, route, holds, driven):
+                found[other] = hit.passages
                 continue
             finished = list(driven)
             planned = self._planned(workshop, other, agv, schedule, driven, now, index)
             found[other] = _Passages.of(index, driven, planned)
-            kept[other] = (schedule, route, holds, finished, found[other])
+            kept[other] = _Kept(schedule, route, holds, finished, found[other])
         for other, driven in driven_by.items():  # parked, or without a schedule
             found[other] = _Passages.of(index, driven, None)
         names = sorted(found)
