@@ -10,7 +10,10 @@ is reported as such, with the limit, never left out.
 Reported per run: jobs completed, makespan, conflict wait and planned wait (T; summed over
 AGVs), deadlocks detected and unresolved, whether the trace passes ``check``, simulated
 moves, CPU seconds of the simulation (``run_info["cpu_time_s"]``, the child's own process
-time, so other load on the machine does not inflate it) and CPU per simulated move.  Then,
+time, so other load on the machine does not inflate it) and CPU per simulated move.  Each
+child first simulates a tiny workshop under the same policy, so that what a process pays
+once (imports, loading the compiled loops) is not counted: it would make small fleets look
+dearer per move, and the growth smaller than it is.  Then,
 per policy, jobs per AGV and seed, the growth of CPU per move from the smallest to the
 largest fleet.
 
@@ -47,8 +50,21 @@ SEEDS = (1, 2, 3)
 POLICIES = ("none", "load-balancing", "reservation", "reservation+load-balancing")
 
 
+def _warm_up(coordination) -> None:
+    """Simulate a tiny workshop under ``coordination``: the imports and the loading of the
+    compiled loops (numba) happen once per process, and are no part of CPU per move."""
+    from workshop_sim.grid import GridMap
+    from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
+    from workshop_sim.sim import simulate
+
+    grid = GridMap.from_text("\n".join(["......"] * 4))
+    agvs = (AgvSpec("W1", (0, 0)), AgvSpec("W2", (3, 5)))
+    tasks = (TaskSpec("J1", pickup=(0, 5), dropoff=(3, 0)), TaskSpec("J2", dropoff=(0, 2)))
+    simulate(Scenario("warm-up", grid, agvs, tasks, coordination=coordination))
+
+
 def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
-    """Simulate one instance in this process and return its figures."""
+    """Simulate one instance in this process (after :func:`_warm_up`) and return its figures."""
     from bench_sim import fleet_scenario
 
     from workshop_sim.check import check_trace
@@ -61,6 +77,7 @@ def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
     if weights:
         coordination = replace(coordination, weights=weights)  # type: ignore[call-arg]
     scenario = replace(scenario, coordination=coordination)
+    _warm_up(coordination)
     result = simulate(scenario)
     m, info = result.metrics, result.run_info
     starts = {a.id: a.start for a in scenario.agvs}
