@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 
 from workshop_sim.check import check_trace
@@ -122,3 +123,24 @@ def test_random_workshops_under_reservation(scenario):
     assert r.metrics["conflicts"] == 0
     assert r.metrics["unfinished_tasks"] == []
     assert r.metrics["end_time"] < scenario.simulation.until
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known bug: a parked AGV whose only way out is the planning AGV's own cell is "
+    "never moved aside; the planner retries for ever (found by "
+    "test_random_workshops_under_reservation, not fixed yet)",
+)
+def test_dropoff_on_a_parked_agv_whose_only_exit_is_the_planner():
+    # A1 parks at the end of a dead end (0, 1), whose only neighbour is A0's cell (0, 0);
+    # A0 must drop off at (0, 1). A0 has to leave first, let A1 out, then drive in.
+    s = tiny_scenario(
+        "..#.\n.#..\n....\n....",
+        [("A0", (0, 0)), ("A1", (0, 1))],
+        [dict(id="J0", dropoff=(0, 1), agv="A0")],
+        connectivity=4,
+        until=400.0,
+        replan_after=1.0,
+    )
+    result, _ = run(s)
+    assert result.metrics["unfinished_tasks"] == []
