@@ -81,7 +81,7 @@ class PlannerService:
         k = self._calls.get(agv_id, 0)
         self._calls[agv_id] = k + 1
         graph = self.graph
-        hidden = [c for c in blocked if c != start and c != goal and c in graph]
+        hidden = self._hidden(start, goal, blocked)
         t0 = time.process_time()
         if self._search is not None:
             result = self._search.astar(start, goal, weight, hidden, heuristic)
@@ -130,10 +130,15 @@ class PlannerService:
         (2, 1)
         """
         if self._search is not None and blocked:
-            hidden = [c for c in blocked if c != start and c != goal and c in self.graph]
+            hidden = self._hidden(start, goal, blocked)
             if hidden and not self._search.astar(start, goal, "length", hidden).success:
                 return self.plan(agv_id, start, goal, "length", blocked, heuristic)
         return self.plan(agv_id, start, goal, weight_of(), blocked, heuristic)
+
+    def _hidden(self, start: Cell, goal: Cell, blocked: Collection[Cell]) -> list[Cell]:
+        """The blocked cells a plan hides: never its own start or goal, only cells of the graph."""
+        graph = self.graph
+        return [c for c in blocked if c != start and c != goal and c in graph]
 
     def stats(self) -> dict[str, Any]:
         """Plan count, failures and CPU seconds (timings: for ``run.json`` only)."""
