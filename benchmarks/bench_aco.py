@@ -33,10 +33,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from reference_aco import reference_colony
 
-from workshop_sim.grid import random_grid
+from workshop_sim.core.grid import random_grid
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.planning import plan
 from workshop_sim.planning.aco import VARIANTS
-from workshop_sim.seeding import derive_rng
 
 START, GOAL = (17, 2), (2, 16)
 TOL = 1e-9

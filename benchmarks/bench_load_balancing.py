@@ -25,8 +25,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_sim import fleet_scenario
 
+from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import simulate
 
 OUTCOME = ("makespan", "total_wait_time", "conflicts", "deadlocks", "total_distance")
 

@@ -53,7 +53,7 @@ ANCHOR = {
 
 def available_policies() -> list[str]:
     """The workshop policies this installation has, and pibt."""
-    from workshop_sim.sim.policies import POLICIES
+    from workshop_sim.policies.registry import POLICIES
 
     return [p for p in ("none", "load-balancing", "reservation") if p in POLICIES]
 

@@ -29,7 +29,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from workshop_sim.movingai import read_map
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import read_map
 from workshop_sim.plots.agv_gantt import draw_agv_gantt
 from workshop_sim.plots.derive import load_results
 from workshop_sim.plots.gantt import draw_gantt, gantt_windows
@@ -38,7 +39,6 @@ from workshop_sim.plots.style import agv_colors, rows_figsize
 from workshop_sim.plots.time_windows import order_rows
 from workshop_sim.run import run_scenario
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
-from workshop_sim.seeding import derive_rng
 
 MAP = Path(__file__).parents[1] / "tests/data/warehouse-10-20-10-2-1.map"
 

@@ -23,10 +23,10 @@ import time
 # The script's folder is on sys.path when it is run as a script.
 from bench_sim import fleet_scenario
 
-from workshop_sim.check import check_trace
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.policies.reservation.policy import ReservationPolicy
+from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import simulate
-from workshop_sim.sim.reservation import ReservationPolicy
 
 
 def one_run(agvs: int, jobs: int, seed: int, weights: str) -> dict:

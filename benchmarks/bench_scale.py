@@ -53,9 +53,9 @@ POLICIES = ("none", "load-balancing", "reservation", "reservation+load-balancing
 def _warm_up(coordination) -> None:
     """Simulate a tiny workshop under ``coordination``: the imports and the loading of the
     compiled loops (numba) happen once per process, and are no part of CPU per move."""
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
+    from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
-    from workshop_sim.sim import simulate
 
     grid = GridMap.from_text("\n".join(["......"] * 4))
     agvs = (AgvSpec("W1", (0, 0)), AgvSpec("W2", (3, 5)))
@@ -67,9 +67,9 @@ def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
     """Simulate one instance in this process (after :func:`_warm_up`) and return its figures."""
     from bench_sim import fleet_scenario
 
-    from workshop_sim.check import check_trace
+    from workshop_sim.analysis.check import check_trace
+    from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import CoordinationSpec
-    from workshop_sim.sim import simulate
 
     scenario = fleet_scenario(agvs, jobs_per_agv=jobs, seed=seed)
     name, _, weights = policy.partition("+")

@@ -12,7 +12,8 @@ them.  Query sets, each run by both searches side by side in this process:
   ``balanced_length = length * exp(2u)``, ``u`` uniform in [0, 1), and the previous query's
   edges get their length back, plus the held cells.  The rewrite is announced with
   :func:`~workshop_sim.planning.grid_search.weights_changed` listing the 800 edges and the
-  values written, as :class:`~workshop_sim.balancing.BalancedWeights` announces its own;
+  values written, as
+  :class:`~workshop_sim.policies.load_balancing.balancing.BalancedWeights` announces its own;
 * ``fleet`` -- the plans of a simulated fleet, replayed: ``fleet_scenario(--fleet, 5,
   seed)`` of ``benchmarks/bench_sim.py`` under ``load-balancing`` with A* is simulated once,
   recording every plan (start, goal, weight, held cells, the fast search's heuristic) and every
@@ -51,11 +52,11 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from workshop_sim.movingai import read_map
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.core.segment import segment_key
+from workshop_sim.io.movingai import read_map
 from workshop_sim.planning.astar import astar
 from workshop_sim.planning.grid_search import GridSearch, edge_order, weights_changed
-from workshop_sim.seeding import derive_rng
-from workshop_sim.segment import segment_key
 
 #: Edges the ``rewritten`` set lengthens per query.
 REWRITTEN = 400
@@ -128,9 +129,10 @@ def fleet_steps(agvs: int, seed: int) -> list:
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_sim import fleet_scenario
 
-    import workshop_sim.balancing as balancing
+    import workshop_sim.policies.load_balancing.balancing as balancing
+    from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import CoordinationSpec
-    from workshop_sim.sim import planner_service, simulate
+    from workshop_sim.sim import planner_service
 
     steps: list = []
     announce, plan = balancing.weights_changed, planner_service.PlannerService.plan

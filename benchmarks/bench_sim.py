@@ -39,12 +39,12 @@ from pathlib import Path
 
 import networkx as nx
 
-from workshop_sim.check import check_trace
-from workshop_sim.grid import random_grid
-from workshop_sim.movingai import read_map
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.core.grid import random_grid
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import read_map
+from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
-from workshop_sim.seeding import derive_rng
-from workshop_sim.sim import simulate
 
 MAP = Path(__file__).parents[1] / "tests/data/warehouse-10-20-10-2-1.map"
 

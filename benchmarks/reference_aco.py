@@ -17,7 +17,7 @@ import math
 import networkx as nx
 import numpy as np
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 from workshop_sim.planning.aco import (
     GOAL_ETA,
     PAPER_PARAMETERS,

@@ -25,7 +25,7 @@ def random_workshop(i: int):
     """A small random open-floor workshop (1-4 AGVs, 1-5 tasks), drawn from seed ``i``."""
     import networkx as nx
 
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
     from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
 
     rng = np.random.default_rng(1000 + i)

@@ -4,12 +4,12 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from workshop_sim.grid import GridMap
-from workshop_sim.movingai import read_map
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import read_map
 from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
 from workshop_sim.planning.aco import VARIANTS, ColonyTables, _convergence, colony
 from workshop_sim.planning.rho import rho_schedule, rho_values
-from workshop_sim.seeding import derive_rng
 
 ACO = [name for name in PLANNERS if name != "astar"]
 SMALL = {"ants": 20, "iterations": 25}
@@ -229,7 +229,7 @@ PINNED_PAPER = {
 
 
 def _bench_graph(m):
-    from workshop_sim.grid import random_grid
+    from workshop_sim.core.grid import random_grid
 
     keep = [BENCH_START, BENCH_GOAL]
     return random_grid(20, 20, 0.3, derive_rng(0, "bench-map", m), keep_free=keep).to_graph()

@@ -1,7 +1,7 @@
 import pytest
 
-from workshop_sim.grid import GridMap
-from workshop_sim.movingai import read_map, read_scen
+from workshop_sim.core.grid import GridMap
+from workshop_sim.io.movingai import read_map, read_scen
 from workshop_sim.planning import path_length, path_problems, plan
 
 

@@ -11,7 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.balancing import (
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.segment import segment_key
+from workshop_sim.planning.grid_search import VERSIONS_KEY, edge_order
+from workshop_sim.policies.load_balancing.balancing import (
     BALANCED_ATTR,
     BalancedWeights,
     Schedule,
@@ -19,9 +22,6 @@ from workshop_sim.balancing import (
     balanced_lengths,
     preset_range,
 )
-from workshop_sim.grid import GridMap
-from workshop_sim.planning.grid_search import VERSIONS_KEY, edge_order
-from workshop_sim.segment import segment_key
 
 E = math.e
 SQRT_E = math.exp(0.5)

@@ -8,18 +8,18 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.check import check_trace
-from workshop_sim.coordination.batch import Request, plan_batch
-from workshop_sim.coordination.planner import ReservationPlanner
-from workshop_sim.coordination.reservation_table import ReservationTable
-from workshop_sim.coordination.schedule import PlannedMove, Schedule
-from workshop_sim.grid import GridMap
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.core.grid import GridMap
 from workshop_sim.mapf.instance import MapfInstance
 from workshop_sim.mapf.solve import solve_instance
+from workshop_sim.policies.reservation.batch import Request, plan_batch
+from workshop_sim.policies.reservation.planner import ReservationPlanner
+from workshop_sim.policies.reservation.policy import ReservationPolicy
+from workshop_sim.policies.reservation.reservation_table import ReservationTable
+from workshop_sim.policies.reservation.schedule import PlannedMove, Schedule
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import event_lines, move_lines, random_workshops, tiny_scenario
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import simulate
-from workshop_sim.sim.reservation import ReservationPolicy
-from workshop_sim.sim.testing import event_lines, move_lines, random_workshops, tiny_scenario
 
 
 def _batch_planner(text, agents, connectivity=4):

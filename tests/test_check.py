@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 
-from workshop_sim.check import check_results_dir, check_trace, holding_intervals
+from workshop_sim.analysis.check import check_results_dir, check_trace, holding_intervals
 from workshop_sim.cli import main
-from workshop_sim.grid import GridMap
-from workshop_sim.trace import Move, write_moves
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.trace import Move, write_moves
 
 OPEN = GridMap.from_text("...\n...\n...")
 

@@ -14,20 +14,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import workshop_sim.sim
-from workshop_sim.balancing import apply_balanced_lengths, balanced_lengths
-from workshop_sim.check import check_trace
+import workshop_sim.run.simulation
+from workshop_sim.analysis.check import check_trace
 from workshop_sim.cli import main
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.segment import segment_key
+from workshop_sim.core.trace import Move
 from workshop_sim.experiments.compare import METRICS, compare_policies
-from workshop_sim.grid import GridMap
+from workshop_sim.policies.load_balancing.balancing import apply_balanced_lengths, balanced_lengths
+from workshop_sim.policies.load_balancing.policy import LoadBalancingPolicy, remaining_passages
+from workshop_sim.policies.registry import POLICIES
+from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.load import load_scenario
 from workshop_sim.scenario.model import AgvSpec, CoordinationSpec, Scenario, TaskSpec
-from workshop_sim.segment import segment_key
-from workshop_sim.sim import RecordPoints, simulate
-from workshop_sim.sim.load_balancing import LoadBalancingPolicy, remaining_passages
-from workshop_sim.sim.policies import POLICIES
-from workshop_sim.trace import Move
+from workshop_sim.sim import RecordPoints
 
 PAPER = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"
 
@@ -204,14 +205,14 @@ def test_compare_writes_one_row_per_policy(tmp_path):
 
 
 def test_a_failing_run_is_recorded_not_raised(monkeypatch, tmp_path):
-    real = workshop_sim.sim.simulate
+    real = workshop_sim.run.simulation.simulate
 
     def flaky(scenario, seed=None):
         if seed == 8:
             raise RuntimeError("boom")
         return real(scenario, seed=seed)
 
-    monkeypatch.setattr(workshop_sim.sim, "simulate", flaky)
+    monkeypatch.setattr(workshop_sim.run.simulation, "simulate", flaky)
     # generated tasks make the seeds differ, so both seeds run
     (row,) = compare_policies(
         PAPER, ["none"], seeds=2, out_dir=tmp_path / "c", overrides=[GENERATED]
@@ -289,8 +290,8 @@ def test_passages_kept_within_an_instant_equal_a_full_gathering(monkeypatch):
     """A crowded open floor: many AGVs plan at the same instant (the first batch, the
     candidates of each deadlock), so most passages come from the per-instant store; the
     weights must still equal a full rewrite from ``traffic()`` at every plan."""
+    from workshop_sim.policies.load_balancing import policy as load_balancing
     from workshop_sim.scenario.model import PlannerSpec, SimulationSpec
-    from workshop_sim.sim import load_balancing
 
     rng = np.random.default_rng(7)
     grid = GridMap.from_text("\n".join(["." * 10] * 8))

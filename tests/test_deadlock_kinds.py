@@ -7,20 +7,20 @@ from pathlib import Path
 
 import pytest
 
-from workshop_sim.deadlock_kinds import (
+from workshop_sim.analysis.deadlock_kinds import (
     DeadlockKind,
     classify_deadlocks,
     deadlocks_by_kind,
     deadlocks_csv,
 )
-from workshop_sim.grid import GridMap
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.trace import Event, Move
 from workshop_sim.plots.deadlocks import draw_deadlocks, results_deadlocks
 from workshop_sim.plots.derive import load_results
 from workshop_sim.plots.layout import results_grid
 from workshop_sim.run import run_scenario
+from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.load import load_scenario
-from workshop_sim.sim import simulate
-from workshop_sim.trace import Event, Move
 
 SCENARIOS = sorted((Path(__file__).parents[1] / "scenarios").glob("*.yaml"))
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workshop_sim.core.grid import GridMap
 from workshop_sim.experiments.example import reproduce_example, run_example
 from workshop_sim.experiments.paper_layout import (
     TABLE3_ROUTE,
@@ -17,7 +18,6 @@ from workshop_sim.experiments.paper_layout import (
     search_layout,
     shortest_routes,
 )
-from workshop_sim.grid import GridMap
 from workshop_sim.scenario.load import load_scenario
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "paper_two_agvs.yaml"

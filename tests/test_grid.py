@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from workshop_sim.grid import GridMap, random_grid
-from workshop_sim.movingai import MapFormatError, read_map, read_scen, write_map
+from workshop_sim.core.grid import GridMap, random_grid
+from workshop_sim.io.movingai import MapFormatError, read_map, read_scen, write_map
 
 L_SHAPE = "..\n#."  # (1, 0) blocked
 

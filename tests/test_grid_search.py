@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from workshop_sim.balancing import segment_index
-from workshop_sim.grid import GridMap, random_grid
-from workshop_sim.movingai import read_map, read_scen
+from workshop_sim.core.grid import GridMap, random_grid
+from workshop_sim.core.segment import segment_key
+from workshop_sim.io.movingai import read_map, read_scen
 from workshop_sim.planning import grid_search, path_length, path_problems
 from workshop_sim.planning.astar import octile_heuristic
 from workshop_sim.planning.grid_search import (
@@ -24,7 +24,7 @@ from workshop_sim.planning.grid_search import (
     weight_version,
     weights_changed,
 )
-from workshop_sim.segment import segment_key
+from workshop_sim.policies.load_balancing.balancing import segment_index
 
 
 def nx_cost(graph, start, goal, weight="length", hidden=()):

@@ -27,9 +27,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim import limits
 from workshop_sim.cli import main
-from workshop_sim.results import MARKER, OutputRefusedError, reserve_output, spreadsheet_safe
+from workshop_sim.core import limits
+from workshop_sim.io.results import MARKER, OutputRefusedError, reserve_output, spreadsheet_safe
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -275,7 +275,7 @@ def test_a_concurrent_run_into_the_same_out_fails_cleanly(box):
         [
             sys.executable,
             "-c",
-            "import sys, time; from workshop_sim.results import reserve_output\n"
+            "import sys, time; from workshop_sim.io.results import reserve_output\n"
             "with reserve_output(sys.argv[1]):\n"
             "    print('held', flush=True); time.sleep(60)\n",
             str(box / "r"),
@@ -307,7 +307,7 @@ def test_folders_follow_the_umask(box, umask, mode):
 def test_a_full_disk_is_one_line_and_keeps_the_earlier_results(box, monkeypatch):
     run_ok(box, box / "r")
     before = tree(box)
-    import workshop_sim.run as run_module
+    import workshop_sim.run.folder as run_module
 
     def full(path, records):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
@@ -320,7 +320,7 @@ def test_a_full_disk_is_one_line_and_keeps_the_earlier_results(box, monkeypatch)
 
 
 def test_a_failed_run_removes_the_parents_it_created(box, monkeypatch):
-    import workshop_sim.run as run_module
+    import workshop_sim.run.folder as run_module
 
     def boom(*a, **k):
         raise KeyboardInterrupt
@@ -340,7 +340,7 @@ def _slow_run_script(flag: Path, out: Path, scenario: Path) -> str:
     return textwrap.dedent(
         f"""
         import sys, time
-        import workshop_sim.run as r
+        import workshop_sim.run.folder as r
         def slow(*a, **k):
             open({str(flag)!r}, "w").close()
             time.sleep(60)

@@ -498,7 +498,9 @@ def test_mapf_out_writes_only_there(mapf_box):
 
 
 def test_pibt_on_an_8_connected_scenario_fails_before_simulating(box):
-    with mock.patch("workshop_sim.sim.runner.simulate", side_effect=AssertionError("simulated")):
+    with mock.patch(
+        "workshop_sim.run.simulation.simulate", side_effect=AssertionError("simulated")
+    ):
         err = refused(box, "run", "s.yaml", "--set", "coordination.policy=pibt", "--no-plots")
     assert "4-connected" in err
 

@@ -18,47 +18,38 @@ PACKAGE = Path(__file__).parents[1] / "workshop_sim"
 #: Top-level module or subpackage of workshop_sim -> its layer (higher calls lower).
 LAYERS = {
     # 0 foundation: what a cell, a segment, a grid, a trace and an error are.
-    "cell": 0,
-    "segment": 0,
-    "grid": 0,
-    "movingai": 0,
-    "errors": 0,
-    "seeding": 0,
-    "trace": 0,
-    "results": 0,
-    "limits": 0,
-    # 1 pure functions over a trace, and route planning.
-    "metrics": 1,
-    "check": 1,
-    "consistency": 1,
-    "deadlock_kinds": 1,
-    "operations": 1,
+    "core": 0,
+    # 1 files in and out (maps, results folders), and route planning.
+    "io": 1,
     "planning": 1,
-    # 2 over planning: the load balancer's equations, distance tables, lower bounds; scenario input.
-    "balancing": 2,
-    "distances": 2,
-    "lower_bounds": 2,
-    "pibt": 2,
+    # 2 scenario input.
     "scenario": 2,
-    # 3 the SimPy simulation.
-    "sim": 3,
-    # 4 results folders: written (run, and the MAPF solver's), drawn (plots).
-    "run": 4,
-    "mapf": 4,
-    "plots": 4,
-    "replay": 4,
-    # 5 front ends.
-    "experiments": 5,
-    "sweep": 5,
-    "cli": 5,
-    "__main__": 5,
+    # 3 pure functions over a trace: metrics, checks, deadlock kinds, lower bounds.
+    "analysis": 3,
+    # 4 the SimPy workshop and the protocols a policy implements.
+    "sim": 4,
+    # 5 the coordination policies, each in its own subpackage, and their registry.
+    "policies": 5,
+    # 6 running a scenario (in memory, into a results folder), MAPF, pictures of a folder.
+    "run": 6,
+    "mapf": 6,
+    "plots": 6,
+    "replay": 6,
+    # 7 front ends.
+    "experiments": 7,
+    "sweep": 7,
+    "cli": 7,
+    "__main__": 7,
 }
 FOUNDATION = {name for name, layer in LAYERS.items() if layer == 0}
 
 #: Upward imports that are deliberate: (importing module, imported module) -> why.
 EXCEPTIONS = {
-    ("workshop_sim.scenario.checks", "workshop_sim.sim.policies"): (
+    ("workshop_sim.scenario.checks", "workshop_sim.policies.registry"): (
         "the scenario check looks policy names up in the one registry, at check time"
+    ),
+    ("workshop_sim.scenario.checks", "workshop_sim.policies.pibt.planner"): (
+        "the scenario check asks PIBT whether it can serve the workshop, at check time"
     ),
 }
 
@@ -121,7 +112,8 @@ def test_foundation_imports_only_foundation(name):
 
 
 def test_balancing_imports_nothing_from_sim():
-    assert not [t for t in _imports(PACKAGE / "balancing.py") if _top(t) == "sim"]
+    path = PACKAGE / "policies" / "load_balancing" / "balancing.py"
+    assert not [t for t in _imports(path) if _top(t) == "sim"]
 
 
 def test_the_exceptions_are_still_needed():

@@ -7,9 +7,9 @@ import dataclasses
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.lower_bounds import lower_bounds
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import random_workshops, tiny_scenario
+from workshop_sim.analysis.lower_bounds import lower_bounds
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import random_workshops, tiny_scenario
 
 EPS = 1e-9
 

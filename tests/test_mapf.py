@@ -11,16 +11,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.check import check_results_dir, check_trace
+from workshop_sim.analysis.check import check_results_dir, check_trace
 from workshop_sim.cli import main
-from workshop_sim.grid import GridMap, random_grid
+from workshop_sim.core.grid import GridMap, random_grid
+from workshop_sim.core.trace import Move
+from workshop_sim.io.movingai import read_map, read_scen, write_scen
 from workshop_sim.mapf.instance import MapfInstance, load_instance, random_scen_rows
 from workshop_sim.mapf.solve import final_arrivals, solve_instance
-from workshop_sim.movingai import read_map, read_scen, write_scen
-from workshop_sim.pibt import Pibt, PibtError, solve
+from workshop_sim.policies.pibt.planner import Pibt, PibtError, solve
+from workshop_sim.run.testing import random_workshops
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim.testing import random_workshops
-from workshop_sim.trace import Move
 
 # A corridor with one pocket below its middle: b sits on its goal in the way of a.
 POCKET = "...\n#.#"
@@ -174,7 +174,7 @@ def test_mapf_on_the_tunnel_writes_a_clean_trace(data_dir, tmp_path, capsys, pol
 @pytest.mark.parametrize("seed", range(4))
 def test_mapf_on_small_random_instances_every_trace_clean(tmp_path, seed):
     grid = random_grid(8, 8, 0.15, np.random.default_rng(seed), connectivity=4)
-    from workshop_sim.movingai import write_map
+    from workshop_sim.io.movingai import write_map
 
     write_map(grid, tmp_path / "r.map")
     write_scen(tmp_path / "r.scen", random_scen_rows(grid, 6, seed, "r.map"))
@@ -242,8 +242,8 @@ def test_workshop_run_sends_agvs_that_gave_way_back_to_their_goal():
 
 
 def test_pibt_as_a_lifelong_workshop_policy_serves_every_task_cleanly():
-    from workshop_sim.sim import simulate
-    from workshop_sim.sim.testing import tiny_scenario
+    from workshop_sim.run.simulation import simulate
+    from workshop_sim.run.testing import tiny_scenario
 
     grid = "......\n.#..#.\n......\n.#..#."
     agvs = [("A", (0, 0)), ("B", (2, 5)), ("C", (3, 0))]
@@ -264,9 +264,9 @@ def test_pibt_as_a_lifelong_workshop_policy_serves_every_task_cleanly():
 
 
 def test_pibt_workshop_policy_refuses_8_connected_maps():
-    from workshop_sim.errors import UserError
-    from workshop_sim.sim import simulate
-    from workshop_sim.sim.testing import tiny_scenario
+    from workshop_sim.core.errors import UserError
+    from workshop_sim.run.simulation import simulate
+    from workshop_sim.run.testing import tiny_scenario
 
     s = tiny_scenario("...", [("A", (0, 0))], [dict(id="J", dropoff=(0, 2))])
     s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))
@@ -277,7 +277,7 @@ def test_pibt_workshop_policy_refuses_8_connected_maps():
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(st.data())
 def test_pibt_workshop_traces_are_always_clean(data):
-    from workshop_sim.sim import simulate
+    from workshop_sim.run.simulation import simulate
 
     s = data.draw(random_workshops().filter(lambda w: w.grid.connectivity == 4))
     s = dataclasses.replace(s, coordination=CoordinationSpec(policy="pibt"))

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from workshop_sim.operations import UTILISATION_STATES, operations_metrics
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import crossing_scenario
-from workshop_sim.sim.testing import event_lines as log
-from workshop_sim.sim.testing import move_lines as moves
-from workshop_sim.sim.testing import tiny_scenario as scenario
+from workshop_sim.analysis.operations import UTILISATION_STATES, operations_metrics
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import crossing_scenario
+from workshop_sim.run.testing import event_lines as log
+from workshop_sim.run.testing import move_lines as moves
+from workshop_sim.run.testing import tiny_scenario as scenario
 
 
 def ops(result, scenario, warmup=0.0):

@@ -5,10 +5,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.grid import GridMap
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
 from workshop_sim.planning.simplify import simplify_path
-from workshop_sim.seeding import derive_rng
 
 
 @st.composite

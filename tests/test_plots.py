@@ -12,7 +12,8 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from workshop_sim.cli import main
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.trace import Move
 from workshop_sim.plots import render_results
 from workshop_sim.plots.agv_gantt import agv_states
 from workshop_sim.plots.animate import MAX_FRAMES
@@ -21,7 +22,6 @@ from workshop_sim.plots.gantt import draw_gantt
 from workshop_sim.plots.layout import draw_layout, results_grid
 from workshop_sim.plots.style import agv_colors
 from workshop_sim.plots.time_windows import Overlap, draw_time_windows, find_overlaps
-from workshop_sim.trace import Move
 
 # The paper's Table 3: AGV#1 and AGV#2 both use A45-A46, 2.4 T..3 T at once.
 TABLE3 = [
@@ -256,7 +256,7 @@ def test_bad_window_is_a_user_error(tiny):
 
 
 def test_simulated_run_draws_its_waits_and_never_a_collision(tmp_path):
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
     from workshop_sim.run import run_scenario
     from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from workshop_sim.cli import main
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 from workshop_sim.plots.derive import load_results
 from workshop_sim.replay import GENERATOR, render_html, write_replay
 from workshop_sim.replay.payload import build_payload

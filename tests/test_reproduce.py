@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from workshop_sim.cli import main
+from workshop_sim.core.grid import GridMap
 from workshop_sim.experiments import reproduce as rp
 from workshop_sim.experiments import stats
-from workshop_sim.grid import GridMap
 from workshop_sim.planning import path_problems
 
 TINY = {"maps": 2, "seeds": 1, "iterations": 20, "root_seed": 11}

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from workshop_sim.check import check_trace
-from workshop_sim.sim import simulate
-from workshop_sim.sim.reservation import ReservationPolicy
-from workshop_sim.sim.testing import event_lines, move_lines, random_workshops, tiny_scenario
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.policies.reservation.policy import ReservationPolicy
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import event_lines, move_lines, random_workshops, tiny_scenario
 
 PLUS = "#.#\n...\n#.#"
 

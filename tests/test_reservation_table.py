@@ -9,15 +9,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.check import check_trace
-from workshop_sim.coordination.reservation_table import (
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.core.grid import GridMap
+from workshop_sim.policies.reservation.reservation_table import (
     CLEARANCE,
     DoubleBookingError,
     Hold,
     ReservationTable,
 )
-from workshop_sim.coordination.schedule import PlannedMove, Schedule
-from workshop_sim.grid import GridMap
+from workshop_sim.policies.reservation.schedule import PlannedMove, Schedule
 
 GRID = GridMap.from_text("...\n...\n...")
 

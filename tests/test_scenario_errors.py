@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from workshop_sim.cli import main
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 from workshop_sim.scenario.load import check_text, load_scenario, load_scenario_text, validate_file
 
 FIXTURES = Path(__file__).parent / "data" / "scenarios"

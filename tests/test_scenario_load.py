@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 from workshop_sim.scenario.load import load_scenario, load_scenario_text, validate_file
 from workshop_sim.scenario.model import AgvSpec, Station, TaskSpec
 
@@ -259,8 +259,8 @@ def test_every_schema_key_is_documented():
 
 
 def test_a_scenario_with_stations_fleet_and_generated_jobs_runs_clean():
-    from workshop_sim.check import check_trace
-    from workshop_sim.sim import simulate
+    from workshop_sim.analysis.check import check_trace
+    from workshop_sim.run.simulation import simulate
 
     s = load_scenario(FIXTURES / "stations.yaml", overrides=["generated_tasks.count=12"])
     result = simulate(s)

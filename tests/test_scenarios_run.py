@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from workshop_sim.check import check_results_dir
+from workshop_sim.analysis.check import check_results_dir
 from workshop_sim.run import run_scenario
 from workshop_sim.scenario.load import load_scenario
 

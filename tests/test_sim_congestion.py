@@ -1,8 +1,8 @@
 """Congestion: a gridlock that used to make the reactive core re-plan for ever now clears."""
 
-from workshop_sim.check import check_trace
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import event_lines, tiny_scenario
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import event_lines, tiny_scenario
 
 # A one-cell corridor between two small yards; three AGVs queue in it eastwards and
 # three westwards, head to head.  No AGV of the cycle (E1, W1) can move, nor can those

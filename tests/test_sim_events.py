@@ -7,12 +7,12 @@ or conflict handling shows up as a diff.
 
 from __future__ import annotations
 
-from workshop_sim.check import check_trace
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import crossing_scenario
-from workshop_sim.sim.testing import event_lines as log
-from workshop_sim.sim.testing import move_lines as moves
-from workshop_sim.sim.testing import tiny_scenario as scenario
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import crossing_scenario
+from workshop_sim.run.testing import event_lines as log
+from workshop_sim.run.testing import move_lines as moves
+from workshop_sim.run.testing import tiny_scenario as scenario
 
 
 def run(s):

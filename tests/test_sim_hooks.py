@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
+from workshop_sim.policies.registry import make_policy
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import event_lines, tiny_scenario
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import Policy, make_policy, simulate
+from workshop_sim.sim import Policy
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.record_points import RecordPoints
-from workshop_sim.sim.testing import event_lines, tiny_scenario
 from workshop_sim.sim.workshop import Workshop
 
 
@@ -74,7 +76,7 @@ def test_unknown_policy_is_a_user_error():
 
 
 def test_planner_service_counts_plans_and_hides_blocked_cells():
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
 
     svc = PlannerService(GridMap.from_text("...\n...").to_graph(), "astar", {}, seed=0)
     assert svc.plan("A", (0, 0), (0, 2), blocked={(0, 1), (1, 1)}).success is False
@@ -83,7 +85,7 @@ def test_planner_service_counts_plans_and_hides_blocked_cells():
 
 
 def test_workshop_exposes_state_to_policies():
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
 
     g = GridMap.from_text("..")
     ws = Workshop(g, PlannerService(g.to_graph(), "astar", {}, 0), Policy(), window=2.5)

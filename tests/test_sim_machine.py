@@ -9,15 +9,15 @@ from pathlib import Path
 
 import pytest
 
-from workshop_sim.errors import UserError
-from workshop_sim.grid import GridMap
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import GridMap
+from workshop_sim.run.simulation import build_simulation, simulate
+from workshop_sim.run.testing import event_lines, tiny_scenario
 from workshop_sim.scenario.load import load_scenario_text
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
-from workshop_sim.sim import Policy, simulate
+from workshop_sim.sim import Policy
 from workshop_sim.sim.agv_state import TRANSITIONS, AgvState
 from workshop_sim.sim.messages import UnknownMessageError
-from workshop_sim.sim.runner import build_simulation
-from workshop_sim.sim.testing import event_lines, tiny_scenario
 
 ROOT = Path(__file__).parent.parent
 SIM = ROOT / "workshop_sim" / "sim"

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from hypothesis import HealthCheck, given, settings
 
-from workshop_sim.check import check_trace
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import random_workshops
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import random_workshops
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -6,11 +6,11 @@ import json
 from pathlib import Path
 
 from workshop_sim.cli import main
+from workshop_sim.core.trace import EVENT_KINDS, MOVE_COLUMNS, read_events
 from workshop_sim.run import run_scenario
+from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import tiny_scenario
 from workshop_sim.scenario.load import load_scenario
-from workshop_sim.sim import simulate
-from workshop_sim.sim.testing import tiny_scenario
-from workshop_sim.trace import EVENT_KINDS, MOVE_COLUMNS, read_events
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 

@@ -1,6 +1,6 @@
 import pytest
 
-from workshop_sim.grid import GridMap
+from workshop_sim.core.grid import GridMap
 from workshop_sim.planning import path_length, path_problems
 from workshop_sim.planning.simplify import graph_segment_length, simplify_cells, simplify_path
 

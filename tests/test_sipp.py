@@ -8,13 +8,13 @@ import networkx as nx
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from workshop_sim.check import check_trace
-from workshop_sim.coordination.planner import ReservationPlanner
-from workshop_sim.coordination.reservation_table import ReservationTable
-from workshop_sim.coordination.schedule import PlannedMove, Schedule
-from workshop_sim.coordination.sipp import Roads, plan_aside, plan_schedule
-from workshop_sim.grid import GridMap, random_grid
-from workshop_sim.seeding import derive_rng
+from workshop_sim.analysis.check import check_trace
+from workshop_sim.core.grid import GridMap, random_grid
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.policies.reservation.planner import ReservationPlanner
+from workshop_sim.policies.reservation.reservation_table import ReservationTable
+from workshop_sim.policies.reservation.schedule import PlannedMove, Schedule
+from workshop_sim.policies.reservation.sipp import Roads, plan_aside, plan_schedule
 
 R2 = math.sqrt(2)
 
@@ -143,9 +143,9 @@ def test_every_schedule_replays_clean(seed, connectivity, agvs, w):
 
 
 def test_max_cost_gives_up_instead_of_returning_a_later_schedule():
-    from workshop_sim.coordination.reservation_table import ReservationTable
-    from workshop_sim.coordination.sipp import Roads, plan_schedule
-    from workshop_sim.grid import GridMap
+    from workshop_sim.core.grid import GridMap
+    from workshop_sim.policies.reservation.reservation_table import ReservationTable
+    from workshop_sim.policies.reservation.sipp import Roads, plan_schedule
 
     roads = Roads(GridMap.from_text("....", connectivity=4).to_graph())
     table = ReservationTable()

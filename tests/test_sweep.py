@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from workshop_sim.cli import main
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 from workshop_sim.sweep.design import load_sweep
 from workshop_sim.sweep.engine import run_sweep
 from workshop_sim.sweep.testing import FAIL_UNTIL, failing_run

@@ -41,13 +41,13 @@ __version__ = "0.1.0"
 #: Front-door name -> the module that defines it.
 _API = {
     "load_scenario": "workshop_sim.scenario.load",
-    "simulate": "workshop_sim.sim",
-    "run_scenario": "workshop_sim.run",
+    "simulate": "workshop_sim.run.simulation",
+    "run_scenario": "workshop_sim.run.folder",
     "plan": "workshop_sim.planning",
     "compare_policies": "workshop_sim.experiments.compare",
     "load_results": "workshop_sim.plots.derive",
     "render_results": "workshop_sim.plots",
-    "check_results_dir": "workshop_sim.check",
+    "check_results_dir": "workshop_sim.analysis.check",
     "load_sweep": "workshop_sim.sweep.design",
     "run_sweep": "workshop_sim.sweep.engine",
 }

@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from typing import NoReturn
 
 from workshop_sim import __version__
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 
 #: Subcommands in the order ``--help`` lists them.
 COMMANDS = (
@@ -115,7 +115,7 @@ def _one_line(text: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``workshop-sim``; returns the process exit code.
 
-    Bad input (a :class:`~workshop_sim.errors.UserError`, a usage error, a
+    Bad input (a :class:`~workshop_sim.core.errors.UserError`, a usage error, a
     file that cannot be read or written) prints one line per problem to
     standard error and returns 2, with no traceback.  SIGINT and SIGTERM stop
     the command cleanly (exit 130 and 143).  Anything else is a bug: one line

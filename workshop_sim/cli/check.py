@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.check import check_results_dir
+    from workshop_sim.analysis.check import check_results_dir
 
     problems = check_results_dir(args.results)
     for problem in problems:

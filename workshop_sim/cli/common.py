@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from workshop_sim.grid import Cell
+    from workshop_sim.core.grid import Cell
 
 #: Seeds are stored as unsigned 64-bit integers (NumPy's SeedSequence takes any, JSON readers not).
 MAX_SEED = 2**64 - 1
@@ -155,7 +155,7 @@ def set_arg(text: str) -> str:
     ...
     argparse.ArgumentTypeError: expected dotted.key=value, got '=5'
     """
-    from workshop_sim.limits import MAX_SET_CHARS
+    from workshop_sim.core.limits import MAX_SET_CHARS
 
     key, sep, _value = text.partition("=")
     if not sep or not key.strip():

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from contextlib import nullcontext
 
     from workshop_sim.experiments.compare import compare_policies, format_table, relative_change
-    from workshop_sim.results import reserve_output
+    from workshop_sim.io.results import reserve_output
 
     reserved = (
         nullcontext() if args.out is None else reserve_output(args.out, protect=[args.scenario])

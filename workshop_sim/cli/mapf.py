@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from workshop_sim.cli.common import add_command, float_arg, int_arg, out_arg, seed_arg
-from workshop_sim.limits import MAX_AGVS, MAX_REFINE, MAX_UNTIL
+from workshop_sim.core.limits import MAX_AGVS, MAX_REFINE, MAX_UNTIL
 
 #: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
 POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
@@ -68,10 +68,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.errors import UserError
+    from workshop_sim.core.errors import UserError
     from workshop_sim.mapf.instance import load_instance
     from workshop_sim.mapf.solve import solve_instance, write_result
-    from workshop_sim.pibt import NEEDS_4_CONNECTED
+    from workshop_sim.policies.pibt.planner import NEEDS_4_CONNECTED
 
     if args.following and args.out is not None:
         raise UserError(
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--policy: {NEEDS_4_CONNECTED}")
     from contextlib import nullcontext
 
-    from workshop_sim.results import reserve_output
+    from workshop_sim.io.results import reserve_output
 
     # A refused or busy --out is reported before solving.
     reserved = (

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from workshop_sim.cli.common import add_command, cell_arg, float_arg, int_arg, seed_arg
-from workshop_sim.limits import MAX_ANTS, MAX_EXPONENT, MAX_ITERATIONS, STEP_GUARD_PATTERN
+from workshop_sim.core.limits import MAX_ANTS, MAX_EXPONENT, MAX_ITERATIONS, STEP_GUARD_PATTERN
 
 STEP_GUARD = re.compile(STEP_GUARD_PATTERN)
 

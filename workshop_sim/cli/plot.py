@@ -49,8 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from workshop_sim.io.results import record_outputs
     from workshop_sim.plots import render_results
-    from workshop_sim.results import record_outputs
 
     figs = render_results(
         args.results,

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from workshop_sim.cli.common import add_command, int_arg, out_arg, seed_arg
-from workshop_sim.limits import MAX_ITERATIONS
+from workshop_sim.core.limits import MAX_ITERATIONS
 
 TARGETS = ("table1", "table2", "example")
 
@@ -74,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.results import default_output, reserve_output
+    from workshop_sim.io.results import default_output, reserve_output
 
     out = args.out if args.out is not None else default_output(args.target)
     with reserve_output(out):

@@ -161,7 +161,7 @@ def configuration_line(metrics: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.results import default_output, reserve_output
+    from workshop_sim.io.results import default_output, reserve_output
     from workshop_sim.run import run_scenario
     from workshop_sim.scenario.load import load_scenario
 

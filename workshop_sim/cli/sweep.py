@@ -67,7 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from workshop_sim.errors import UserError
+    from workshop_sim.core.errors import UserError
     from workshop_sim.sweep.design import load_sweep
     from workshop_sim.sweep.engine import run_sweep
 

@@ -43,7 +43,7 @@ def summary(scenario: Scenario) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.errors import UserError
+    from workshop_sim.core.errors import UserError
     from workshop_sim.scenario.load import load_scenario
 
     problems: list[str] = []

@@ -17,8 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.errors import UserError
-from workshop_sim.results import atomic_output_dir, spreadsheet_safe, write_json
+from workshop_sim.core.errors import UserError
+from workshop_sim.io.results import atomic_output_dir, spreadsheet_safe, write_json
 
 #: The compared metrics, under their ``metrics.json`` names, in table order.
 METRICS = (
@@ -60,11 +60,11 @@ def run_one(
     """One simulation as a row: ``policy``, ``seed``, the :data:`METRICS` and ``error``.
 
     A scenario that does not load is the user's mistake and raises
-    :class:`~workshop_sim.errors.UserError`; anything the simulation itself
+    :class:`~workshop_sim.core.errors.UserError`; anything the simulation itself
     raises is caught and kept in ``error`` (the metrics are then NaN).
     """
+    from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.load import load_scenario
-    from workshop_sim.sim import simulate
 
     scenario = load_scenario(
         scenario_path, [*overrides, f"seed={seed}", f"coordination.policy={policy}"]
@@ -220,7 +220,7 @@ def compare_policies(
     scenario_path : path
         Scenario YAML file.
     policies : sequence of str
-        Registry names of :data:`workshop_sim.sim.policies.POLICIES`.
+        Registry names of :data:`workshop_sim.policies.registry.POLICIES`.
     seeds : int or sequence of int
         A count ``K`` (the scenario's seed and the ``K - 1`` following) or the seeds.
     out_dir : path, optional
@@ -236,8 +236,8 @@ def compare_policies(
     list of dict
         The rows of ``compare.csv``; each also carries its per-seed ``runs_detail``.
     """
+    from workshop_sim.policies.registry import POLICIES
     from workshop_sim.scenario.load import load_scenario
-    from workshop_sim.sim import POLICIES
 
     unknown = [p for p in policies if p not in POLICIES]
     if unknown or not policies:

@@ -16,20 +16,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.balancing import (
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import Cell, GridMap
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.core.segment import segment_key
+from workshop_sim.core.trace import Move
+from workshop_sim.experiments.paper_layout import label
+from workshop_sim.io.results import atomic_output_dir, write_json
+from workshop_sim.planning import path_length, plan
+from workshop_sim.policies.load_balancing.balancing import (
     Schedule,
     apply_balanced_lengths,
     balanced_lengths,
     preset_range,
 )
-from workshop_sim.errors import UserError
-from workshop_sim.experiments.paper_layout import label
-from workshop_sim.grid import Cell, GridMap
-from workshop_sim.planning import path_length, plan
-from workshop_sim.results import atomic_output_dir, write_json
-from workshop_sim.seeding import derive_rng
-from workshop_sim.segment import segment_key
-from workshop_sim.trace import Move
 
 #: The shipped scenario of the example, next to the package in a source checkout.
 PAPER_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "paper_two_agvs.yaml"
@@ -108,9 +108,10 @@ def run_example(
 ) -> dict[str, Any]:
     """Plan the example without and with load balancing and return ``example.json``'s content.
 
-    The planned schedules (:class:`~workshop_sim.balancing.Schedule`) are under
-    the key ``"schedules"`` (``before``/``after`` -> AGV id -> schedule) and
-    the grid under ``"grid"``; :func:`reproduce_example` drops both from the file.
+    The planned schedules
+    (:class:`~workshop_sim.policies.load_balancing.balancing.Schedule`) are under the key
+    ``"schedules"`` (``before``/``after`` -> AGV id -> schedule) and the grid under
+    ``"grid"``; :func:`reproduce_example` drops both from the file.
 
     Parameters
     ----------

@@ -37,16 +37,16 @@ from collections.abc import Sequence
 
 import networkx as nx
 
-from workshop_sim.balancing import (
+from workshop_sim.core.grid import Cell, GridMap
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.planning.astar import astar
+from workshop_sim.planning.base import Weight, weight_function
+from workshop_sim.policies.load_balancing.balancing import (
     Schedule,
     apply_balanced_lengths,
     balanced_lengths,
     preset_range,
 )
-from workshop_sim.grid import Cell, GridMap
-from workshop_sim.planning.astar import astar
-from workshop_sim.planning.base import Weight, weight_function
-from workshop_sim.seeding import derive_rng
 
 SIZE = 10
 

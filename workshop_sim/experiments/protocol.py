@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.core.grid import Cell, GridMap
 
 
 def paper_cell(x: int, y: int) -> Cell:

@@ -19,7 +19,7 @@ from workshop_sim.experiments.tables import (
     summary,
     write_csv,
 )
-from workshop_sim.results import atomic_output_dir, write_json
+from workshop_sim.io.results import atomic_output_dir, write_json
 
 
 def write_table_outputs(result: TableResult, out_dir: str | Path) -> Path:
@@ -28,7 +28,7 @@ def write_table_outputs(result: TableResult, out_dir: str | Path) -> Path:
     Everything except the ``*ms_per_iteration`` columns (and the timing
     lines of the Markdown) is byte-identical for the same arguments.
     """
-    from workshop_sim.movingai import write_map
+    from workshop_sim.io.movingai import write_map
 
     name = result.spec.name
     with atomic_output_dir(out_dir) as tmp:

@@ -34,6 +34,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from workshop_sim.core.grid import Cell, random_grid
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.experiments.comparisons import (
     compare_variants,
     paper_statistics,
@@ -75,9 +77,7 @@ from workshop_sim.experiments.tables import (
     timing_columns,
     write_csv,
 )
-from workshop_sim.grid import Cell, random_grid
 from workshop_sim.planning.astar import astar
-from workshop_sim.seeding import derive_rng
 
 __all__ = [
     "FINGERPRINT_MODULES",
@@ -291,8 +291,8 @@ def _statistics(
 
 #: Modules whose source decides the numbers (and files) of a reproduction.
 FINGERPRINT_MODULES = (
-    "workshop_sim.grid",
-    "workshop_sim.seeding",
+    "workshop_sim.core.grid",
+    "workshop_sim.core.seeding",
     "workshop_sim.planning.base",
     "workshop_sim.planning.astar",
     "workshop_sim.planning.aco",

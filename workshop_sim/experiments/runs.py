@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from workshop_sim.core.grid import Cell, GridMap
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.experiments.protocol import (
     GOAL,
     PAPER_PARAMS,
@@ -26,9 +28,7 @@ from workshop_sim.experiments.protocol import (
     ProtocolMap,
     Variant,
 )
-from workshop_sim.grid import Cell, GridMap
 from workshop_sim.planning import plan
-from workshop_sim.seeding import derive_rng
 
 
 @dataclass
@@ -109,7 +109,7 @@ def run_variant(
     --------
     >>> import numpy as np
     >>> from workshop_sim.experiments.protocol import TABLE1
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap(np.zeros((3, 3), dtype=bool)).to_graph()
     >>> r = run_variant(TABLE1.variants[0], g, (0, 0), (2, 2), np.random.default_rng(0),
     ...                 ants=4, iterations=3)

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-from workshop_sim.cell import Cell, format_cell
-from workshop_sim.distances import GoalDistances
-from workshop_sim.errors import UserError
-from workshop_sim.grid import GridMap
-from workshop_sim.movingai import MapFormatError, ScenarioRow, read_map, read_scen
+from workshop_sim.core.cell import Cell, format_cell
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import MapFormatError, ScenarioRow, read_map, read_scen
+from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
-from workshop_sim.seeding import derive_rng
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def load_instance(
 ) -> MapfInstance:
     """The instance of the first ``agents`` rows of ``scen_path`` on ``map_path``.
 
-    Raises :class:`~workshop_sim.errors.UserError` (one line each) for an
+    Raises :class:`~workshop_sim.core.errors.UserError` (one line each) for an
     unreadable file, too few rows, a scen written for another map size, a
     start or goal off the map or on an obstacle, two agents sharing a start or
     a goal, or a goal the agent cannot reach.

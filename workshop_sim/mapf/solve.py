@@ -1,6 +1,6 @@
 """Solving a one-shot MAPF instance with any coordination policy, and its figures.
 
-``pibt`` runs step-synchronously (:mod:`workshop_sim.pibt`); the other
+``pibt`` runs step-synchronously (:mod:`workshop_sim.policies.pibt.planner`); the other
 policies run the SimPy workshop with one task per AGV, start to goal.  Both
 give a trace in the workshop's format, so ``workshop-sim check`` judges them
 alike.
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.trace import Event, Move, format_detail
 from workshop_sim.mapf.instance import MapfInstance
-from workshop_sim.trace import Event, Move, format_detail
 
 #: Policies ``workshop-sim mapf`` offers; all but ``pibt`` run the SimPy workshop.
 POLICIES = ("none", "load-balancing", "reservation", "pibt")
@@ -42,7 +42,7 @@ def final_arrivals(instance: MapfInstance, moves: Sequence[Move]) -> list[float 
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> inst = MapfInstance("t", GridMap.from_text("..."), ((0, 0), (0, 2)), ((0, 1), (0, 2)))
     >>> final_arrivals(inst, [Move("a1", "g1", (0, 0), (0, 1), 0.0, 1.0)])
     [1.0, 0.0]
@@ -102,8 +102,8 @@ class MapfResult:
 
     def metrics(self) -> dict[str, Any]:
         """``metrics.json``: the summary (no timing), the trace metrics and the scenario."""
-        from workshop_sim.lower_bounds import lower_bounds
-        from workshop_sim.metrics import compute_metrics
+        from workshop_sim.analysis.lower_bounds import lower_bounds
+        from workshop_sim.analysis.metrics import compute_metrics
 
         scenario = self.instance.scenario(self.policy, self.end_time, refine=self.refine)
         out = compute_metrics(
@@ -169,11 +169,11 @@ def solve_instance(
         occupancy model (and ``check``) rejects.
     refine : int, optional
         ``reservation`` only: refinement rounds of the batch of all agents
-        (:mod:`workshop_sim.coordination.batch`); default :data:`DEFAULT_REFINE`.
+        (:mod:`workshop_sim.policies.reservation.batch`); default :data:`DEFAULT_REFINE`.
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("...\\n#.#", connectivity=4)
     >>> inst = MapfInstance("t", g, ((0, 0), (0, 1)), ((0, 2), (0, 1)))
     >>> r = solve_instance(inst, "pibt", until=20)
@@ -189,7 +189,7 @@ def solve_instance(
     optima = instance.single_agent_optima()
     t0 = time.perf_counter()
     if policy == "pibt":
-        from workshop_sim.pibt import PibtError, solve
+        from workshop_sim.policies.pibt.planner import PibtError, solve
 
         try:
             configs = solve(
@@ -232,7 +232,7 @@ def _workshop_run(
     Every agent's task is *standing*: an AGV that moved aside after reaching
     its goal gets the task again, and the run ends only when all are home.
     """
-    from workshop_sim.sim import simulate
+    from workshop_sim.run.simulation import simulate
 
     scenario = instance.scenario(policy, until, refine=refine)
     r = simulate(scenario, seed=seed, standing=instance.task_ids)
@@ -242,8 +242,8 @@ def _workshop_run(
 def write_result(result: MapfResult, out_dir: str | Path) -> None:
     """Write ``moves.csv``, ``events.csv``, ``metrics.json`` and ``run.json`` atomically."""
     from workshop_sim import __version__
-    from workshop_sim.results import atomic_output_dir, write_json
-    from workshop_sim.trace import write_events, write_moves
+    from workshop_sim.core.trace import write_events, write_moves
+    from workshop_sim.io.results import atomic_output_dir, write_json
 
     with atomic_output_dir(out_dir) as tmp:
         write_moves(tmp / "moves.csv", result.moves)

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import networkx as nx
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import PlanResult, Weight, path_length, path_problems
 
 #: Registry name -> "module:function".  ACO variants are one colony configured five ways.
@@ -59,7 +59,7 @@ def plan(
     Examples
     --------
     >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap(np.zeros((1, 3), dtype=bool)).to_graph()
     >>> plan(g, (0, 0), (0, 2)).path
     [(0, 0), (0, 1), (0, 2)]

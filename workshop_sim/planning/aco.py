@@ -33,14 +33,14 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from workshop_sim.grid import OFFSETS_8, Cell
+from workshop_sim.core.grid import OFFSETS_8, Cell
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 from workshop_sim.planning.rho import rho_schedule as make_schedule
 from workshop_sim.planning.rho import rho_values
 from workshop_sim.planning.simplify import simplify_cells
-from workshop_sim.seeding import derive_rng
 
-#: Direction index of each unit offset, in the order of :data:`workshop_sim.grid.OFFSETS_8`.
+#: Direction index of each unit offset, in the order of :data:`workshop_sim.core.grid.OFFSETS_8`.
 DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
 
 #: Relative tolerance of the double step's pheromone test: segments whose pheromone is equal in
@@ -133,7 +133,7 @@ class ColonyTables:
 
         Examples
         --------
-        >>> from workshop_sim.grid import GridMap
+        >>> from workshop_sim.core.grid import GridMap
         >>> t = ColonyTables.build(GridMap.from_text("..\\n.#").to_graph(), (0, 1))
         >>> t.n, t.n_edges, t.nbr[t.index[(0, 0)]].tolist()
         (3, 2, [3, 1, 2, 3, 3, 3, 3, 3])
@@ -270,7 +270,7 @@ def colony(
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("....\\n.##.\\n....").to_graph()
     >>> r = colony(g, (0, 0), (2, 3), "aco-improved", ants=10, iterations=5)
     >>> r.success, r.path[0], r.path[-1], round(r.length, 4)

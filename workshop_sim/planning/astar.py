@@ -6,7 +6,7 @@ import math
 
 import networkx as nx
 
-from workshop_sim.grid import Cell, octile_distance
+from workshop_sim.core.grid import Cell, octile_distance
 from workshop_sim.planning.base import PlanResult, Weight, path_length, weight_function
 
 
@@ -54,7 +54,7 @@ def astar(
     Parameters
     ----------
     graph : networkx.Graph
-        Grid graph from :meth:`workshop_sim.grid.GridMap.to_graph`.
+        Grid graph from :meth:`workshop_sim.core.grid.GridMap.to_graph`.
     start, goal : cell
         ``(row, col)`` nodes of ``graph``.
     weight : str or callable, optional
@@ -63,7 +63,7 @@ def astar(
     Examples
     --------
     >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap(np.zeros((3, 3), dtype=bool)).to_graph()
     >>> r = astar(g, (0, 0), (2, 2))
     >>> r.path, round(r.length, 4)

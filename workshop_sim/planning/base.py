@@ -10,7 +10,7 @@ from typing import Any
 
 import networkx as nx
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 
 WeightFn = Callable[[Cell, Cell, dict], float | None]
 Weight = str | WeightFn
@@ -72,7 +72,7 @@ def path_length(graph: nx.Graph, path: Sequence[Cell], weight: Weight = "length"
     Examples
     --------
     >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap(np.zeros((3, 3), dtype=bool)).to_graph()
     >>> round(path_length(g, [(0, 0), (1, 1), (1, 2)]), 4)
     2.4142

@@ -68,9 +68,9 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.segment import segment_key
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
-from workshop_sim.segment import segment_key
 
 #: ``graph.graph`` key holding ``attr -> (version, touched edges or None, values or None)``.
 VERSIONS_KEY = "weight_versions"
@@ -110,7 +110,7 @@ def weights_changed(
 
     ``ids`` may name the edges instead of ``edges``: their numbers in
     :func:`edge_order` (for an undirected graph, the codes of
-    :class:`~workshop_sim.balancing.SegmentIndex`), so that the patch is one
+    :class:`~workshop_sim.policies.load_balancing.balancing.SegmentIndex`), so that the patch is one
     array assignment, with no cell to look up.
 
     Examples
@@ -161,15 +161,15 @@ def weight_version(graph: nx.Graph, attr: Weight) -> int | None:
 
 def edge_order(graph: nx.Graph) -> list[tuple[Cell, Cell]]:
     """The edges of ``graph`` in the order that numbers them (edge ids, ``weights_changed(...,
-    ids=)``): ascending by :func:`~workshop_sim.segment.segment_key`, smaller cell first
+    ids=)``): ascending by :func:`~workshop_sim.core.segment.segment_key`, smaller cell first
     (arcs of a directed graph: ascending), each as networkx yields it.
 
-    The load balancer's :class:`~workshop_sim.balancing.SegmentIndex` codes
+    The load balancer's :class:`~workshop_sim.policies.load_balancing.balancing.SegmentIndex` codes
     the segments in the same order, so its codes are these ids.
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> edge_order(GridMap.from_text("..\\n..").to_graph())[:3]
     [((0, 0), (0, 1)), ((0, 0), (1, 0)), ((0, 0), (1, 1))]
     """
@@ -231,7 +231,7 @@ class GridSearch:
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("...\\n.#.\\n...").to_graph()
     >>> search = GridSearch(g)
     >>> r = search.astar((0, 0), (2, 2))
@@ -387,7 +387,7 @@ class GridSearch:
 
         Examples
         --------
-        >>> from workshop_sim.grid import GridMap
+        >>> from workshop_sim.core.grid import GridMap
         >>> s = GridSearch(GridMap.from_text("...").to_graph())
         >>> s.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
         [1, 0]
@@ -437,7 +437,7 @@ class GridSearch:
 
         Examples
         --------
-        >>> from workshop_sim.grid import GridMap
+        >>> from workshop_sim.core.grid import GridMap
         >>> s = GridSearch(GridMap.from_text("..#\\n...").to_graph())
         >>> s.distance_grid((0, 0)).round(3).tolist()
         [[0.0, 1.0, inf], [1.0, 1.414, 2.414]]
@@ -711,7 +711,7 @@ def grid_search_for(graph: nx.Graph) -> GridSearch:
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("...").to_graph()
     >>> grid_search_for(g) is grid_search_for(g)
     True
@@ -735,7 +735,7 @@ def fast_astar(
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("...\\n...").to_graph()
     >>> fast_astar(g, (0, 0), (0, 2), blocked={(0, 1)}).path
     [(0, 0), (1, 1), (0, 2)]

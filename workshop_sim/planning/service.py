@@ -7,19 +7,19 @@ import time
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.cell import Cell, format_cell
-from workshop_sim.errors import UserError
-from workshop_sim.movingai import MapFormatError, read_map
+from workshop_sim.core.cell import Cell, format_cell
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import MapFormatError, read_map
 from workshop_sim.planning import get_planner
 from workshop_sim.planning.astar import astar
-from workshop_sim.seeding import derive_rng
 
 
 def colony_work_problem(params: dict[str, Any], cells: int) -> str | None:
     """Why a colony with ``params`` on a map of ``cells`` cells exceeds the ACO work limit.
 
     ``ants`` and ``iterations`` default to the colony's (the paper's 50 and
-    140), which always fit; see :func:`workshop_sim.limits.aco_work_problem`.
+    140), which always fit; see :func:`workshop_sim.core.limits.aco_work_problem`.
 
     Examples
     --------
@@ -30,7 +30,7 @@ def colony_work_problem(params: dict[str, Any], cells: int) -> str | None:
         return None
     from inspect import signature
 
-    from workshop_sim.limits import aco_work_problem
+    from workshop_sim.core.limits import aco_work_problem
     from workshop_sim.planning.aco import colony
 
     defaults = signature(colony).parameters
@@ -52,7 +52,7 @@ def plan_on_map(
 ) -> dict[str, Any]:
     """Plan from ``start`` to ``goal`` on a MovingAI map and report it as a JSON-ready dict.
 
-    Raises :class:`~workshop_sim.errors.UserError` (exit code 2 on the CLI) for
+    Raises :class:`~workshop_sim.core.errors.UserError` (exit code 2 on the CLI) for
     an unreadable map, a start or goal off the map or on an obstacle, or an
     unreachable goal.
 

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 
 import networkx as nx
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import Weight, weight_function
 
 #: ``(a, b) -> length`` of the segment, or ``None`` when ``a``-``b`` is not an edge.
@@ -127,7 +127,7 @@ def graph_segment_length(graph: nx.Graph, weight: Weight = "length") -> SegmentL
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("..\\n#.").to_graph()
     >>> seg = graph_segment_length(g)
     >>> seg((0, 0), (0, 1)), seg((0, 0), (1, 1))
@@ -151,7 +151,7 @@ def simplify_path(graph: nx.Graph, path: Sequence[Cell], weight: Weight = "lengt
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap.from_text("...\\n...\\n...").to_graph()
     >>> simplify_path(g, [(0, 0), (1, 1), (0, 2)])  # kink -> straight line
     [(0, 0), (0, 1), (0, 2)]

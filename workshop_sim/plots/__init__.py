@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 
 #: Public name -> submodule that defines it, imported on first use.
 _LAZY = {
@@ -54,7 +54,7 @@ def check_window(window: Sequence[float] | None) -> tuple[float, float] | None:
     >>> check_window((5, 2))
     Traceback (most recent call last):
     ...
-    workshop_sim.errors.UserError: window: expected T0 < T1, got 5,2
+    workshop_sim.core.errors.UserError: window: expected T0 < T1, got 5,2
     """
     if window is None:
         return None
@@ -134,13 +134,13 @@ def render_results(
     >>> (tiny / "gantt.png").is_file()
     True
     """
+    from workshop_sim.io.results import refuse_foreign_files
     from workshop_sim.plots.agv_gantt import draw_agv_gantt
     from workshop_sim.plots.deadlocks import draw_deadlocks
     from workshop_sim.plots.derive import load_results
     from workshop_sim.plots.gantt import ROW_KINDS, draw_gantt
     from workshop_sim.plots.heatmap import PANELS, draw_heatmap
     from workshop_sim.plots.layout import draw_layout
-    from workshop_sim.results import refuse_foreign_files
 
     zoom = check_window(window)
     if gantt_rows not in ROW_KINDS:

@@ -97,7 +97,7 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event, Move
+    >>> from workshop_sim.core.trace import Event, Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 1.0, 2.0)],
     ...             [Event(1.0, "A", "J", "assigned"), Event(2.0, "A", "J", "completed"),
     ...              Event(3.0, "B", "", "wait_start"), Event(4.0, "B", "", "wait_end")])
@@ -137,7 +137,7 @@ def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = Non
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event, Move
+    >>> from workshop_sim.core.trace import Event, Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 1.0, 2.0)],
     ...             [Event(1.0, "A", "J", "assigned"), Event(2.0, "A", "J", "completed")])
     >>> art = draw_agv_gantt(r).chart_artists

@@ -48,7 +48,7 @@ def write_animation(
     --------
     >>> import tempfile
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], [])
     >>> out = Path(tempfile.mkdtemp()) / "a.gif"
     >>> fig = write_animation(r, out, max_frames=3)

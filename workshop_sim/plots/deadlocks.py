@@ -1,7 +1,7 @@
 """``deadlocks.png``: the cells of every deadlock of a run, by kind, on the layout.
 
 The deadlocks and their kinds come from
-:func:`workshop_sim.deadlock_kinds.classify_deadlocks`; each deadlock's cells
+:func:`workshop_sim.analysis.deadlock_kinds.classify_deadlocks`; each deadlock's cells
 (where the AGVs of its cycle stood) are drawn in its kind's colour and
 numbered in time order, the number matching the row of ``deadlocks.csv``.
 """
@@ -12,8 +12,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
-from workshop_sim.cell import Cell
-from workshop_sim.deadlock_kinds import Deadlock, DeadlockKind, classify_deadlocks
+from workshop_sim.analysis.deadlock_kinds import Deadlock, DeadlockKind, classify_deadlocks
+from workshop_sim.core.cell import Cell
 from workshop_sim.plots.derive import Results
 from workshop_sim.plots.layout import draw_map, draw_stations, layout_figsize, results_grid
 from workshop_sim.plots.style import legend_outside, plural
@@ -49,7 +49,7 @@ def draw_deadlocks(results: Results, deadlocks: list[Deadlock] | None = None):
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> fig = draw_deadlocks(Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], []))
     >>> fig.chart_artists.cells
     {}

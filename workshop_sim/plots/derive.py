@@ -1,11 +1,11 @@
 """What the pictures show, derived from a results folder's trace.
 
-Everything here is plain Python on :mod:`workshop_sim.trace` records, with no
+Everything here is plain Python on :mod:`workshop_sim.core.trace` records, with no
 matplotlib, so the rules are easy to test on their own:
 
 * **Holding a cell** and **waiting** follow the rules of
-  :mod:`workshop_sim.trace` (:func:`~workshop_sim.trace.holding_intervals`,
-  :func:`~workshop_sim.trace.waits`), the ones the collision check and
+  :mod:`workshop_sim.core.trace` (:func:`~workshop_sim.core.trace.holding_intervals`,
+  :func:`~workshop_sim.core.trace.waits`), the ones the collision check and
   ``metrics.json`` use; a hold starts at 0 T at the earliest and ends at the
   end of the trace at the latest.  The cell a wait is drawn on is the cell
   waited for; for a wait for a 2x2 block (or one that names no cell) it is the
@@ -34,12 +34,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.cell import Cell, format_cell
-from workshop_sim.errors import UserError
-from workshop_sim.plots.style import natural_key
-from workshop_sim.plots.time_windows import TimeWindow
-from workshop_sim.segment import format_segment
-from workshop_sim.trace import (
+from workshop_sim.core.cell import Cell, format_cell
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.segment import format_segment
+from workshop_sim.core.trace import (
     Event,
     Move,
     Wait,
@@ -48,7 +46,9 @@ from workshop_sim.trace import (
     read_events,
     read_moves,
 )
-from workshop_sim.trace import waits as paired_waits
+from workshop_sim.core.trace import waits as paired_waits
+from workshop_sim.plots.style import natural_key
+from workshop_sim.plots.time_windows import TimeWindow
 
 _EPS = 1e-9
 
@@ -108,7 +108,7 @@ def load_results(results_dir: str | Path) -> Results:
     >>> load_results(pathlib.Path(tempfile.mkdtemp()) / "nothing")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    workshop_sim.errors.UserError: ...nothing: not a results folder (no such directory)
+    workshop_sim.core.errors.UserError: ...nothing: not a results folder (no such directory)
     """
     root = Path(results_dir)
     if not root.is_dir():
@@ -195,7 +195,7 @@ def used_by_several(windows: Iterable[TimeWindow]) -> set[str]:
 
 
 def waits(events: Iterable[Event], moves: Iterable[Move], end: float | None = None) -> list[Wait]:
-    """The waits of every AGV (:func:`workshop_sim.trace.waits`), each with the cell it wanted.
+    """The waits of every AGV (:func:`workshop_sim.core.trace.waits`), each with the cell it wanted.
 
     A wait that names no cell (a wait for a 2x2 block) gets the destination of
     the AGV's next move.  Waits come by start time, AGVs in natural order.

@@ -47,7 +47,7 @@ def gantt_windows(
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0),
     ...                         Move("B", "K", (1, 1), (0, 1), 1.0, 2.0)], [])
     >>> gantt_windows(r)
@@ -140,7 +140,7 @@ def draw_gantt(
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event, Move
+    >>> from workshop_sim.core.trace import Event, Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0),
     ...                         Move("A", "J", (0, 1), (0, 2), 1.0, 2.0),
     ...                         Move("B", "K", (1, 1), (0, 1), 2.0, 3.0)],

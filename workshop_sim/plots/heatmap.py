@@ -4,10 +4,10 @@ Three figures per cell, all derived from the trace:
 
 ``wait`` (the default panel)
     Conflict wait time: the T AGVs spent waiting for the cell (each wait,
-    paired by :func:`workshop_sim.trace.waits`, counts for the cell it wanted).
+    paired by :func:`workshop_sim.core.trace.waits`, counts for the cell it wanted).
 ``occupied``
     Time occupied: the T some AGV held the cell, by the holding rule of
-    :mod:`workshop_sim.trace` (a moving AGV holds the cells at both ends of its
+    :mod:`workshop_sim.core.trace` (a moving AGV holds the cells at both ends of its
     segment), from 0 T to the end of the trace.
 ``passages``
     Number of passages: moves that entered the cell.
@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from workshop_sim.cell import Cell, format_cell
-from workshop_sim.grid import GridMap
+from workshop_sim.core.cell import Cell, format_cell
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.trace import holding_intervals
 from workshop_sim.plots.derive import Results, waits
 from workshop_sim.plots.layout import draw_map, results_grid
-from workshop_sim.trace import holding_intervals
 
 #: Panel name -> (title, unit) in the order ``all`` draws them.
 PANELS = {
@@ -68,7 +68,7 @@ def cell_heat(results: Results) -> CellHeat:
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event, Move
+    >>> from workshop_sim.core.trace import Event, Move
     >>> mv = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("B", "K", (0, 2), (0, 1), 3.0, 4.0)]
     >>> ev = [Event(1.0, "B", "K", "wait_start", "cell=0,1 holder=A"),
     ...       Event(3.0, "B", "K", "wait_end", "cell=0,1 waited=2.000000 outcome=granted")]
@@ -123,7 +123,7 @@ def draw_heatmap(results: Results, panel: str = "wait"):
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], [])
     >>> art = draw_heatmap(r, "all").chart_artists
     >>> art.panels, art.labelled["passages"]

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.core.grid import Cell, GridMap
 from workshop_sim.plots.derive import Results, cell_windows, routes, waits
 from workshop_sim.plots.style import agv_colors, legend_outside, natural_key, plural
 from workshop_sim.plots.time_windows import find_overlaps
@@ -40,7 +40,7 @@ def results_grid(results: Results) -> tuple[GridMap, bool]:
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> grid, real = results_grid(Results(Path("."), [Move("A", "J", (0, 0), (2, 3), 0, 1)], []))
     >>> grid.shape, real
     ((3, 4), False)
@@ -61,7 +61,7 @@ def conflict_cells(results: Results) -> list[Cell]:
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event
+    >>> from workshop_sim.core.trace import Event
     >>> conflict_cells(Results(Path("."), [], [Event(1.0, "A", "J", "wait_start", "cell=2,3")]))
     [(2, 3)]
     """
@@ -154,7 +154,7 @@ def draw_layout(results: Results):
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Move
+    >>> from workshop_sim.core.trace import Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], [])
     >>> art = draw_layout(r).chart_artists
     >>> list(art.routes), art.conflict_cells

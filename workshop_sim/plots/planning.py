@@ -14,7 +14,7 @@ from functools import partial
 
 import numpy as np
 
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.core.grid import Cell, GridMap
 
 
 def _pyplot():
@@ -57,7 +57,7 @@ def paths_figure(
     Examples
     --------
     >>> import numpy as np
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> g = GridMap(np.zeros((3, 3), dtype=bool))
     >>> fig = fig5_paths(g, {"CACO": [(0, 0), (1, 1), (2, 2)], "CACOS": []}, (0, 0), (2, 2))
     >>> len(fig.axes)

@@ -22,7 +22,7 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 
 #: Marks a page written by this tool: only such a file is ever overwritten.
 GENERATOR = "workshop-sim replay"
@@ -81,9 +81,9 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     >>> page.name, 'dataset.ready' in page.read_text()
     ('replay.html', True)
     """
+    from workshop_sim.io.results import _write_atomically, record_outputs
     from workshop_sim.plots.derive import load_results
     from workshop_sim.replay.payload import build_payload
-    from workshop_sim.results import _write_atomically, record_outputs
 
     results = load_results(results_dir)
     target = Path(out) if out is not None else Path(results_dir) / "replay.html"

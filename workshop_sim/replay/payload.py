@@ -59,7 +59,7 @@ def build_payload(results: Results) -> dict[str, Any]:
     Examples
     --------
     >>> from pathlib import Path
-    >>> from workshop_sim.trace import Event, Move
+    >>> from workshop_sim.core.trace import Event, Move
     >>> r = Results(Path("."), [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)],
     ...             [Event(0.0, "A", "J", "assigned"), Event(1.0, "A", "J", "completed")])
     >>> p = build_payload(r)

@@ -6,7 +6,7 @@ a ``fleet`` and generated tasks, and checks everything that needs more than one
 value at a time: cells on the map and free, duplicate ids and station names, a
 task for an unknown AGV, reachability of pickups and dropoffs from the AGV
 starts, and the planner and policy names.  Every problem becomes a
-:class:`~workshop_sim.errors.Diagnostic` placed on the offending key; the pass
+:class:`~workshop_sim.core.errors.Diagnostic` placed on the offending key; the pass
 never stops at the first one.
 """
 
@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from workshop_sim import limits
-from workshop_sim.cell import format_cell_yaml
-from workshop_sim.errors import Diagnostic
-from workshop_sim.grid import Cell, GridMap, random_grid
-from workshop_sim.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
+from workshop_sim.core import limits
+from workshop_sim.core.cell import format_cell_yaml
+from workshop_sim.core.errors import Diagnostic
+from workshop_sim.core.grid import Cell, GridMap, random_grid
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.io.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
 from workshop_sim.scenario.generate import MAX_GENERATED, generate_tasks
 from workshop_sim.scenario.marks import KeyPath, Mark, MarkedDocument
 from workshop_sim.scenario.model import (
@@ -37,7 +38,6 @@ from workshop_sim.scenario.model import (
     TaskSpec,
 )
 from workshop_sim.scenario.schema import CellRef, ScenarioDoc
-from workshop_sim.seeding import derive_rng
 
 #: Characters of an inline ``map.grid``: the MovingAI ones plus ``#`` for blocked.
 GRID_FREE = FREE_CHARS
@@ -490,7 +490,7 @@ class _Resolution:
         return cell if self.grid is not None and self.grid.is_free(cell) else None
 
     def check_limits(self, n_tasks: int) -> None:
-        """The documented limits that need several sections (:mod:`workshop_sim.limits`)."""
+        """The documented limits that need several sections (:mod:`workshop_sim.core.limits`)."""
         if n_tasks > limits.MAX_TASKS:
             self.error(
                 ("generated_tasks",) if self.doc.generated_tasks else ("tasks",),
@@ -508,7 +508,7 @@ class _Resolution:
 
     def check_names(self) -> None:
         from workshop_sim.planning import PLANNERS
-        from workshop_sim.sim.policies import POLICIES
+        from workshop_sim.policies.registry import POLICIES
 
         algorithm = self.doc.planner.algorithm
         if algorithm not in PLANNERS:
@@ -589,7 +589,7 @@ def resolve(
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
     if doc.coordination.policy == "pibt" and run.grid is not None and present.map_exact:
-        from workshop_sim.pibt import workshop_problem
+        from workshop_sim.policies.pibt.planner import workshop_problem
 
         problem = workshop_problem(run.grid.connectivity, [a.speed for a in agvs])
         if problem:

@@ -1,7 +1,7 @@
 """Generated transport jobs: Poisson arrivals, random priorities, stations drawn from choices.
 
 All randomness comes from the scenario seed through
-:func:`workshop_sim.seeding.derive_rng` with keys ``("tasks", "arrivals")``,
+:func:`workshop_sim.core.seeding.derive_rng` with keys ``("tasks", "arrivals")``,
 ``("tasks", "priorities")`` and ``("tasks", "stations")``: one independent
 stream per aspect, so that e.g. changing the priority distribution does not
 move the arrival times.
@@ -13,10 +13,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from workshop_sim.grid import Cell
-from workshop_sim.limits import MAX_TASKS
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.limits import MAX_TASKS
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.scenario.model import TaskSpec
-from workshop_sim.seeding import derive_rng
 
 #: Safety cap on the number of generated jobs (a huge rate times a long horizon).
 MAX_GENERATED = MAX_TASKS
@@ -39,7 +39,7 @@ def arrival_times(
 
     Examples
     --------
-    >>> from workshop_sim.seeding import derive_rng
+    >>> from workshop_sim.core.seeding import derive_rng
     >>> t = arrival_times(derive_rng(1, "doc"), rate=0.5, count=4)
     >>> len(t), t == sorted(t), t[0] > 0
     (4, True, True)

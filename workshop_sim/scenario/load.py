@@ -12,7 +12,7 @@ The pipeline is
 
 Every stage reports all of its problems, and the stages after the schema still
 run on the parts of the document that passed it, so one ``validate`` shows
-every error at once.  Any problem raises :class:`~workshop_sim.errors.UserError`
+every error at once.  Any problem raises :class:`~workshop_sim.core.errors.UserError`
 whose messages read ``FILE:LINE:COL: dotted.key: message``.
 """
 
@@ -28,8 +28,8 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 
-from workshop_sim.errors import Diagnostic, UserError
-from workshop_sim.limits import MAX_FILE_BYTES, read_bounded
+from workshop_sim.core.errors import Diagnostic, UserError
+from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
 from workshop_sim.scenario.checks import Present, did_you_mean, resolve
 from workshop_sim.scenario.marks import OVERRIDE_FILE, MarkedDocument, apply_overrides, compose
 from workshop_sim.scenario.model import Scenario
@@ -310,7 +310,7 @@ def load_scenario_text(
     >>> load_scenario_text("name: x\\nmap: {grid: '..'}\\nagvs: []\\n", "x.yaml")
     Traceback (most recent call last):
     ...
-    workshop_sim.errors.UserError: x.yaml:3:7: agvs: the scenario needs at least one AGV
+    workshop_sim.core.errors.UserError: x.yaml:3:7: agvs: the scenario needs at least one AGV
     """
     scenario, problems = check_text(text, filename, overrides, base_dir)
     if scenario is None:

@@ -24,8 +24,8 @@ from yaml.constructor import SafeConstructor
 from yaml.events import AliasEvent
 from yaml.resolver import Resolver
 
-from workshop_sim import limits
-from workshop_sim.errors import Diagnostic
+from workshop_sim.core import limits
+from workshop_sim.core.errors import Diagnostic
 
 #: Where a value sits in a scenario document, by keys and list positions: ``("agvs", 0, "start")``.
 KeyPath = tuple[str | int, ...]
@@ -43,7 +43,7 @@ class Mark:
     col: int
 
     def diagnostic(self, key: KeyPath | str, message: str) -> Diagnostic:
-        """A :class:`~workshop_sim.errors.Diagnostic` at this position.
+        """A :class:`~workshop_sim.core.errors.Diagnostic` at this position.
 
         Examples
         --------
@@ -151,7 +151,7 @@ class _CountingComposer(Composer):
 
     An alias costs the size of the node it names, so that a "billion laughs"
     document is refused as soon as its expansion passes
-    :data:`~workshop_sim.limits.MAX_NODES`, in time proportional to its text; an
+    :data:`~workshop_sim.core.limits.MAX_NODES`, in time proportional to its text; an
     alias to a node still being composed (a cycle) is refused outright.
     """
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from workshop_sim.errors import UserError
-from workshop_sim.grid import Cell, GridMap
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import Cell, GridMap
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ class SimulationSpec:
     until: float = 1000.0
     replan_after: float = 3.0
     backoff_delay: float = DEFAULT_BACKOFF_DELAY
-    #: Start (T) of the steady state: see :mod:`workshop_sim.operations`.
+    #: Start (T) of the steady state: see :mod:`workshop_sim.analysis.operations`.
     warmup: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
@@ -122,7 +122,7 @@ class Scenario:
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> s = Scenario(name="tiny", grid=GridMap.from_text("...."),
     ...              agvs=(AgvSpec("AGV1", (0, 0)),), tasks=(TaskSpec("J1", dropoff=(0, 3)),))
     >>> s.to_dict()["map"]["grid"]
@@ -146,7 +146,7 @@ class Scenario:
         self.validate()
 
     def validate(self) -> None:
-        """Raise :class:`~workshop_sim.errors.UserError` listing why this scenario cannot run.
+        """Raise :class:`~workshop_sim.core.errors.UserError` listing why this scenario cannot run.
 
         The loader reports the same problems with file positions before it
         builds a Scenario; this protects scenarios built in Python, once, when
@@ -154,11 +154,11 @@ class Scenario:
 
         Examples
         --------
-        >>> from workshop_sim.grid import GridMap
+        >>> from workshop_sim.core.grid import GridMap
         >>> Scenario("bad", GridMap.from_text("..#"), (AgvSpec("A", (0, 2)),), ())
         Traceback (most recent call last):
         ...
-        workshop_sim.errors.UserError: agvs.A.start: cell (0, 2) is not a free cell
+        workshop_sim.core.errors.UserError: agvs.A.start: cell (0, 2) is not a free cell
         """
         problems = [*self._agv_problems(), *self._task_problems()]
         sim = self.simulation

@@ -24,7 +24,7 @@ from pydantic import (
     WithJsonSchema,
 )
 
-from workshop_sim import limits
+from workshop_sim.core import limits
 
 #: A cell written as ``[row, col]`` (0-based) or as the name of a station.
 CELL_JSON_SCHEMA: dict[str, Any] = {
@@ -63,7 +63,7 @@ def _identifier(value: str) -> str:
 
 
 #: A name or id (scenario name, AGV, task and station ids, id prefixes): used in file
-#: names and CSV cells, so restricted to :data:`workshop_sim.limits.ID_PATTERN`.
+#: names and CSV cells, so restricted to :data:`workshop_sim.core.limits.ID_PATTERN`.
 Identifier = Annotated[
     str,
     AfterValidator(_identifier),

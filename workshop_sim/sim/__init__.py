@@ -6,23 +6,13 @@ Modules: :mod:`~workshop_sim.sim.workshop` (cells as resources, shared state),
 :mod:`~workshop_sim.sim.fleet` (questions about the whole fleet when giving way),
 :mod:`~workshop_sim.sim.tasks` (release and assignment),
 :mod:`~workshop_sim.sim.planner_service`, :mod:`~workshop_sim.sim.record_points`,
-:mod:`~workshop_sim.sim.deadlock`, :mod:`~workshop_sim.sim.policy` (the
-coordination hook) with :mod:`~workshop_sim.sim.policies` (the registry) and
-:mod:`~workshop_sim.sim.runner` (:func:`simulate`).  Writing a results folder is
-:func:`workshop_sim.run.run_scenario`, one layer up.
+:mod:`~workshop_sim.sim.deadlock` and :mod:`~workshop_sim.sim.policy` (the
+coordination hook).  The policies themselves are in :mod:`workshop_sim.policies`;
+running a scenario, in memory or into a results folder, is :mod:`workshop_sim.run`,
+above both.
 """
 
-from workshop_sim.sim.policies import POLICIES, make_policy
 from workshop_sim.sim.policy import Policy, WorkshopView
 from workshop_sim.sim.record_points import RecordPoints
-from workshop_sim.sim.runner import SimulationResult, simulate
 
-__all__ = [
-    "POLICIES",
-    "Policy",
-    "RecordPoints",
-    "SimulationResult",
-    "WorkshopView",
-    "make_policy",
-    "simulate",
-]
+__all__ = ["Policy", "RecordPoints", "WorkshopView"]

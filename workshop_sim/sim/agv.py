@@ -25,8 +25,9 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from workshop_sim.cell import format_cell
-from workshop_sim.grid import Cell, diagonal_block
+from workshop_sim.core.cell import format_cell
+from workshop_sim.core.grid import Cell, diagonal_block
+from workshop_sim.core.trace import DetailValue, Move, format_detail
 from workshop_sim.planning import PlanResult, path_length
 from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, parked_cells, queued_cells, retreat_route
@@ -42,7 +43,6 @@ from workshop_sim.sim.messages import (
     UnknownMessageError,
     WaitOutcome,
 )
-from workshop_sim.trace import DetailValue, Move, format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec

@@ -16,7 +16,7 @@ neighbours are all taken, is cleared by an AGV next to it making room, or else
 by a *push*: the AGVs queued in a chain behind a cycle member all back off
 towards the nearest vacant cell off the others' routes.  Every deadlock and its
 resolution is logged as a ``deadlock`` event, with its kind
-(:mod:`workshop_sim.deadlock_kinds`).  When nothing can break a cycle
+(:mod:`workshop_sim.analysis.deadlock_kinds`).  When nothing can break a cycle
 (``action=none``, counted as ``deadlocks_unresolved`` in the metrics) it is
 looked at again after ``backoff_delay``, twice that, ... up to :data:`RETRIES`
 times, while its AGV still waits; a retry is logged with ``retry=K``.
@@ -30,8 +30,9 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
-from workshop_sim.deadlock_kinds import deadlock_kind
-from workshop_sim.grid import Cell
+from workshop_sim.analysis.deadlock_kinds import deadlock_kind
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.trace import format_detail
 from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, push_chain, retreat_route, spread_out
 from workshop_sim.sim.messages import (
@@ -42,7 +43,6 @@ from workshop_sim.sim.messages import (
     Replan,
     UnknownMessageError,
 )
-from workshop_sim.trace import format_detail
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv, PendingWait
@@ -181,7 +181,7 @@ class DeadlockResolver:
             agv.interrupt_wait(order)
 
     def kind(self, cycle: list[Agv], action: str, victim: Agv | None) -> str:
-        """The kind of this deadlock (:func:`workshop_sim.deadlock_kinds.deadlock_kind`).
+        """The kind of this deadlock (:func:`workshop_sim.analysis.deadlock_kinds.deadlock_kind`).
 
         Logged with the event, so that ``events.csv`` says it where it happens;
         ``deadlocks.csv`` rebuilds the same kind from the trace alone.

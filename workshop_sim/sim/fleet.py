@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections import deque
 from typing import TYPE_CHECKING
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 from workshop_sim.sim.agv_state import AgvState
 
 if TYPE_CHECKING:

@@ -40,7 +40,7 @@ from collections.abc import Sequence, Set
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import TaskSpec

@@ -21,11 +21,11 @@ from typing import Any
 
 import networkx as nx
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.seeding import derive_rng
 from workshop_sim.planning import PlanResult, get_planner
 from workshop_sim.planning.base import Weight
 from workshop_sim.planning.grid_search import grid_search_for
-from workshop_sim.seeding import derive_rng
 
 
 class PlannerService:
@@ -44,7 +44,7 @@ class PlannerService:
 
     Examples
     --------
-    >>> from workshop_sim.grid import GridMap
+    >>> from workshop_sim.core.grid import GridMap
     >>> svc = PlannerService(GridMap.from_text("...\\n...").to_graph(), "astar", {}, seed=1)
     >>> svc.plan("AGV1", (0, 0), (0, 2), blocked={(0, 1)}).path
     [(0, 0), (1, 1), (0, 2)]
@@ -120,7 +120,7 @@ class PlannerService:
 
         Examples
         --------
-        >>> from workshop_sim.grid import GridMap
+        >>> from workshop_sim.core.grid import GridMap
         >>> svc = PlannerService(GridMap.from_text("....").to_graph(), "astar", {}, seed=1)
         >>> svc.plan_on("A", (0, 0), (0, 3), lambda: 1 / 0, blocked={(0, 2)}).success
         False

@@ -6,7 +6,7 @@ itself; it only chooses the edge weight the planner uses.  It reads the
 workshop only through :class:`WorkshopView` (the simulation's
 :class:`~workshop_sim.sim.workshop.Workshop` is one), so a policy can be tested
 against a hand-made view.  Registered policies are in
-:data:`workshop_sim.sim.policies.POLICIES`.
+:data:`workshop_sim.policies.registry.POLICIES`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Generator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
-from workshop_sim.grid import Cell
+from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import Weight
 from workshop_sim.sim.messages import Booked, UnknownMessageError
 
@@ -23,10 +23,10 @@ if TYPE_CHECKING:
     import numpy as np
     import simpy
 
+    from workshop_sim.core.trace import Move
     from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.record_points import RecordPoints
-    from workshop_sim.trace import Move
 
 
 class VehicleView(Protocol):

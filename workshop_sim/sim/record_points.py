@@ -11,8 +11,8 @@ from __future__ import annotations
 import bisect
 from collections import defaultdict
 
-from workshop_sim.grid import Cell
-from workshop_sim.segment import Segment, segment_key
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.segment import Segment, segment_key
 
 
 class RecordPoints:

@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import simpy
 
-from workshop_sim.trace import format_detail
+from workshop_sim.core.trace import format_detail
 
 if TYPE_CHECKING:
-    from workshop_sim.grid import Cell
+    from workshop_sim.core.grid import Cell
     from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop

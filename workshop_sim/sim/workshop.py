@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 
 import simpy
 
-from workshop_sim.grid import Cell, GridMap, diagonal_block
+from workshop_sim.core.grid import Cell, GridMap, diagonal_block
+from workshop_sim.core.trace import Event, Move
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.policy import Policy
 from workshop_sim.sim.record_points import RecordPoints
-from workshop_sim.trace import Event, Move
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv

@@ -32,7 +32,7 @@ from typing import Annotated, Any
 import numpy as np
 from pydantic import Field, ValidationError
 
-from workshop_sim.errors import Diagnostic, UserError
+from workshop_sim.core.errors import Diagnostic, UserError
 from workshop_sim.scenario.load import EXTENSION, _read, check_marked, schema_problems
 from workshop_sim.scenario.marks import KeyPath, MarkedDocument, compose, graft, split_key
 from workshop_sim.scenario.schema import _Section
@@ -164,7 +164,7 @@ def _with_context(problem: Diagnostic, levels: Sequence[tuple[str, Any]]) -> Dia
 
 def _inline_map(data: dict[str, Any], base_dir: Path) -> None:
     # A worker on another machine cannot read the map file: send the grid itself.
-    from workshop_sim.movingai import read_map
+    from workshop_sim.io.movingai import read_map
 
     m = data.get("map")
     if isinstance(m, dict) and isinstance(m.get("file"), str):
@@ -292,7 +292,7 @@ def load_sweep(path: str | Path) -> Sweep:
     >>> load_sweep(os.path.join(d, "w.yaml"))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    workshop_sim.errors.UserError: ...w.yaml:3:20: fleet.count: 3 AGVs need 3 home cells, ...
+    workshop_sim.core.errors.UserError: ...w.yaml:3:20: fleet.count: 3 AGVs need 3 home cells, ...
     """
     path = Path(path)
     text = _read(path)

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim import __version__
-from workshop_sim.errors import UserError
-from workshop_sim.results import MARKER, read_marker, reserve_output, write_json, write_marker
+from workshop_sim.core.errors import UserError
+from workshop_sim.io.results import MARKER, read_marker, reserve_output, write_json, write_marker
 from workshop_sim.sweep.design import Run, Sweep
 from workshop_sim.sweep.executors import open_executor, stop_processes
 from workshop_sim.sweep.results_file import FILE_NAME, ResultsFile, fixed_columns, run_row
@@ -144,7 +144,7 @@ def run_sweep(
     progress : bool, optional
         Show a progress bar; default: when standard error is a terminal.
     """
-    # The folder rules of every results folder (workshop_sim.results): a folder that is
+    # The folder rules of every results folder (workshop_sim.io.results): a folder that is
     # not ours is refused before anything runs, and a lock keeps a second writer out.
     with reserve_output(out_dir, protect=[sweep.file, sweep.scenario_file]) as path:
         return _run_sweep(sweep, path, jobs, dask, scheduler, resume, plot, run_function, progress)

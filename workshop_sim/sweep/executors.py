@@ -23,7 +23,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 
 from workshop_sim import __version__
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 
 #: Seconds to wait for an existing Dask scheduler to answer.
 CONNECT_TIMEOUT_S = 10

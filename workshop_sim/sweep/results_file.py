@@ -22,8 +22,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.errors import Diagnostic, UserError
-from workshop_sim.results import write_marker
+from workshop_sim.core.errors import Diagnostic, UserError
+from workshop_sim.io.results import write_marker
 from workshop_sim.sweep.design import Run, Sweep
 
 FILE_NAME = "results.csv"

@@ -13,7 +13,7 @@ import copy
 import json
 from typing import Any
 
-from workshop_sim.errors import UserError
+from workshop_sim.core.errors import UserError
 
 
 def scalar_metrics(metrics: dict[str, Any]) -> dict[str, float | int]:
@@ -46,10 +46,10 @@ def run_scenario_dict(scenario: dict[str, Any], seed: int) -> dict[str, float | 
     >>> m["makespan"], m["throughput"], m["utilisation_moving_loaded"]
     (3.0, 333.333333, 1.0)
     """
-    from workshop_sim.results import dumps_json
+    from workshop_sim.io.results import dumps_json
+    from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.load import check_marked
     from workshop_sim.scenario.marks import MarkedDocument
-    from workshop_sim.sim import simulate
     from workshop_sim.sweep.design import RUN_FILE
 
     data = copy.deepcopy(scenario)

@@ -1,0 +1,184 @@
+"""The project's own collision check of a simulation trace (``workshop-sim check``).
+
+Cells are held by the holding rule of :mod:`workshop_sim.core.trace`
+(:func:`~workshop_sim.core.trace.holding_intervals`): from the departure of the move
+into a cell until the arrival of the move out of it, half-open, the start cell
+from the start of the run and the last cell until the end.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from workshop_sim.core.cell import format_cell
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid import Cell, GridMap, diagonal_block
+from workshop_sim.core.trace import Move, holding_intervals, read_moves
+
+#: Times in moves.csv have 6 decimals; differences below this are rounding.
+EPS = 1e-6
+
+
+#: A move may be this much (relative) faster than length / speed: speeds in metrics.json
+#: are rounded to 6 decimals, times in moves.csv too.
+SPEED_TOLERANCE = 1e-5
+
+
+def _per_agv_problems(
+    agv: str, moves: list[Move], grid: GridMap, start: Cell | None, speed: float | None = None
+) -> list[str]:
+    problems = []
+    prev: Move | None = None
+    for m in moves:
+        where = f"{agv} {format_cell(m.src)}->{format_cell(m.dst)} at {m.t_depart:g}"
+        if not (math.isfinite(m.t_depart) and math.isfinite(m.t_arrive)) or m.t_depart < 0:
+            # A nan compares false with everything and would hide any overlap it is part of.
+            problems.append(f"{where}: times {m.t_depart:g} -> {m.t_arrive:g} are not finite >= 0")
+            prev = m
+            continue
+        if not grid.step_allowed(m.src, m.dst):
+            if not (grid.is_free(m.src) and grid.is_free(m.dst)):
+                problems.append(f"{where}: move into or out of an obstacle or off the map")
+            else:
+                problems.append(f"{where}: illegal move (not adjacent, or cuts a blocked corner)")
+        if m.t_arrive <= m.t_depart:
+            problems.append(f"{where}: arrives at {m.t_arrive:g}, not after departing")
+        elif speed is not None and grid.step_allowed(m.src, m.dst):
+            least = grid.step_length(m.src, m.dst) / speed
+            if m.t_arrive - m.t_depart < least * (1 - SPEED_TOLERANCE) - 2 * EPS:
+                problems.append(
+                    f"{where}: takes {m.t_arrive - m.t_depart:g} T, faster than its "
+                    f"{grid.step_length(m.src, m.dst):g} m at {speed:g} m/T allow ({least:g} T)"
+                )
+        expected_src = prev.dst if prev is not None else start
+        if expected_src is not None and m.src != expected_src:
+            problems.append(f"{where}: not contiguous, the AGV was at {format_cell(expected_src)}")
+        if prev is not None and m.t_depart < prev.t_arrive - EPS:
+            problems.append(f"{where}: departs before arriving at {format_cell(prev.dst)}")
+        prev = m
+    return problems
+
+
+def _overlaps(items: list[tuple[float, float, str, str]]) -> list[str]:
+    """Pairs of different AGVs whose half-open intervals overlap, by a sweep."""
+    items.sort()
+    problems = []
+    active: list[tuple[float, float, str, str]] = []
+    for item in items:
+        t0, _t1, agv, _what = item
+        active = [a for a in active if a[1] > t0 + EPS]
+        for a in active:
+            if a[2] != agv:
+                problems.append((a, item))
+        active.append(item)
+    return problems
+
+
+def check_trace(
+    moves: Sequence[Move],
+    grid: GridMap,
+    starts: Mapping[str, Cell] | None = None,
+    speeds: Mapping[str, float] | None = None,
+) -> list[str]:
+    """Every violation in a trace; an empty list means the trace is clean.
+
+    Checks, per AGV: moves are legal on ``grid`` (free cells, adjacent, the
+    corner rule), contiguous (each starts where the previous ended, the first
+    at ``starts[agv]`` if given), ordered in time, with finite times and no
+    faster than ``speeds[agv]`` (m/T) allows, if given.  Between AGVs: no two
+    hold the same cell at overlapping times, and no two cross the two diagonals
+    of one 2x2 block at overlapping times.
+
+    Examples
+    --------
+    >>> g = GridMap.from_text("...\\n...")
+    >>> ok = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)]
+    >>> check_trace(ok, g)
+    []
+    >>> swap = ok + [Move("B", "K", (0, 1), (0, 0), 0.0, 1.0)]
+    >>> check_trace(swap, g)[0]
+    'cell 0,0: A holds it from -inf to 1, B from 0 to inf'
+    """
+    problems: list[str] = []
+    by_agv: dict[str, list[Move]] = defaultdict(list)
+    for m in moves:
+        by_agv[m.agv].append(m)
+    for agv, own in by_agv.items():
+        start = tuple(starts[agv]) if starts and agv in starts else None
+        speed = speeds.get(agv) if speeds else None
+        problems.extend(_per_agv_problems(agv, own, grid, start, speed))
+    # Rows without finite times are reported above; they cannot take part in the sweeps.
+    moves = [m for m in moves if math.isfinite(m.t_depart) and math.isfinite(m.t_arrive)]
+
+    per_cell: dict[Cell, list[tuple[float, float, str, str]]] = defaultdict(list)
+    for cell, t0, t1, agv in holding_intervals(moves, starts):
+        per_cell[cell].append((t0, t1, agv, ""))
+    for cell in sorted(per_cell):
+        for a, b in _overlaps(per_cell[cell]):
+            problems.append(
+                f"cell {format_cell(cell)}: {a[2]} holds it from {a[0]:g} to {a[1]:g}, "
+                f"{b[2]} from {b[0]:g} to {b[1]:g}"
+            )
+
+    per_block: dict[Cell, list[tuple[float, float, str, str]]] = defaultdict(list)
+    for m in moves:
+        dr, dc = m.dst[0] - m.src[0], m.dst[1] - m.src[1]
+        if dr and dc:
+            block = diagonal_block(m.src, m.dst)
+            per_block[block].append((m.t_depart, m.t_arrive, m.agv, "\\" if dr * dc > 0 else "/"))
+    for block in sorted(per_block):
+        for a, b in _overlaps(per_block[block]):
+            if a[3] != b[3]:
+                problems.append(
+                    f"block {format_cell(block)}: {a[2]} and {b[2]} cross its diagonals at "
+                    f"{max(a[0], b[0]):g}"
+                )
+    return problems
+
+
+def grid_from_scenario_dict(data: Mapping) -> GridMap:
+    """The grid described by a resolved scenario's ``map`` entry (as in metrics.json)."""
+    m = data["map"]
+    return GridMap.from_text(
+        m["grid"],
+        cell_size=float(m.get("cell_size", 1.0)),
+        connectivity=int(m.get("connectivity", 8)),
+        corner_cutting=bool(m.get("corner_cutting", False)),
+    )
+
+
+def check_results_dir(path: str | Path) -> list[str]:
+    """Check ``moves.csv`` of a results folder against its ``metrics.json``.
+
+    The trace is checked on its own (:func:`check_trace`, with the map, the
+    AGVs' starts and speeds of the scenario saved in ``metrics.json``) and
+    against the figures of ``metrics.json``
+    (:func:`workshop_sim.analysis.consistency.metrics_problems`), so a truncated or
+    edited trace is a violation.
+
+    Raises :class:`~workshop_sim.core.errors.UserError` when the folder or its files
+    are missing, unreadable or of the wrong shape.
+    """
+    from workshop_sim.analysis.consistency import metrics_problems, read_metrics
+    from workshop_sim.core.limits import MAX_FILE_BYTES
+
+    path = Path(path)
+    moves_path, metrics_path = path / "moves.csv", path / "metrics.json"
+    for p in (moves_path, metrics_path):
+        if not p.is_file():
+            raise UserError(f"{p}: no such file (is {path} a results folder of workshop-sim run?)")
+    metrics = read_metrics(metrics_path)
+    if moves_path.stat().st_size > 64 * MAX_FILE_BYTES:
+        raise UserError(f"{moves_path}: larger than {64 * MAX_FILE_BYTES} bytes")
+    try:
+        moves = read_moves(moves_path)
+        grid = grid_from_scenario_dict(metrics["scenario"])
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: cannot read results: {' '.join(str(exc).split())}") from None
+    agvs = metrics["scenario"]["agvs"]
+    starts = {a["id"]: (a["start"][0], a["start"][1]) for a in agvs}
+    speeds = {a["id"]: float(a.get("speed", 1.0)) for a in agvs}
+    return check_trace(moves, grid, starts, speeds) + metrics_problems(moves, metrics, grid)

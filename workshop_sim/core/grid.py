@@ -1,0 +1,263 @@
+"""Occupancy-grid model of the workshop floor.
+
+Cells are ``(row, col)``, 0-based, with ``(0, 0)`` in the upper-left corner.
+An orthogonal step between neighbouring cells is ``cell_size`` metres long and
+a diagonal step ``sqrt(2) * cell_size``.  With corner cutting off (the default,
+and the MovingAI rule) a diagonal step needs both orthogonal neighbours free.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+
+from workshop_sim.core.cell import Cell
+
+#: The four orthogonal offsets, then the four diagonal ones.
+ORTHOGONAL: tuple[Cell, ...] = ((-1, 0), (0, 1), (1, 0), (0, -1))
+DIAGONAL: tuple[Cell, ...] = ((-1, 1), (1, 1), (1, -1), (-1, -1))
+OFFSETS_8: tuple[Cell, ...] = ORTHOGONAL + DIAGONAL
+
+SQRT2 = math.sqrt(2.0)
+
+
+def octile_distance(
+    a: Sequence[int], b: Sequence[int], cell_size: float = 1.0, connectivity: int = 8
+) -> float:
+    """Shortest obstacle-free distance in metres between two cells on an open grid.
+
+    Octile distance when 8-connected, Manhattan distance when 4-connected; a
+    lower bound of the route length on any map, hence an admissible heuristic.
+
+    Examples
+    --------
+    >>> round(octile_distance((0, 0), (2, 3)), 4)
+    3.8284
+    >>> octile_distance((0, 0), (2, 3), connectivity=4)
+    5.0
+    """
+    dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+    if connectivity == 4:
+        return cell_size * (dr + dc)
+    return cell_size * (max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
+
+
+def diagonal_block(a: Sequence[int], b: Sequence[int]) -> Cell:
+    """The upper-left cell of the 2x2 block that the diagonal move ``a -> b`` crosses.
+
+    Examples
+    --------
+    >>> diagonal_block((3, 4), (2, 5))
+    (2, 4)
+    """
+    return (min(a[0], b[0]), min(a[1], b[1]))
+
+
+@dataclass(frozen=True)
+class GridMap:
+    """A rectangular occupancy grid.
+
+    Parameters
+    ----------
+    blocked : numpy.ndarray
+        Boolean array of shape ``(rows, cols)``; ``True`` marks an obstacle.
+    cell_size : float, optional
+        Side length of one cell in metres (default 1.0).
+    connectivity : {4, 8}, optional
+        Moves allowed from a cell (default 8).
+    corner_cutting : bool, optional
+        Allow a diagonal step past a blocked orthogonal neighbour (default False).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grid = GridMap(np.array([[0, 1], [0, 0]], dtype=bool))
+    >>> grid.is_free((0, 1))
+    False
+    >>> grid.neighbours((0, 0))
+    [(1, 0)]
+    >>> GridMap(grid.blocked, corner_cutting=True).neighbours((0, 0))
+    [(1, 0), (1, 1)]
+    """
+
+    blocked: np.ndarray
+    cell_size: float = 1.0
+    connectivity: int = 8
+    corner_cutting: bool = False
+    _free: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        arr = np.asarray(self.blocked, dtype=bool)
+        if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
+            raise ValueError(f"occupancy must be a non-empty 2-D array, got shape {arr.shape}")
+        if self.connectivity not in (4, 8):
+            raise ValueError(f"connectivity must be 4 or 8, got {self.connectivity}")
+        if not self.cell_size > 0:
+            raise ValueError(f"cell_size must be positive, got {self.cell_size}")
+        arr = arr.copy()
+        arr.flags.writeable = False
+        object.__setattr__(self, "blocked", arr)
+        object.__setattr__(self, "_free", ~arr)
+
+    # -- geometry -----------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the grid."""
+        return self.blocked.shape  # type: ignore[return-value]
+
+    @property
+    def rows(self) -> int:
+        return self.blocked.shape[0]
+
+    @property
+    def cols(self) -> int:
+        return self.blocked.shape[1]
+
+    def in_bounds(self, cell: Sequence[int]) -> bool:
+        """Whether ``cell`` lies on the map."""
+        r, c = cell
+        return 0 <= r < self.rows and 0 <= c < self.cols
+
+    def is_free(self, cell: Sequence[int]) -> bool:
+        """Whether ``cell`` is on the map and not an obstacle."""
+        return self.in_bounds(cell) and bool(self._free[cell[0], cell[1]])
+
+    def free_cells(self) -> list[Cell]:
+        """All free cells in row-major order."""
+        return [(int(r), int(c)) for r, c in np.argwhere(self._free)]
+
+    @property
+    def offsets(self) -> tuple[Cell, ...]:
+        return OFFSETS_8 if self.connectivity == 8 else ORTHOGONAL
+
+    def step_allowed(self, a: Sequence[int], b: Sequence[int]) -> bool:
+        """Whether one move from ``a`` to ``b`` is legal on this grid.
+
+        Both cells must be free and adjacent under the connectivity; a diagonal
+        move also obeys the corner rule.
+        """
+        dr, dc = b[0] - a[0], b[1] - a[1]
+        if (dr, dc) == (0, 0) or abs(dr) > 1 or abs(dc) > 1:
+            return False
+        if not (self.is_free(a) and self.is_free(b)):
+            return False
+        if dr and dc:
+            if self.connectivity == 4:
+                return False
+            if not self.corner_cutting:
+                return self.is_free((a[0] + dr, a[1])) and self.is_free((a[0], a[1] + dc))
+        return True
+
+    def neighbours(self, cell: Sequence[int]) -> list[Cell]:
+        """Cells reachable from ``cell`` in one legal move, orthogonal ones first."""
+        r, c = cell
+        return [
+            (r + dr, c + dc) for dr, dc in self.offsets if self.step_allowed(cell, (r + dr, c + dc))
+        ]
+
+    def step_length(self, a: Sequence[int], b: Sequence[int]) -> float:
+        """Geometric length in metres of the move ``a -> b`` (assumed adjacent)."""
+        diagonal = a[0] != b[0] and a[1] != b[1]
+        return self.cell_size * (SQRT2 if diagonal else 1.0)
+
+    def octile(self, a: Sequence[int], b: Sequence[int]) -> float:
+        """Octile distance (8-connected) or Manhattan distance (4-connected) in metres."""
+        return octile_distance(a, b, self.cell_size, self.connectivity)
+
+    def edges(self) -> Iterator[tuple[Cell, Cell, float]]:
+        """Each undirected legal move once, as ``(a, b, length)``."""
+        # Half of the offsets suffice because moves are symmetric.
+        half = ((0, 1), (1, 0), (1, 1), (1, -1)) if self.connectivity == 8 else ((0, 1), (1, 0))
+        for a in self.free_cells():
+            for dr, dc in half:
+                b = (a[0] + dr, a[1] + dc)
+                if self.step_allowed(a, b):
+                    yield a, b, self.step_length(a, b)
+
+    def to_graph(self) -> nx.Graph:
+        """The road network as a ``networkx.Graph``.
+
+        Nodes are free cells ``(row, col)``; each edge carries its geometric
+        ``length`` in metres.  The graph attributes ``cell_size``,
+        ``connectivity``, ``corner_cutting`` and ``grid`` describe the source.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
+        >>> g.number_of_nodes(), g.number_of_edges()
+        (4, 6)
+        >>> round(g.edges[(0, 0), (1, 1)]["length"], 4)
+        1.4142
+        """
+        g = nx.Graph(
+            cell_size=self.cell_size,
+            connectivity=self.connectivity,
+            corner_cutting=self.corner_cutting,
+            grid=self,
+        )
+        g.add_nodes_from(self.free_cells())
+        g.add_edges_from((a, b, {"length": length}) for a, b, length in self.edges())
+        return g
+
+    def to_text(self) -> str:
+        """The grid as rows of ``.`` (free) and ``@`` (blocked)."""
+        return "\n".join("".join("@" if b else "." for b in row) for row in self.blocked)
+
+    @classmethod
+    def from_text(cls, text: str, **kwargs: object) -> GridMap:
+        """Build a grid from rows of ``.`` (free) and ``#``/``@`` (blocked).
+
+        Examples
+        --------
+        >>> GridMap.from_text("..#\\n...").shape
+        (2, 3)
+        """
+        rows = [line.strip() for line in text.strip("\n").splitlines() if line.strip()]
+        widths = {len(r) for r in rows}
+        if len(widths) != 1:
+            raise ValueError(f"ragged grid: row lengths {sorted(widths)}")
+        arr = np.array([[ch in "#@OTSW" for ch in row] for row in rows], dtype=bool)
+        return cls(arr, **kwargs)  # type: ignore[arg-type]
+
+
+def random_grid(
+    rows: int,
+    cols: int,
+    obstacle_density: float,
+    rng: np.random.Generator,
+    keep_free: Iterable[Sequence[int]] = (),
+    **kwargs: object,
+) -> GridMap:
+    """A grid whose cells are blocked independently with probability ``obstacle_density``.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Size of the map.
+    obstacle_density : float
+        Probability in ``[0, 1]`` that a cell is an obstacle.
+    rng : numpy.random.Generator
+        Source of randomness; the same generator state gives the same map.
+    keep_free : iterable of cells
+        Cells forced free (e.g. start and goal).
+    **kwargs
+        Passed to :class:`GridMap` (``cell_size``, ``connectivity``, ``corner_cutting``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = random_grid(20, 20, 0.3, np.random.default_rng(1), keep_free=[(0, 0)])
+    >>> g.shape, g.is_free((0, 0))
+    ((20, 20), True)
+    """
+    if not 0.0 <= obstacle_density <= 1.0:
+        raise ValueError(f"obstacle_density must be in [0, 1], got {obstacle_density}")
+    arr = rng.random((rows, cols)) < obstacle_density
+    for r, c in keep_free:
+        arr[r, c] = False
+    return GridMap(arr, **kwargs)  # type: ignore[arg-type]

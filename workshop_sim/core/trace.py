@@ -1,0 +1,406 @@
+"""The simulation trace and what it means: the one home of the rules.
+
+``moves.csv`` (one row per segment traversed) and ``events.csv`` (one row per
+event) are the only outputs that plots, the collision check and metrics are
+derived from, so their format and their reading are fixed here once:
+
+* **Event details** are ``key=value`` fields separated by one space, written by
+  :func:`format_detail` and read back by :func:`parse_detail` (a bare word is a
+  flag).  Cells are written ``r,c`` (:mod:`workshop_sim.core.cell`).
+* **Holding a cell** (:func:`holding_intervals`).  An AGV holds a cell from the
+  moment it starts moving into it (``t_depart`` of the move into it) until it
+  arrives at the next cell (``t_arrive`` of the move out of it); it holds its
+  start cell from the start of the run and its last cell until the end.
+  Intervals are half-open, so one AGV may enter a cell at the very moment
+  another arrives in the cell beyond it.  Where a trace jumps (a move starts
+  elsewhere than the previous one ended, which the simulator never writes), the
+  last cell reached is held until that move departs.
+* **Waiting** (:func:`waits`).  A ``wait_start`` opens a wait of its AGV and the
+  AGV's next ``wait_end`` closes it; a wait still open when the trace ends
+  lasts until the end.  (The simulator always writes the ``wait_end``, before
+  any ``replanned``; a second ``wait_start`` while a wait is open, which it
+  never writes, restarts the wait.)  ``metrics.json`` is computed with this
+  rule, and the plots draw it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple, Protocol, TypeVar
+
+from workshop_sim.core.cell import Cell, format_cell, parse_cell
+
+T = TypeVar("T")
+
+MOVE_COLUMNS = ("agv", "task", "from_row", "from_col", "to_row", "to_col", "t_depart", "t_arrive")
+EVENT_COLUMNS = ("t", "agv", "task", "event", "detail")
+EVENT_KINDS = frozenset(
+    {
+        "released",
+        "assigned",
+        "planned",
+        "wait_start",
+        "wait_end",
+        "replanned",
+        "deadlock",
+        "yielded",
+        "completed",
+        "planned_wait",
+        "plan_failed",
+        "reservation_miss",
+    }
+)
+
+
+def _fmt(t: float) -> str:
+    # Fixed precision so that the same run gives byte-identical files.
+    return f"{t:.6f}"
+
+
+@dataclass(frozen=True)
+class Move:
+    """One segment: ``agv`` leaves ``src`` at ``t_depart`` and reaches ``dst`` at ``t_arrive``.
+
+    ``task`` is the task id being served, or ``""`` for a move made while idle
+    (e.g. yielding a parking cell).
+    """
+
+    agv: str
+    task: str
+    src: Cell
+    dst: Cell
+    t_depart: float
+    t_arrive: float
+
+    def row(self) -> list[str]:
+        return [
+            self.agv,
+            self.task,
+            *map(str, self.src),
+            *map(str, self.dst),
+            _fmt(self.t_depart),
+            _fmt(self.t_arrive),
+        ]
+
+
+@dataclass(frozen=True)
+class Event:
+    """One simulation event; ``event`` is one of :data:`EVENT_KINDS`."""
+
+    t: float
+    agv: str
+    task: str
+    event: str
+    detail: str = ""
+
+    def row(self) -> list[str]:
+        return [_fmt(self.t), self.agv, self.task, self.event, self.detail]
+
+    @property
+    def fields(self) -> dict[str, str | bool]:
+        """The detail as fields (see :func:`parse_detail`).
+
+        Examples
+        --------
+        >>> Event(0.0, "A", "J", "planned", "reason=dropoff to=0,3").fields["reason"]
+        'dropoff'
+        """
+        return parse_detail(self.detail)
+
+
+#: What :func:`format_detail` writes: cells as ``r,c``, floats with 6 decimals.
+DetailValue = str | int | float | Cell | bool
+
+
+def format_detail(**fields: DetailValue) -> str:
+    """An event detail: ``key=value`` fields, in the order given, one space apart.
+
+    A cell is written ``r,c``, a float with 6 decimals (like the times, so the
+    same run gives the same bytes), ``True`` as the bare key (a flag), and
+    anything else with :func:`str`; a ``False`` field is left out.  Write a
+    number whose spelling must be kept as given (a scenario's priority) as a
+    string.  Values are written as they are: one that contains a space cannot
+    be read back as one field.  A key that is a Python keyword is passed with
+    a trailing underscore (``from_=``, ``for_=``), which is dropped.
+
+    Examples
+    --------
+    >>> format_detail(reason="dropoff", to=(0, 3), cells=4, length=3.0)
+    'reason=dropoff to=0,3 cells=4 length=3.000000'
+    >>> format_detail(reason="retry", to=(2, 1), none=True)
+    'reason=retry to=2,1 none'
+    >>> format_detail(cell=(1, 1), holder="")
+    'cell=1,1 holder='
+    >>> format_detail(reason="parked", for_="B", from_=(1, 2), to=(3, 4))
+    'reason=parked for=B from=1,2 to=3,4'
+    """
+    parts = []
+    for name, value in fields.items():
+        key = name[:-1] if name.endswith("_") else name
+        if value is True:
+            parts.append(key)
+        elif value is False:
+            continue
+        elif isinstance(value, tuple):
+            parts.append(f"{key}={format_cell(value)}")
+        elif isinstance(value, float):
+            parts.append(f"{key}={value:.6f}")
+        else:
+            parts.append(f"{key}={value}")
+    return " ".join(parts)
+
+
+def parse_detail(detail: str) -> dict[str, str | bool]:
+    """The fields of an event detail written by :func:`format_detail`.
+
+    Values stay text (``"0,3"``, ``"3.000000"``); a bare word is a flag, ``True``.
+
+    Examples
+    --------
+    >>> parse_detail("reason=retry to=2,1 none")
+    {'reason': 'retry', 'to': '2,1', 'none': True}
+    >>> parse_detail("cell=1,1 holder=")
+    {'cell': '1,1', 'holder': ''}
+    >>> parse_detail("")
+    {}
+    """
+    out: dict[str, str | bool] = {}
+    for token in detail.split():
+        key, eq, value = token.partition("=")
+        out[key] = value if eq else True
+    return out
+
+
+def detail_cell(fields: Mapping[str, str | bool], key: str) -> Cell | None:
+    """The cell in field ``key`` of a parsed detail, or ``None`` if absent or not a cell.
+
+    Examples
+    --------
+    >>> detail_cell(parse_detail("cell=1,2 holder=B"), "cell")
+    (1, 2)
+    >>> detail_cell(parse_detail("block=0,0"), "cell") is None
+    True
+    """
+    value = fields.get(key)
+    if not isinstance(value, str):
+        return None
+    try:
+        return parse_cell(value)
+    except ValueError:
+        return None
+
+
+def _write(path: str | Path, columns: tuple[str, ...], records: Iterable[Move | Event]) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(columns)
+        w.writerows(rec.row() for rec in records)
+
+
+def write_moves(path: str | Path, moves: Iterable[Move]) -> None:
+    """Write ``moves.csv`` with the columns :data:`MOVE_COLUMNS`."""
+    _write(path, MOVE_COLUMNS, moves)
+
+
+def write_events(path: str | Path, events: Iterable[Event]) -> None:
+    """Write ``events.csv`` with the columns :data:`EVENT_COLUMNS`."""
+    _write(path, EVENT_COLUMNS, events)
+
+
+def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]) -> list[T]:
+    out = []
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        try:
+            if tuple(reader.fieldnames or ()) != columns:
+                raise ValueError(f"{path}:1: expected columns {','.join(columns)}")
+            for n, r in enumerate(reader, start=2):
+                try:
+                    out.append(parse(r))
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"{path}:{n}: bad row: {exc}") from None
+        except csv.Error as exc:  # a field over csv's size limit, a NUL, ...
+            raise ValueError(f"{path}:{reader.line_num}: {exc}") from None
+    return out
+
+
+def _parse_move(r: dict) -> Move:
+    return Move(
+        r["agv"],
+        r["task"],
+        (int(r["from_row"]), int(r["from_col"])),
+        (int(r["to_row"]), int(r["to_col"])),
+        float(r["t_depart"]),
+        float(r["t_arrive"]),
+    )
+
+
+def _parse_event(r: dict) -> Event:
+    return Event(float(r["t"]), r["agv"], r["task"], r["event"], r["detail"])
+
+
+def read_moves(path: str | Path) -> list[Move]:
+    """Read ``moves.csv``; raises ``ValueError`` naming the file and line on bad rows."""
+    return _read(path, MOVE_COLUMNS, _parse_move)
+
+
+def read_events(path: str | Path) -> list[Event]:
+    """Read ``events.csv``; raises ``ValueError`` naming the file and line on bad rows."""
+    return _read(path, EVENT_COLUMNS, _parse_event)
+
+
+class Hold(NamedTuple):
+    """``agv`` holds ``cell`` over the half-open interval ``[t_from, t_to)``."""
+
+    cell: Cell
+    t_from: float
+    t_to: float
+    agv: str
+
+
+def moves_by_agv(moves: Iterable[Move]) -> dict[str, list[Move]]:
+    """Each AGV's moves in time order (the trace is ordered by time, not by AGV).
+
+    AGVs come in the order of their first move.
+
+    Examples
+    --------
+    >>> mv = [Move("B", "K", (1, 0), (1, 1), 0.0, 1.0), Move("A", "J", (0, 0), (0, 1), 0.5, 1.5)]
+    >>> list(moves_by_agv(mv))
+    ['B', 'A']
+    """
+    out: dict[str, list[Move]] = defaultdict(list)
+    for m in moves:
+        out[m.agv].append(m)
+    return {a: sorted(ms, key=lambda m: (m.t_depart, m.t_arrive)) for a, ms in out.items()}
+
+
+def holding_intervals(
+    moves: Iterable[Move],
+    starts: Mapping[str, Sequence[int]] | None = None,
+    *,
+    since: float = -math.inf,
+    until: float = math.inf,
+) -> list[Hold]:
+    """Every cell each AGV holds, by the holding rule of the module docstring.
+
+    The run starts at ``since`` and ends at ``until``.  AGVs in ``starts``
+    (AGV id -> start cell) that never move hold their start cell all run.
+
+    Examples
+    --------
+    >>> mv = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)]
+    >>> holding_intervals(mv)  # doctest: +NORMALIZE_WHITESPACE
+    [Hold(cell=(0, 0), t_from=-inf, t_to=1.0, agv='A'),
+     Hold(cell=(0, 1), t_from=0.0, t_to=2.0, agv='A'),
+     Hold(cell=(0, 2), t_from=1.0, t_to=inf, agv='A')]
+    >>> holding_intervals([], {"P": (3, 4)}, since=0.0, until=5.0)
+    [Hold(cell=(3, 4), t_from=0.0, t_to=5.0, agv='P')]
+    """
+    per_agv = moves_by_agv(moves)
+    out: list[Hold] = []
+    for agv, own in per_agv.items():
+        out.extend(agv_holding_intervals(agv, own[0].src, own, since=since, until=until))
+    for agv, cell in (starts or {}).items():
+        if agv not in per_agv:
+            out.append(Hold(tuple(cell), since, until, agv))  # type: ignore[arg-type]
+    return out
+
+
+class TimedMove(Protocol):
+    """Anything with a move's cells and times (a :class:`Move`, a planned move, ...)."""
+
+    @property
+    def src(self) -> Cell: ...
+    @property
+    def dst(self) -> Cell: ...
+    @property
+    def t_depart(self) -> float: ...
+    @property
+    def t_arrive(self) -> float: ...
+
+
+def agv_holding_intervals(
+    agv: str,
+    start: Cell,
+    moves: Iterable[TimedMove],
+    *,
+    since: float = -math.inf,
+    until: float = math.inf,
+) -> list[Hold]:
+    """The cells one AGV holds, standing on ``start`` and then making ``moves`` in time order.
+
+    The rule of :func:`holding_intervals`, for one AGV whose moves are already
+    in order: planners that book schedules call it on their own planned moves,
+    without building trace records first.
+
+    Examples
+    --------
+    >>> mv = [Move("A", "J", (0, 0), (0, 1), 2.0, 3.0)]
+    >>> agv_holding_intervals("A", (0, 0), mv, since=0.0)  # doctest: +NORMALIZE_WHITESPACE
+    [Hold(cell=(0, 0), t_from=0.0, t_to=3.0, agv='A'),
+     Hold(cell=(0, 1), t_from=2.0, t_to=inf, agv='A')]
+    """
+    out: list[Hold] = []
+    held, held_since = start, since
+    for m in moves:
+        if m.src != held:
+            out.append(Hold(held, held_since, m.t_depart, agv))
+            held_since = m.t_depart
+        out.append(Hold(m.src, held_since, m.t_arrive, agv))
+        held, held_since = m.dst, m.t_depart
+    out.append(Hold(held, held_since, max(until, held_since), agv))
+    return out
+
+
+@dataclass(frozen=True)
+class Wait:
+    """``agv`` standing still, blocked, from ``t_start`` to ``t_end``.
+
+    ``cell`` is the cell it waited for and ``block`` the 2x2 block whose
+    diagonal it waited to cross (from the ``wait_start`` detail; ``None`` when
+    not given).
+    """
+
+    agv: str
+    task: str
+    t_start: float
+    t_end: float
+    cell: Cell | None = None
+    block: Cell | None = None
+
+
+def _wait(start: Event, t_end: float) -> Wait:
+    fields = start.fields
+    cell, block = detail_cell(fields, "cell"), detail_cell(fields, "block")
+    return Wait(start.agv, start.task, start.t, max(t_end, start.t), cell, block)
+
+
+def waits(events: Iterable[Event], end: float) -> list[Wait]:
+    """Every wait, paired by the waiting rule of the module docstring, by start time then AGV.
+
+    ``end`` is the end of the run: a wait still open then lasts until it.
+
+    Examples
+    --------
+    >>> ev = [Event(1.0, "A", "J", "wait_start", "cell=0,2 holder=B"),
+    ...       Event(2.5, "A", "J", "wait_end", "cell=0,2 waited=1.500000 outcome=granted"),
+    ...       Event(3.0, "B", "K", "wait_start", "block=0,0 holder=A")]
+    >>> waits(ev, end=4.0)  # doctest: +NORMALIZE_WHITESPACE
+    [Wait(agv='A', task='J', t_start=1.0, t_end=2.5, cell=(0, 2), block=None),
+     Wait(agv='B', task='K', t_start=3.0, t_end=4.0, cell=None, block=(0, 0))]
+    """
+    open_: dict[str, Event] = {}
+    out: list[Wait] = []
+    for e in sorted(events, key=lambda e: e.t):
+        if e.event == "wait_start":
+            open_[e.agv] = e
+        elif e.event == "wait_end" and e.agv in open_:
+            out.append(_wait(open_.pop(e.agv), e.t))
+    out.extend(_wait(start, end) for start in open_.values())
+    return sorted(out, key=lambda w: (w.t_start, w.agv))

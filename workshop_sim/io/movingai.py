@@ -1,0 +1,202 @@
+"""Reading and writing the MovingAI benchmark formats (``.map`` and ``.scen``).
+
+MovingAI gives ``x`` = column and ``y`` = row; this module converts to ``(row, col)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from workshop_sim.core.grid import Cell, GridMap
+
+FREE_CHARS = frozenset(".G")
+BLOCKED_CHARS = frozenset("@OTSW")
+
+
+class MapFormatError(ValueError):
+    """A ``.map`` or ``.scen`` file that cannot be read; the message names the file and line."""
+
+
+#: Header keys of a ``.map`` file, all required, each once.
+HEADER_KEYS = ("type", "height", "width")
+
+
+def _header(path: Path, lines: list[str]) -> tuple[dict[str, tuple[str, int]], int]:
+    """The header values with their 1-based line numbers, and the index of the ``map`` line."""
+    header: dict[str, tuple[str, int]] = {}
+    for i, line in enumerate(lines):
+        if line.strip().lower() == "map":
+            return header, i
+        parts = line.split()
+        if not parts:
+            continue
+        key = parts[0].lower()
+        if len(parts) != 2 or key not in HEADER_KEYS:
+            raise MapFormatError(
+                f"{path}:{i + 1}: bad header line {line!r}; expected 'type octile', "
+                "'height N', 'width N', then 'map'"
+            )
+        if key in header:
+            first = header[key][1]
+            raise MapFormatError(f"{path}:{i + 1}: {key} given twice (first on line {first})")
+        header[key] = (parts[1], i + 1)
+    raise MapFormatError(f"{path}:{len(lines) + 1}: no 'map' line after the header")
+
+
+def _size(path: Path, header: dict[str, tuple[str, int]], key: str, map_line: int) -> int:
+    if key not in header:
+        raise MapFormatError(f"{path}:{map_line}: the header has no '{key}' line")
+    text, line = header[key]
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise MapFormatError(f"{path}:{line}: {key} must be a positive integer, got {text!r}")
+    return value
+
+
+def read_map(path: str | Path, **kwargs: object) -> GridMap:
+    """Read a MovingAI ``.map`` file into a :class:`GridMap`, strictly.
+
+    ``.`` and ``G`` are free; ``@ O T S W`` are blocked.  The header must give
+    ``type octile``, a positive ``height`` and ``width`` (at most
+    :data:`~workshop_sim.core.limits.MAX_CELLS` cells) and exactly that many rows
+    must follow ``map``; anything else is a :class:`MapFormatError` naming the
+    line.  Extra keyword arguments go to :class:`GridMap`.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "t.map")
+    >>> _ = open(p, "w").write("type octile\\nheight 2\\nwidth 3\\nmap\\n..@\\nT..\\n")
+    >>> read_map(p).blocked.astype(int).tolist()
+    [[0, 0, 1], [1, 0, 0]]
+    >>> _ = open(p, "w").write("type octile\\nheight 1\\nwidth 3\\nmap\\n..@\\nT..\\n")
+    >>> read_map(p)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    workshop_sim.io.movingai.MapFormatError: ...t.map:6: the header says height 1, but more rows ...
+    """
+    from workshop_sim.core.limits import MAX_CELLS, MAX_MAP_FILE_BYTES, read_bounded
+
+    path = Path(path)
+    try:
+        lines = read_bounded(path, MAX_MAP_FILE_BYTES, "map file").splitlines()
+    except OSError as exc:
+        raise MapFormatError(f"{path}: cannot read map: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise MapFormatError(f"{path}: {exc}") from None
+    header, i = _header(path, lines)
+    if "type" not in header:
+        raise MapFormatError(f"{path}:{i + 1}: the header has no 'type octile' line")
+    kind, kind_line = header["type"]
+    if kind.lower() != "octile":
+        raise MapFormatError(f"{path}:{kind_line}: map type {kind!r} is not supported; use octile")
+    height = _size(path, header, "height", i + 1)
+    width = _size(path, header, "width", i + 1)
+    if height * width > MAX_CELLS:
+        raise MapFormatError(
+            f"{path}:{header['height'][1]}: a {height}x{width} map has {height * width} cells; "
+            f"at most {MAX_CELLS} (a documented limit, see docs/scenarios.md)"
+        )
+    rows = lines[i + 1 : i + 1 + height]
+    if len(rows) != height:
+        raise MapFormatError(
+            f"{path}:{len(lines) + 1}: the header says height {height}, but {len(rows)} rows follow"
+        )
+    extra = next((n for n, row in enumerate(lines[i + 1 + height :]) if row.strip()), None)
+    if extra is not None:
+        raise MapFormatError(
+            f"{path}:{i + 2 + height + extra}: the header says height {height}, "
+            "but more rows follow"
+        )
+    arr = np.zeros((height, width), dtype=bool)
+    for r, row in enumerate(rows):
+        if len(row) != width:
+            raise MapFormatError(
+                f"{path}:{i + 2 + r}: row has {len(row)} cells, but the header says width {width}"
+            )
+        for c, ch in enumerate(row):
+            if ch in BLOCKED_CHARS:
+                arr[r, c] = True
+            elif ch not in FREE_CHARS:
+                raise MapFormatError(f"{path}:{i + 2 + r}:{c + 1}: unknown terrain {ch!r}")
+    return GridMap(arr, **kwargs)  # type: ignore[arg-type]
+
+
+def write_map(grid: GridMap, path: str | Path) -> None:
+    """Write ``grid`` as a MovingAI ``.map`` file (``.`` free, ``@`` blocked)."""
+    Path(path).write_text(
+        f"type octile\nheight {grid.rows}\nwidth {grid.cols}\nmap\n{grid.to_text()}\n"
+    )
+
+
+@dataclass(frozen=True)
+class ScenarioRow:
+    """One ``.scen`` instance, with cells already converted to ``(row, col)``."""
+
+    bucket: int
+    map: str
+    width: int
+    height: int
+    start: Cell
+    goal: Cell
+    optimal_length: float
+    #: Line number in the ``.scen`` file (1-based), for messages.
+    line: int = 0
+
+
+def read_scen(path: str | Path) -> list[ScenarioRow]:
+    """Read a MovingAI ``.scen`` file (``version 1``, tab-separated).
+
+    Columns are bucket, map, width, height, start x, start y, goal x, goal y,
+    optimal length, with x = col and y = row.
+    """
+    from workshop_sim.core.limits import MAX_MAP_FILE_BYTES, read_bounded
+
+    path = Path(path)
+    try:
+        # Bounded like a map: /dev/zero or a FIFO must not be read forever.
+        text = read_bounded(path, MAX_MAP_FILE_BYTES, "scen file")
+    except OSError as exc:
+        raise MapFormatError(f"{path}: cannot read scen: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise MapFormatError(f"{path}: {exc}") from None
+    out = []
+    for n, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lower().startswith("version"):
+            continue
+        parts = line.split("\t")
+        if len(parts) != 9:
+            raise MapFormatError(f"{path}:{n}: expected 9 tab-separated columns, got {len(parts)}")
+        b, m, w, h, sx, sy, gx, gy, opt = parts
+        try:
+            row = ScenarioRow(
+                int(b), m, int(w), int(h), (int(sy), int(sx)), (int(gy), int(gx)), float(opt), n
+            )
+        except ValueError as exc:
+            raise MapFormatError(f"{path}:{n}: {exc}") from None
+        out.append(row)
+    return out
+
+
+def write_scen(path: str | Path, rows: list[ScenarioRow]) -> None:
+    """Write ``rows`` as a MovingAI ``.scen`` file (``version 1``; x = col, y = row).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "t.scen")
+    >>> write_scen(p, [ScenarioRow(0, "t.map", 3, 2, (0, 1), (1, 2), 1.41421356)])
+    >>> [(r.start, r.goal, r.line) for r in read_scen(p)]
+    [((0, 1), (1, 2), 2)]
+    """
+    lines = ["version 1"]
+    for r in rows:
+        fields = (r.bucket, r.map, r.width, r.height, r.start[1], r.start[0], r.goal[1], r.goal[0])
+        lines.append("\t".join(map(str, fields)) + f"\t{r.optimal_length:.8f}")
+    Path(path).write_text("\n".join(lines) + "\n")

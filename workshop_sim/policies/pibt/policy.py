@@ -1,0 +1,97 @@
+"""Policy ``pibt``: a traffic controller that moves every AGV one cell per tick by PIBT.
+
+Lifelong PIBT (:mod:`workshop_sim.policies.pibt.planner`) in the SimPy workshop.  Every tick
+(one cell at the AGVs' common speed, ``cell_size / speed`` T) the controller
+takes one PIBT step for the whole fleet: an AGV on a leg heads for the leg's
+end, a parked AGV for the cell it parked in (so it can be pushed aside and
+comes back).  Moves follow the workshop's occupancy rule (no following: a
+cell is entered only when it was vacant at the start of the tick), so the
+cell resources are always free when requested and nobody ever waits.
+
+Only 4-connected maps with one speed for all AGVs qualify; anything else is
+refused before the run starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import TYPE_CHECKING, Any
+
+import simpy
+
+from workshop_sim.core.cell import Cell
+from workshop_sim.core.errors import UserError
+from workshop_sim.policies.pibt.planner import Pibt, workshop_problem
+from workshop_sim.sim.policy import Policy
+
+if TYPE_CHECKING:
+    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.workshop import Workshop
+
+
+class EndOfInstant(simpy.Event):
+    """An event that fires after every ordinary event of the current instant.
+
+    SimPy processes events of equal time by priority (``NORMAL`` is 1, and
+    ``succeed`` and ``timeout`` use it); this one is scheduled with priority
+    2, so it comes after those, even ones scheduled later at the same time.
+    """
+
+    def __init__(self, env: simpy.Environment) -> None:
+        super().__init__(env)
+        self._ok = True
+        self._value = None
+        env.schedule(self, priority=2)
+
+
+class PibtTraffic(Policy):
+    """The ``pibt`` policy: the controller owns all motion; AGVs only say where to go.
+
+    Examples
+    --------
+    >>> from workshop_sim.run.simulation import simulate
+    >>> from workshop_sim.run.testing import move_lines, tiny_scenario
+    >>> s = tiny_scenario("...\\n#.#", [("A", (0, 0)), ("B", (0, 1))],
+    ...                   [dict(id="J", dropoff=(0, 2), agv="A")], connectivity=4)
+    >>> move_lines(simulate(s, policy=PibtTraffic()))
+    ['B 0,1->1,1 0-1', 'A 0,0->0,1 1-2', 'A 0,1->0,2 2-3']
+    """
+
+    name = "pibt"
+    controls_motion = True
+
+    def start(self, workshop: Workshop, seed: int) -> None:
+        grid = workshop.grid
+        problem = workshop_problem(grid.connectivity, [a.speed for a in workshop.agvs])
+        if problem:
+            raise UserError(f"coordination.policy: {problem}")
+        speeds = {a.speed for a in workshop.agvs}
+        self.ws = workshop
+        self.tick = grid.cell_size / (speeds.pop() if speeds else 1.0)
+        cells = [a.cell for a in workshop.agvs]
+        self.pibt = Pibt(grid, cells, cells, following=False, seed=seed)
+        self._arrival: dict[int, simpy.Event] = {}
+        workshop.env.process(self._run())
+
+    def drive(self, agv: Agv, goal: Cell) -> Generator[simpy.Event, Any, None]:
+        self.pibt.set_goal(agv.index, goal)
+        arrived = self._arrival[agv.index] = self.ws.env.event()
+        yield arrived
+
+    def _run(self) -> Generator[simpy.Event, Any, None]:
+        env, agvs = self.ws.env, self.ws.agvs
+        while True:
+            # Step only once the instant's assignments have set their goals.
+            yield EndOfInstant(env)
+            here = [a.cell for a in agvs]
+            there = self.pibt.step()
+            movers = [(a, c) for a, c, h in zip(agvs, there, here, strict=True) if c != h]
+            moving = [(a, c, a.request_vacant(c), a.depart(c)) for a, c in movers]
+            yield env.timeout(self.tick)
+            for agv, cell, req, t_depart in moving:
+                agv.arrive(cell, req, t_depart)
+            for i, arrived in list(self._arrival.items()):
+                if agvs[i].cell == agvs[i].goal:
+                    del self._arrival[i]
+                    # Parked again, it keeps the cell it arrived at as its goal.
+                    arrived.succeed()

@@ -1,0 +1,287 @@
+"""Lifelong planning in one reservation table: tasks keep coming, parked AGVs make way.
+
+:class:`ReservationPlanner` knows every AGV and where its committed schedules
+end (its *ready* cell and time: it parks there, holding the cell open-ended).
+:meth:`ReservationPlanner.plan` gives one AGV a schedule through its waypoints:
+
+1. a first SIPP search ignores other AGVs' open-ended holds; every AGV parked
+   (now or by the time it gets there) on a cell that route needs is
+   *moved aside*: it gets a short schedule, planned in the same table, to the
+   nearest cell off the route where it may stay;
+2. the first route is booked if it is now valid (it touches no parked AGV,
+   or the asides cleared it, the usual case); otherwise a second search, in
+   which every hold counts, gives the schedule, which is booked.
+
+Nothing here depends on SimPy.  Schedules are committed in the order the
+calls are made: a later call plans around everything booked before it, so a
+caller that plans the most urgent work first gives it precedence.
+
+Examples
+--------
+A drives along the lower row to B's cell, so B first moves aside to the
+upper row; B's own task, planned next, starts where the aside ends and waits
+for A to clear the lower row:
+
+>>> from workshop_sim.core.grid import GridMap
+>>> planner = ReservationPlanner(GridMap.from_text(".#..\\n....").to_graph())
+>>> planner.add("A", (1, 0), 0.0)
+>>> planner.add("B", (1, 3), 0.0)
+>>> a = planner.plan("A", [(1, 3)], now=0.0)
+>>> [m.dst for m in a.schedule.moves], [(c.owner, c.schedule.end) for c in a.asides]
+([(1, 1), (1, 2), (1, 3)], [('B', (0, 3))])
+>>> b = planner.plan("B", [(1, 0)], now=0.0)
+>>> b.schedule.t_start, [(m.dst, round(m.t_depart, 6)) for m in b.schedule.moves]
+(1.0, [((0, 2), 1.0), ((1, 2), 3.0), ((1, 1), 4.0), ((1, 0), 5.0)])
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.trace import agv_holding_intervals
+from workshop_sim.planning.base import Weight
+from workshop_sim.policies.reservation.reservation_table import (
+    DoubleBookingError,
+    ReservationTable,
+    free_until,
+)
+from workshop_sim.policies.reservation.schedule import Schedule
+from workshop_sim.policies.reservation.sipp import MAX_EXPANSIONS, Roads, plan_aside, plan_schedule
+
+
+@dataclass(frozen=True)
+class Commitment:
+    """A schedule ``owner`` must drive; ``reason`` says why (``task`` or ``aside-for-X``)."""
+
+    owner: str
+    schedule: Schedule
+    reason: str
+
+
+@dataclass
+class PlanOutcome:
+    """What :meth:`ReservationPlanner.plan` booked.
+
+    ``schedule`` is None when no schedule was found (``failure`` says why);
+    ``asides`` are the schedules booked for AGVs moved out of the way, in the
+    order they were booked, also when the final search failed.
+    """
+
+    schedule: Schedule | None
+    asides: list[Commitment] = field(default_factory=list)
+    failure: str = ""
+
+
+#: How many levels of parked AGVs may be moved aside for one search (blockers of blockers).
+ASIDE_DEPTH = 3
+
+
+class ReservationPlanner:
+    """Plans AGVs one after another in one :class:`ReservationTable`.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The road graph (``length`` on every edge).
+    stay : bool
+        Whether an AGV stays at its last waypoint for good (one-shot MAPF,
+        the default) or parks at the nearest cell where it may stay, the last
+        waypoint preferred (lifelong: tasks keep coming).
+    max_expansions : int
+        Limit of each SIPP search.
+    suboptimality : float
+        Heuristic weight of each task search
+        (see :func:`~workshop_sim.policies.reservation.sipp.plan_schedule`).
+    """
+
+    def __init__(
+        self,
+        graph: nx.Graph,
+        stay: bool = True,
+        max_expansions: int = MAX_EXPANSIONS,
+        suboptimality: float = 1.0,
+    ) -> None:
+        self.stay = stay
+        self.suboptimality = suboptimality
+        self.roads = Roads(graph)
+        self.table = ReservationTable()
+        self.max_expansions = max_expansions
+        self.speed: dict[str, float] = {}
+        self._ready: dict[str, tuple[Cell, float]] = {}
+        self.timeline: dict[str, list[Commitment]] = {}
+
+    def add(self, owner: str, cell: Cell, t: float = 0.0, speed: float = 1.0) -> None:
+        """Register ``owner`` parked on ``cell`` from ``t``."""
+        self.table.park(owner, tuple(cell), t)
+        self.speed[owner] = speed
+        self._ready[owner] = (tuple(cell), t)
+        self.timeline[owner] = []
+
+    def ready(self, owner: str) -> tuple[Cell, float]:
+        """Where and when ``owner``'s committed schedules end."""
+        return self._ready[owner]
+
+    def _book(self, owner: str, schedule: Schedule, since: float, reason: str) -> Commitment:
+        self.table.reserve(owner, schedule, since)
+        return self.record(owner, schedule, reason)
+
+    def record(self, owner: str, schedule: Schedule, reason: str) -> Commitment:
+        """Make ``schedule``, already reserved in the table, ``owner``'s latest commitment."""
+        self._ready[owner] = (schedule.end, schedule.t_end)
+        done = Commitment(owner, schedule, reason)
+        self.timeline[owner].append(done)
+        return done
+
+    def search(
+        self,
+        owner: str,
+        start: Cell,
+        t0: float,
+        waypoints: Sequence[Cell],
+        weight: Weight = "length",
+        soft: bool = False,
+        stay: bool | None = None,
+        max_cost: float = math.inf,
+    ) -> Schedule | None:
+        """One SIPP search for ``owner`` in the table as it is (its own tail lifted).
+
+        ``soft`` ignores other owners' open-ended holds; ``stay`` defaults to
+        the planner's; ``max_cost`` as in
+        :func:`~workshop_sim.policies.reservation.sipp.plan_schedule`.
+        Nothing is booked.
+        """
+        return plan_schedule(
+            self.table,
+            self.roads,
+            owner,
+            start,
+            t0,
+            waypoints,
+            self.speed[owner],
+            weight,
+            soft_tails=soft,
+            stay=self.stay if stay is None else stay,
+            max_expansions=self.max_expansions,
+            suboptimality=self.suboptimality,
+            max_cost=max_cost,
+        )
+
+    def plan(
+        self,
+        owner: str,
+        waypoints: Sequence[Cell],
+        now: float,
+        weight: Weight = "length",
+        stay: bool | None = None,
+    ) -> PlanOutcome:
+        """Book a schedule for ``owner`` from where it is ready through ``waypoints``.
+
+        It starts at ``max(now, ready time)``.  See the module docs for how
+        parked AGVs are moved aside.  ``stay`` (default: the planner's) says
+        whether ``owner`` stays at the last waypoint for good.
+        """
+        self.table.release_before(now)
+        waypoints = [tuple(w) for w in waypoints]
+
+        def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
+            return self.search(owner, start, t0, waypoints, weight, soft, stay)
+
+        outcome = PlanOutcome(None)
+        booked = self._make_way(owner, search, set(), now, "task", outcome, ASIDE_DEPTH, {owner})
+        if booked is not None:
+            outcome.schedule = booked.schedule
+        return outcome
+
+    def _make_way(
+        self,
+        owner: str,
+        search: Callable[[Cell, float, bool], Schedule | None],
+        avoid: set[Cell],
+        now: float,
+        reason: str,
+        outcome: PlanOutcome,
+        depth: int,
+        involved: set[str],
+    ) -> Commitment | None:
+        """Search for ``owner``, moving parked AGVs out of the way (``depth`` levels deep).
+
+        The first search ignores other owners' open-ended holds; those it runs
+        into are moved aside (their own blockers too, while ``depth`` lasts).
+        The first route is then booked if the table accepts it, and otherwise
+        the search is repeated with every hold counting.  Asides are
+        appended to ``outcome.asides``; the failure reason goes to ``outcome.failure``.
+        """
+        start, t_ready = self._ready[owner]
+        t0 = max(now, t_ready)
+        tail = self.table.lift_tail(owner)
+        route = search(start, t0, True)
+        if route is None:
+            self.table.park(owner, start, tail.start)
+            outcome.failure = "no-route"
+            return None
+        in_the_way = self._blockers(owner, route)
+        if not in_the_way:
+            return self._book(owner, route, tail.start, reason)
+        blockers = [b for b in in_the_way if b not in involved]
+        self.table.park(owner, start, tail.start)
+        if depth > 0:
+            keep_off = avoid | set(route.cells)
+            for other in blockers:
+                self._move_aside(
+                    other,
+                    keep_off,
+                    now,
+                    f"aside-for-{owner}",
+                    outcome,
+                    depth - 1,
+                    involved | set(blockers),
+                )
+        self.table.lift_tail(owner)
+        # Usually the asides cleared the first route: booking it then saves the
+        # second search, whose cost otherwise grows with the number of parked AGVs.
+        try:
+            return self._book(owner, route, tail.start, reason)
+        except DoubleBookingError:
+            pass
+        schedule = search(start, t0, False)
+        if schedule is None:
+            self.table.park(owner, start, tail.start)
+            outcome.failure = "blocked-by-" + ",".join(in_the_way)
+            return None
+        return self._book(owner, schedule, tail.start, reason)
+
+    def _blockers(self, owner: str, route: Schedule) -> list[str]:
+        """Owners of open-ended holds that ``route`` would overlap, in route order."""
+        tails = self.table.tails()
+        out: list[str] = []
+        for h in agv_holding_intervals(owner, route.start, route.moves):
+            other = tails.get(h.cell)
+            if other is None or other == owner or other in out:
+                continue
+            if h.t_to > free_until(self.table.tail(other)[1].start):
+                out.append(other)
+        return out
+
+    def _move_aside(
+        self,
+        owner: str,
+        avoid: set[Cell],
+        now: float,
+        reason: str,
+        outcome: PlanOutcome,
+        depth: int,
+        involved: set[str],
+    ) -> None:
+        def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
+            return plan_aside(
+                self.table, self.roads, owner, start, t0, avoid, self.speed[owner], soft_tails=soft
+            )
+
+        booked = self._make_way(owner, search, avoid, now, reason, outcome, depth, involved)
+        if booked is not None:
+            outcome.asides.append(booked)

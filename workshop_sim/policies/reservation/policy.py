@@ -1,0 +1,391 @@
+"""The coordination policy ``reservation``: every AGV drives a schedule booked in one table.
+
+When an AGV gets a task it plans, with SIPP in the shared
+:class:`~workshop_sim.policies.reservation.planner.ReservationPlanner`, one schedule
+through the pickup and the dropoff, waits included, and then parks at the
+nearest cell where nobody is booked to pass (the dropoff itself when it can).
+It then leaves each cell at its planned time: a wait before a departure is an
+``env.timeout`` logged as ``planned_wait``, never a conflict.  Because the
+table books the same holding intervals the simulator's resources enforce,
+every request of a booked move is granted at once.  A request that is not is a
+disagreement between the table and the simulator, a bug: it is logged as a
+``reservation_miss`` event and an ERROR on the ``workshop_sim.policies.reservation.policy``
+logger, and the AGV waits for the cell like any conflict (so the run stays
+correct and the miss shows in ``conflict_wait_time``).
+
+Lifelong operation: an idle AGV holds its cell open-ended in the table.  When
+a route needs that cell, the planner books the parked AGV a short schedule
+aside, in the same table; the AGV is woken with a :class:`Booked` message and
+drives it (``yielded`` event, ``reason=aside-for-ID``).  An AGV still driving
+gets the aside appended to what it has booked.  The reactive core (waiting,
+re-planning, deadlock resolution, give-way) is never involved.
+
+Order: tasks are planned when they are assigned, and the dispatcher assigns the
+most urgent released tasks first, so within one instant urgent tasks book
+first.  It gives each task to the AGV with the earliest estimated arrival at
+its first stop (:meth:`ReservationPolicy.arrival_times`), which may be an AGV
+still busy: the task then waits in the queue for it.  A more urgent task that
+arrives later is planned around the bookings already made: committed schedules
+are never re-planned, which is what makes their execution conflict-free.  It is
+still assigned before less urgent tasks waiting in the queue.
+
+Failures: when no schedule is found (for instance every way to the goal is
+held open-ended by AGVs that cannot move aside), the AGV logs ``plan_failed``
+and retries after ``simulation.replan_after`` T; meanwhile it drives anything
+booked for it.  Nobody ever waits for a cell, so there is no deadlock.
+
+Batches: with ``coordination.refine: R`` (R > 0), the AGVs that get their
+tasks in the same instant are planned together at the end of that instant
+(:func:`~workshop_sim.policies.reservation.batch.plan_batch`: a prioritised pass
+that moves nobody aside, then R rounds of refinement that lower the sum of
+their ready times), instead of one after another with asides.  Each batch
+draws from its own stream of the root seed (``derive_rng(seed, "batch", k)``).
+With R = 0 (the default) every task is planned the moment it is assigned.
+
+A standing task (one-shot MAPF: ``workshop-sim mapf``) is planned to end at
+its dropoff for good; any other ends at the nearest cell where the AGV may
+park.
+
+With ``coordination.weights: load-balancing`` the spatial cost of each move is
+the balanced length of eqs. 7-9
+(:class:`~workshop_sim.policies.load_balancing.policy.LoadBalancingPolicy` computes it
+right before each plan), combining the paper's mechanism with time windows.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Callable, Generator, Sequence
+from operator import itemgetter
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import simpy
+
+from workshop_sim.core.grid import Cell, diagonal_block
+from workshop_sim.core.seeding import derive_rng
+from workshop_sim.core.trace import format_detail
+from workshop_sim.planning.base import Weight
+from workshop_sim.policies.load_balancing.policy import LoadBalancingPolicy
+from workshop_sim.policies.reservation.batch import Request, plan_batch
+from workshop_sim.policies.reservation.planner import Commitment, PlanOutcome, ReservationPlanner
+from workshop_sim.policies.reservation.schedule import Schedule
+from workshop_sim.sim.messages import Booked
+from workshop_sim.sim.policy import Policy, WorkshopView
+
+if TYPE_CHECKING:
+    from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
+    from workshop_sim.sim.agv import Agv
+    from workshop_sim.sim.workshop import Workshop
+
+log = logging.getLogger("workshop_sim.policies.reservation.policy")
+
+#: Heuristic weight of every task search: schedules cost at most this many times the
+#: cheapest, and dense traffic no longer makes each search explore around every wait.
+SUBOPTIMALITY = 1.3
+
+#: Planned waits shorter than this (T) are not logged (the clearance between holds).
+MIN_LOGGED_WAIT = 1e-6
+
+
+class ReservationPolicy(Policy):
+    """Plan each task's whole schedule ahead in a shared reservation table (see module docs).
+
+    Attributes
+    ----------
+    planner : ReservationPlanner or None
+        The shared table and search, built when the first task is served.
+    misses : int
+        Requests of booked moves that were not granted at once (0 unless there is a bug).
+    failures : int
+        Searches that found no schedule (each is retried).
+    """
+
+    name = "reservation"
+    plans_ahead = True
+
+    def __init__(self, spec: CoordinationSpec | None = None) -> None:
+        super().__init__(spec)
+        weights = getattr(spec, "weights", "length") if spec is not None else "length"
+        self._balancer = LoadBalancingPolicy(spec) if weights == "load-balancing" else None
+        self.planner: ReservationPlanner | None = None
+        self._booked: dict[str, deque[Commitment]] = {}
+        self._news: dict[str, simpy.Event] = {}
+        self.misses = 0
+        self.failures = 0
+        self.refine = getattr(spec, "refine", 0) if spec is not None else 0
+        self._seed = 0
+        self._batch: list[Request] = []
+        self._batch_done: simpy.Event | None = None
+        self._batches = 0
+
+    def start(self, workshop: Any, seed: int) -> None:
+        self._seed = seed
+
+    # -- weights ----------------------------------------------------------------------
+    def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
+        if self._balancer is None:
+            return "length"
+        return self._balancer.plan_weight(workshop, agv_id, now)
+
+    # -- dispatch ---------------------------------------------------------------------
+    def arrival_times(
+        self, workshop: Workshop, agvs: Sequence[Agv]
+    ) -> Callable[[Cell], np.ndarray]:
+        """Where and when each AGV's bookings end, plus the shortest drive from there.
+
+        Waits for other AGVs are not counted: these are the estimates the
+        dispatcher compares, not bookings.
+
+        Examples
+        --------
+        >>> from workshop_sim.run.simulation import build_simulation
+        >>> from workshop_sim.run.testing import tiny_scenario
+        >>> policy = ReservationPolicy()
+        >>> scenario = tiny_scenario(".....", [("A", (0, 0)), ("B", (0, 4))], [])
+        >>> ws = build_simulation(scenario, policy=policy).workshop
+        >>> policy.arrival_times(ws, ws.agvs)((0, 3)).tolist()
+        [3.0, 1.0]
+        """
+        planner = self._attach(workshop)
+        distances = planner.roads.distances
+        ready = [planner.ready(a.id) for a in agvs]
+        # One C-level gather per cell: the dispatcher asks for many cells per round.
+        at = itemgetter(*(distances.index[cell] for cell, _t in ready), -1)
+        starts = np.maximum(workshop.now, np.array([t for _cell, t in ready]))
+        speeds = np.array([a.speed for a in agvs])
+
+        def times(cell: Cell) -> np.ndarray:
+            return starts + np.array(at(distances.to(cell))[:-1]) / speeds
+
+        return times
+
+    # -- booking ------------------------------------------------------------------------
+    def _attach(self, ws: Workshop) -> ReservationPlanner:
+        if self.planner is None:
+            self.planner = ReservationPlanner(ws.graph, stay=False, suboptimality=SUBOPTIMALITY)
+            for agv in ws.agvs:
+                self.planner.add(agv.id, agv.cell, ws.now, agv.speed)
+                self._booked[agv.id] = deque()
+        return self.planner
+
+    def _deliver(self, ws: Workshop, commitments: list[Commitment]) -> None:
+        """Queue each booked schedule for its AGV and make sure the AGV gets to drive it."""
+        for c in commitments:
+            self._booked[c.owner].append(c)
+            agv = ws.by_id[c.owner]
+            news = self._news.get(c.owner)
+            if agv.parked and not agv.wake.triggered:
+                agv.wake.succeed(Booked())
+            elif news is not None and not news.triggered:
+                news.succeed()
+
+    def serve(self, agv: Agv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+        """Book a schedule for ``task`` (retrying until one is found), then drive it."""
+        ws = agv.ws
+        planner = self._attach(ws)
+        stops = [tuple(c) for c in (task.pickup, task.dropoff) if c is not None]
+        attempt = 0
+        while True:
+            weight = self.plan_weight(ws, agv.id, ws.now)
+            stay = agv.dispatcher.is_standing(task)
+            if self.refine:
+                outcome, own = yield from self._plan_in_batch(
+                    ws, Request(agv.id, tuple(stops), task.priority, weight, stay)
+                )
+            else:
+                outcome, own = planner.plan(agv.id, stops, ws.now, weight, stay), None
+                self._deliver(ws, outcome.asides)
+            if outcome.schedule is not None:
+                break
+            attempt += 1
+            self.failures += 1
+            ws.log(
+                agv.id,
+                task.id,
+                "plan_failed",
+                format_detail(reason=outcome.failure, attempt=attempt, retry_in=ws.replan_after),
+            )
+            self._news[agv.id] = news = ws.env.event()
+            if self._booked[agv.id]:
+                # Booked for it before it failed (an aside from its own batch): drive it now.
+                news.succeed()
+            yield ws.env.timeout(ws.replan_after) | news
+            del self._news[agv.id]
+            yield from self.drive_booked(agv)
+        s = outcome.schedule
+        self._log_leg(agv, task, s, 0)
+        if own is None:
+            own = Commitment(agv.id, s, "task")
+            self._deliver(ws, [own])
+        # Drive up to the dropoff; what is booked after it (the way to a
+        # parking cell, asides) is driven as a parked AGV, so that the
+        # dispatcher may give this AGV its next task at once.
+        queue = self._booked[agv.id]
+        while True:
+            booking = queue.popleft()
+            yield from self._drive(agv, booking)
+            if booking is own:
+                break
+        if queue:
+            ws.env.process(self._resume(agv))
+
+    def _plan_in_batch(
+        self, ws: Workshop, request: Request
+    ) -> Generator[simpy.Event, Any, tuple[PlanOutcome, Commitment | None]]:
+        """Join this instant's batch; its outcome for ``request.owner``, and the task's booking.
+
+        The batch has queued everything it booked (asides included) for every
+        AGV, so the booking returned is already in the AGV's queue.
+        """
+        self._batch.append(request)
+        if self._batch_done is None:
+            self._batch_done = ws.env.event()
+            ws.env.process(self._run_batch(ws))
+        outcomes, owns = yield self._batch_done
+        return outcomes[request.owner], owns.get(request.owner)
+
+    def _run_batch(self, ws: Workshop) -> Generator[simpy.Event, Any, None]:
+        # Every AGV given a task in this instant joins before this timeout fires.
+        yield ws.env.timeout(0)
+        requests, done = self._batch, self._batch_done
+        self._batch, self._batch_done = [], None
+        rng = derive_rng(self._seed, "batch", self._batches)
+        self._batches += 1
+        planner = self._attach(ws)
+        known = {owner: len(timeline) for owner, timeline in planner.timeline.items()}
+        outcomes = plan_batch(planner, requests, ws.now, self.refine, rng)
+        # Each AGV drives its bookings in the order they were made (an AGV the
+        # fallback moved aside before its own task was planned drives the aside first).
+        owns: dict[str, Commitment] = {}
+        for owner, timeline in planner.timeline.items():
+            booked = timeline[known[owner] :]
+            self._deliver(ws, booked)
+            owns.update((c.owner, c) for c in booked if c.reason == "task")
+        done.succeed((outcomes, owns))
+
+    def _resume(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
+        # After the AGV has parked and the dispatcher has had its chance, in this instant.
+        yield agv.ws.env.timeout(0)
+        if agv.parked and not agv.wake.triggered and self._booked[agv.id]:
+            agv.wake.succeed(Booked())
+
+    # -- driving ---------------------------------------------------------------------
+    def drive_booked(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
+        """Drive everything booked for ``agv``, in booking order."""
+        queue = self._booked[agv.id]
+        while queue:
+            yield from self._drive(agv, queue.popleft())
+
+    def _drive(self, agv: Agv, booking: Commitment) -> Generator[simpy.Event, Any, None]:
+        ws = agv.ws
+        env = ws.env
+        s = booking.schedule
+        task = agv.task if booking.reason == "task" else None
+        done_at = s.reached[-1] if task is not None else -1
+        pickup_at = s.reached[0] if task is not None and len(s.reached) == 2 else -1
+        if agv.cell != s.start:
+            self._miss(agv, "misplaced", cell=agv.cell, planned=s.start)
+        if booking.reason.startswith("aside"):
+            ws.log(
+                agv.id,
+                "",
+                "yielded",
+                format_detail(reason=booking.reason, **{"from": s.start}, to=s.end),
+            )
+        cells = s.cells
+        departs = [m.t_depart for m in s.moves] + [s.t_end]
+        ws.schedules[agv.id] = list(zip(cells, departs, strict=True))
+        agv.route = cells
+        agv.goal = s.end
+        for k, m in enumerate(s.moves):
+            if k == pickup_at:
+                self._log_leg(agv, task, s, 1)
+            if k == done_at:
+                self._complete(agv, task)
+                rest = Schedule(m.src, env.now, s.moves[k:])
+                self._booked[agv.id].appendleft(Commitment(agv.id, rest, "park"))
+                return
+            if m.t_depart > env.now:
+                if m.t_depart - env.now > MIN_LOGGED_WAIT:
+                    ws.log(
+                        agv.id,
+                        agv.task_id,
+                        "planned_wait",
+                        format_detail(cell=m.src, until=float(m.t_depart)),
+                    )
+                yield env.timeout(m.t_depart - env.now)
+            elif m.t_depart < env.now - MIN_LOGGED_WAIT:
+                self._miss(agv, "late", cell=m.src, by=float(env.now - m.t_depart))
+            req = agv.request(m.dst)
+            if not req.triggered:
+                holder = ws.holder(m.dst)
+                self._miss(agv, "held", cell=m.dst, holder=holder.id if holder else "")
+                yield from self._wait_granted(agv, req, m.dst)
+            if m.diagonal and ws.block(m.src, m.dst).users:
+                self._miss(agv, "block", cell=m.dst, block=diagonal_block(m.src, m.dst))
+            yield from agv.traverse(m.dst, req)
+            agv.route = cells[k + 1 :]
+        if pickup_at == len(s.moves):
+            self._log_leg(agv, task, s, 1)
+        if done_at == len(s.moves):
+            self._complete(agv, task)
+
+    def _log_leg(self, agv: Agv, task: TaskSpec, s: Schedule, leg: int) -> None:
+        """The ``planned`` event of leg ``leg`` (0: to the first stop), as the reactive core's.
+
+        The whole schedule was booked at once; the dropoff leg's event is logged
+        when the pickup is reached, where that leg starts (so ``planned
+        reason=dropoff`` marks the loaded leg for every policy).
+        """
+        first = s.reached[leg - 1] if leg else 0
+        last = s.reached[leg]
+        t0 = s.moves[first - 1].t_arrive if first else s.t_start
+        t1 = s.moves[last - 1].t_arrive if last else s.t_start
+        driving = sum(m.t_arrive - m.t_depart for m in s.moves[first:last])
+        stops = [c for c in (task.pickup, task.dropoff) if c is not None]
+        agv.ws.log(
+            agv.id,
+            task.id,
+            "planned",
+            format_detail(
+                reason="dropoff" if leg == len(stops) - 1 else "pickup",
+                to=tuple(stops[leg]),
+                cells=last - first + 1,
+                length=float(t1 - t0),
+                wait=float(t1 - t0 - driving),
+            ),
+        )
+
+    def _complete(self, agv: Agv, task: TaskSpec) -> None:
+        agv.ws.log(agv.id, task.id, "completed", format_detail(at=agv.cell))
+        agv.dispatcher.completed(task, agv)
+        agv.task = None
+
+    def _wait_granted(
+        self, agv: Agv, req: simpy.Event, cell: tuple[int, int]
+    ) -> Generator[simpy.Event, Any, None]:
+        # Only reached after a miss: wait like a conflict, so that the trace stays valid.
+        ws = agv.ws
+        t0 = ws.now
+        holder = ws.holder(cell)
+        ws.log(
+            agv.id,
+            agv.task_id,
+            "wait_start",
+            format_detail(cell=cell, holder=holder.id if holder else ""),
+        )
+        yield req
+        ws.log(
+            agv.id,
+            agv.task_id,
+            "wait_end",
+            format_detail(cell=cell, waited=float(ws.now - t0), outcome="granted"),
+        )
+
+    def _miss(self, agv: Agv, kind: str, **fields: Any) -> None:
+        self.misses += 1
+        detail = format_detail(kind=kind, **fields)
+        agv.ws.log(agv.id, agv.task_id, "reservation_miss", detail)
+        log.error("%.6f %s: table and simulator disagree: %s", agv.ws.now, agv.id, detail)

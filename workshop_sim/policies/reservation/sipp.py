@@ -1,0 +1,443 @@
+"""Safe-interval path planning (SIPP) through a :class:`ReservationTable`.
+
+A *safe interval* of a cell is a gap between the holds booked on it; SIPP
+searches states ``(cell, safe interval, next waypoint)`` and keeps, for each,
+the earliest arrival.  Moving from ``u`` to its neighbour ``v`` takes
+``d = length / speed`` and follows the holding rule of
+:mod:`~workshop_sim.policies.reservation.reservation_table`: departing at ``t`` the
+AGV holds ``v`` from ``t`` and ``u`` until ``t + d``, and a diagonal move
+holds its 2x2 block over ``[t, t + d)``.  So ``t`` is the earliest instant,
+not before the arrival in ``u``, with ``t + d`` inside ``u``'s interval, ``t``
+inside one of ``v``'s and ``[t, t + d)`` inside one of the block's; waiting
+in ``u`` until then is a planned wait.  Every cell allows waiting, as in the
+simulator (earliest arrival dominates only under that rule).  The graph decides the moves: 4- or
+8-connected, corner cutting only where the map allows it.
+
+The cost is the arrival time when ``weight="length"`` (the search then finds
+the earliest-arriving schedule), and otherwise the sum of ``weight / speed``
+over the moves plus the waiting time; with such a weight the first schedule
+found is feasible but may not be the cheapest.  The heuristic is the exact
+distance to the next waypoint plus the rest of the tour, under the weight when
+it is an edge attribute and otherwise geometric (one backward Dijkstra per goal,
+and per weight version, :class:`~workshop_sim.policies.reservation.heuristic.DistanceTables`).
+The route must end in an open-ended safe interval: the AGV stays there.
+
+Ties between states of equal ``f`` go to the smaller heuristic, then to the
+state generated first.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from bisect import bisect_left
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+
+from workshop_sim.core.grid import Cell, diagonal_block
+from workshop_sim.planning.base import Weight, weight_function
+from workshop_sim.policies.reservation.heuristic import DistanceTables
+from workshop_sim.policies.reservation.reservation_table import (
+    CLEARANCE,
+    Hold,
+    ReservationTable,
+)
+from workshop_sim.policies.reservation.schedule import PlannedMove, Schedule
+
+INF = math.inf
+
+#: The safe intervals of a cell nobody holds.
+_ALWAYS = ((-INF, INF),)
+
+#: States a search expands at most before it gives up (it then returns None).
+MAX_EXPANSIONS = 200_000
+
+
+class Roads:
+    """The road graph as SIPP reads it: per cell ``(neighbour, length, block or None)``.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The workshop's grid graph (edge attribute ``length``).
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> roads = Roads(GridMap.from_text("..\\n..").to_graph())
+    >>> roads.adjacent[(0, 0)]
+    (((0, 1), 1.0, None), ((1, 0), 1.0, None), ((1, 1), 1.4142135623730951, (0, 0)))
+    """
+
+    def __init__(self, graph: nx.Graph) -> None:
+        self.graph = graph
+        self.adjacent: dict[Cell, tuple[tuple[Cell, float, Cell | None], ...]] = {}
+        for u in sorted(graph.nodes):
+            out = []
+            for v, data in sorted(graph.adj[u].items()):
+                block = diagonal_block(u, v) if u[0] != v[0] and u[1] != v[1] else None
+                out.append((v, float(data["length"]), block))
+            self.adjacent[u] = tuple(out)
+        self.distances = DistanceTables(graph)
+
+
+def safe_intervals(
+    holds: Sequence[Hold], t_from: float, t_until: float, ignore_tails_except: str | None = None
+) -> list[tuple[float, float]]:
+    """The safe intervals ``(lo, hi)`` between ``holds`` that reach into ``[t_from, t_until]``.
+
+    A hold of another owner may span ``[lo, hi]`` only if it ends by
+    ``free_until(...)``; see :func:`~workshop_sim.policies.reservation.reservation_table.free_from`.
+    With ``ignore_tails_except`` set, an open-ended hold of any other owner is
+    ignored (the planner may ask that AGV to move aside).
+
+    Examples
+    --------
+    >>> holds = [Hold(2.0, 3.0, "A"), Hold(5.0, math.inf, "B")]
+    >>> [(round(lo, 3), round(hi, 3)) for lo, hi in safe_intervals(holds, 0.0, 9.0)]
+    [(-inf, 2.0), (3.0, 5.0)]
+    >>> [(round(lo, 3), hi) for lo, hi in safe_intervals(holds, 4.0, 9.0, "A")]
+    [(3.0, inf)]
+    """
+    n = len(holds)
+    if ignore_tails_except is not None and n and holds[-1].end == INF:
+        n -= holds[-1].owner != ignore_tails_except
+    # Holds starting before t_from end their gap before it: skip them by
+    # bisection (a 1-tuple sorts before every hold with that start).  The
+    # bounds are exactly free_from(end) and free_until(start), inlined for speed.
+    i = bisect_left(holds, (t_from,), 0, n)
+    lo = -INF if i == 0 else holds[i - 1].end + CLEARANCE
+    out = []
+    while i < n:
+        if lo > t_until:
+            return out
+        h = holds[i]
+        hi = h.start - CLEARANCE
+        if hi > t_from and lo < hi:
+            out.append((lo, hi))
+        lo = h.end + CLEARANCE
+        i += 1
+    if lo <= t_until:
+        out.append((lo, INF))
+    return out
+
+
+def _earliest_in(holds: Sequence[Hold], t: float, d: float, latest: float) -> float | None:
+    """The earliest ``t' >= t``, at most ``latest``, with ``[t', t' + d)`` between ``holds``."""
+    for lo, hi in safe_intervals(holds, t, latest):
+        t2 = max(t, lo)
+        if t2 > latest:
+            return None
+        if t2 + d <= hi:
+            return t2
+    return None
+
+
+@dataclass(frozen=True)
+class Target:
+    """What a search looks for: the goal test, the heuristic and the waypoint bookkeeping.
+
+    ``advance(cell, leg)`` is the next waypoint's index after standing on
+    ``cell`` with ``leg`` next; ``is_goal(cell, leg, hi)`` gets the end ``hi`` of
+    the safe interval reached.
+    """
+
+    is_goal: Callable[[Cell, int, float], bool]
+    heuristic: Callable[[Cell, int], float] = lambda cell, leg: 0.0
+    advance: Callable[[Cell, int], int] = lambda cell, leg: leg
+    #: The only cells where ``advance`` can change the leg.
+    stops: frozenset[Cell] = frozenset()
+
+
+def _search(
+    table: ReservationTable,
+    roads: Roads,
+    owner: str,
+    start: Cell,
+    t_start: float,
+    speed: float,
+    target: Target,
+    weight: Weight = "length",
+    soft_tails: bool = False,
+    max_expansions: int = MAX_EXPANSIONS,
+    max_cost: float = INF,
+    h_weight: float = 1.0,
+) -> tuple[Schedule, list[int]] | None:
+    soft = owner if soft_tails else None
+    # States whose cost plus the unweighted (admissible) heuristic exceeds max_cost
+    # can only lead to schedules costing more: they are never generated.
+    h_unweight = 1.0 / h_weight
+    is_goal, heuristic, advance = target.is_goal, target.heuristic, target.advance
+    stops = target.stops
+    first = next(
+        (
+            (lo, hi)
+            for lo, hi in safe_intervals(table.holds(start), t_start, t_start, soft)
+            if lo <= t_start < hi
+        ),
+        None,
+    )
+    if first is None:
+        return None
+    wfn = None if weight == "length" else weight_function(roads.graph, weight)
+    adj = roads.graph.adj
+    # Per node: (cell, leg, arrival, departure from parent, parent node).
+    nodes: list[tuple[Cell, int, float, float, int]] = []
+    leg0 = advance(start, 0)
+    nodes.append((start, leg0, t_start, t_start, -1))
+    h0 = heuristic(start, leg0)
+    heap = [(h0, h0, 0, 0.0, first[1], 0)]
+    closed: set[tuple[Cell, float, int]] = set()
+    best: dict[tuple[Cell, float, int], float] = {}
+    cell_holds, block_holds = table.cell_book, table.block_book
+    expansions = 0
+    while heap:
+        _f, _h, _seq, g, hi_u, k = heapq.heappop(heap)
+        u, leg, a, _dep, _parent = nodes[k]
+        key = (u, hi_u, leg)
+        if key in closed:
+            continue
+        closed.add(key)
+        if is_goal(u, leg, hi_u):
+            return _reconstruct(nodes, k)
+        expansions += 1
+        if expansions > max_expansions:
+            return None
+        for v, length, block in roads.adjacent[u]:
+            d = length / speed
+            latest = hi_u - d
+            if a > latest:
+                continue
+            cost = length if wfn is None else wfn(u, v, adj[u][v])
+            if cost is None:
+                continue
+            holds = cell_holds.get(v)
+            # Most cells have no holds at all: one interval, no search.
+            gaps = _ALWAYS if not holds else safe_intervals(holds, a, latest, soft)
+            for lo_v, hi_v in gaps:
+                t = a if a >= lo_v else lo_v
+                top = hi_v - d if hi_v - d < latest else latest
+                if t > top:
+                    continue
+                if block is not None:
+                    bh = block_holds.get(block)
+                    if bh:
+                        t = _earliest_in(bh, t, d, top)
+                        if t is None:
+                            continue
+                new_leg = advance(v, leg) if v in stops else leg
+                state = (v, hi_v, new_leg)
+                if state in closed:
+                    continue
+                g2 = g + (t - a) + cost / speed
+                if best.get(state, INF) <= g2:
+                    continue
+                h = heuristic(v, new_leg)
+                if h == INF or g2 + h * h_unweight > max_cost:
+                    continue
+                best[state] = g2
+                nodes.append((v, new_leg, t + d, t, k))
+                heapq.heappush(heap, (g2 + h, h, len(nodes), g2, hi_v, len(nodes) - 1))
+    return None
+
+
+def _reconstruct(
+    nodes: list[tuple[Cell, int, float, float, int]], k: int
+) -> tuple[Schedule, list[int]]:
+    chain = []
+    while k != -1:
+        chain.append(nodes[k])
+        k = nodes[k][4]
+    chain.reverse()
+    moves = tuple(
+        PlannedMove(prev[0], cur[0], cur[3], cur[2]) for prev, cur in itertools.pairwise(chain)
+    )
+    legs = [n[1] for n in chain]
+    start = chain[0]
+    return Schedule(start[0], start[2], moves), legs
+
+
+def plan_schedule(
+    table: ReservationTable,
+    roads: Roads,
+    owner: str,
+    start: Cell,
+    t_start: float,
+    waypoints: Sequence[Cell],
+    speed: float = 1.0,
+    weight: Weight = "length",
+    soft_tails: bool = False,
+    stay: bool = True,
+    max_expansions: int = MAX_EXPANSIONS,
+    suboptimality: float = 1.0,
+    max_cost: float = INF,
+) -> Schedule | None:
+    """The earliest schedule from ``start`` at ``t_start`` through ``waypoints`` in order.
+
+    Parameters
+    ----------
+    table : ReservationTable
+        Other owners' holds; ``owner``'s own tail must be lifted.
+    roads : Roads
+        The road graph.
+    owner : str
+        Who plans (its own holds never block it).
+    start : cell
+        Where the AGV stands at ``t_start``; it may wait there.
+    waypoints : sequence of cells
+        Visited in order (e.g. pickup, dropoff).
+    speed : float
+        m/T.
+    weight : str or callable
+        Spatial cost of a move, as networkx's ``weight=``; see the module docs.
+    soft_tails : bool
+        Ignore other owners' open-ended holds (to find whom to move aside).
+    stay : bool
+        End at the last waypoint for good (one-shot MAPF).  Otherwise the
+        schedule ends at the nearest cell, the last waypoint preferred, where
+        the AGV may stay: it is at the last waypoint at the earliest time
+        and moves on only if someone is booked to pass there later.
+    max_expansions : int
+        Give up (return None) after expanding this many states.
+    suboptimality : float
+        Heuristic weight ``w >= 1`` (weighted A*): 1 finds the cheapest
+        schedule; ``w`` finds one costing at most ``w`` times as much, usually
+        expanding far fewer states when traffic makes AGVs wait.
+    max_cost : float
+        Give up (return None) rather than return a schedule costing more
+        (with ``weight="length"``: ending later than ``t_start + max_cost``);
+        the search then stops as soon as it knows.
+
+    Returns
+    -------
+    Schedule or None
+        None when no schedule exists within the limits.  ``reached[k]`` is the
+        number of moves done when waypoint ``k`` is first reached.
+
+    Examples
+    --------
+    On a crossing, B drives from the west arm to the east arm through the
+    centre, holding the centre over [0, 2); A, going north to south, waits:
+
+    >>> from workshop_sim.core.grid import GridMap
+    >>> roads = Roads(GridMap.from_text("#.#\\n...\\n#.#").to_graph())
+    >>> table = ReservationTable()
+    >>> table.reserve("B", Schedule((1, 0), 0.0, (PlannedMove((1, 0), (1, 1), 0.0, 1.0),
+    ...     PlannedMove((1, 1), (1, 2), 1.0, 2.0))), since=0.0)
+    >>> s = plan_schedule(table, roads, "A", (0, 1), 0.0, [(2, 1)])
+    >>> [(m.dst, round(m.t_depart, 6), round(m.t_arrive, 6)) for m in s.moves]
+    [((1, 1), 2.0, 3.0), ((2, 1), 3.0, 4.0)]
+    >>> round(s.planned_wait, 6), s.reached
+    (2.0, (2,))
+
+    Nothing gets to B's cell for good while B stays there:
+
+    >>> plan_schedule(table, roads, "A", (0, 1), 0.0, [(1, 2)]) is None
+    True
+
+    Once B has gone on to the east arm, A's goal is the centre; B passes it
+    again from 5 to 7 T.  Staying there for good, A arrives after B has gone;
+    with ``stay=False`` it arrives at 1 T and parks back in the north arm:
+
+    >>> b = table.lift_tail("B")
+    >>> table.reserve("B", Schedule((1, 2), 2.0, (PlannedMove((1, 2), (1, 1), 5.0, 6.0),
+    ...     PlannedMove((1, 1), (1, 0), 6.0, 7.0))), since=b.start)
+    >>> round(plan_schedule(table, roads, "A", (0, 1), 2.0, [(1, 1)]).t_end, 6)
+    8.0
+    >>> s = plan_schedule(table, roads, "A", (0, 1), 2.0, [(1, 1)], stay=False)
+    >>> s.cells, s.reached, round(s.t_end, 6)
+    ([(0, 1), (1, 1), (0, 1)], (1,), 4.0)
+    """
+    goals = [tuple(w) for w in waypoints]
+    if not goals or start not in roads.adjacent or any(g not in roads.adjacent for g in goals):
+        return None
+    done = len(goals)  # the leg after the last waypoint
+    dist = roads.distances
+    index = dist.index
+    # Distances under the weight itself (an edge attribute): waits only add to a move's
+    # weight / speed, so they are a lower bound, and a far better one than the geometric
+    # distances once a balancer has lengthened much of the map.
+    tables = [dist.to(g, weight if isinstance(weight, str) else "length") for g in goals]
+    rest = [0.0] * (done + 1)
+    for k in range(done - 2, -1, -1):
+        rest[k] = rest[k + 1] + tables[k + 1][index[goals[k]]]
+    # After the last waypoint: back to it (stay) or anywhere to park (h = 0).
+    tables.append(tables[-1] if stay else [0.0] * len(index))
+    scale = suboptimality / speed
+
+    def advance(cell: Cell, leg: int) -> int:
+        while leg < done and cell == goals[leg]:
+            leg += 1
+        return leg
+
+    def heuristic(cell: Cell, leg: int) -> float:
+        return (tables[leg][index[cell]] + rest[leg]) * scale
+
+    def is_goal(cell: Cell, leg: int, hi: float) -> bool:
+        return leg == done and hi == INF and (not stay or cell == goals[-1])
+
+    found = _search(
+        table,
+        roads,
+        owner,
+        start,
+        t_start,
+        speed,
+        Target(is_goal, heuristic, advance, frozenset(goals)),
+        weight,
+        soft_tails,
+        max_expansions,
+        max_cost,
+        suboptimality,
+    )
+    if found is None:
+        return None
+    schedule, legs = found
+    reached = tuple(next(i for i, leg in enumerate(legs) if leg > k) for k in range(done))
+    return Schedule(schedule.start, schedule.t_start, schedule.moves, reached)
+
+
+def plan_aside(
+    table: ReservationTable,
+    roads: Roads,
+    owner: str,
+    start: Cell,
+    t_start: float,
+    avoid: Collection[Cell],
+    speed: float = 1.0,
+    max_expansions: int = 20_000,
+    soft_tails: bool = False,
+) -> Schedule | None:
+    """The earliest schedule from ``start`` to any cell outside ``avoid`` where it may stay.
+
+    Used to move a parked AGV out of another's way (``owner``'s tail lifted).
+    ``soft_tails`` as in :func:`plan_schedule`.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> roads = Roads(GridMap.from_text("...").to_graph())
+    >>> s = plan_aside(ReservationTable(), roads, "P", (0, 1), 2.0, {(0, 1), (0, 2)})
+    >>> s.moves
+    (PlannedMove(src=(0, 1), dst=(0, 0), t_depart=2.0, t_arrive=3.0),)
+    """
+    banned = set(avoid)
+
+    def is_goal(cell: Cell, leg: int, hi: float) -> bool:
+        return hi == INF and cell not in banned
+
+    found = _search(
+        table,
+        roads,
+        owner,
+        start,
+        t_start,
+        speed,
+        Target(is_goal),
+        soft_tails=soft_tails,
+        max_expansions=max_expansions,
+    )
+    return None if found is None else found[0]

@@ -1,0 +1,66 @@
+"""Running a scenario into a results folder: the files, and the figures drawn from them.
+
+This sits above :mod:`workshop_sim.sim` (which only simulates, in memory) and
+:mod:`workshop_sim.plots` (which only reads a results folder).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from workshop_sim.analysis.deadlock_kinds import classify_deadlocks, deadlocks_csv
+from workshop_sim.core.trace import write_events, write_moves
+from workshop_sim.io.results import atomic_output_dir, write_json
+from workshop_sim.plots import render_results
+from workshop_sim.replay import write_replay
+from workshop_sim.run.simulation import SimulationResult, simulate
+from workshop_sim.scenario.model import Scenario
+from workshop_sim.sim.policy import Policy
+
+
+def run_scenario(
+    scenario: Scenario,
+    out_dir: str | Path,
+    seed: int | None = None,
+    plots: bool = True,
+    policy: Policy | None = None,
+    html: bool | None = None,
+    **plot_options: Any,
+) -> SimulationResult:
+    """Simulate ``scenario`` and write ``out_dir`` atomically.
+
+    Files: ``moves.csv``, ``events.csv``, ``metrics.json``, ``deadlocks.csv``
+    (deterministic; see :mod:`workshop_sim.analysis.deadlock_kinds`) and ``run.json``
+    (timings).  When ``plots`` is true the figures are drawn into the folder by
+    :func:`workshop_sim.plots.render_results` with ``plot_options``
+    (``window``, ``gantt_all``, ``animate``, ``heatmap``).  When ``html`` is
+    true (by default, when ``plots`` is) the interactive ``replay.html`` is
+    written too (:mod:`workshop_sim.replay`).  ``seed`` and ``policy`` are
+    passed on to :func:`~workshop_sim.run.simulation.simulate`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from workshop_sim.run.testing import tiny_scenario
+    >>> s = tiny_scenario("...", [("A", (0, 0))], [dict(id="J", dropoff=(0, 2))])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     r = run_scenario(s, Path(tmp) / "out", plots=False)
+    ...     sorted(p.name for p in (Path(tmp) / "out").iterdir())
+    ['deadlocks.csv', 'events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
+    """
+    result = simulate(scenario, seed, policy=policy)
+    starts = {a.id: tuple(a.start) for a in scenario.agvs}
+    deadlocks = classify_deadlocks(result.moves, result.events, scenario.grid, starts)
+    with atomic_output_dir(out_dir) as tmp:
+        write_moves(tmp / "moves.csv", result.moves)
+        write_events(tmp / "events.csv", result.events)
+        write_json(tmp / "metrics.json", result.metrics)
+        (tmp / "deadlocks.csv").write_text(deadlocks_csv(deadlocks))
+        write_json(tmp / "run.json", result.run_info)
+        if plots:
+            options = {"window": None, "gantt_all": False, "animate": False, **plot_options}
+            render_results(tmp, **options)
+        if plots if html is None else html:
+            write_replay(tmp)
+    return result

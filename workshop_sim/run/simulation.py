@@ -1,0 +1,185 @@
+"""Running a scenario in memory: :func:`simulate` builds the workshop, runs it, measures it.
+
+Writing a results folder (and drawing its plots) is :func:`workshop_sim.run.run_scenario`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Collection, Generator
+from dataclasses import dataclass, field
+from typing import Any
+
+import simpy
+
+from workshop_sim import __version__
+from workshop_sim.analysis.lower_bounds import lower_bounds
+from workshop_sim.analysis.metrics import compute_metrics
+from workshop_sim.core.errors import UserError
+from workshop_sim.core.trace import Event, Move
+from workshop_sim.policies.registry import make_policy
+from workshop_sim.scenario.model import Scenario
+from workshop_sim.sim.agv import Agv
+from workshop_sim.sim.deadlock import DeadlockResolver
+from workshop_sim.sim.planner_service import PlannerService
+from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.tasks import Dispatcher
+from workshop_sim.sim.workshop import Workshop
+
+
+@dataclass
+class SimulationResult:
+    """Everything one run produced.
+
+    ``metrics`` is deterministic (same scenario and seed, same values) and
+    holds the resolved scenario and seed; ``run_info`` holds the timings.
+    """
+
+    moves: list[Move]
+    events: list[Event]
+    metrics: dict[str, Any]
+    run_info: dict[str, Any]
+    planner_stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Simulation:
+    """One built, not yet run, simulation: the workshop and the services its AGVs use.
+
+    Built by :func:`build_simulation`; tests use it to send AGVs messages by hand.
+    """
+
+    workshop: Workshop
+    planner: PlannerService
+    dispatcher: Dispatcher
+    deadlocks: DeadlockResolver
+
+
+def simulate(
+    scenario: Scenario,
+    seed: int | None = None,
+    policy: Policy | None = None,
+    standing: Collection[str] = (),
+) -> SimulationResult:
+    """Simulate ``scenario`` until every task is completed or ``simulation.until``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The resolved scenario (validated when it was built).
+    seed : int, optional
+        Root seed; defaults to ``scenario.seed``.
+    policy : Policy, optional
+        The coordination policy object to use instead of the one named by
+        ``scenario.coordination.policy``; its ``name`` is saved in the metrics.
+    standing : collection of str, optional
+        Ids of tasks with a fixed AGV that must also end with the AGV parked at
+        their dropoff: the run ends only then, and a standing task is released
+        again whenever its AGV parks elsewhere after serving it (one-shot MAPF).
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
+    >>> s = Scenario("line", GridMap.from_text("...."), (AgvSpec("A", (0, 0)),),
+    ...              (TaskSpec("J", dropoff=(0, 3)),))
+    >>> r = simulate(s)
+    >>> r.metrics["makespan"], [(m.dst, m.t_arrive) for m in r.moves]
+    (3.0, [((0, 1), 1.0), ((0, 2), 2.0), ((0, 3), 3.0)])
+    """
+    seed = scenario.seed if seed is None else int(seed)
+    wall0 = time.perf_counter()
+    cpu0 = time.process_time()
+    run = build_simulation(scenario, seed, policy, standing)
+    _run_until_done(run, float(scenario.simulation.until))
+    wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
+    ws = run.workshop
+    metrics = _metrics(scenario, seed, ws)
+    if policy is not None:
+        metrics["scenario"]["coordination"]["policy"] = policy.name
+    stats = run.planner.stats()
+    run_info = {
+        "version": __version__,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu,
+        "planner": stats,
+        "simpy_events": ws.env.processed,
+        "simpy_events_per_cpu_s": ws.env.processed / cpu if cpu > 0 else None,
+        "deadlocks_unresolved": run.deadlocks.unresolved,
+    }
+    return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)
+
+
+def build_simulation(
+    scenario: Scenario,
+    seed: int | None = None,
+    policy: Policy | None = None,
+    standing: Collection[str] = (),
+) -> Simulation:
+    """The workshop of ``scenario`` with its AGVs, dispatcher and deadlock resolver, at time 0.
+
+    The dispatcher and the resolver are built first and handed to every AGV.
+    ``seed``, ``policy`` and ``standing`` as in :func:`simulate`.
+
+    Examples
+    --------
+    >>> from workshop_sim.run.testing import tiny_scenario
+    >>> sim = build_simulation(tiny_scenario("...", [("A", (0, 0))], []))
+    >>> sim.workshop.agvs
+    [Agv('A' at (0, 0), parked)]
+    """
+    seed = scenario.seed if seed is None else int(seed)
+    try:
+        planner = PlannerService(
+            scenario.grid.to_graph(), scenario.planner.algorithm, scenario.planner.params, seed
+        )
+    except ValueError as exc:
+        raise UserError(f"planner.algorithm: {exc}") from None
+    ws = Workshop(
+        scenario.grid,
+        planner,
+        make_policy(scenario.coordination) if policy is None else policy,
+        window=scenario.coordination.window,
+        replan_after=scenario.simulation.replan_after,
+        backoff_delay=scenario.simulation.backoff_delay,
+    )
+    deadlocks = DeadlockResolver(ws)
+    dispatcher = Dispatcher(ws, scenario.tasks, standing)
+    for i, spec in enumerate(scenario.agvs):
+        ws.add_agv(Agv(ws, spec, i, dispatcher, deadlocks))
+    # After the AGVs, so that at time 0 they park before the first tasks are released.
+    dispatcher.start()
+    ws.policy.start(ws, seed)
+    return Simulation(ws, planner, dispatcher, deadlocks)
+
+
+def _run_until_done(run: Simulation, until: float) -> None:
+    env = run.workshop.env
+    done = run.dispatcher.done
+
+    def cap() -> Generator[simpy.Event, Any, None]:
+        yield env.timeout(until)
+        if not done.triggered:
+            done.succeed()
+
+    env.process(cap())
+    env.run(until=done)
+
+
+def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
+    metrics = compute_metrics(
+        ws.moves,
+        ws.events,
+        scenario.grid,
+        [a.id for a in scenario.agvs],
+        [t.id for t in scenario.tasks],
+        end_time=ws.env.now,
+        warmup=scenario.simulation.warmup,
+        starts={a.id: tuple(a.start) for a in scenario.agvs},
+    )
+    metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
+    metrics["seed"] = seed
+    metrics["scenario"] = scenario.to_dict()
+    metrics["scenario"]["seed"] = seed
+    return metrics
