@@ -11,7 +11,7 @@ from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
 from workshop_sim.planning.aco import VARIANTS, ColonyTables, _convergence, colony
 from workshop_sim.planning.rho import rho_schedule, rho_values
 
-ACO = [name for name in PLANNERS if name != "astar"]
+ACO = [name for name in PLANNERS if name.startswith("aco")]
 SMALL = {"ants": 20, "iterations": 25}
 
 

@@ -22,7 +22,7 @@ def run_json(capsys, *argv):
     return code, json.loads(out)
 
 
-@pytest.mark.parametrize("planner", ["astar", "aco", "aco-improved"])
+@pytest.mark.parametrize("planner", ["astar", "astar-networkx", "aco", "aco-improved"])
 def test_json_keys(capsys, paper_map, planner):
     code, report = run_json(
         capsys, "--map", paper_map, "--start", "17,2", "--goal", "2,16", "--planner", planner, *FAST
@@ -35,11 +35,14 @@ def test_json_keys(capsys, paper_map, planner):
         "best_length_per_iteration",
         "dead_ants",
     }
-    assert set(report) == (always if planner == "astar" else always | aco)
+    exact = planner.startswith("astar")
+    assert set(report) == (always if exact else always | aco)
     assert report["planner"] == planner and report["success"] is True and report["seed"] == 0
     assert report["path"][0] == [17, 2] and report["path"][-1] == [2, 16]
     assert report["length"] >= report["optimal_length"] - 1e-9
-    if planner != "astar":
+    if exact:
+        assert report["length"] == pytest.approx(report["optimal_length"], abs=1e-9)
+    else:
         assert len(report["best_length_per_iteration"]) == 8
 
 

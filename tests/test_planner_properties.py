@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.seeding import derive_rng
-from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
+from workshop_sim.planning import DETERMINISTIC_PLANNERS, PLANNERS, path_length, path_problems, plan
 from workshop_sim.planning.simplify import simplify_path
 
 
@@ -47,7 +47,7 @@ def test_every_returned_path_is_valid_and_honestly_measured(planner, case, seed,
         weight = "balanced_length"
     r = plan(graph, start, goal, planner, weight=weight, rng=derive_rng(seed), ants=6, iterations=4)
     reachable = plan(graph, start, goal, "astar").success
-    if planner == "astar":
+    if planner in DETERMINISTIC_PLANNERS:
         assert r.success == reachable
     if not r.success:
         assert r.path == []
@@ -77,7 +77,7 @@ def test_simplification_keeps_routes_valid_and_never_longer(case, seed):
     assert simplify_path(graph, out) == out
 
 
-@pytest.mark.parametrize("planner", [p for p in PLANNERS if p != "astar"])
+@pytest.mark.parametrize("planner", [p for p in PLANNERS if p not in DETERMINISTIC_PLANNERS])
 @settings(max_examples=20, deadline=None)
 @given(case=grid_and_ends(), seed=st.integers(0, 2**16))
 def test_same_seed_same_colony(planner, case, seed):

@@ -9,25 +9,64 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import networkx as nx
 
 from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import PlanResult, Weight, path_length, path_problems
 
-#: Registry name -> "module:function".  ACO variants are one colony configured five ways.
-PLANNERS: dict[str, str] = {
-    "astar": "workshop_sim.planning.astar:astar",
-    "aco": "workshop_sim.planning.aco:aco",
-    "aco-simplify": "workshop_sim.planning.aco:aco_simplify",
-    "aco-step": "workshop_sim.planning.aco:aco_step",
-    "aco-adaptive": "workshop_sim.planning.aco:aco_adaptive",
-    "aco-improved": "workshop_sim.planning.aco:aco_improved",
+if TYPE_CHECKING:
+    from workshop_sim.planning.grid_search import GridSearch
+
+
+@dataclass(frozen=True)
+class PlannerEntry:
+    """One registered planner.
+
+    Attributes
+    ----------
+    target : str
+        ``"module:function"`` of the planner function.
+    deterministic : bool
+        Whether it never draws from its ``rng`` (the same route whatever the seed).
+    on_arrays : bool
+        Whether it runs on the graph's array search
+        (:func:`~workshop_sim.planning.grid_search.grid_search_for`), which takes
+        blocked cells as a mask and a ``heuristic=`` choice; other planners are given
+        the graph with blocked cells removed.
+    """
+
+    target: str
+    deterministic: bool = False
+    on_arrays: bool = False
+
+
+#: Registry name -> entry.  ``astar`` is the array search; ``astar-networkx`` is
+#: :func:`networkx.astar_path` on the same graph (the same costs; among equal-cost routes
+#: each may pick another).  The ACO variants are one colony configured five ways.
+PLANNERS: dict[str, PlannerEntry] = {
+    "astar": PlannerEntry(
+        "workshop_sim.planning.grid_search:fast_astar", deterministic=True, on_arrays=True
+    ),
+    "astar-networkx": PlannerEntry("workshop_sim.planning.astar:astar", deterministic=True),
+    "aco": PlannerEntry("workshop_sim.planning.aco:aco"),
+    "aco-simplify": PlannerEntry("workshop_sim.planning.aco:aco_simplify"),
+    "aco-step": PlannerEntry("workshop_sim.planning.aco:aco_step"),
+    "aco-adaptive": PlannerEntry("workshop_sim.planning.aco:aco_adaptive"),
+    "aco-improved": PlannerEntry("workshop_sim.planning.aco:aco_improved"),
 }
 
 #: Planners that never draw from their ``rng``: the same route whatever the seed.
-#: Any other planner is taken to be random (a new one is until it is listed here).
-DETERMINISTIC_PLANNERS = frozenset({"astar"})
+DETERMINISTIC_PLANNERS = frozenset(name for name, e in PLANNERS.items() if e.deterministic)
+
+
+def _entry(name: str) -> PlannerEntry:
+    try:
+        return PLANNERS[name]
+    except KeyError:
+        raise ValueError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}") from None
 
 
 def get_planner(name: str) -> Callable[..., PlanResult]:
@@ -35,15 +74,30 @@ def get_planner(name: str) -> Callable[..., PlanResult]:
 
     Examples
     --------
-    >>> get_planner("astar").__name__
-    'astar'
+    >>> get_planner("astar").__name__, get_planner("astar-networkx").__name__
+    ('fast_astar', 'astar')
     """
-    try:
-        target = PLANNERS[name]
-    except KeyError:
-        raise ValueError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}") from None
-    module, func = target.split(":")
+    module, func = _entry(name).target.split(":")
     return getattr(importlib.import_module(module), func)
+
+
+def array_search(name: str, graph: nx.Graph) -> GridSearch | None:
+    """The array search that planner ``name`` runs on ``graph``, or None when it plans on
+    the networkx graph itself.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> from workshop_sim.planning.grid_search import grid_search_for
+    >>> g = GridMap.from_text("...").to_graph()
+    >>> array_search("astar", g) is grid_search_for(g), array_search("aco", g)
+    (True, None)
+    """
+    if not _entry(name).on_arrays:
+        return None
+    from workshop_sim.planning.grid_search import grid_search_for
+
+    return grid_search_for(graph)
 
 
 def plan(
@@ -71,6 +125,8 @@ __all__ = [
     "DETERMINISTIC_PLANNERS",
     "PLANNERS",
     "PlanResult",
+    "PlannerEntry",
+    "array_search",
     "get_planner",
     "path_length",
     "path_problems",

@@ -1,4 +1,5 @@
-"""A* on the grid graph: the optimality reference."""
+"""A* of networkx on the grid graph (``astar-networkx``): the reference the array search
+(``astar``, :mod:`workshop_sim.planning.grid_search`) is tested against."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ import networkx as nx
 
 from workshop_sim.core.grid import Cell, octile_distance
 from workshop_sim.planning.base import PlanResult, Weight, path_length, weight_function
+
+#: The registry name of this planner.
+NAME = "astar-networkx"
 
 
 def _min_weight_ratio(graph: nx.Graph, weight: Weight) -> float:
@@ -70,15 +74,15 @@ def astar(
     ([(0, 0), (1, 1), (2, 2)], 2.8284)
     """
     if start not in graph or goal not in graph:
-        return PlanResult.failure("astar")
+        return PlanResult.failure(NAME)
     scale = _min_weight_ratio(graph, weight)
     try:
         path = nx.astar_path(
             graph, start, goal, heuristic=octile_heuristic(graph, goal, scale), weight=weight
         )
     except nx.NetworkXNoPath:
-        return PlanResult.failure("astar")
+        return PlanResult.failure(NAME)
     path = [tuple(p) for p in path]
     return PlanResult(
-        path=path, length=path_length(graph, path, weight), success=True, planner="astar"
+        path=path, length=path_length(graph, path, weight), success=True, planner=NAME
     )

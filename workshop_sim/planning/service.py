@@ -12,7 +12,6 @@ from workshop_sim.core.errors import UserError
 from workshop_sim.core.seeding import derive_rng
 from workshop_sim.io.movingai import MapFormatError, read_map
 from workshop_sim.planning import get_planner
-from workshop_sim.planning.astar import astar
 
 
 def colony_work_problem(params: dict[str, Any], cells: int) -> str | None:
@@ -86,7 +85,7 @@ def plan_on_map(
     if problem:
         raise UserError(f"{map_path}: {problem}")
     graph = grid.to_graph()
-    optimum = astar(graph, start, goal)
+    optimum = get_planner("astar")(graph, start, goal)
     if not optimum.success:
         raise UserError(
             f"{map_path}: goal {format_cell(goal)} is unreachable from start {format_cell(start)}"

@@ -23,9 +23,8 @@ import networkx as nx
 
 from workshop_sim.core.grid import Cell
 from workshop_sim.core.seeding import derive_rng
-from workshop_sim.planning import PlanResult, get_planner
+from workshop_sim.planning import PlanResult, array_search, get_planner
 from workshop_sim.planning.base import Weight
-from workshop_sim.planning.grid_search import grid_search_for
 
 
 class PlannerService:
@@ -58,7 +57,7 @@ class PlannerService:
         self.params = dict(params)
         self.seed = seed
         self._planner = get_planner(algorithm)
-        self._search = grid_search_for(graph) if algorithm == "astar" else None
+        self._search = array_search(algorithm, graph)
         self.plans = 0
         self.failures = 0
         self.cpu_time = 0.0
