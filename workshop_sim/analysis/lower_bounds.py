@@ -74,7 +74,7 @@ def lower_bounds(
     >>> lb["tasks"]["J"], lb["soc_lb"], round(lb["soc_gap"], 4)
     ({'bound': 3.0, 'service': 5.0, 'delay': 2.0}, 3.0, 0.6667)
     """
-    distances = GoalDistances(scenario.grid) if distances is None else distances
+    distances = GoalDistances.on_grid(scenario.grid) if distances is None else distances
     speed = {a.id: a.speed for a in scenario.agvs}
     assigned: dict[str, Event] = {}
     completed: dict[str, float] = {}

@@ -53,7 +53,7 @@ class MapfInstance:
     @cached_property
     def distances(self) -> GoalDistances:
         """The exact distance tables of this grid (shared by PIBT and the lower bounds)."""
-        return GoalDistances(self.grid)
+        return GoalDistances.on_grid(self.grid)
 
     def single_agent_optima(self) -> list[float]:
         """Each agent's shortest route length (metres) to its goal, ignoring the others."""
@@ -173,7 +173,7 @@ def random_scen_rows(grid: GridMap, agents: int, seed: int, map_name: str) -> li
     >>> rows == random_scen_rows(g, 3, seed=1, map_name="ring.map"), len({r.start for r in rows})
     (True, 3)
     """
-    distances = GoalDistances(grid)
+    distances = GoalDistances.on_grid(grid)
     labels = distances.components()
     largest = Counter(labels.tolist()).most_common(1)[0][0]
     pool = [c for c, label in zip(distances.cells, labels, strict=True) if label == largest]

@@ -111,7 +111,7 @@ class Pibt:
         self.grid = grid
         self.following = following
         self.rng = np.random.default_rng(seed)
-        self.distances = GoalDistances(grid) if distances is None else distances
+        self.distances = GoalDistances.on_grid(grid) if distances is None else distances
         self._cells = self.distances.cells
         self._neighbours = self.distances.neighbours()
         self._tables: dict[int, np.ndarray] = {}

@@ -5,8 +5,8 @@ is what a plan is (timed moves, waits included),
 :mod:`~workshop_sim.policies.reservation.reservation_table` books the cells and 2x2
 diagonal blocks a schedule holds, using the collision check's own holding
 rule, and :mod:`~workshop_sim.policies.reservation.sipp` finds the earliest schedule
-through a table.  :mod:`~workshop_sim.policies.reservation.heuristic` gives SIPP its
-exact distance-to-goal tables.
+through a table, guided by the exact distance tables of
+:class:`~workshop_sim.planning.distances.GoalDistances`.
 """
 
 from workshop_sim.policies.reservation.reservation_table import (

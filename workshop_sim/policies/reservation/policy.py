@@ -157,7 +157,7 @@ class ReservationPolicy(Policy):
         speeds = np.array([a.speed for a in agvs])
 
         def times(cell: Cell) -> np.ndarray:
-            return starts + np.array(at(distances.to(cell))[:-1]) / speeds
+            return starts + np.array(at(distances.listed(cell))[:-1]) / speeds
 
         return times
 

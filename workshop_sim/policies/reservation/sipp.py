@@ -19,7 +19,7 @@ over the moves plus the waiting time; with such a weight the first schedule
 found is feasible but may not be the cheapest.  The heuristic is the exact
 distance to the next waypoint plus the rest of the tour, under the weight when
 it is an edge attribute and otherwise geometric (one backward Dijkstra per goal,
-and per weight version, :class:`~workshop_sim.policies.reservation.heuristic.DistanceTables`).
+and per weight version, :class:`~workshop_sim.planning.distances.GoalDistances`).
 The route must end in an open-ended safe interval: the AGV stays there.
 
 Ties between states of equal ``f`` go to the smaller heuristic, then to the
@@ -39,7 +39,7 @@ import networkx as nx
 
 from workshop_sim.core.grid import Cell, diagonal_block
 from workshop_sim.planning.base import Weight, weight_function
-from workshop_sim.policies.reservation.heuristic import DistanceTables
+from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.policies.reservation.reservation_table import (
     CLEARANCE,
     Hold,
@@ -81,7 +81,7 @@ class Roads:
                 block = diagonal_block(u, v) if u[0] != v[0] and u[1] != v[1] else None
                 out.append((v, float(data["length"]), block))
             self.adjacent[u] = tuple(out)
-        self.distances = DistanceTables(graph)
+        self.distances = GoalDistances(graph)
 
 
 def safe_intervals(
@@ -360,7 +360,7 @@ def plan_schedule(
     # Distances under the weight itself (an edge attribute): waits only add to a move's
     # weight / speed, so they are a lower bound, and a far better one than the geometric
     # distances once a balancer has lengthened much of the map.
-    tables = [dist.to(g, weight if isinstance(weight, str) else "length") for g in goals]
+    tables = [dist.listed(g, weight if isinstance(weight, str) else "length") for g in goals]
     rest = [0.0] * (done + 1)
     for k in range(done - 2, -1, -1):
         rest[k] = rest[k + 1] + tables[k + 1][index[goals[k]]]
