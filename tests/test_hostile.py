@@ -1045,16 +1045,19 @@ def _set_time(line: str, column: int, value: str) -> str:
     return ",".join(parts)
 
 
-def test_a_nan_time_is_a_violation(results):
+def test_a_nan_time_is_an_input_error_at_its_column(results):
+    # Like any time that is not a number: the trace reader refuses it, naming line and column.
     lines = rows(results)
     lines[1] = _set_time(lines[1], 6, "nan")
-    tampered(results, lines, fragment="not finite")
+    tampered(results, lines, code=2, fragment="moves.csv:2: t_depart: expected a finite number")
 
 
-def test_an_inf_time_is_a_violation(results):
+def test_an_inf_time_is_an_input_error_at_its_column(results):
     lines = rows(results)
     lines[-1] = _set_time(lines[-1], 7, "inf")
-    tampered(results, lines, fragment="not finite")
+    tampered(
+        results, lines, code=2, fragment=f"moves.csv:{len(lines)}: t_arrive: expected a finite"
+    )
 
 
 def test_a_diagonal_in_a_microsecond_is_a_violation(results):

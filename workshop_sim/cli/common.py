@@ -179,10 +179,11 @@ def window_arg(text: str) -> tuple[float, float]:
         t0, t1 = (float(p) for p in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected T0,T1, got {text!r}") from None
-    if not (math.isfinite(t0) and math.isfinite(t1)) or t0 < 0:
-        raise argparse.ArgumentTypeError(f"expected finite times T0 >= 0 and T1, got {text!r}")
-    if not t1 > t0:
-        raise argparse.ArgumentTypeError(f"window end must be after its start, got {text!r}")
+    from workshop_sim.core.limits import window_problem
+
+    problem = window_problem(t0, t1)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
     return (t0, t1)
 
 

@@ -10,7 +10,13 @@ import time
 from pathlib import Path
 
 from workshop_sim.cli.common import add_command, cell_arg, float_arg, int_arg, seed_arg
-from workshop_sim.core.limits import MAX_ANTS, MAX_EXPONENT, MAX_ITERATIONS, STEP_GUARD_PATTERN
+from workshop_sim.core.limits import (
+    CELL_SIZE_RANGE,
+    MAX_ANTS,
+    MAX_EXPONENT,
+    MAX_ITERATIONS,
+    STEP_GUARD_PATTERN,
+)
 
 STEP_GUARD = re.compile(STEP_GUARD_PATTERN)
 
@@ -86,7 +92,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--corner-cutting", action="store_true", help="allow diagonal moves past blocked corners"
     )
-    p.add_argument("--cell-size", type=float_arg(), default=1.0, help="cell side in metres (> 0)")
+    low, high = CELL_SIZE_RANGE
+    p.add_argument(
+        "--cell-size",
+        type=float_arg(low=low, low_open=False, high=high),
+        default=1.0,
+        help=f"cell side in metres ({low:g} to {high:g})",
+    )
     for flag, (_key, typ, text) in ACO_OPTIONS.items():
         p.add_argument(flag, type=typ, default=None, help=text)
     p.add_argument("--json", action="store_true", help="print one JSON object")

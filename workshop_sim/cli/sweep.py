@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from workshop_sim.cli.common import add_command, positive_arg
+from workshop_sim.cli.common import add_command, int_arg
+from workshop_sim.core.limits import MAX_JOBS
 
 
 def scheduler_arg(text: str) -> str:
@@ -42,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--jobs",
-        type=positive_arg,
+        type=int_arg(1, MAX_JOBS, "a number of workers"),
         default=None,
         metavar="N",
         help="worker processes, or LocalCluster workers with --dask (default: the cores)",

@@ -18,6 +18,7 @@ True
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import stat
@@ -34,6 +35,12 @@ MAX_DEPTH = 32
 
 #: Characters of one ``--set KEY=VALUE`` option.
 MAX_SET_CHARS = 65_536
+
+#: Largest ``moves.csv`` or ``events.csv`` read (bytes).
+MAX_TRACE_BYTES = 64 * MAX_FILE_BYTES
+
+#: Largest ``metrics.json`` read (bytes): it holds the resolved scenario, map included.
+MAX_METRICS_BYTES = 16 * MAX_FILE_BYTES
 
 #: Cells of a map (rows x cols): 1024 x 1024, the largest MovingAI maps.
 MAX_CELLS = 1024 * 1024
@@ -61,6 +68,13 @@ MAX_REFINE = 100_000
 #: Longest simulated time (T); ``simulation.until`` may not exceed it.
 MAX_UNTIL = 10**7
 
+#: Worker processes of one sweep or reproduction (``--jobs``).
+MAX_JOBS = 256
+
+#: Side of a cell in metres, least and most: from a 1 cm grid to a 100 m one.  Outside it,
+#: lengths and times lose the precision the trace is written with (6 decimals) or overflow.
+CELL_SIZE_RANGE = (0.01, 100.0)
+
 #: Longest name or id.
 MAX_ID_CHARS = 64
 
@@ -84,6 +98,25 @@ def is_identifier(text: str) -> bool:
     return len(text) <= MAX_ID_CHARS and _ID.fullmatch(text) is not None
 
 
+def window_problem(t0: float, t1: float) -> str | None:
+    """Why ``(t0, t1)`` is not a time window a chart can zoom on, or ``None`` if it is.
+
+    A window is finite, ``0 <= t0 < t1``, and ends by :data:`MAX_UNTIL`, the
+    longest a run may last: a window beyond it can hold no data, and chart
+    ticks over a span near the float range overflow.
+
+    Examples
+    --------
+    >>> window_problem(0.0, 10.0) is None
+    True
+    >>> window_problem(1e308, 1.7e308)
+    'expected finite times 0 <= T0 < T1 <= 10000000 (the longest run), got 1e+308,1.7e+308'
+    """
+    if math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1 <= MAX_UNTIL:
+        return None
+    return f"expected finite times 0 <= T0 < T1 <= {MAX_UNTIL} (the longest run), got {t0:g},{t1:g}"
+
+
 def aco_work_problem(ants: int, iterations: int, cells: int) -> str | None:
     """Why ``ants x iterations x cells`` is too much ACO work, or ``None`` if it is not."""
     work = int(ants) * int(iterations) * int(cells)
@@ -93,6 +126,38 @@ def aco_work_problem(ants: int, iterations: int, cells: int) -> str | None:
         f"ants x iterations x cells is {work}; at most {MAX_ACO_WORK} "
         f"(a documented limit, see docs/scenarios.md)"
     )
+
+
+def regular_file_problem(path: str | Path, limit: int, what: str = "file") -> str | None:
+    """Why ``path`` may not be read as a ``what`` of at most ``limit`` bytes, or ``None``.
+
+    Only the file's status is looked at (it is not opened), so a FIFO or a
+    device such as ``/dev/zero`` is refused without blocking or reading forever.
+
+    Raises
+    ------
+    OSError
+        The status cannot be read (no such file, no permission).
+
+    Examples
+    --------
+    >>> regular_file_problem("/dev/zero", 100)
+    'not a regular file (a device, FIFO or socket); give a file'
+    >>> regular_file_problem("/", 100)
+    'is a folder; give a file'
+    """
+    info = os.stat(path)
+    if stat.S_ISDIR(info.st_mode):
+        return f"is a folder; give a {what}"
+    if not stat.S_ISREG(info.st_mode):
+        return f"not a regular file (a device, FIFO or socket); give a {what}"
+    if info.st_size > limit:
+        return _too_big(what, limit)
+    return None
+
+
+def _too_big(what: str, limit: int) -> str:
+    return f"the {what} has more than {limit} bytes (a documented limit, see docs/scenarios.md)"
 
 
 def read_bounded(path: str | Path, limit: int, what: str = "file") -> str:
@@ -115,18 +180,13 @@ def read_bounded(path: str | Path, limit: int, what: str = "file") -> str:
     ...
     ValueError: not a regular file (a device, FIFO or socket); give a file
     """
-    info = os.stat(path)
-    if stat.S_ISDIR(info.st_mode):
-        raise ValueError(f"is a folder; give a {what}")
-    if not stat.S_ISREG(info.st_mode):
-        raise ValueError(f"not a regular file (a device, FIFO or socket); give a {what}")
-    too_big = f"the {what} has more than {limit} bytes (a documented limit, see docs/scenarios.md)"
-    if info.st_size > limit:
-        raise ValueError(too_big)
+    problem = regular_file_problem(path, limit, what)
+    if problem:
+        raise ValueError(problem)
     with open(path, "rb") as fh:
         data = fh.read(limit + 1)  # a file growing meanwhile still stops at the limit
     if len(data) > limit:
-        raise ValueError(too_big)
+        raise ValueError(_too_big(what, limit))
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -212,7 +212,46 @@ def write_events(path: str | Path, events: Iterable[Event]) -> None:
     _write(path, EVENT_COLUMNS, events)
 
 
+class _BadFieldError(ValueError):
+    """One field of a trace row that cannot be read, with the column it is in."""
+
+    def __init__(self, column: str, message: str) -> None:
+        super().__init__(f"{column}: {message}")
+
+
+def _integer(r: Mapping[str, str | None], column: str) -> int:
+    text = r.get(column)
+    try:
+        return int(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise _BadFieldError(column, f"expected an integer, got {text!r}") from None
+
+
+def _time(r: Mapping[str, str | None], column: str) -> float:
+    text = r.get(column)
+    try:
+        value = float(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        value = math.nan
+    # The simulator writes only finite times; nan or inf would poison every sum and plot.
+    if not math.isfinite(value):
+        raise _BadFieldError(column, f"expected a finite number, got {text!r}")
+    return value
+
+
+def _text(r: Mapping[str, str | None], column: str) -> str:
+    text = r.get(column)
+    if text is None:
+        raise _BadFieldError(column, "missing (the row has too few fields)")
+    return text
+
+
 def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]) -> list[T]:
+    from workshop_sim.core.limits import MAX_TRACE_BYTES, regular_file_problem
+
+    problem = regular_file_problem(path, MAX_TRACE_BYTES, "trace file")
+    if problem:
+        raise ValueError(f"{path}: {problem}")
     out = []
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
@@ -220,10 +259,12 @@ def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]
             if tuple(reader.fieldnames or ()) != columns:
                 raise ValueError(f"{path}:1: expected columns {','.join(columns)}")
             for n, r in enumerate(reader, start=2):
+                if None in r:
+                    raise ValueError(f"{path}:{n}: the row has more than {len(columns)} fields")
                 try:
                     out.append(parse(r))
-                except (TypeError, ValueError) as exc:
-                    raise ValueError(f"{path}:{n}: bad row: {exc}") from None
+                except _BadFieldError as exc:
+                    raise ValueError(f"{path}:{n}: {exc}") from None
         except csv.Error as exc:  # a field over csv's size limit, a NUL, ...
             raise ValueError(f"{path}:{reader.line_num}: {exc}") from None
     return out
@@ -231,26 +272,46 @@ def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]
 
 def _parse_move(r: dict) -> Move:
     return Move(
-        r["agv"],
-        r["task"],
-        (int(r["from_row"]), int(r["from_col"])),
-        (int(r["to_row"]), int(r["to_col"])),
-        float(r["t_depart"]),
-        float(r["t_arrive"]),
+        _text(r, "agv"),
+        _text(r, "task"),
+        (_integer(r, "from_row"), _integer(r, "from_col")),
+        (_integer(r, "to_row"), _integer(r, "to_col")),
+        _time(r, "t_depart"),
+        _time(r, "t_arrive"),
     )
 
 
 def _parse_event(r: dict) -> Event:
-    return Event(float(r["t"]), r["agv"], r["task"], r["event"], r["detail"])
+    return Event(
+        _time(r, "t"), _text(r, "agv"), _text(r, "task"), _text(r, "event"), _text(r, "detail")
+    )
 
 
 def read_moves(path: str | Path) -> list[Move]:
-    """Read ``moves.csv``; raises ``ValueError`` naming the file and line on bad rows."""
+    """Read ``moves.csv``; raises ``ValueError`` naming the file, line and column of a bad field.
+
+    Times must be finite numbers and cells integers; a file that is not
+    regular or is larger than :data:`~workshop_sim.core.limits.MAX_TRACE_BYTES`
+    is refused unread.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> p = os.path.join(tempfile.mkdtemp(), "moves.csv")
+    >>> _ = open(p, "w").write(",".join(MOVE_COLUMNS) + "\\nA,J,0,0,0,1,0.0,inf\\n")
+    >>> read_moves(p)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: ...moves.csv:2: t_arrive: expected a finite number, got 'inf'
+    """
     return _read(path, MOVE_COLUMNS, _parse_move)
 
 
 def read_events(path: str | Path) -> list[Event]:
-    """Read ``events.csv``; raises ``ValueError`` naming the file and line on bad rows."""
+    """Read ``events.csv``; raises ``ValueError`` naming the file, line and column of a bad field.
+
+    The rules of :func:`read_moves` apply to its time ``t``.
+    """
     return _read(path, EVENT_COLUMNS, _parse_event)
 
 

@@ -45,22 +45,25 @@ __all__ = sorted([*_LAZY, "PICTURES", "check_window", "render_results"])
 
 
 def check_window(window: Sequence[float] | None) -> tuple[float, float] | None:
-    """Validate a zoom window ``(t0, t1)``: finite, ``0 <= t0 < t1``.
+    """Validate a zoom window ``(t0, t1)`` (:func:`~workshop_sim.core.limits.window_problem`).
 
     Examples
     --------
     >>> check_window([2, 5])
     (2.0, 5.0)
-    >>> check_window((5, 2))
+    >>> check_window((5, 2))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    workshop_sim.core.errors.UserError: window: expected T0 < T1, got 5,2
+    workshop_sim.core.errors.UserError: window: expected finite times 0 <= T0 < T1 ..., got 5,2
     """
     if window is None:
         return None
+    from workshop_sim.core.limits import window_problem
+
     t0, t1 = (float(t) for t in window)
-    if not (t0 < t1) or t0 < 0 or t1 == float("inf"):
-        raise UserError(f"window: expected T0 < T1, got {t0:g},{t1:g}")
+    problem = window_problem(t0, t1)
+    if problem:
+        raise UserError(f"window: {problem}")
     return (t0, t1)
 
 

@@ -121,18 +121,53 @@ def load_results(results_dir: str | Path) -> Results:
         events = read_events(root / "events.csv")
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    metrics = None
-    if (root / "metrics.json").is_file():
-        try:
-            metrics = json.loads((root / "metrics.json").read_text())
-        except json.JSONDecodeError as exc:
-            where = f"{root / 'metrics.json'}:{exc.lineno}:{exc.colno}"
-            raise UserError(f"{where}: {exc.msg}") from None
-        except RecursionError:
-            raise UserError(f"{root / 'metrics.json'}: nested too deeply") from None
-        if not isinstance(metrics, dict):
-            raise UserError(f"{root / 'metrics.json'}: expected a JSON object")
+    metrics_path = root / "metrics.json"
+    metrics = read_metrics_object(metrics_path) if metrics_path.is_file() else None
     return Results(root, moves, events, metrics)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number workshop-sim writes")
+
+
+def read_metrics_object(path: Path) -> dict[str, Any]:
+    """The JSON object in ``metrics.json`` at ``path``, read within the documented size limit.
+
+    ``NaN`` and ``Infinity``, which Python's JSON reader accepts but the
+    simulator never writes, are refused: they would poison every figure drawn.
+
+    Raises
+    ------
+    UserError
+        Not a regular file, too large, not JSON, or not an object (one line).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "metrics.json"
+    >>> _ = p.write_text('{"makespan": NaN}')
+    >>> read_metrics_object(p)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    workshop_sim.core.errors.UserError: ...metrics.json: NaN is not a number workshop-sim writes
+    """
+    from workshop_sim.core.limits import MAX_METRICS_BYTES, read_bounded
+
+    try:
+        metrics = json.loads(
+            read_bounded(path, MAX_METRICS_BYTES, "metrics file"), parse_constant=_refuse_constant
+        )
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{path}:{exc.lineno}:{exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise UserError(f"{path}: nested too deeply") from None
+    except ValueError as exc:
+        raise UserError(f"{path}: {exc}") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if not isinstance(metrics, dict):
+        raise UserError(f"{path}: expected a JSON object")
+    return metrics
 
 
 def trace_end(

@@ -1,0 +1,178 @@
+"""Hostile input, third pass: no internal error, no traceback, no limit that lies.
+
+The rules of tests/test_hostile.py, whose helpers are reused: bad input is
+exit 2 with one line (per problem), with no traceback and no ``internal
+error``, and nothing outside the intended output changes.  Each reported case
+is reproduced exactly, then generalised with hypothesis where it can be.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tests.test_hostile import HYPOTHESIS, SCENARIO, assert_clean, box, cli, refused, tree
+
+__all__ = ["box"]  # the fixture, imported for the tests below
+
+
+@pytest.fixture(scope="module")
+def template(tmp_path_factory) -> Path:
+    """A clean results folder of the tiny scenario (no pictures), made once."""
+    root = tmp_path_factory.mktemp("template")
+    (root / "s.yaml").write_text(SCENARIO)
+    code, _out, err = cli("run", root / "s.yaml", "--out", root / "r", "--no-plots")
+    assert code == 0, err
+    return root / "r"
+
+
+@pytest.fixture
+def results(box, template) -> Path:
+    """A copy of the template results folder inside the sandbox."""
+    return Path(shutil.copytree(template, box / "r"))
+
+
+def set_cell(path: Path, line: int, column: str, value: str) -> None:
+    """Replace one cell of a CSV file (``line`` counted from 1, the header)."""
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    fields = lines[line - 1].split(",")
+    fields[header.index(column)] = value
+    lines[line - 1] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def answer(*argv: object) -> tuple[int, str]:
+    """Exit code and stderr of a command that must never crash (exit 0 or 2, clean)."""
+    code, _out, err = cli(*map(str, argv))
+    assert code in (0, 2), err
+    if code == 2:
+        assert_clean(err)
+    else:
+        assert "Traceback" not in err and "internal error" not in err, err
+    return code, err
+
+
+# -- 4. no internal error for bad input ------------------------------------------------
+
+TRACE_CELLS = [
+    ("moves.csv", 2, "t_depart", "nan"),
+    ("moves.csv", 3, "t_arrive", "inf"),
+    ("moves.csv", 2, "t_arrive", "-inf"),
+    ("events.csv", 2, "t", "NaN"),
+    ("events.csv", 3, "t", "Infinity"),
+]
+
+
+@pytest.mark.parametrize("command", ["plot", "replay"])
+@pytest.mark.parametrize(("name", "line", "column", "value"), TRACE_CELLS)
+def test_non_finite_trace_times_are_input_errors(results, command, name, line, column, value):
+    set_cell(results / name, line, column, value)
+    err = refused(results.parent, command, results)
+    assert err.startswith(f"{results / name}:{line}: {column}: expected a finite number"), err
+
+
+def test_a_nan_in_metrics_json_is_an_input_error(results):
+    path = results / "metrics.json"
+    metrics = json.loads(path.read_text())
+    metrics["makespan"] = float("nan")
+    path.write_text(json.dumps(metrics))  # Python writes NaN, which JSON has not
+    err = refused(results.parent, "replay", results)
+    assert "metrics.json: NaN is not a number" in err
+
+
+def test_a_huge_sparse_metrics_json_is_refused_unread(results):
+    with open(results / "metrics.json", "wb") as fh:
+        fh.truncate(2**30)  # 1 GB of holes: no disk used
+    for command in ("plot", "replay"):
+        err = refused(results.parent, command, results)
+        assert "the metrics file has more than" in err
+
+
+@pytest.mark.parametrize("name", ["moves.csv", "events.csv"])
+def test_a_huge_sparse_trace_is_refused_unread(results, name):
+    with open(results / name, "r+b") as fh:
+        fh.truncate(2**31)
+    err = refused(results.parent, "replay", results)
+    assert f"{name}: the trace file has more than" in err
+
+
+@pytest.mark.parametrize("window", ["1e308,1.7e308", "0,1e308", "0,1e7.5", "5,nan"])
+def test_windows_beyond_the_longest_run_are_usage_errors(results, window):
+    err = refused(results.parent, "plot", results, "--window", window)
+    assert "--window" in err
+
+
+def test_a_window_up_to_the_longest_run_is_drawn_without_warnings(results):
+    code, _out, err = cli("plot", results, "--window", "0,10000000")
+    assert code == 0 and err == "", err
+
+
+def test_sweep_jobs_beyond_the_limit_is_a_usage_error(box):
+    (box / "w.yaml").write_text("scenario: s.yaml\n")
+    err = refused(box, "sweep", "w.yaml", "--jobs", "99999999999999999999")
+    assert "--jobs: expected a number of workers from 1 to 256" in err
+
+
+@pytest.mark.parametrize("size", ["1e308", "1e-320", "0.001", "101", "inf"])
+def test_plan_cell_size_outside_the_scenario_range_is_a_usage_error(box, size):
+    err = refused(
+        box, "plan", "--map", "m.map", "--start", "0,0", "--goal", "1,2", "--cell-size", size
+    )
+    assert "--cell-size: expected a finite number >= 0.01 and <= 100" in err
+
+
+@pytest.mark.parametrize("size", ["0.01", "100"])
+def test_plan_cell_size_at_the_range_ends_is_planned(box, size):
+    code, out, err = cli(
+        "plan", "--map", "m.map", "--start", "0,0", "--goal", "1,2", "--cell-size", size
+    )
+    assert code == 0, err
+    assert "inf" not in out
+
+
+FLOAT_TEXT = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.floats().map(lambda x: f"{x:.6f}"),
+    st.sampled_from(
+        ["nan", "-nan", "inf", "+inf", "Infinity", "1e309", "-0", "", " 1", "1_0", "0x1"]
+    ),
+    st.text(alphabet="0123456789.eE+-naif", max_size=8),
+)
+
+
+@HYPOTHESIS
+@given(
+    where=st.sampled_from(
+        [("moves.csv", "t_depart"), ("moves.csv", "t_arrive"), ("events.csv", "t")]
+    ),
+    line=st.integers(2, 4),
+    value=FLOAT_TEXT,
+)
+def test_any_float_text_in_a_trace_time_is_a_clean_answer(
+    template, tmp_path_factory, where, line, value
+):
+    results = Path(shutil.copytree(template, tmp_path_factory.mktemp("f") / "r"))
+    name, column = where
+    set_cell(results / name, line, column, value)
+    before = tree(results.parent)
+    code, _err = answer("replay", results, "--out", results / "x.html")
+    if code == 2:
+        assert tree(results.parent) == before
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    where=st.sampled_from([("moves.csv", "t_arrive"), ("events.csv", "t")]),
+    value=FLOAT_TEXT,
+)
+def test_any_float_text_given_to_plot_is_a_clean_answer(template, tmp_path_factory, where, value):
+    results = Path(shutil.copytree(template, tmp_path_factory.mktemp("p") / "r"))
+    name, column = where
+    set_cell(results / name, 2, column, value)
+    answer("plot", results)
