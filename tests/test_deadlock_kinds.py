@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 from pathlib import Path
 
 import pytest
 
 from workshop_sim.analysis.deadlock_kinds import (
+    DEADLOCKS_FILE,
+    Deadlock,
     DeadlockKind,
     classify_deadlocks,
     deadlocks_by_kind,
     deadlocks_csv,
+    read_deadlocks,
 )
+from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.trace import Event, Move
 from workshop_sim.plots.deadlocks import draw_deadlocks, results_deadlocks
@@ -166,3 +171,78 @@ def test_random_workshops_rebuild_every_logged_kind():
         assert "unknown" not in rebuilt, i
         seen += rebuilt
     assert seen, "the random workshops should have deadlocks"
+
+
+def test_deadlocks_csv_reads_back_row_for_row(shipped):
+    for name, folder in shipped.items():
+        text = (folder / DEADLOCKS_FILE).read_text()
+        assert deadlocks_csv(read_deadlocks(folder / DEADLOCKS_FILE)) == text, name
+
+
+def test_a_deadlock_row_with_unknown_cells_reads_back():
+    d = Deadlock(
+        2.0, DeadlockKind.UNKNOWN, ("A", "B"), (None, (0, 1)), (None, None), "none", "", None
+    )
+    assert Deadlock.from_row(d.row()) == d
+    empty = Deadlock(2.0, DeadlockKind.UNKNOWN, (), (), (), "", "", None)
+    assert Deadlock.from_row(empty.row()) == empty
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("t,kind\n", ":1: expected columns t,kind,cycle"),
+        (
+            deadlocks_csv([]) + '1.0,odd,A>B>A,"0,1 0,2","0,2 0,1",backoff,B,\n',
+            ":2: bad row: 'odd'",
+        ),
+        (deadlocks_csv([]) + '1.0,swap,A>B>A,"0,1","0,2 0,1",backoff,B,\n', ":2: bad row: 1 cells"),
+    ],
+)
+def test_a_bad_deadlocks_csv_is_one_line_naming_the_line(tmp_path, text, needle):
+    path = tmp_path / DEADLOCKS_FILE
+    path.write_text(text)
+    with pytest.raises(ValueError, match=re.escape(needle)):
+        read_deadlocks(path)
+
+
+def test_the_plots_read_the_deadlocks_the_run_wrote(shipped, tmp_path):
+    # The kinds shown are deadlocks.csv's, not a second classification of the trace.
+    folder = tmp_path / "crossing"
+    folder.mkdir()
+    for f in shipped["four_way_crossing"].iterdir():
+        (folder / f.name).write_bytes(f.read_bytes())
+    csv = folder / DEADLOCKS_FILE
+    csv.write_text(csv.read_text().replace(",cyclic,", ",gridlock,"))
+    assert [d.kind for d in results_deadlocks(load_results(folder))] == [DeadlockKind.GRIDLOCK]
+    csv.write_text("broken\n")
+    with pytest.raises(UserError, match=r"deadlocks\.csv:1: expected columns"):
+        results_deadlocks(load_results(folder))
+    csv.unlink()  # a folder without one is classified from its trace
+    assert [d.kind for d in results_deadlocks(load_results(folder))] == [DeadlockKind.CYCLIC]
+
+
+def test_a_run_classifies_its_deadlocks_once(monkeypatch, tmp_path):
+    import workshop_sim.analysis.metrics
+    import workshop_sim.plots.deadlocks
+    import workshop_sim.run.simulation
+
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return classify_deadlocks(*args, **kwargs)
+
+    for module in (
+        workshop_sim.analysis.metrics,
+        workshop_sim.plots.deadlocks,
+        workshop_sim.run.simulation,
+    ):
+        monkeypatch.setattr(module, "classify_deadlocks", counted)
+    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "four_way_crossing.yaml")
+    result = run_scenario(scenario, tmp_path / "out", plots=False, html=True)
+    assert len(calls) == 1
+    assert result.metrics["deadlocks_by_kind"]["cyclic"] == 1
+    assert read_deadlocks(tmp_path / "out" / DEADLOCKS_FILE) == [
+        Deadlock.from_row(d.row()) for d in result.deadlocks
+    ]

@@ -27,6 +27,10 @@ one kind, checked in this order:
 
 ``unknown`` is left for a deadlock event that cannot be rebuilt (a truncated
 or hand-edited trace); it never occurs on a trace written by the simulator.
+
+A run is classified once, when it is measured; its deadlocks are written to
+``deadlocks.csv`` (:func:`deadlocks_csv`) and read back from there
+(:func:`read_deadlocks`) by whatever shows them.
 """
 
 from __future__ import annotations
@@ -38,14 +42,18 @@ from collections import Counter, defaultdict, deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from pathlib import Path
 
-from workshop_sim.core.cell import Cell, format_cell
+from workshop_sim.core.cell import Cell, format_cell, parse_cell
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.trace import Event, Move, Wait, detail_cell, moves_by_agv, waits
 
 #: A 2-cycle is a ``swap`` when the two cells are joined by a path of at most
 #: this many moves besides their own segment (a 2x2 square or a two-cell bay).
 BYPASS_MOVES = 3
+
+#: The file of a results folder that holds the run's deadlocks.
+DEADLOCKS_FILE = "deadlocks.csv"
 
 DEADLOCK_COLUMNS = (
     "t",
@@ -102,9 +110,48 @@ class Deadlock:
             _fmt(self.via),
         ]
 
+    @classmethod
+    def from_row(cls, row: Sequence[str]) -> Deadlock:
+        """The deadlock of a ``deadlocks.csv`` row (:meth:`row` read back); ValueError when
+        the row is malformed.
+
+        Examples
+        --------
+        >>> d = Deadlock(1.5, DeadlockKind.SWAP, ("A", "B"), ((0, 1), None), ((0, 2), (0, 1)),
+        ...              "backoff", "B", (1, 2))
+        >>> Deadlock.from_row(d.row()) == d
+        True
+        """
+        if len(row) != len(DEADLOCK_COLUMNS):
+            raise ValueError(f"{len(row)} fields, expected {len(DEADLOCK_COLUMNS)}")
+        t, kind, cycle, cells, wants, resolution, victim, via = row
+        agvs = tuple(cycle.split(">")[:-1]) if cycle else ()
+        return cls(
+            float(t),
+            DeadlockKind(kind),
+            agvs,
+            _cells(cells, len(agvs)),
+            _cells(wants, len(agvs)),
+            resolution,
+            victim,
+            _cell(via),
+        )
+
 
 def _fmt(cell: Cell | None) -> str:
     return "" if cell is None else format_cell(cell)
+
+
+def _cell(text: str) -> Cell | None:
+    return None if text == "" else parse_cell(text)
+
+
+def _cells(text: str, count: int) -> tuple[Cell | None, ...]:
+    """``count`` cells written by :meth:`Deadlock.row` (an unknown cell is an empty field)."""
+    fields = text.split(" ") if count else []
+    if len(fields) != count:
+        raise ValueError(f"{len(fields)} cells for a cycle of {count}")
+    return tuple(_cell(f) for f in fields)
 
 
 class _Positions:
@@ -306,3 +353,36 @@ def deadlocks_csv(deadlocks: Iterable[Deadlock]) -> str:
     w.writerow(DEADLOCK_COLUMNS)
     w.writerows(d.row() for d in deadlocks)
     return buf.getvalue()
+
+
+def read_deadlocks(path: str | Path) -> list[Deadlock]:
+    """The deadlocks of a ``deadlocks.csv`` written by :func:`deadlocks_csv`.
+
+    Raises
+    ------
+    ValueError
+        ``path:LINE: ...`` for a header or a row that is not one :func:`deadlocks_csv` writes.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / DEADLOCKS_FILE
+    >>> _ = path.write_text(deadlocks_csv([]))
+    >>> read_deadlocks(path)
+    []
+    """
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = next(reader, None)
+            if tuple(header or ()) != DEADLOCK_COLUMNS:
+                raise ValueError(f"{path}:1: expected columns {','.join(DEADLOCK_COLUMNS)}")
+            out = []
+            for row in reader:
+                try:
+                    out.append(Deadlock.from_row(row))
+                except ValueError as exc:
+                    raise ValueError(f"{path}:{reader.line_num}: bad row: {exc}") from None
+        except csv.Error as exc:
+            raise ValueError(f"{path}:{reader.line_num}: {exc}") from None
+    return out

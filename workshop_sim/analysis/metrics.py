@@ -25,7 +25,7 @@ replans, deadlocks, yields
 deadlocks_by_kind
     The deadlocks counted by kind (``head-on``, ``swap``, ``cyclic``,
     ``parked-blocker``, ``gridlock``; ``unknown`` only if one cannot be rebuilt),
-    by :func:`workshop_sim.analysis.deadlock_kinds.classify_deadlocks`.
+    as :func:`workshop_sim.analysis.deadlock_kinds.classify_deadlocks` tells them.
 deadlocks_unresolved
     The ``deadlock`` events with ``action=none``: a wait-for cycle that the
     resolver found no way to break at that moment (it looks again later, see
@@ -47,7 +47,7 @@ from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from workshop_sim.analysis.deadlock_kinds import classify_deadlocks, deadlocks_by_kind
+from workshop_sim.analysis.deadlock_kinds import Deadlock, classify_deadlocks, deadlocks_by_kind
 from workshop_sim.analysis.operations import operations_metrics
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.grid import GridMap
@@ -81,12 +81,16 @@ def compute_metrics(
     end_time: float,
     warmup: float = 0.0,
     starts: Mapping[str, Cell] | None = None,
+    deadlocks: Sequence[Deadlock] | None = None,
 ) -> dict[str, Any]:
     """The ``metrics.json`` figures (without the scenario and seed, which the runner adds).
 
-    ``warmup`` starts the steady state of the operations metrics.  ``starts``
-    (AGV id -> start cell) places AGVs that had not moved yet when telling the
-    kind of a deadlock (:mod:`workshop_sim.analysis.deadlock_kinds`).
+    ``warmup`` starts the steady state of the operations metrics.
+    ``deadlocks`` are the trace's deadlocks as
+    :func:`~workshop_sim.analysis.deadlock_kinds.classify_deadlocks` gives them, for a
+    caller that keeps them (a run writes them to ``deadlocks.csv``); without them they
+    are classified here, ``starts`` (AGV id -> start cell) placing AGVs that had not
+    moved yet.
 
     Examples
     --------
@@ -157,7 +161,9 @@ def compute_metrics(
         "conflicts": len(durations),
         "replans": kinds["replanned"],
         "deadlocks": kinds["deadlock"],
-        "deadlocks_by_kind": deadlocks_by_kind(classify_deadlocks(moves, events, grid, starts)),
+        "deadlocks_by_kind": deadlocks_by_kind(
+            classify_deadlocks(moves, events, grid, starts) if deadlocks is None else deadlocks
+        ),
         "deadlocks_unresolved": sum(
             1
             for e in events

@@ -1,7 +1,7 @@
 """``deadlocks.png``: the cells of every deadlock of a run, by kind, on the layout.
 
-The deadlocks and their kinds come from
-:func:`workshop_sim.analysis.deadlock_kinds.classify_deadlocks`; each deadlock's cells
+The deadlocks and their kinds are those of the folder's ``deadlocks.csv``
+(:func:`workshop_sim.analysis.deadlock_kinds.read_deadlocks`); each deadlock's cells
 (where the AGVs of its cycle stood) are drawn in its kind's colour and
 numbered in time order, the number matching the row of ``deadlocks.csv``.
 """
@@ -12,8 +12,15 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
-from workshop_sim.analysis.deadlock_kinds import Deadlock, DeadlockKind, classify_deadlocks
+from workshop_sim.analysis.deadlock_kinds import (
+    DEADLOCKS_FILE,
+    Deadlock,
+    DeadlockKind,
+    classify_deadlocks,
+    read_deadlocks,
+)
 from workshop_sim.core.cell import Cell
+from workshop_sim.core.errors import UserError
 from workshop_sim.plots.derive import Results
 from workshop_sim.plots.layout import draw_map, draw_stations, layout_figsize, results_grid
 from workshop_sim.plots.style import legend_outside, plural
@@ -30,7 +37,17 @@ KIND_STYLE = {
 
 
 def results_deadlocks(results: Results) -> list[Deadlock]:
-    """The classified deadlocks of a results folder (map and start cells from ``metrics.json``)."""
+    """The deadlocks of a results folder: its ``deadlocks.csv``, as the run classified them.
+
+    A folder without one (a trace written by another tool) is classified from
+    its trace, with the map and start cells of its ``metrics.json``.
+    """
+    path = results.path / DEADLOCKS_FILE
+    if path.is_file():
+        try:
+            return read_deadlocks(path)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     grid, real = results_grid(results)
     return classify_deadlocks(results.moves, results.events, grid if real else None, results.starts)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from workshop_sim.analysis.deadlock_kinds import classify_deadlocks, deadlocks_csv
+from workshop_sim.analysis.deadlock_kinds import DEADLOCKS_FILE, deadlocks_csv
 from workshop_sim.core.trace import write_events, write_moves
 from workshop_sim.io.results import atomic_output_dir, write_json
 from workshop_sim.plots import render_results
@@ -31,7 +31,8 @@ def run_scenario(
     """Simulate ``scenario`` and write ``out_dir`` atomically.
 
     Files: ``moves.csv``, ``events.csv``, ``metrics.json``, ``deadlocks.csv``
-    (deterministic; see :mod:`workshop_sim.analysis.deadlock_kinds`) and ``run.json``
+    (the deadlocks the run was measured with; see
+    :mod:`workshop_sim.analysis.deadlock_kinds`) and ``run.json``
     (timings).  When ``plots`` is true the figures are drawn into the folder by
     :func:`workshop_sim.plots.render_results` with ``plot_options``
     (``window``, ``gantt_all``, ``animate``, ``heatmap``).  When ``html`` is
@@ -50,13 +51,11 @@ def run_scenario(
     ['deadlocks.csv', 'events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
     """
     result = simulate(scenario, seed, policy=policy)
-    starts = {a.id: tuple(a.start) for a in scenario.agvs}
-    deadlocks = classify_deadlocks(result.moves, result.events, scenario.grid, starts)
     with atomic_output_dir(out_dir) as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
         write_json(tmp / "metrics.json", result.metrics)
-        (tmp / "deadlocks.csv").write_text(deadlocks_csv(deadlocks))
+        (tmp / DEADLOCKS_FILE).write_text(deadlocks_csv(result.deadlocks))
         write_json(tmp / "run.json", result.run_info)
         if plots:
             options = {"window": None, "gantt_all": False, "animate": False, **plot_options}

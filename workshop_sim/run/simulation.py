@@ -13,6 +13,7 @@ from typing import Any
 import simpy
 
 from workshop_sim import __version__
+from workshop_sim.analysis.deadlock_kinds import Deadlock, classify_deadlocks
 from workshop_sim.analysis.lower_bounds import lower_bounds
 from workshop_sim.analysis.metrics import compute_metrics
 from workshop_sim.core.errors import UserError
@@ -33,6 +34,8 @@ class SimulationResult:
 
     ``metrics`` is deterministic (same scenario and seed, same values) and
     holds the resolved scenario and seed; ``run_info`` holds the timings.
+    ``deadlocks`` are the run's deadlocks, classified once when it was measured
+    (:mod:`workshop_sim.analysis.deadlock_kinds`).
     """
 
     moves: list[Move]
@@ -40,6 +43,7 @@ class SimulationResult:
     metrics: dict[str, Any]
     run_info: dict[str, Any]
     planner_stats: dict[str, Any] = field(default_factory=dict)
+    deadlocks: list[Deadlock] = field(default_factory=list)
 
 
 @dataclass
@@ -95,7 +99,9 @@ def simulate(
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     ws = run.workshop
-    metrics = _metrics(scenario, seed, ws)
+    starts = {a.id: tuple(a.start) for a in scenario.agvs}
+    deadlocks = classify_deadlocks(ws.moves, ws.events, scenario.grid, starts)
+    metrics = _metrics(scenario, seed, ws, deadlocks)
     if policy is not None:
         metrics["scenario"]["coordination"]["policy"] = policy.name
     stats = run.planner.stats()
@@ -108,7 +114,7 @@ def simulate(
         "simpy_events_per_cpu_s": ws.env.processed / cpu if cpu > 0 else None,
         "deadlocks_unresolved": run.deadlocks.unresolved,
     }
-    return SimulationResult(ws.moves, ws.events, metrics, run_info, stats)
+    return SimulationResult(ws.moves, ws.events, metrics, run_info, stats, deadlocks)
 
 
 def build_simulation(
@@ -167,7 +173,9 @@ def _run_until_done(run: Simulation, until: float) -> None:
     env.run(until=done)
 
 
-def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
+def _metrics(
+    scenario: Scenario, seed: int, ws: Workshop, deadlocks: list[Deadlock]
+) -> dict[str, Any]:
     metrics = compute_metrics(
         ws.moves,
         ws.events,
@@ -176,7 +184,7 @@ def _metrics(scenario: Scenario, seed: int, ws: Workshop) -> dict[str, Any]:
         [t.id for t in scenario.tasks],
         end_time=ws.env.now,
         warmup=scenario.simulation.warmup,
-        starts={a.id: tuple(a.start) for a in scenario.agvs},
+        deadlocks=deadlocks,
     )
     metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
     metrics["seed"] = seed
