@@ -53,3 +53,16 @@ def test_index_quickstart_is_the_readme_quickstart():
     readme = (root / "README.md").read_text()
     index = (root / "docs" / "index.md").read_text()
     assert _quickstart(index) == _quickstart(readme)
+
+
+def _test_command(quickstart: str) -> str:
+    (line,) = [ln for ln in quickstart.splitlines() if ln.startswith("python -m pytest")]
+    return line.strip()
+
+
+def test_ci_runs_the_readme_test_command():
+    root = Path(__file__).parents[1]
+    readme = (root / "README.md").read_text()
+    ci = (root / ".ci" / "run").read_text()
+    command = _test_command(_quickstart(readme))
+    assert [ln.strip() for ln in ci.splitlines() if "pytest" in ln and "pip" not in ln] == [command]

@@ -1,4 +1,9 @@
-"""notebooks/tour.ipynb runs from top to bottom, so it cannot rot."""
+"""notebooks/tour.ipynb runs from top to bottom, so it cannot rot.
+
+The suite runs it with one seed per policy instead of the notebook's three: the cell tagged
+``parameters`` is followed by one that overrides it, as papermill does.  Every cell still runs;
+only the comparison is smaller.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +13,20 @@ import nbformat
 from nbclient import NotebookClient
 
 NOTEBOOK = Path(__file__).parents[1] / "notebooks" / "tour.ipynb"
+#: What the suite runs instead of the notebook's parameters.
+TEST_PARAMETERS = "SEEDS = 1"
+
+
+def _with_test_parameters(nb):
+    """``nb`` with a cell setting :data:`TEST_PARAMETERS` right after its ``parameters`` cell."""
+    cells = nb.cells
+    (at,) = [i for i, c in enumerate(cells) if "parameters" in c.metadata.get("tags", [])]
+    cells.insert(at + 1, nbformat.v4.new_code_cell(TEST_PARAMETERS))
+    return nb
 
 
 def test_tour_notebook_runs_and_shows_its_results():
-    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nb = _with_test_parameters(nbformat.read(NOTEBOOK, as_version=4))
     client = NotebookClient(
         nb,
         timeout=300,

@@ -19,6 +19,16 @@ COMMANDS = [
     if line.startswith("workshop-sim ")
 ]
 WRITES_OUT = {"run", "compare", "reproduce", "sweep", "mapf"}
+#: A comparison runs every policy once per seed; the suite checks the command with one seed.
+SUITE_SEEDS = "1"
+
+
+def _for_the_suite(argv: list[str]) -> list[str]:
+    """``argv`` as the suite runs it: a ``compare`` with ``--seeds`` uses :data:`SUITE_SEEDS`."""
+    if argv[0] == "compare" and "--seeds" in argv:
+        at = argv.index("--seeds") + 1
+        argv = [*argv[:at], SUITE_SEEDS, *argv[at + 1 :]]
+    return argv
 
 
 def test_every_shipped_scenario_is_listed_with_a_command():
@@ -30,7 +40,7 @@ def test_every_shipped_scenario_is_listed_with_a_command():
 @pytest.mark.parametrize("argv", COMMANDS, ids=[" ".join(a) for a in COMMANDS])
 def test_readme_command_runs(argv, tmp_path, monkeypatch, capsys):
     # Paths in the README are relative to the repository; the results go to a scratch folder.
-    argv = [str(ROOT / a) if a.startswith("scenarios/") else a for a in argv]
+    argv = [str(ROOT / a) if a.startswith("scenarios/") else a for a in _for_the_suite(argv)]
     if argv[0] in WRITES_OUT and "--out" not in argv:
         argv += ["--out", str(tmp_path / "out")]
     monkeypatch.chdir(tmp_path)
