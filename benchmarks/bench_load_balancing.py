@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_sim import fleet_scenario
 
+from workshop_sim.policies.registry import DEFAULT_COMPARISON
 from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.model import CoordinationSpec
 
@@ -34,7 +35,7 @@ OUTCOME = ("makespan", "total_wait_time", "conflicts", "deadlocks", "total_dista
 def run(agvs: int) -> dict[str, dict]:
     base = fleet_scenario(agvs)
     out = {}
-    for policy in ("none", "load-balancing"):
+    for policy in DEFAULT_COMPARISON:
         scenario = dataclasses.replace(base, coordination=CoordinationSpec(policy=policy))
         t0 = time.process_time()
         result = simulate(scenario)
@@ -62,10 +63,11 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for agvs in args.fleets:
         res = run(agvs)
-        none = res["none"]
+        baseline = DEFAULT_COMPARISON[0]
+        none = res[baseline]
         for policy, r in res.items():
             ratio = r["wall"] / none["wall"]
-            extra = (r["wall"] - none["wall"]) / r["plans"] * 1000 if policy != "none" else 0.0
+            extra = (r["wall"] - none["wall"]) / r["plans"] * 1000 if policy != baseline else 0.0
             print(
                 f"| {agvs} | {policy} | {r['wall']:.2f} | {ratio:.2f} | {r['plans']} | "
                 f"{r['plan_ms']:.1f} | {extra:.1f} | {r['makespan']:.1f} | "

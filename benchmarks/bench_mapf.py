@@ -7,11 +7,11 @@ Instances (one-shot, unit speed, the first N rows of a scen file):
   drawn from free cells by :func:`workshop_sim.mapf.instance.random_scen_rows`, seed 1) at
   N = 50, 100, 200, 1000.
 
-Policies: ``pibt`` (the workshop's rule: no following), ``pibt --following`` (the MAPF rule,
-for the anchor; its trace cannot be written), ``none``, ``load-balancing`` and, when the
-installation has it, ``reservation``; 4-connected, and also 8-connected for the policies
-that allow it on random-32-32-10 at N = 100.  The following cost is measured on PIBT
-tie-breaking seeds 0, 1, 2.
+Policies: every registered policy with ``mapf`` support, from the policy registry.  A
+step-synchronous one (``pibt``) runs with the workshop's rule (no following) and with
+``--following`` (the MAPF rule, for the anchor; its trace cannot be written), on
+tie-breaking seeds 0, 1, 2; the workshop policies (``none``, ``load-balancing``,
+``reservation``) run 4-connected, and also 8-connected on random-32-32-10 at N = 100.
 
 Every run is a separate ``workshop-sim mapf ... --json`` process with a wall-clock cap
 (``--cap``, default 300 s) and the simulated-time cap ``--until`` (default 1000 T), so the
@@ -21,7 +21,7 @@ solve time the command reports (wall seconds, excluding start-up and file readin
 Run from the repository root::
 
     python benchmarks/bench_mapf.py                 # everything (tens of minutes)
-    python benchmarks/bench_mapf.py --quick         # N <= 100, pibt and none only
+    python benchmarks/bench_mapf.py --quick         # N <= 100, pibt and the baseline only
     python benchmarks/bench_mapf.py --json out.json # also keep the raw figures
     python benchmarks/bench_mapf.py --policies reservation --maps random  # some rows only
 """
@@ -42,7 +42,7 @@ WAREHOUSE = (
     "warehouse-10-20-10-2-1-random-1.scen",
     (50, 100, 200, 1000),
 )
-#: The reference Python PIBT (issue 11): N -> (makespan, SoC, time in s).
+#: The reference Python PIBT: N -> (makespan, SoC, time in s).
 ANCHOR = {
     50: (58, 1376, 0.07),
     100: (62, 3220, 0.19),
@@ -51,11 +51,24 @@ ANCHOR = {
 }
 
 
-def available_policies() -> list[str]:
-    """The workshop policies this installation has, and pibt."""
+def mapf_entries() -> tuple[list[str], list[str]]:
+    """The registered policies ``mapf`` runs: step-synchronous ones, and workshop ones.
+
+    Both in registry order (the first workshop policy is the reactive baseline).
+    """
     from workshop_sim.policies.registry import POLICIES
 
-    return [p for p in ("none", "load-balancing", "reservation") if p in POLICIES]
+    supported = [e for e in POLICIES.values() if e.mapf is not None]
+    stepped = [e.name for e in supported if e.mapf.one_shot is not None]
+    workshop = [e.name for e in supported if e.mapf.one_shot is None]
+    return stepped, workshop
+
+
+def connectivities(policy: str) -> tuple[int, ...]:
+    """The map connectivities ``policy`` runs on under ``mapf``."""
+    from workshop_sim.policies.registry import POLICIES
+
+    return POLICIES[policy].mapf.connectivity
 
 
 def run(
@@ -159,15 +172,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cap", type=float, default=300.0, help="wall seconds per run")
     ap.add_argument("--until", type=float, default=1000.0, help="simulated-time cap (T)")
-    ap.add_argument("--quick", action="store_true", help="N <= 100, pibt and none only")
+    ap.add_argument("--quick", action="store_true", help="N <= 100, pibt and the baseline only")
     ap.add_argument("--json", type=Path, default=None, help="also write the raw rows here")
     ap.add_argument(
         "--policies", nargs="+", default=None, help="only these policies (pibt: both rules)"
     )
     ap.add_argument("--maps", nargs="+", choices=("random", "warehouse"), default=None)
     args = ap.parse_args(argv)
-    chosen = set(args.policies or ["pibt", *available_policies()])
-    workshop = ["none"] if args.quick else [p for p in available_policies() if p in chosen]
+    stepped, workshop = mapf_entries()
+    chosen = set(args.policies or [*stepped, *workshop])
+    stepped = [p for p in stepped if p in chosen]
+    workshop = workshop[:1] if args.quick else [p for p in workshop if p in chosen]
     maps = [
         m
         for m, key in ((RANDOM, "random"), (WAREHOUSE, "warehouse"))
@@ -178,15 +193,16 @@ def main(argv: list[str] | None = None) -> int:
         for n in sizes:
             if args.quick and n > 100:
                 continue
-            for seed in (0, 1, 2) if "pibt" in chosen else ():
-                for fol in (False, True):
-                    r = run(map_name, scen, n, "pibt", 4, args.cap, args.until, seed, fol)
-                    following.append(r)
-                    if seed == 0:
-                        rows.append(r)
+            for policy in stepped:
+                for seed in (0, 1, 2):
+                    for fol in (False, True):
+                        r = run(map_name, scen, n, policy, 4, args.cap, args.until, seed, fol)
+                        following.append(r)
+                        if seed == 0:
+                            rows.append(r)
             for policy in workshop:
                 rows.append(run(map_name, scen, n, policy, 4, args.cap, args.until))
-                if map_name == RANDOM[0] and n == 100:
+                if map_name == RANDOM[0] and n == 100 and 8 in connectivities(policy):
                     rows.append(run(map_name, scen, n, policy, 8, args.cap, args.until))
             print(f"done {map_name} N={n}", file=sys.stderr, flush=True)
     print("## Every policy\n")

@@ -24,14 +24,14 @@ import time
 from bench_sim import fleet_scenario
 
 from workshop_sim.analysis.check import check_trace
+from workshop_sim.policies.reservation.options import ReservationOptions
 from workshop_sim.policies.reservation.policy import ReservationPolicy
 from workshop_sim.run.simulation import simulate
-from workshop_sim.scenario.model import CoordinationSpec
 
 
 def one_run(agvs: int, jobs: int, seed: int, weights: str) -> dict:
     scenario = fleet_scenario(agvs, jobs, seed=seed)
-    policy = ReservationPolicy(CoordinationSpec("reservation", 2.0, weights))
+    policy = ReservationPolicy(ReservationOptions(weights=weights))
     cpu0 = time.process_time()
     result = simulate(scenario, policy=policy)
     cpu = time.process_time() - cpu0
@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fleets", type=int, nargs="+", default=[25, 100, 200])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--jobs", type=int, default=5, help="jobs per AGV (default 5)")
-    ap.add_argument("--weights", default="length", choices=["length", "load-balancing"])
+    weights = ReservationOptions.model_fields["weights"].annotation.__args__
+    ap.add_argument("--weights", default="length", choices=weights)
     args = ap.parse_args(argv)
     cols = "agvs seed jobs makespan conflict_wait planned_wait deadlocks misses failures check"
     header = [*cols.split(), "cpu", "cpu_per_move_us"]

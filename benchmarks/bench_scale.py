@@ -24,7 +24,8 @@ Run from the repository root::
     python benchmarks/bench_scale.py --fleets 25 --seeds 1 --cpu-cap 30
 
 Policies are names for ``coordination.policy``; ``NAME+WEIGHTS`` (for example
-``reservation+load-balancing``) also sets ``coordination.weights``.
+``reservation+load-balancing``) also sets the policy's ``weights`` option; by default every
+registered policy that serves the workshop.
 """
 
 from __future__ import annotations
@@ -47,7 +48,19 @@ MEMORY_CAP = 3 * 2**30
 FLEETS = (25, 50, 100, 200)
 JOBS = (5, 10)
 SEEDS = (1, 2, 3)
-POLICIES = ("none", "load-balancing", "reservation", "reservation+load-balancing")
+
+
+def default_policies() -> list[str]:
+    """Every registered policy that can serve the benchmark's workshop, and each policy with a
+    ``weights`` option once more on the balanced lengths (``NAME+load-balancing``)."""
+    from bench_sim import fleet_scenario
+
+    from workshop_sim.policies.registry import POLICIES
+
+    probe = fleet_scenario(2, jobs_per_agv=1, seed=1)
+    served = [e for e in POLICIES.values() if not e.problems(probe)]
+    weighted = [f"{e.name}+load-balancing" for e in served if "weights" in e.option_names]
+    return [e.name for e in served] + weighted
 
 
 def _warm_up(coordination) -> None:
@@ -73,9 +86,7 @@ def run_one(policy: str, agvs: int, jobs: int, seed: int) -> dict:
 
     scenario = fleet_scenario(agvs, jobs_per_agv=jobs, seed=seed)
     name, _, weights = policy.partition("+")
-    coordination = CoordinationSpec(policy=name)
-    if weights:
-        coordination = replace(coordination, weights=weights)  # type: ignore[call-arg]
+    coordination = CoordinationSpec(name, options={"weights": weights} if weights else {})
     scenario = replace(scenario, coordination=coordination)
     _warm_up(coordination)
     result = simulate(scenario)
@@ -200,7 +211,7 @@ def main() -> None:
     parser.add_argument("--fleets", type=int, nargs="+", default=list(FLEETS))
     parser.add_argument("--jobs", type=int, nargs="+", default=list(JOBS))
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
-    parser.add_argument("--policies", nargs="+", default=list(POLICIES))
+    parser.add_argument("--policies", nargs="+", default=None)
     parser.add_argument(
         "--cpu-cap", type=float, default=120.0, help="CPU seconds per run (default 120)"
     )
@@ -214,7 +225,7 @@ def main() -> None:
         return
     print(HEADER, flush=True)
     results = []
-    for policy in args.policies:
+    for policy in args.policies or default_policies():
         for jobs in args.jobs:
             for agvs in args.fleets:
                 for seed in args.seeds:

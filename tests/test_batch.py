@@ -12,6 +12,7 @@ from workshop_sim.analysis.check import check_trace
 from workshop_sim.core.grid import GridMap
 from workshop_sim.mapf.instance import MapfInstance
 from workshop_sim.mapf.solve import solve_instance
+from workshop_sim.policies.registry import make_policy
 from workshop_sim.policies.reservation.batch import Request, plan_batch
 from workshop_sim.policies.reservation.planner import ReservationPlanner
 from workshop_sim.policies.reservation.policy import ReservationPolicy
@@ -108,7 +109,7 @@ def test_refinement_never_raises_the_sum_and_never_double_books(case, seed):
 
 
 def _refined(refine):
-    return CoordinationSpec(policy="reservation", refine=refine)
+    return CoordinationSpec(policy="reservation", options={"refine": refine})
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -116,7 +117,8 @@ def _refined(refine):
 def test_random_workshops_with_batches(scenario):
     """Terminate, complete, check clean, zero conflicts and no table miss, with batches."""
     scenario = dataclasses.replace(scenario, coordination=_refined(20))
-    policy = ReservationPolicy(scenario.coordination)
+    policy = make_policy(scenario.coordination)
+    assert isinstance(policy, ReservationPolicy) and policy.refine == 20
     r = simulate(scenario, policy=policy)
     starts = {a.id: a.start for a in scenario.agvs}
     assert check_trace(r.moves, scenario.grid, starts) == []
@@ -148,7 +150,7 @@ def test_a_batch_in_the_workshop_exact_log():
         "2.000 A J1 completed at=0,2",
     ]
     assert move_lines(r) == ["A 0,0->0,1 0-1", "B 0,2->0,3 0-1", "A 0,1->0,2 1-2"]
-    assert r.metrics["scenario"]["coordination"]["refine"] == 10
+    assert r.metrics["scenario"]["coordination"]["reservation"] == {"refine": 10}
 
 
 def test_the_same_seed_gives_the_same_refined_plan():
@@ -166,11 +168,12 @@ def move_lines_of(result):
     return [(m.agv, m.src, m.dst, round(m.t_depart, 9)) for m in result.moves]
 
 
-def test_mapf_refine_default_is_one_number():
-    from workshop_sim.cli import mapf as cli_mapf
-    from workshop_sim.mapf import solve
+def test_mapf_refine_default_comes_from_the_registry():
+    from workshop_sim.mapf.solve import mapf_options
+    from workshop_sim.policies.registry import POLICIES
 
-    assert cli_mapf.DEFAULT_REFINE == solve.DEFAULT_REFINE
+    assert mapf_options("reservation") == dict(POLICIES["reservation"].mapf.options)
+    assert mapf_options("reservation") == {"refine": 2000}
 
 
 def test_refine_with_another_policy_is_refused(capsys):
@@ -195,7 +198,7 @@ def test_refine_with_another_policy_is_refused(capsys):
     assert (
         capsys.readouterr()
         .err.strip()
-        .endswith("--refine: only --policy reservation refines its plans")
+        .endswith("--refine: policy 'pibt' has no refinement rounds to set")
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -119,7 +120,7 @@ def test_policy_sees_driven_moving_and_planned_traffic_of_others_only():
         },
         held_cells=lambda: {(0, 4): "A", (0, 1): "B", (0, 3): "C", (0, 2): "C"},
     )
-    policy = LoadBalancingPolicy(CoordinationSpec(policy="load-balancing"))
+    policy = LoadBalancingPolicy()
     assert policy.traffic(ws, "A", 1.5) == {
         "B": [((0, 0), (0, 1), 0.5), ((0, 1), (0, 2), 1.5)],
         "C": [((0, 3), (0, 2), 1.0)],
@@ -280,7 +281,11 @@ class CheckedBalancing(LoadBalancingPolicy):
 def test_incremental_weights_equal_a_full_rewrite_at_every_plan(monkeypatch):
     scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "workshop_6agv.yaml")
     assert scenario.coordination.policy == "load-balancing"
-    monkeypatch.setitem(POLICIES, "load-balancing", CheckedBalancing)
+    monkeypatch.setitem(
+        POLICIES,
+        "load-balancing",
+        dataclasses.replace(POLICIES["load-balancing"], policy=CheckedBalancing),
+    )
     CheckedBalancing.plans = 0
     simulate(scenario)
     assert CheckedBalancing.plans > 20
@@ -318,7 +323,11 @@ def test_passages_kept_within_an_instant_equal_a_full_gathering(monkeypatch):
     monkeypatch.setattr(
         load_balancing._Passages, "of", classmethod(lambda cls, *a: taken_apart.append(1) or of(*a))
     )
-    monkeypatch.setitem(POLICIES, "load-balancing", CheckedBalancing)
+    monkeypatch.setitem(
+        POLICIES,
+        "load-balancing",
+        dataclasses.replace(POLICIES["load-balancing"], policy=CheckedBalancing),
+    )
     CheckedBalancing.plans = 0
     result = simulate(scenario)
     assert result.metrics["tasks_completed"] == 36

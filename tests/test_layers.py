@@ -48,8 +48,8 @@ EXCEPTIONS = {
     ("workshop_sim.scenario.checks", "workshop_sim.policies.registry"): (
         "the scenario check looks policy names up in the one registry, at check time"
     ),
-    ("workshop_sim.scenario.checks", "workshop_sim.policies.pibt.planner"): (
-        "the scenario check asks PIBT whether it can serve the workshop, at check time"
+    ("workshop_sim.scenario.schema", "workshop_sim.policies.registry"): (
+        "the coordination section has a key for each registered policy's options"
     ),
 }
 

@@ -243,6 +243,23 @@ CASES = [
         ["4:45: coordination.refine: input should be less than or equal to 100000"],
     ),
     (
+        "a policy's option over the limit",
+        GRID3 + OK_TAIL + "coordination: {policy: reservation, reservation: {refine: 100001}}\n",
+        ["4:59: coordination.reservation.refine: input should be less than or equal to 100000"],
+    ),
+    (
+        "a misspelt option of a policy",
+        GRID3 + OK_TAIL + "coordination: {reservation: {refin: 5}}\n",
+        ["4:30: coordination.reservation.refin: unknown key 'refin'; did you mean 'refine'?"],
+    ),
+    (
+        "an option given twice, under its policy and as its alias",
+        GRID3
+        + OK_TAIL
+        + "coordination: {policy: reservation, refine: 2, reservation: {refine: 3}}\n",
+        ["4:45: coordination.refine: give coordination.reservation.refine or its alias, not both"],
+    ),
+    (
         "unknown station",
         GRID3 + "stations: [{name: Home, cell: [0, 0]}]\nagvs: [{id: A, start: Hom}]\n",
         ["4:23: agvs.0.start: unknown station 'Hom'; did you mean 'Home'?"],

@@ -284,3 +284,26 @@ def test_the_resolved_dict_saved_with_results_loads_back_to_the_same_scenario(so
     for part in ("name", "seed", "stations", "agvs", "tasks", "planner", "coordination"):
         assert getattr(again, part) == getattr(s, part), part
     assert again.simulation == s.simulation
+
+
+def _coordination(tail: str, overrides=()):
+    text = "name: x\nmap: {grid: '...'}\nagvs: [{id: A, start: [0, 0]}]\n" + tail
+    return load_scenario_text(text, "f.yaml", overrides).coordination
+
+
+def test_options_live_under_the_policy_key_and_the_flat_aliases_give_the_same():
+    nested = _coordination("coordination: {policy: reservation, reservation: {refine: 5}}\n")
+    alias = _coordination("coordination: {policy: reservation, refine: 5}\n")
+    by_set = _coordination(
+        "coordination: {policy: reservation}\n", ["coordination.reservation.refine=5"]
+    )
+    assert nested == alias == by_set
+    saved = nested.to_dict()
+    assert saved == {"policy": "reservation", "window": 2.0, "reservation": {"refine": 5}}
+
+
+def test_default_options_are_not_saved_and_other_policies_options_are_unused():
+    spec = _coordination(
+        "coordination: {policy: none, reservation: {weights: load-balancing, refine: 0}}\n"
+    )
+    assert spec.options == {} and spec.to_dict() == {"policy": "none", "window": 2.0}

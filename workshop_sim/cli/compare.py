@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--policies",
         type=policies_arg,
-        default=["none", "load-balancing"],
+        default=None,
         help="comma-separated policies, the first is the baseline (default none,load-balancing)",
     )
     p.add_argument(
@@ -68,14 +68,15 @@ def run(args: argparse.Namespace) -> int:
     if rows and rows[0]["note"]:
         print(f"note: {rows[0]['note']}")
     print(format_table(rows))
-    for policy, change in relative_change(rows, args.policies[0]).items():
+    baseline = rows[0]["policy"]
+    for policy, change in relative_change(rows, baseline).items():
         parts = [
             f"{k} {round(v, 1) + 0.0:+.1f}%"
             for k, v in change.items()
             if k in ("makespan", "total_wait_time", "conflicts", "total_distance")
             and not math.isnan(v)
         ]
-        print(f"{policy} vs {args.policies[0]}: " + ", ".join(parts))
+        print(f"{policy} vs {baseline}: " + ", ".join(parts))
     for row in rows:
         for r in row["runs_detail"]:
             if r["error"]:

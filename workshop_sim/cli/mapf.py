@@ -6,16 +6,13 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from workshop_sim.cli.common import add_command, float_arg, int_arg, out_arg, seed_arg
 from workshop_sim.core.limits import MAX_AGVS, MAX_REFINE, MAX_UNTIL
 
-#: Policies offered; the list lives in workshop_sim.mapf.solve (kept here to keep --help light).
-POLICY_CHOICES = ("none", "load-balancing", "reservation", "pibt")
-
-#: workshop_sim.mapf.solve.DEFAULT_REFINE (kept here to keep --help light; a test checks).
-DEFAULT_REFINE = 2000
-
+if TYPE_CHECKING:
+    from workshop_sim.policies.registry import MapfSupport
 
 SUMMARY = "solve a MovingAI MAPF instance (first N scen rows) with one policy"
 DESCRIPTION = (
@@ -38,7 +35,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="use the first N rows",
     )
-    p.add_argument("--policy", choices=POLICY_CHOICES, required=True, help="coordination policy")
+    # Checked against the policy registry when the command runs (keeps --help light).
+    p.add_argument(
+        "--policy",
+        required=True,
+        metavar="NAME",
+        help="coordination policy (a registered one with MAPF support, e.g. pibt, reservation)",
+    )
     p.add_argument(
         "--connectivity", type=int, choices=(4, 8), default=8, help="moves per cell (default 8)"
     )
@@ -52,16 +55,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--following",
         action="store_true",
-        help="pibt: allow entering a cell in the step its occupant leaves it (the MAPF rule); "
-        "the workshop forbids it, so no trace can be written (not with --out)",
+        help="step-synchronous policies (pibt): allow entering a cell in the step its occupant "
+        "leaves it (the MAPF rule); the workshop forbids it, so no trace can be written "
+        "(not with --out)",
     )
     p.add_argument(
         "--refine",
         type=int_arg(0, MAX_REFINE),
         default=None,
         metavar="R",
-        help=f"reservation: refinement rounds of the joint plan (default {DEFAULT_REFINE}; "
-        "0 keeps the prioritised plan)",
+        help="policies with refinement rounds (reservation): rounds of the joint plan "
+        "(default: the policy's MAPF default, 2000 for reservation; 0 keeps the "
+        "prioritised plan)",
     )
     p.add_argument("--out", type=out_arg, default=None, help="results folder (moves, metrics)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -70,22 +75,32 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from workshop_sim.core.errors import UserError
     from workshop_sim.mapf.instance import load_instance
-    from workshop_sim.mapf.solve import solve_instance, write_result
-    from workshop_sim.policies.pibt.planner import NEEDS_4_CONNECTED
+    from workshop_sim.mapf.solve import mapf_options, mapf_policies, solve_instance, write_result
 
     if args.following and args.out is not None:
         raise UserError(
             "--following: a trace that follows into cells being vacated breaks the workshop's "
             "occupancy rule and would fail check; drop --out or --following"
         )
-    if args.following and args.policy != "pibt":
-        raise UserError("--following: only --policy pibt has a following rule to choose")
-    if args.refine is not None and args.policy != "reservation":
-        raise UserError("--refine: only --policy reservation refines its plans")
+    policies = mapf_policies()
+    if args.policy not in policies:
+        raise UserError(
+            f"--policy: unknown policy {args.policy!r}; choose from {', '.join(policies)}"
+        )
+    try:
+        mapf_options(args.policy, args.refine)
+    except UserError as exc:
+        raise UserError(f"--{exc}") from None
+    support = _support(args.policy)
+    if args.following and support.one_shot is None:
+        raise UserError(f"--following: policy {args.policy!r} has no following rule to choose")
     if not args.until > 0:
         raise UserError(f"--until: must be positive, got {args.until:g}")
-    if args.policy == "pibt" and args.connectivity != 4:
-        raise UserError(f"--policy: {NEEDS_4_CONNECTED}")
+    if args.connectivity not in support.connectivity:
+        needs = " or ".join(map(str, support.connectivity))
+        raise UserError(
+            f"--policy: {args.policy} needs a {needs}-connected map; use --connectivity {needs}"
+        )
     from contextlib import nullcontext
 
     from workshop_sim.io.results import reserve_output
@@ -120,6 +135,12 @@ def run(args: argparse.Namespace) -> int:
         if args.out is not None:
             print(f"results    {args.out}")
     return 0 if summary["success"] else 1
+
+
+def _support(policy: str) -> MapfSupport:
+    from workshop_sim.policies.registry import POLICIES
+
+    return POLICIES[policy].mapf
 
 
 def _ratio(value: float, bound: float) -> str:

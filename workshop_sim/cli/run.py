@@ -146,14 +146,15 @@ def configuration_line(metrics: dict[str, Any]) -> str:
     ...     "coordination": {"policy": "reservation", "window": 2.0}}})
     'planner SIPP on length, policy reservation, seed 3'
     """
+    from workshop_sim.policies.registry import POLICIES
+
     scenario = metrics["scenario"]
     coordination = scenario["coordination"]
-    if coordination["policy"] == "reservation":
-        # The reservation policy plans with SIPP whatever planner.algorithm says.
-        return (
-            f"planner SIPP on {coordination.get('weights', 'length')}, policy reservation, "
-            f"seed {metrics['seed']}"
-        )
+    entry = POLICIES.get(coordination["policy"])
+    if entry is not None and entry.planner is not None:
+        # The policy plans with its own search whatever planner.algorithm says.
+        own = entry.planner(entry.saved_options(coordination))
+        return f"planner {own}, policy {entry.name}, seed {metrics['seed']}"
     return (
         f"planner {scenario['planner']['algorithm']}, policy {coordination['policy']} "
         f"(window {coordination['window']:g} T), seed {metrics['seed']}"

@@ -62,7 +62,7 @@ MAX_ACO_WORK = 10**10
 #: ACO exponents alpha and beta: larger ones overflow the colony's float weights.
 MAX_EXPONENT = 100
 
-#: Refinement rounds of one batch of the ``reservation`` policy (``coordination.refine``).
+#: Refinement rounds of one ``reservation`` batch (``coordination.reservation.refine``).
 MAX_REFINE = 100_000
 
 #: Longest simulated time (T); ``simulation.until`` may not exceed it.

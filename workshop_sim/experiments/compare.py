@@ -208,7 +208,7 @@ def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):
 
 def compare_policies(
     scenario_path: str | Path,
-    policies: Sequence[str] = ("none", "load-balancing"),
+    policies: Sequence[str] | None = None,
     seeds: int | Sequence[int] = 10,
     out_dir: str | Path | None = None,
     overrides: Sequence[str] = (),
@@ -219,8 +219,9 @@ def compare_policies(
     ----------
     scenario_path : path
         Scenario YAML file.
-    policies : sequence of str
-        Registry names of :data:`workshop_sim.policies.registry.POLICIES`.
+    policies : sequence of str, optional
+        Registry names of :data:`workshop_sim.policies.registry.POLICIES`; by default
+        :data:`~workshop_sim.policies.registry.DEFAULT_COMPARISON`.
     seeds : int or sequence of int
         A count ``K`` (the scenario's seed and the ``K - 1`` following) or the seeds.
     out_dir : path, optional
@@ -236,17 +237,19 @@ def compare_policies(
     list of dict
         The rows of ``compare.csv``; each also carries its per-seed ``runs_detail``.
     """
-    from workshop_sim.policies.registry import POLICIES
+    from workshop_sim.policies.registry import DEFAULT_COMPARISON, POLICIES
     from workshop_sim.scenario.load import load_scenario
 
+    policies = DEFAULT_COMPARISON if policies is None else policies
     unknown = [p for p in policies if p not in POLICIES]
     if unknown or not policies:
         raise UserError(
             f"--policies: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
             f"choose from {', '.join(POLICIES)}"
         )
-    # Every policy's scenario is checked before any run (coordination.weights, for
-    # instance, is valid only with some policies); the baseline's gives the seeds.
+    # Every policy's scenario is checked before any run (a policy's own checks, or an
+    # alias such as coordination.refine, hold for some policies only); the baseline's
+    # gives the seeds.
     checked = [
         load_scenario(scenario_path, [*overrides, f"coordination.policy={p}"]) for p in policies
     ]

@@ -9,10 +9,11 @@ reported before any solving starts, as ``FILE:LINE:COL: key: message``.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 from workshop_sim.core.cell import Cell, format_cell
 from workshop_sim.core.errors import UserError
@@ -65,14 +66,14 @@ class MapfInstance:
         until: float = 1000.0,
         starts: Sequence[Cell] | None = None,
         send: Sequence[int] | None = None,
-        refine: int = 0,
+        options: Mapping[str, Any] | None = None,
     ) -> Scenario:
         """The workshop scenario: AGV ``a<i>`` at its start, task ``g<i>`` to its goal, fixed.
 
         Every task is released at 0; the AGV parks at its goal afterwards.
         ``starts`` overrides where the AGVs stand and ``send`` which agents
         get their task (default: all), for a run that continues another.
-        ``refine`` is ``coordination.refine`` (policy ``reservation``).
+        ``options`` are the policy's options (``coordination.POLICY``).
         """
         from workshop_sim.scenario.model import CoordinationSpec
 
@@ -86,7 +87,7 @@ class MapfInstance:
                 TaskSpec(self.task_ids[i], dropoff=self.goals[i], agv=self.agent_ids[i])
                 for i in send
             ),
-            coordination=CoordinationSpec(policy=policy, refine=refine),
+            coordination=CoordinationSpec(policy=policy, options=dict(options or {})),
             simulation=SimulationSpec(until=until),
         )
 

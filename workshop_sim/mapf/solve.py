@@ -30,11 +30,44 @@ from workshop_sim.core.errors import UserError
 from workshop_sim.core.trace import Event, Move, format_detail
 from workshop_sim.mapf.instance import MapfInstance
 
-#: Policies ``workshop-sim mapf`` offers; all but ``pibt`` run the SimPy workshop.
-POLICIES = ("none", "load-balancing", "reservation", "pibt")
 
-#: Refinement rounds ``reservation`` gives the batch of all agents by default.
-DEFAULT_REFINE = 2000
+def mapf_policies() -> list[str]:
+    """The registered policies ``workshop-sim mapf`` can run, in registry order.
+
+    Examples
+    --------
+    >>> "none" in mapf_policies()
+    True
+    """
+    from workshop_sim.policies.registry import POLICIES
+
+    return [name for name, e in POLICIES.items() if e.mapf is not None]
+
+
+def mapf_options(policy: str, refine: int | None = None) -> dict[str, Any]:
+    """The options ``policy`` runs a one-shot instance with: its mapf defaults, then ``refine``.
+
+    Raises :class:`UserError` for a policy ``mapf`` cannot run, or a ``refine``
+    the policy has no option for.
+
+    Examples
+    --------
+    >>> mapf_options("reservation"), mapf_options("reservation", 0), mapf_options("none")
+    ({'refine': 2000}, {'refine': 0}, {})
+    """
+    from workshop_sim.policies.registry import POLICIES
+
+    found = POLICIES.get(policy)
+    if found is None or found.mapf is None:
+        raise UserError(
+            f"policy: unknown policy {policy!r}; choose from {', '.join(mapf_policies())}"
+        )
+    options = dict(found.mapf.options)
+    if refine is not None:
+        if "refine" not in found.option_names:
+            raise UserError(f"refine: policy {policy!r} has no refinement rounds to set")
+        options["refine"] = refine
+    return options
 
 
 def final_arrivals(instance: MapfInstance, moves: Sequence[Move]) -> list[float | None]:
@@ -73,7 +106,7 @@ class MapfResult:
     runtime_s: float
     optima: list[float]
     following: bool = False
-    refine: int = 0
+    options: dict[str, Any] = field(default_factory=dict)
     arrivals: list[float | None] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -105,7 +138,7 @@ class MapfResult:
         from workshop_sim.analysis.lower_bounds import lower_bounds
         from workshop_sim.analysis.metrics import compute_metrics
 
-        scenario = self.instance.scenario(self.policy, self.end_time, refine=self.refine)
+        scenario = self.instance.scenario(self.policy, self.end_time, options=self.options)
         out = compute_metrics(
             self.moves,
             self.events,
@@ -159,17 +192,20 @@ def solve_instance(
     Parameters
     ----------
     instance : MapfInstance
-    policy : {"none", "load-balancing", "reservation", "pibt"}
+    policy : str
+        A registered policy that ``mapf`` supports (:func:`mapf_policies`).
     until : float
         Time cap in T (PIBT: steps).
     seed : int
         Root seed (PIBT's tie-breaking; the workshop's planner streams).
     following : bool
-        PIBT only: allow the MAPF following rule, whose trace the workshop's
-        occupancy model (and ``check``) rejects.
+        Only for a policy with a step-synchronous solver: allow the MAPF
+        following rule, whose trace the workshop's occupancy model (and
+        ``check``) rejects.
     refine : int, optional
-        ``reservation`` only: refinement rounds of the batch of all agents
-        (:mod:`workshop_sim.policies.reservation.batch`); default :data:`DEFAULT_REFINE`.
+        Refinement rounds of the batch of all agents, for a policy with that
+        option (:mod:`workshop_sim.policies.reservation.batch`); default: the
+        policy's ``mapf`` default (:func:`mapf_options`).
 
     Examples
     --------
@@ -180,19 +216,17 @@ def solve_instance(
     >>> {k: r.summary()[k] for k in ("success", "soc", "soc_lb", "makespan")}
     {'success': True, 'soc': 7.0, 'soc_lb': 2.0, 'makespan': 4.0}
     """
-    if policy not in POLICIES:
-        raise UserError(f"policy: unknown policy {policy!r}; choose from {', '.join(POLICIES)}")
-    if following and policy != "pibt":
-        raise UserError("following: only pibt has a following rule to choose")
-    if refine is not None and policy != "reservation":
-        raise UserError("refine: only the reservation policy refines its plans")
+    from workshop_sim.policies.registry import POLICIES
+
+    options = mapf_options(policy, refine)
+    one_shot = POLICIES[policy].mapf.one_shot
+    if following and one_shot is None:
+        raise UserError(f"following: policy {policy!r} has no following rule to choose")
     optima = instance.single_agent_optima()
     t0 = time.perf_counter()
-    if policy == "pibt":
-        from workshop_sim.policies.pibt.planner import PibtError, solve
-
+    if one_shot is not None:
         try:
-            configs = solve(
+            configs = one_shot(
                 instance.grid,
                 instance.starts,
                 instance.goals,
@@ -201,7 +235,7 @@ def solve_instance(
                 seed=seed,
                 distances=instance.distances,
             )
-        except PibtError as exc:
+        except ValueError as exc:
             raise UserError(f"policy: {exc}") from None
         moves, events = _pibt_trace(instance, configs)
         end = float(len(configs) - 1)
@@ -217,15 +251,13 @@ def solve_instance(
                 events.append(Event(arrival, agv, task, "completed", format_detail(at=goal)))
         events.sort(key=lambda e: e.t)
         return MapfResult(instance, policy, moves, events, end, runtime, optima, following)
-    if refine is None:
-        refine = DEFAULT_REFINE if policy == "reservation" else 0
-    moves, events, end = _workshop_run(instance, policy, until, seed, refine)
+    moves, events, end = _workshop_run(instance, policy, until, seed, options)
     runtime = time.perf_counter() - t0
-    return MapfResult(instance, policy, moves, events, end, runtime, optima, refine=refine)
+    return MapfResult(instance, policy, moves, events, end, runtime, optima, options=options)
 
 
 def _workshop_run(
-    instance: MapfInstance, policy: str, until: float, seed: int, refine: int
+    instance: MapfInstance, policy: str, until: float, seed: int, options: dict[str, Any]
 ) -> tuple[list[Move], list[Event], float]:
     """Simulate the workshop until every AGV is parked at its goal, or ``until`` T.
 
@@ -234,7 +266,7 @@ def _workshop_run(
     """
     from workshop_sim.run.simulation import simulate
 
-    scenario = instance.scenario(policy, until, refine=refine)
+    scenario = instance.scenario(policy, until, options=options)
     r = simulate(scenario, seed=seed, standing=instance.task_ids)
     return r.moves, r.events, float(r.metrics["end_time"])
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from workshop_sim.core import limits
 from workshop_sim.core.cell import format_cell_yaml
-from workshop_sim.core.errors import Diagnostic
+from workshop_sim.core.errors import Diagnostic, UserError
 from workshop_sim.core.grid import Cell, GridMap, random_grid
 from workshop_sim.core.seeding import derive_rng
 from workshop_sim.io.movingai import BLOCKED_CHARS, FREE_CHARS, MapFormatError, read_map
@@ -522,17 +522,58 @@ class _Resolution:
                 ("coordination", "policy"),
                 f"unknown policy {policy!r}" + did_you_mean(policy, POLICIES),
             )
-        if self.doc.coordination.weights != "length" and policy != "reservation":
-            self.error(
-                ("coordination", "weights"),
-                f"weights {self.doc.coordination.weights!r} needs policy 'reservation' "
-                f"(policy {policy!r} plans on its own weights)",
-            )
-        if self.doc.coordination.refine and policy != "reservation":
-            self.error(
-                ("coordination", "refine"),
-                f"refine needs policy 'reservation' (policy {policy!r} plans no batches)",
-            )
+
+    def coordination(self) -> CoordinationSpec:
+        """The resolved coordination: the chosen policy's options, from its key or its aliases.
+
+        Options of the other policies are checked by the schema and left unused
+        (so one scenario may configure several policies for ``compare``); an
+        alias reads as the run's option, so it needs its policy.
+        """
+        from workshop_sim.policies.registry import POLICIES
+
+        doc = self.doc.coordination
+        nested = {}
+        for entry in POLICIES.values():
+            given = getattr(doc, entry.name.replace("-", "_"), None)
+            mine = entry.name == doc.policy
+            if mine and given is not None:
+                nested = given.model_dump(exclude_defaults=True)
+            for flat, option in entry.aliases.items():
+                value = getattr(doc, flat)
+                if value is None:
+                    continue
+                new_key = f"coordination.{entry.name}.{option}"
+                if not mine:
+                    self.error(
+                        ("coordination", flat),
+                        f"{flat} needs policy {entry.name!r} (it is an alias of {new_key}; "
+                        f"policy {doc.policy!r} does not read it)",
+                    )
+                elif given is not None and option in given.model_fields_set:
+                    self.error(("coordination", flat), f"give {new_key} or its alias, not both")
+                elif value != entry.options.model_fields[option].default:
+                    nested[option] = value
+        return CoordinationSpec(doc.policy, doc.window, nested)
+
+    def check_policy(
+        self, grid: GridMap, agvs: tuple[AgvSpec, ...], coordination: CoordinationSpec
+    ) -> None:
+        """The chosen policy's own checks (its registry entry's ``problems``) of the workshop.
+
+        They see the map and the AGVs (not yet the tasks); AGVs with problems of
+        their own were reported already and leave the policy nothing to check.
+        """
+        from workshop_sim.policies.registry import POLICIES
+
+        entry = POLICIES.get(coordination.policy)
+        try:
+            draft = Scenario(self.doc.name, grid, agvs, (), coordination=coordination)
+        except UserError:
+            return
+        if entry is not None:
+            for key, message in entry.problems(draft):
+                self.error(key, message)
 
 
 def resolve(
@@ -588,12 +629,9 @@ def resolve(
     run.check_limits(len(tasks) + len(generated))
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
-    if doc.coordination.policy == "pibt" and run.grid is not None and present.map_exact:
-        from workshop_sim.policies.pibt.planner import workshop_problem
-
-        problem = workshop_problem(run.grid.connectivity, [a.speed for a in agvs])
-        if problem:
-            run.error(("coordination", "policy"), problem)
+    coordination = run.coordination()
+    if run.grid is not None and present.map_exact:
+        run.check_policy(run.grid, agvs, coordination)
     sim = doc.simulation
     if sim.warmup >= sim.until and "simulation" not in present.failed:
         run.error(
@@ -609,12 +647,7 @@ def resolve(
         tasks=(*tasks, *generated),
         seed=doc.seed,
         planner=PlannerSpec(doc.planner.algorithm, doc.planner.params()),
-        coordination=CoordinationSpec(
-            doc.coordination.policy,
-            doc.coordination.window,
-            doc.coordination.weights,
-            doc.coordination.refine,
-        ),
+        coordination=coordination,
         simulation=SimulationSpec(
             doc.simulation.until,
             doc.simulation.replan_after,

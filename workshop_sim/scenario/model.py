@@ -59,31 +59,30 @@ class PlannerSpec:
 
 @dataclass(frozen=True)
 class CoordinationSpec:
-    """Multi-AGV coordination policy, the record-point window W in T, and the
-    spatial ``weights`` the ``reservation`` policy plans on (:data:`WEIGHTS`)."""
+    """Multi-AGV coordination: the policy, the record-point window W in T, and the
+    policy's ``options`` (those that differ from its defaults, as the scenario's
+    ``coordination.POLICY`` section gives them; the registry validates them).
+
+    Examples
+    --------
+    >>> CoordinationSpec("reservation", options={"refine": 5}).to_dict()
+    {'policy': 'reservation', 'window': 2.0, 'reservation': {'refine': 5}}
+    """
 
     policy: str = "none"
     window: float = 2.0
-    weights: str = "length"
-    #: ``reservation`` only: refinement rounds of each batch of same-instant tasks (0: none).
-    refine: int = 0
+    options: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """As saved with every result; ``weights`` and ``refine`` only when not the default.
+        """As saved with every result: the options under the policy's key, only if any.
 
-        Leaving the defaults out keeps ``metrics.json`` of every earlier scenario
-        byte-identical.
+        Leaving default options out keeps ``metrics.json`` of every scenario that
+        sets none byte-identical.
         """
-        out = asdict(self)
-        if self.weights == "length":
-            del out["weights"]
-        if not self.refine:
-            del out["refine"]
+        out: dict[str, Any] = {"policy": self.policy, "window": self.window}
+        if self.options:
+            out[self.policy] = dict(self.options)
         return out
-
-
-#: ``coordination.weights``: geometric lengths, or the balanced lengths of eqs. 7-9.
-WEIGHTS = ("length", "load-balancing")
 
 
 #: ``simulation.backoff_delay`` when a scenario does not set it.

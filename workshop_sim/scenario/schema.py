@@ -22,7 +22,9 @@ from pydantic import (
     Field,
     PlainValidator,
     WithJsonSchema,
+    create_model,
 )
+from pydantic.fields import FieldInfo
 
 from workshop_sim.core import limits
 
@@ -241,20 +243,63 @@ class PlannerDoc(_Section):
         return self.model_dump(exclude={"algorithm"}, exclude_none=True)
 
 
-class CoordinationDoc(_Section):
-    """How AGVs share the floor, and the record-point window W."""
+class CoordinationBase(_Section):
+    """How AGVs share the floor, and the record-point window W.
+
+    The coordination section is this model plus, for every registered policy
+    with options, the key named after the policy holding them, and the
+    policy's flat aliases (:mod:`workshop_sim.policies.registry`).
+    """
 
     policy: str = "none"
     window: Positive = Field(default=2.0, description="record-point window W in T")
-    weights: Literal["length", "load-balancing"] = Field(
-        default="length",
-        description="spatial weights of the reservation policy: geometric, or eqs. 7-9",
+
+
+def _with_bounds(info: FieldInfo) -> Any:
+    """The annotation of an options field with its bounds (``ge``, ``le``, ...), or None."""
+    ann = Annotated[(info.annotation, *info.metadata)] if info.metadata else info.annotation
+    return ann | None
+
+
+def coordination_doc() -> type[CoordinationBase]:
+    """The coordination section's model for the policies registered now.
+
+    Examples
+    --------
+    >>> doc = coordination_doc().model_validate({"policy": "reservation",
+    ...                                          "reservation": {"refine": 5}})
+    >>> doc.reservation.refine, doc.refine
+    (5, None)
+    """
+    from workshop_sim.policies.registry import POLICIES
+
+    fields: dict[str, Any] = {}
+    for entry in POLICIES.values():
+        if entry.options is None:
+            continue
+        fields[entry.name.replace("-", "_")] = (
+            entry.options | None,
+            Field(
+                default=None,
+                alias=entry.name,
+                description=f"options of policy {entry.name} (used when it is the policy)",
+            ),
+        )
+        for flat, option in entry.aliases.items():
+            info = entry.options.model_fields[option]
+            fields[flat] = (
+                _with_bounds(info),
+                Field(
+                    default=None,
+                    description=f"alias of {entry.name}.{option}: {info.description}",
+                ),
+            )
+    return create_model(
+        "CoordinationDoc", __base__=CoordinationBase, __doc__=CoordinationBase.__doc__, **fields
     )
-    refine: Annotated[int, Field(ge=0, le=limits.MAX_REFINE)] = Field(
-        default=0,
-        description="reservation policy: plan the AGVs given tasks in one instant together, "
-        "with this many refinement rounds (0: one after another)",
-    )
+
+
+CoordinationDoc = coordination_doc()
 
 
 class SimulationDoc(_Section):
@@ -311,6 +356,16 @@ class ScenarioDoc(_Section):
     planner: PlannerDoc = Field(default_factory=PlannerDoc)
     coordination: CoordinationDoc = Field(default_factory=CoordinationDoc)
     simulation: SimulationDoc = Field(default_factory=SimulationDoc)
+
+
+def refresh_coordination() -> None:
+    """Rebuild the coordination section from the registry (after a policy is registered)."""
+    global CoordinationDoc
+    CoordinationDoc = coordination_doc()
+    info = ScenarioDoc.model_fields["coordination"]
+    info.annotation = CoordinationDoc
+    info.default_factory = CoordinationDoc
+    ScenarioDoc.model_rebuild(force=True)
 
 
 def json_schema() -> dict[str, Any]:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     import simpy
 
     from workshop_sim.core.trace import Move
-    from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
+    from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.record_points import RecordPoints
 
@@ -95,8 +95,7 @@ class WorkshopView(Protocol):
 class Policy:
     """The default policy ``"none"``: plan every route on geometric lengths.
 
-    Subclasses override :meth:`plan_weight` and :meth:`on_planned`.  They are
-    built as ``cls(spec)`` with the scenario's ``CoordinationSpec``.
+    Subclasses override :meth:`plan_weight` and :meth:`on_planned`.
 
     Examples
     --------
@@ -115,9 +114,6 @@ class Policy:
     #: distance table per weight version and suits weights that differ from ``length``
     #: on much of the map.
     heuristic = "geometric"
-
-    def __init__(self, spec: CoordinationSpec | None = None) -> None:
-        self.spec = spec
 
     def start(self, workshop: Any, seed: int) -> None:
         """Called once the AGVs are in the workshop, before time 0 runs (a controller starts)."""

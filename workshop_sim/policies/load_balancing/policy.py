@@ -265,8 +265,8 @@ class LoadBalancingPolicy(Policy):
     # themselves costs one compiled Dijkstra per plan (docs/performance.md).
     heuristic = "exact"
 
-    def __init__(self, spec=None) -> None:
-        super().__init__(spec)
+    def __init__(self) -> None:
+        super().__init__()
         self._weights: BalancedWeights | None = None
         self._plans: dict[str, PlannedRoute] = {}
         # Per AGV, at one instant: what its passages were taken from, and the passages.

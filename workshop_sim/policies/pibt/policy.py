@@ -25,8 +25,22 @@ from workshop_sim.policies.pibt.planner import Pibt, workshop_problem
 from workshop_sim.sim.policy import Policy
 
 if TYPE_CHECKING:
+    from workshop_sim.scenario.model import Scenario
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
+
+
+def scenario_problems(scenario: Scenario) -> list[tuple[tuple[str, ...], str]]:
+    """Why the ``pibt`` policy cannot serve ``scenario`` (its registry entry's check).
+
+    Examples
+    --------
+    >>> from workshop_sim.run.testing import tiny_scenario
+    >>> scenario_problems(tiny_scenario("...", [("A", (0, 0))], []))
+    [(('coordination', 'policy'), 'pibt needs a 4-connected map (unit-time steps); set map.connectivity: 4')]
+    """  # noqa: E501
+    problem = workshop_problem(scenario.grid.connectivity, [a.speed for a in scenario.agvs])
+    return [] if problem is None else [(("coordination", "policy"), problem)]
 
 
 class EndOfInstant(simpy.Event):

@@ -34,7 +34,7 @@ held open-ended by AGVs that cannot move aside), the AGV logs ``plan_failed``
 and retries after ``simulation.replan_after`` T; meanwhile it drives anything
 booked for it.  Nobody ever waits for a cell, so there is no deadlock.
 
-Batches: with ``coordination.refine: R`` (R > 0), the AGVs that get their
+Batches: with ``coordination.reservation.refine: R`` (R > 0), the AGVs that get their
 tasks in the same instant are planned together at the end of that instant
 (:func:`~workshop_sim.policies.reservation.batch.plan_batch`: a prioritised pass
 that moves nobody aside, then R rounds of refinement that lower the sum of
@@ -46,7 +46,7 @@ A standing task (one-shot MAPF: ``workshop-sim mapf``) is planned to end at
 its dropoff for good; any other ends at the nearest cell where the AGV may
 park.
 
-With ``coordination.weights: load-balancing`` the spatial cost of each move is
+With ``coordination.reservation.weights: load-balancing`` the spatial cost of each move is
 the balanced length of eqs. 7-9
 (:class:`~workshop_sim.policies.load_balancing.policy.LoadBalancingPolicy` computes it
 right before each plan), combining the paper's mechanism with time windows.
@@ -69,13 +69,14 @@ from workshop_sim.core.trace import format_detail
 from workshop_sim.planning.base import Weight
 from workshop_sim.policies.load_balancing.policy import LoadBalancingPolicy
 from workshop_sim.policies.reservation.batch import Request, plan_batch
+from workshop_sim.policies.reservation.options import ReservationOptions
 from workshop_sim.policies.reservation.planner import Commitment, PlanOutcome, ReservationPlanner
 from workshop_sim.policies.reservation.schedule import Schedule
 from workshop_sim.sim.messages import Booked
 from workshop_sim.sim.policy import Policy, WorkshopView
 
 if TYPE_CHECKING:
-    from workshop_sim.scenario.model import CoordinationSpec, TaskSpec
+    from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
 
@@ -105,16 +106,17 @@ class ReservationPolicy(Policy):
     name = "reservation"
     plans_ahead = True
 
-    def __init__(self, spec: CoordinationSpec | None = None) -> None:
-        super().__init__(spec)
-        weights = getattr(spec, "weights", "length") if spec is not None else "length"
-        self._balancer = LoadBalancingPolicy(spec) if weights == "load-balancing" else None
+    def __init__(self, options: ReservationOptions | None = None) -> None:
+        super().__init__()
+        self.options = ReservationOptions() if options is None else options
+        balanced = self.options.weights == "load-balancing"
+        self._balancer = LoadBalancingPolicy() if balanced else None
         self.planner: ReservationPlanner | None = None
         self._booked: dict[str, deque[Commitment]] = {}
         self._news: dict[str, simpy.Event] = {}
         self.misses = 0
         self.failures = 0
-        self.refine = getattr(spec, "refine", 0) if spec is not None else 0
+        self.refine = self.options.refine
         self._seed = 0
         self._batch: list[Request] = []
         self._batch_done: simpy.Event | None = None
