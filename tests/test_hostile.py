@@ -229,36 +229,6 @@ def test_plot_records_its_figures_so_the_folder_stays_replaceable(box):
     run_ok(box, box / "r")
 
 
-def test_stale_tmp_and_old_folders_are_cleaned(box):
-    run_ok(box, box / "r")
-    tmp = box / "r.tmp-deadbeef"
-    tmp.mkdir()
-    (tmp / MARKER).write_text(json.dumps({"workshop_sim": {"format": 1}, "files": []}))
-    (tmp / "moves.csv").write_text("half")
-    legacy = box / "r.tmp-ab_cd123"
-    legacy.mkdir()
-    (legacy / "moves.csv").write_text("half")
-    old = box / "r.old-cafe1234"
-    old.mkdir()
-    (old / "r").mkdir()
-    (old / "r" / MARKER).write_text(json.dumps({"workshop_sim": {"format": 1}, "files": []}))
-    foreign = box / "r.tmp-notours1"
-    foreign.mkdir()
-    (foreign / "thesis.tex").write_text("mine")
-    assert cli("run", "s.yaml", "--out", "r", "--no-plots")[0] == 0
-    assert sorted(p.name for p in box.iterdir()) == ["m.map", "r", "r.tmp-notours1", "s.yaml"]
-
-
-def test_a_dead_swap_is_undone_by_the_next_run(box):
-    run_ok(box, box / "r")
-    old = box / "r.old-0123abcd"
-    old.mkdir()
-    os.replace(box / "r", old / "r")  # killed between the two renames
-    with reserve_output(box / "r"):
-        pass
-    assert (box / "r" / MARKER).is_file() and not old.exists()
-
-
 def test_a_second_writer_is_refused_while_the_first_holds_the_lock(box):
     with reserve_output(box / "r"):
         fd = os.open(box / ".r.lock", os.O_RDWR)

@@ -66,7 +66,7 @@ def test_names_cannot_break_out_of_the_script(tiny):
 def test_a_file_the_tool_did_not_write_is_never_overwritten(tiny):
     foreign = tiny / "replay.html"
     foreign.write_text("<html>my notes</html>")
-    with pytest.raises(UserError, match="not written by"):
+    with pytest.raises(UserError, match="not a page written by"):
         write_replay(tiny)
     assert foreign.read_text() == "<html>my notes</html>"
     write_replay(tiny, tiny / "other.html")

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from workshop_sim.io.results import reserve_output
 
     reserved = (
-        nullcontext() if args.out is None else reserve_output(args.out, protect=[args.scenario])
+        nullcontext() if args.out is None else reserve_output(args.out, [args.scenario], "compare")
     )
     with reserved:
         rows = compare_policies(

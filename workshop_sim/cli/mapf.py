@@ -107,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
 
     # A refused or busy --out is reported before solving.
     reserved = (
-        nullcontext() if args.out is None else reserve_output(args.out, [args.map, args.scen])
+        nullcontext()
+        if args.out is None
+        else reserve_output(args.out, [args.map, args.scen], kind="mapf")
     )
     with reserved:
         instance = load_instance(args.map, args.scen, args.agents, args.connectivity)

@@ -49,19 +49,23 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from workshop_sim.io.results import record_outputs
+    from contextlib import nullcontext
+
+    from workshop_sim.io.results import lock_folder, record_outputs
     from workshop_sim.plots import render_results
 
-    figs = render_results(
-        args.results,
-        window=args.window,
-        gantt_all=args.gantt_all,
-        animate=args.animate,
-        gantt_rows=args.gantt_rows,
-        max_rows=args.max_rows or None,
-        heatmap=args.heatmap,
-    )
-    record_outputs(args.results, figs)  # they are ours: a later run may replace the folder
+    # The folder's lock: a second plot, or a run replacing the folder, is refused meanwhile.
+    with lock_folder(args.results) if args.results.is_dir() else nullcontext():
+        figs = render_results(
+            args.results,
+            window=args.window,
+            gantt_all=args.gantt_all,
+            animate=args.animate,
+            gantt_rows=args.gantt_rows,
+            max_rows=args.max_rows or None,
+            heatmap=args.heatmap,
+        )
+        record_outputs(args.results, figs)  # they are ours: a later run may replace the folder
     for name in figs:
         print(args.results / name)
     return 0

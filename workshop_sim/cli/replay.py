@@ -29,7 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from contextlib import nullcontext
+
+    from workshop_sim.io.results import lock_folder
     from workshop_sim.replay import write_replay
 
-    print(write_replay(args.results, args.out))
+    # Writing into the folder changes its marker: no writer may replace the folder meanwhile.
+    into_folder = args.out is None and args.results.is_dir()
+    with lock_folder(args.results) if into_folder else nullcontext():
+        print(write_replay(args.results, args.out))
     return 0

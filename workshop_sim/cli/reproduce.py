@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from workshop_sim.io.results import default_output, reserve_output
 
     out = args.out if args.out is not None else default_output(args.target)
-    with reserve_output(out):
+    with reserve_output(out, kind="reproduce"):
         return _reproduce(args, out)
 
 

@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, [*args.overrides, *seed])
     out = args.out if args.out is not None else default_output(scenario.name)
     # Refuse a destination that is not ours, or busy, before simulating.
-    with reserve_output(out, protect=[args.scenario]):
+    with reserve_output(out, protect=[args.scenario], kind="run"):
         result = run_scenario(
             scenario,
             out,

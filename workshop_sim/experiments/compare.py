@@ -268,7 +268,7 @@ def compare_policies(
             "runs",
             "errors",
         ]
-        with atomic_output_dir(out_dir) as tmp:
+        with atomic_output_dir(out_dir, kind="compare") as tmp:
             _write_csv(tmp / "compare.csv", rows, columns)
             _write_csv(tmp / "runs.csv", runs, ["policy", "seed", *METRICS, "error"])
             write_json(

@@ -313,7 +313,7 @@ def reproduce_example(
     result = run_example(scenario_path, planner=planner, seed=seed)
     schedules = result.pop("schedules")
     grid = result.pop("grid")
-    with atomic_output_dir(out_dir) as tmp:
+    with atomic_output_dir(out_dir, kind="reproduce") as tmp:
         write_json(tmp / "example.json", result)
         (tmp / "example.md").write_text(example_markdown(result))
         for name, key, title in (

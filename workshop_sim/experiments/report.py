@@ -31,7 +31,7 @@ def write_table_outputs(result: TableResult, out_dir: str | Path) -> Path:
     from workshop_sim.io.movingai import write_map
 
     name = result.spec.name
-    with atomic_output_dir(out_dir) as tmp:
+    with atomic_output_dir(out_dir, kind="reproduce") as tmp:
         write_csv(tmp / f"{name}.csv", result.columns, result.rows)
         write_csv(tmp / f"{name}_runs.csv", RUN_COLUMNS, (run_row(r) for r in result.runs))
         if result.ablation_rows:

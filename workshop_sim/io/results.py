@@ -9,23 +9,30 @@ of the files the tool wrote there.  The rules that follow from it, in one home:
   anything else in it, the current folder or one holding the scenario file is
   refused with :class:`OutputRefusedError` (exit 2 and a hint) -- before the
   simulation starts, because the commands call :func:`reserve_output` first.
+* The marker records the folder's kind (:data:`KINDS`: ``run``, ``compare``,
+  ``sweep``, ``reproduce``, ``mapf``); a results folder is replaced only by a
+  writer of its own kind, so ``run --out`` at a sweep folder is refused.
 * A lock file ``.NAME.lock`` beside the destination makes a second concurrent
-  writer into the same place fail at once instead of silently winning.
+  writer into the same place fail at once instead of silently winning
+  (:mod:`workshop_sim.io.folder_lock`: a path there that is not a lock of
+  this tool is refused, never followed or removed).
 * Leftovers of dead runs (``NAME.tmp-*`` being written, ``NAME.old-*`` being
-  swapped out) are removed, or the earlier results restored, by the next run
-  into the same place.
-* Folders are created with ``os.mkdir``, so the user's umask applies.
+  swapped out) are removed, or the earlier results restored, by the next
+  writer into the same place -- only those that carry the proof of the dead
+  writer's lock; a folder merely named like one is never touched.
+* Folders are created with ``os.mkdir`` and files with mode ``0o666``, so the
+  user's umask applies.
 
 Examples
 --------
 >>> import tempfile
 >>> base = Path(tempfile.mkdtemp())
->>> with atomic_output_dir(base / "out") as tmp:
+>>> with atomic_output_dir(base / "out", kind="run") as tmp:
 ...     _ = (tmp / "a.txt").write_text("hello")
 >>> sorted(p.name for p in (base / "out").iterdir())
 ['a.txt', 'workshop-sim.json']
 >>> _ = (base / "mine.txt").write_text("precious")
->>> with atomic_output_dir(base / "mine.txt") as tmp:  # doctest: +ELLIPSIS
+>>> with atomic_output_dir(base / "mine.txt", kind="run") as tmp:  # doctest: +ELLIPSIS
 ...     pass
 Traceback (most recent call last):
 ...
@@ -36,19 +43,18 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import json
 import math
 import os
-import re
 import secrets
 import shutil
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from workshop_sim import __version__
 from workshop_sim.core.errors import UserError
+from workshop_sim.io.folder_lock import PROOF, FolderLock, LockRefusedError
 
 #: The marker file of a results folder.
 MARKER = "workshop-sim.json"
@@ -59,9 +65,20 @@ FORMAT = 1
 #: The hint given with every refusal.
 HINT = "choose another --out, or move it away yourself"
 
-# Files that versions before the marker wrote: a leftover temporary folder holding
-# only these is debris of this tool too.
-_LEGACY_OUTPUTS = re.compile(r"[A-Za-z0-9_.-]+\.(csv|json|png|gif|md|html|map)")
+#: The kinds of results folder, each written by one command; one never replaces another.
+KINDS = ("run", "compare", "sweep", "reproduce", "mapf")
+
+# Markers before kinds were recorded said "results": the kind follows from a file only
+# that kind writes.
+_LEGACY_KIND_FILES = (
+    ("results.csv", "sweep"),
+    ("compare.csv", "compare"),
+    ("deadlocks.csv", "run"),
+    ("example.json", "reproduce"),
+    ("table1.csv", "reproduce"),
+    ("table2.csv", "reproduce"),
+    ("moves.csv", "mapf"),
+)
 
 
 class OutputRefusedError(UserError):
@@ -101,6 +118,64 @@ def write_json(path: str | Path, obj: Any, digits: int = 6) -> None:
     Path(path).write_text(dumps_json(obj, digits))
 
 
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a new empty file beside ``path`` that replaces ``path`` if the block succeeds.
+
+    The temporary name is its own (``.NAME.tmp-XXXXXXXX``, created
+    exclusively, never following a link), so concurrent writers never share
+    one, a reader never sees half a file, and a user's file beside it is never
+    touched.  It is created with mode ``0o666``, so the user's umask applies.
+    On an exception it is removed.  For writers that want a path (an image
+    library); others use :func:`atomic_file`.
+    """
+    path = Path(path)
+    while True:
+        tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_WRONLY, 0o666))
+            break
+        except FileExistsError:
+            continue
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | Path, binary: bool = False, durable: bool = False) -> Iterator[IO]:
+    """Yield a file that replaces ``path`` when the block ends without an exception.
+
+    Written under a temporary name of its own, see :func:`atomic_path`.
+    ``durable`` flushes it to disk before the rename.  Text files are UTF-8
+    with newlines as written.
+
+    Examples
+    --------
+    >>> import stat, tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> old = os.umask(0o022)
+    >>> with atomic_file(d / "a.csv") as fh:
+    ...     _ = fh.write("x,y\\n")
+    >>> _ = os.umask(old)
+    >>> (d / "a.csv").read_text(), oct(stat.S_IMODE((d / "a.csv").stat().st_mode))
+    ('x,y\\n', '0o644')
+    >>> [p.name for p in d.iterdir()]
+    ['a.csv']
+    """
+    with atomic_path(path) as tmp:
+        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW | os.O_TRUNC)
+        options = {} if binary else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, "wb" if binary else "w", **options) as fh:
+            yield fh
+            if durable:
+                fh.flush()
+                os.fsync(fh.fileno())
+
+
 #: Leading characters that make a spreadsheet read a cell as a formula (OWASP "CSV injection").
 FORMULA_CHARS = ("=", "+", "-", "@", "\t", "\r")
 
@@ -124,13 +199,32 @@ def spreadsheet_safe(text: str) -> str:
 # -- the marker ----------------------------------------------------------------
 
 
-def _marker(files: Iterable[str], state: str) -> dict[str, Any]:
+def _marker(files: Iterable[str], state: str, kind: str) -> dict[str, Any]:
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
     return {
-        "workshop_sim": {"format": FORMAT, "kind": "results"},
+        "workshop_sim": {"format": FORMAT, "kind": kind},
         "version": __version__,
         "state": state,
-        "files": sorted(set(files) - {MARKER}),
+        "files": sorted(set(files) - {MARKER, PROOF}),
     }
+
+
+def folder_kind(marker: dict[str, Any]) -> str | None:
+    """The kind of the results folder whose marker is ``marker`` (``None`` if unknown).
+
+    Examples
+    --------
+    >>> folder_kind({"workshop_sim": {"kind": "sweep"}, "files": []})
+    'sweep'
+    >>> folder_kind({"workshop_sim": {"kind": "results"}, "files": ["moves.csv", "deadlocks.csv"]})
+    'run'
+    """
+    kind = marker["workshop_sim"].get("kind")
+    if kind in KINDS:
+        return kind
+    files = set(marker["files"])
+    return next((k for name, k in _LEGACY_KIND_FILES if name in files), None)
 
 
 def read_marker(folder: str | Path) -> dict[str, Any] | None:
@@ -157,7 +251,7 @@ def read_marker(folder: str | Path) -> dict[str, Any] | None:
     return data
 
 
-def write_marker(folder: str | Path, names: Iterable[str], state: str) -> None:
+def write_marker(folder: str | Path, names: Iterable[str], state: str, kind: str) -> None:
     """Mark ``folder`` as a results folder holding ``names`` (for writers that fill it in place).
 
     A sweep appends to ``results.csv`` run by run instead of writing a temporary
@@ -167,11 +261,11 @@ def write_marker(folder: str | Path, names: Iterable[str], state: str) -> None:
     --------
     >>> import tempfile
     >>> d = tempfile.mkdtemp()
-    >>> write_marker(d, ["results.csv"], "running")
-    >>> read_marker(d)["files"], read_marker(d)["state"]
-    (['results.csv'], 'running')
+    >>> write_marker(d, ["results.csv"], "running", "sweep")
+    >>> read_marker(d)["files"], read_marker(d)["state"], folder_kind(read_marker(d))
+    (['results.csv'], 'running', 'sweep')
     """
-    _write_atomically(Path(folder) / MARKER, dumps_json(_marker(names, state)))
+    _write_atomically(Path(folder) / MARKER, dumps_json(_marker(names, state, kind)))
 
 
 def record_outputs(folder: str | Path, names: Iterable[str]) -> None:
@@ -217,13 +311,8 @@ def refuse_foreign_files(folder: str | Path, names: Iterable[str]) -> None:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+    with atomic_file(path) as fh:
+        fh.write(text)
 
 
 def _foreign_entry(folder: Path) -> str | None:
@@ -271,11 +360,14 @@ def _inside(path: Path, folder: Path) -> bool:
     return path == folder or folder in path.parents
 
 
-def check_output(dest: str | Path, protect: Iterable[str | Path] = ()) -> Path:
+def check_output(
+    dest: str | Path, protect: Iterable[str | Path] = (), kind: str | None = None
+) -> Path:
     """The absolute destination ``dest``, if a results folder may be written there.
 
     Writes nothing.  ``protect`` names files (e.g. the scenario) that the
-    destination must not contain.
+    destination must not contain.  With ``kind``, an existing results folder
+    must be of that kind (see :data:`KINDS`).
 
     Raises
     ------
@@ -328,6 +420,13 @@ def check_output(dest: str | Path, protect: Iterable[str | Path] = ()) -> Path:
                 f"{shown}: holds {foreign!r}, which workshop-sim did not write "
                 f"(not a results folder of this tool, see {MARKER}); {HINT}"
             )
+        marker = read_marker(path)
+        theirs = None if marker is None else folder_kind(marker)
+        if kind is not None and marker is not None and theirs != kind:
+            raise OutputRefusedError(
+                f"{shown}: is a {theirs or 'results'} folder of workshop-sim; "
+                f"the {kind} results never replace it; {HINT}"
+            )
     for parent in path.parents:
         if parent.exists() or parent.is_symlink():
             if not parent.is_dir():
@@ -338,42 +437,21 @@ def check_output(dest: str | Path, protect: Iterable[str | Path] = ()) -> Path:
 
 # -- reserving it: lock, parents, debris -----------------------------------------
 
-# Destinations locked by this process -> [lock fd, depth]; a command reserves its
+# Destinations locked by this process -> [lock, depth]; a command reserves its
 # destination before simulating and the writer re-enters the reservation.
-_HELD: dict[Path, list[int]] = {}
+_HELD: dict[Path, list[Any]] = {}
 
 
-def _lock_path(dest: Path) -> Path:
-    return dest.parent / f".{dest.name}.lock"
-
-
-def _lock(dest: Path) -> None:
+def _lock(dest: Path) -> FolderLock:
     if dest in _HELD:
         _HELD[dest][1] += 1
-        return
-    path = _lock_path(dest)
-    while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            owner = os.read(fd, 32).decode(errors="replace").strip() or "?"
-            os.close(fd)
-            raise OutputRefusedError(
-                f"{dest}: another workshop-sim (pid {owner}) is writing there; "
-                "wait for it to finish, or choose another --out"
-            ) from None
-        # The holder before us may have unlinked the file after we opened it.
-        try:
-            same = os.stat(path).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            same = False
-        if same:
-            break
-        os.close(fd)
-    os.ftruncate(fd, 0)
-    os.write(fd, f"{os.getpid()}\n".encode())
-    _HELD[dest] = [fd, 1]
+        return _HELD[dest][0]
+    try:
+        lock = FolderLock.acquire(dest)
+    except LockRefusedError as exc:
+        raise OutputRefusedError(exc.messages) from None
+    _HELD[dest] = [lock, 1]
+    return lock
 
 
 def _unlock(dest: Path) -> None:
@@ -382,55 +460,32 @@ def _unlock(dest: Path) -> None:
     if entry[1] > 0:
         return
     del _HELD[dest]
-    with contextlib.suppress(OSError):
-        os.unlink(_lock_path(dest))  # before unlocking, so nobody locks a file we remove
-    os.close(entry[0])
+    entry[0].release()
 
 
-def _is_debris_of_ours(folder: Path) -> bool:
-    if folder.is_symlink() or not folder.is_dir():
-        return False
-    if read_marker(folder) is not None:
-        return True
-    return all(_LEGACY_OUTPUTS.fullmatch(e) for e in os.listdir(folder))
+@contextlib.contextmanager
+def lock_folder(folder: str | Path) -> Iterator[Path]:
+    """Hold the lock of an existing results folder while adding to it (``plot``, ``replay``).
 
+    A writer replacing the folder, or another command adding to it, is then
+    refused at once instead of racing; what it checks is up to the caller.
 
-def clean_debris(dest: str | Path) -> list[Path]:
-    """Remove what dead runs into ``dest`` left beside it; returns what was removed.
-
-    A ``NAME.tmp-*`` folder is removed if it carries the marker (or, from older
-    versions, holds only result files).  A ``NAME.old-*`` folder holds the
-    previous results during the swap: if ``dest`` is missing they are moved
-    back, otherwise removed.  Call it only while holding the destination's lock.
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp()) / "r"
+    >>> d.mkdir()
+    >>> with lock_folder(d):
+    ...     (d.parent / ".r.lock").is_file()
+    True
     """
-    dest = Path(os.path.abspath(dest))
-    if not dest.parent.is_dir():
-        return []
-    pattern = re.compile(re.escape(dest.name) + r"\.(tmp|old)-[A-Za-z0-9_]+")
-    removed = []
-    for entry in sorted(os.listdir(dest.parent)):
-        match = pattern.fullmatch(entry)
-        if match is None:
-            continue
-        path = dest.parent / entry
-        if match.group(1) == "tmp":
-            if _is_debris_of_ours(path):
-                shutil.rmtree(path)
-                removed.append(path)
-            continue
-        if path.is_symlink() or not path.is_dir():
-            continue
-        inner = os.listdir(path)
-        if inner == [dest.name] and _is_debris_of_ours(path / dest.name):
-            if not os.path.lexists(dest):
-                os.replace(path / dest.name, dest)
-            else:
-                shutil.rmtree(path / dest.name)
-            inner = []
-        if not inner:
-            path.rmdir()
-            removed.append(path)
-    return removed
+    path = Path(os.path.abspath(folder))
+    with _os_errors(folder):
+        _lock(path)
+    try:
+        yield path
+    finally:
+        _unlock(path)
 
 
 def _make_parents(path: Path) -> list[Path]:
@@ -458,15 +513,19 @@ def _os_errors(dest: Path | str) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def reserve_output(dest: str | Path, protect: Iterable[str | Path] = ()) -> Iterator[Path]:
-    """Check ``dest`` with :func:`check_output`, lock it and clear dead runs' debris.
+def reserve_output(
+    dest: str | Path, protect: Iterable[str | Path] = (), kind: str | None = None
+) -> Iterator[Path]:
+    """Check ``dest`` with :func:`check_output`, lock it (clearing a dead writer's debris).
 
     Yields the absolute destination.  Commands hold it around all their work,
     so that a refused or busy destination is reported before any of it; the
-    writer (:func:`atomic_output_dir`) re-enters the reservation.  Parent
-    folders created for it are removed again if nothing was written.
+    writer (:func:`atomic_output_dir`) re-enters the reservation.  ``kind``
+    is the kind of results to be written (checked again once locked, since a
+    dead writer's earlier results may have been put back).  Parent folders
+    created for it are removed again if nothing was written.
     """
-    path = check_output(dest, protect)
+    path = check_output(dest, protect, kind)
     created: list[Path] = []
     with _os_errors(dest):
         created = _make_parents(path)
@@ -476,9 +535,7 @@ def reserve_output(dest: str | Path, protect: Iterable[str | Path] = ()) -> Iter
             _remove_empty(created)
             raise
     try:
-        with _os_errors(dest):
-            if _HELD[path][1] == 1:
-                clean_debris(path)
+        check_output(dest, protect, kind)
         yield path
     finally:
         _unlock(path)
@@ -494,43 +551,58 @@ def _remove_empty(folders: list[Path]) -> None:
             break
 
 
-def _new_dir_beside(dest: Path, kind: str) -> Path:
-    while True:
-        path = dest.parent / f"{dest.name}.{kind}-{secrets.token_hex(4)}"
-        try:
-            os.mkdir(path)  # not mkdtemp: its mode 0700 would ignore the user's umask
-            return path
-        except FileExistsError:
-            continue
-
-
 @contextlib.contextmanager
-def atomic_output_dir(dest: str | Path, protect: Iterable[str | Path] = ()) -> Iterator[Path]:
+def atomic_output_dir(
+    dest: str | Path, protect: Iterable[str | Path] = (), *, kind: str
+) -> Iterator[Path]:
     """Yield a temporary folder beside ``dest`` that becomes ``dest`` only on success.
 
     The destination is reserved (checked, locked, debris cleared) first, see
-    :func:`reserve_output`.  On an exception -- including ``KeyboardInterrupt``
-    from SIGINT or SIGTERM -- the temporary folder is removed and an existing
-    ``dest`` is left untouched, so a failed run leaves no half-written results
-    and loses no earlier ones.  File-system errors become :class:`OutputError`.
+    :func:`reserve_output`; ``kind`` (one of :data:`KINDS`) is recorded in the
+    marker.  On an exception -- including ``KeyboardInterrupt`` from SIGINT or
+    SIGTERM -- the temporary folder is removed and an existing ``dest`` is left
+    untouched, so a failed run leaves no half-written results and loses no
+    earlier ones.  File-system errors become :class:`OutputError`.
     """
-    with reserve_output(dest, protect) as path:
+    with reserve_output(dest, protect, kind) as path:
+        lock = _HELD[path][0]
         with _os_errors(dest):
-            tmp = _new_dir_beside(path, "tmp")
+            tmp = lock.scratch("tmp")
         try:
             with _os_errors(dest):
-                write_json(tmp / MARKER, _marker((), "writing"))
+                write_json(tmp / MARKER, _marker((), "writing", kind))
                 yield tmp
-                write_json(tmp / MARKER, _marker(os.listdir(tmp), "complete"))
-            check_output(path)  # nothing foreign appeared while we worked
+                write_json(tmp / MARKER, _marker(os.listdir(tmp), "complete", kind))
+            check_output(path, kind=kind)  # nothing foreign appeared while we worked
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                lock.discard(tmp)
             raise
         with _os_errors(dest):
-            old = None
-            if os.path.lexists(path):
-                old = _new_dir_beside(path, "old")
-                os.replace(path, old / path.name)
-            os.replace(tmp, path)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+            _swap_in(lock, tmp, path)
+
+
+def _swap_in(lock: FolderLock, tmp: Path, path: Path) -> None:
+    """Rename ``tmp`` to ``path``, moving earlier results aside first; undone on any error."""
+    old = None
+    try:
+        if os.path.lexists(path):
+            old = lock.scratch("old")
+            os.replace(path, old / path.name)
+        lock.unprove(tmp)  # the proof must not end up inside the results
+        os.replace(tmp, path)
+    except BaseException:
+        # This process made both moments ago: put the earlier results back, drop the new.
+        if old is not None and not os.path.lexists(path) and os.path.lexists(old / path.name):
+            os.replace(old / path.name, path)
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not os.path.lexists(tmp):
+            lock.forget(tmp)
+        if old is not None and not os.path.lexists(old / path.name):
+            with contextlib.suppress(OSError):
+                lock.discard(old)
+        raise
+    lock.forget(tmp)
+    if old is not None:
+        with contextlib.suppress(OSError):
+            lock.discard(old)

@@ -277,7 +277,7 @@ def write_result(result: MapfResult, out_dir: str | Path) -> None:
     from workshop_sim.core.trace import write_events, write_moves
     from workshop_sim.io.results import atomic_output_dir, write_json
 
-    with atomic_output_dir(out_dir) as tmp:
+    with atomic_output_dir(out_dir, kind="mapf") as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
         write_json(tmp / "metrics.json", result.metrics())

@@ -68,10 +68,11 @@ def check_window(window: Sequence[float] | None) -> tuple[float, float] | None:
 
 
 def _save(fig, path: Path, dpi: int) -> None:
-    # Write beside the target and rename, so a reader never sees half a PNG.
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=dpi, format="png")
-    os.replace(tmp, path)
+    from workshop_sim.io.results import atomic_file
+
+    # A temporary name of its own, renamed at the end: a reader never sees half a PNG.
+    with atomic_file(path, binary=True) as fh:
+        fig.savefig(fh, dpi=dpi, format="png")
 
 
 def render_results(
@@ -166,11 +167,11 @@ def render_results(
     for name, fig in figs.items():
         _save(fig, root / name, dpi)
     if animate:
+        from workshop_sim.io.results import atomic_path
         from workshop_sim.plots.animate import write_animation
 
-        tmp = root / ".animation.gif.tmp"
-        figs["animation.gif"] = write_animation(results, tmp)
-        os.replace(tmp, root / "animation.gif")
+        with atomic_path(root / "animation.gif") as tmp:
+            figs["animation.gif"] = write_animation(results, tmp)
     return figs
 
 

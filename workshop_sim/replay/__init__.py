@@ -12,20 +12,31 @@ to date); ``data-view`` is the map canvas's ``x,y,width,height`` in CSS
 pixels.  Any script error sets ``data-errors`` (a count) on ``<html>``.  The
 query ``?t=T`` opens the replay at time ``T``; ``?follow=ID`` follows an AGV;
 ``?record=1`` starts with the record-point view on; ``?play=1`` starts playing.
+
+The page ends with a seal, an HTML comment holding the SHA-256 of everything
+before it (:func:`seal`).  Only a file whose seal matches its content is
+overwritten: a user's page, even one that copies the generator tag, and a
+page of ours edited since, are both left alone.
 """
 
 from __future__ import annotations
 
+import hashlib
 import html
 import json
 import os
+import re
 from importlib import resources
 from pathlib import Path
 
 from workshop_sim.core.errors import UserError
 
-#: Marks a page written by this tool: only such a file is ever overwritten.
+#: Names this tool in the page's ``<meta name="generator">``.
 GENERATOR = "workshop-sim replay"
+
+_SEAL = "<!-- workshop-sim replay sha256:{} -->\n"
+_SEAL_RE = re.compile(rb"<!-- workshop-sim replay sha256:([0-9a-f]{64}) -->\n")
+_SEAL_BYTES = len(_SEAL.format("0" * 64).encode())
 
 _DATA_SLOT = "/*__REPLAY_DATA__*/"
 _TITLE_SLOT = "__REPLAY_TITLE__"
@@ -54,13 +65,52 @@ def render_html(payload: dict) -> str:
     return page.replace(_TITLE_SLOT, title, 1).replace(_DATA_SLOT, data, 1)
 
 
-def _ours(path: Path) -> bool:
+def seal(page: str) -> str:
+    """``page`` with its seal appended: the SHA-256 of the page, in a closing comment.
+
+    Examples
+    --------
+    >>> seal("<html></html>\\n").splitlines()[1][:33]
+    '<!-- workshop-sim replay sha256:b'
+    """
+    return page + _SEAL.format(hashlib.sha256(page.encode("utf-8")).hexdigest())
+
+
+def is_sealed(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a regular file that ends with the seal of its own content.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "p.html"
+    >>> _ = p.write_text(seal("<html></html>\\n"))
+    >>> is_sealed(p)
+    True
+    >>> _ = p.write_text(p.read_text().replace("html", "HTML", 1))
+    >>> is_sealed(p)
+    False
+    """
     try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            head = fh.read(2048)
+        with open(path, "rb") as fh:
+            size = os.fstat(fh.fileno()).st_size
+            if size < _SEAL_BYTES:
+                return False
+            fh.seek(size - _SEAL_BYTES)
+            match = _SEAL_RE.fullmatch(fh.read(_SEAL_BYTES))
+            if match is None:
+                return False
+            fh.seek(0)
+            digest = hashlib.sha256()
+            left = size - _SEAL_BYTES
+            while left:
+                chunk = fh.read(min(left, 1 << 20))
+                if not chunk:
+                    return False
+                digest.update(chunk)
+                left -= len(chunk)
     except OSError:
         return False
-    return f'content="{GENERATOR}"' in head
+    return digest.hexdigest().encode() == match.group(1)
 
 
 def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None = None) -> Path:
@@ -69,8 +119,9 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     Raises
     ------
     UserError
-        The folder is not a results folder, or ``out`` exists and was not
-        written by this tool (it is never overwritten).
+        The folder is not a results folder; ``out`` exists and is not a page
+        this tool wrote, unchanged since (it is never overwritten); or
+        ``out``'s folder is missing or cannot be written.
 
     Examples
     --------
@@ -81,16 +132,28 @@ def write_replay(results_dir: str | os.PathLike, out: str | os.PathLike | None =
     >>> page.name, 'dataset.ready' in page.read_text()
     ('replay.html', True)
     """
-    from workshop_sim.io.results import _write_atomically, record_outputs
+    from workshop_sim.io.results import atomic_file, record_outputs
     from workshop_sim.plots.derive import load_results
     from workshop_sim.replay.payload import build_payload
 
     results = load_results(results_dir)
     target = Path(out) if out is not None else Path(results_dir) / "replay.html"
-    if target.exists() and not (target.is_file() and _ours(target)):
-        raise UserError(f"{target}: exists and was not written by {GENERATOR}; not overwritten")
-    # A temporary name of its own: a user's file beside the page is never overwritten.
-    _write_atomically(target, render_html(build_payload(results)))
+    if target.is_symlink():
+        raise UserError(f"{target}: is a symbolic link; not overwritten")
+    if target.exists() and not (target.is_file() and is_sealed(target)):
+        raise UserError(
+            f"{target}: exists and is not a page written by {GENERATOR} (or was edited since); "
+            "not overwritten"
+        )
+    if not target.parent.is_dir():
+        raise UserError(f"{target}: cannot write the page: {target.parent} is not a folder")
+    page = seal(render_html(build_payload(results)))
+    try:
+        # A temporary name of its own: a user's file beside the page is never overwritten.
+        with atomic_file(target) as fh:
+            fh.write(page)
+    except OSError as exc:
+        raise UserError(f"{target}: cannot write the page: {exc.strerror or exc}") from None
     if target.parent.resolve() == Path(results_dir).resolve():
         # The page is ours now: a later run may replace the folder with it.
         record_outputs(results_dir, [target.name])

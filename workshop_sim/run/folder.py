@@ -51,7 +51,7 @@ def run_scenario(
     ['deadlocks.csv', 'events.csv', 'metrics.json', 'moves.csv', 'run.json', 'workshop-sim.json']
     """
     result = simulate(scenario, seed, policy=policy)
-    with atomic_output_dir(out_dir) as tmp:
+    with atomic_output_dir(out_dir, kind="run") as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
         write_json(tmp / "metrics.json", result.metrics)

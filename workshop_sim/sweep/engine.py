@@ -21,7 +21,14 @@ from typing import Any
 
 from workshop_sim import __version__
 from workshop_sim.core.errors import UserError
-from workshop_sim.io.results import MARKER, read_marker, reserve_output, write_json, write_marker
+from workshop_sim.io.results import (
+    MARKER,
+    atomic_file,
+    dumps_json,
+    read_marker,
+    reserve_output,
+    write_marker,
+)
 from workshop_sim.sweep.design import Run, Sweep
 from workshop_sim.sweep.executors import open_executor, stop_processes
 from workshop_sim.sweep.results_file import FILE_NAME, ResultsFile, fixed_columns, run_row
@@ -146,7 +153,7 @@ def run_sweep(
     """
     # The folder rules of every results folder (workshop_sim.io.results): a folder that is
     # not ours is refused before anything runs, and a lock keeps a second writer out.
-    with reserve_output(out_dir, protect=[sweep.file, sweep.scenario_file]) as path:
+    with reserve_output(out_dir, [sweep.file, sweep.scenario_file], "sweep") as path:
         return _run_sweep(sweep, path, jobs, dask, scheduler, resume, plot, run_function, progress)
 
 
@@ -245,9 +252,8 @@ def _write_reports(
         outcome.knees = knees(sweep, summary)
         if f"{plot}_mean" in (summary[0] if summary else {}):
             fig = draw_sweep(sweep, summary, plot)
-            tmp = out / ".sweep.png.tmp"
-            fig.savefig(tmp, dpi=110, format="png")
-            tmp.replace(out / "sweep.png")
+            with atomic_file(out / "sweep.png", binary=True) as fh:
+                fig.savefig(fh, dpi=110, format="png")
     info = {
         "version": __version__,
         **outcome.info,
@@ -265,8 +271,7 @@ def _write_reports(
         "sweep": sweep.settings(),
         "scenarios": list(sweep.documents),
     }
-    tmp = out / ".run.json.tmp"
-    write_json(tmp, info)
-    tmp.replace(out / "run.json")
+    with atomic_file(out / "run.json") as fh:
+        fh.write(dumps_json(info))
     written = [name for name in OUTPUTS if (out / name).exists()]
-    write_marker(out, written, "complete" if complete else "interrupted")
+    write_marker(out, written, "complete" if complete else "interrupted", "sweep")

@@ -17,13 +17,12 @@ import csv
 import io
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from workshop_sim.core.errors import Diagnostic, UserError
-from workshop_sim.io.results import write_marker
+from workshop_sim.io.results import atomic_file, write_marker
 from workshop_sim.sweep.design import Run, Sweep
 
 FILE_NAME = "results.csv"
@@ -165,16 +164,8 @@ class ResultsFile:
         if not self.path.parent.exists():
             self.path.parent.mkdir(parents=True)
         if not self.path.exists():
-            write_marker(self.path.parent, [self.path.name], "running")
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                fh.write(_line(self.columns, dict(zip(self.columns, self.columns, strict=True))))
-                for row in self.rows:
-                    fh.write(_line(self.columns, row))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+            write_marker(self.path.parent, [self.path.name], "running", "sweep")
+        with atomic_file(self.path, durable=True) as fh:
+            fh.write(_line(self.columns, dict(zip(self.columns, self.columns, strict=True))))
+            for row in self.rows:
+                fh.write(_line(self.columns, row))

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from workshop_sim.experiments.stats import mean_ci
+from workshop_sim.io.results import atomic_file
 from workshop_sim.sweep.design import Sweep, level_text
 from workshop_sim.sweep.results_file import cell_text
 
@@ -61,16 +60,10 @@ def summarise(
 def write_summary(path: Path, summary: Sequence[dict[str, Any]]) -> None:
     """Write ``summary.csv`` atomically."""
     columns = list(summary[0]) if summary else []
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            w = csv.writer(fh, lineterminator="\n")
-            w.writerow(columns)
-            w.writerows([cell_text(r[c]) for c in columns] for r in summary)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(path) as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(columns)
+        w.writerows([cell_text(r[c]) for c in columns] for r in summary)
 
 
 def plot_factor(sweep: Sweep) -> str | None:
