@@ -1,4 +1,4 @@
-"""Benchmark of the fast grid search against ``networkx.astar_path`` on the same queries.
+"""Benchmark of the array search (``astar``) against ``networkx.astar_path`` on the same queries.
 
 Map ``tests/data/warehouse-10-20-10-2-1.map`` (63 x 161, 8-connected).  Station-like
 goals: ``--stations`` (default 20) fixed free cells of the largest region; each of the
@@ -21,16 +21,18 @@ them.  Query sets, each run by both searches side by side in this process:
   the heuristic it was planned with.  Its goals are the jobs' random pickup and dropoff cells,
   not stations, and its weights are the balancer's.
 
-The baseline is :func:`workshop_sim.planning.astar.astar`, the planner the simulator used
-(``nx.astar_path`` with the scaled octile heuristic, blocked cells hidden by a
-``restricted_view``).  The fast search is :class:`~workshop_sim.planning.grid_search.GridSearch`
-with its default ``geometric`` heuristic; its CPU includes the distance tables it builds
-and the announcements of rewrites (which serve only it); writing the rewritten weights into
-the graph is common to both and not timed.  Announced edges are named by their ids
-(:func:`~workshop_sim.planning.grid_search.edge_order`, the balancer's segment codes), as
+The baseline is the ``astar-networkx`` planner (:func:`workshop_sim.planning.astar.astar`:
+``nx.astar_path`` with the scaled octile heuristic, blocked cells hidden by a
+``restricted_view``).  The fast search is the ``astar`` planner,
+:class:`~workshop_sim.planning.grid_search.GridSearch`, with its default ``geometric``
+heuristic (the fleet set: the heuristic each plan asked for); its CPU includes the
+distance tables it builds and the announcements of rewrites (which serve only it);
+writing the rewritten weights into the graph is common to both and not timed.  Announced
+edges are named by their ids
+(:func:`~workshop_sim.planning.graph_arrays.edge_order`, the balancer's segment codes), as
 the balancer names them; the ids are taken from the recorded edges outside the timing (the
-balancer has them for free).  ``--announce edges`` names them by their cells instead, as
-the balancer did before it passed its codes.  Costs are
+balancer has them for free).  ``--announce edges`` names them by their cells instead, as a
+writer without the ids does.  Costs are
 compared query by query.  Times are CPU (process) seconds, the least of ``--repeat`` rounds,
 each round on a fresh index.
 
@@ -56,7 +58,8 @@ from workshop_sim.core.seeding import derive_rng
 from workshop_sim.core.segment import segment_key
 from workshop_sim.io.movingai import read_map
 from workshop_sim.planning.astar import astar
-from workshop_sim.planning.grid_search import GridSearch, edge_order, weights_changed
+from workshop_sim.planning.graph_arrays import edge_order
+from workshop_sim.planning.grid_search import GridSearch, weights_changed
 
 #: Edges the ``rewritten`` set lengthens per query.
 REWRITTEN = 400

@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.segment import segment_key
-from workshop_sim.planning.grid_search import VERSIONS_KEY, edge_order
+from workshop_sim.planning.graph_arrays import edge_order
+from workshop_sim.planning.grid_search import VERSIONS_KEY
 from workshop_sim.policies.load_balancing.balancing import (
     BALANCED_ATTR,
     BalancedWeights,
@@ -290,3 +291,9 @@ def test_balanced_weights_rewrite_and_announce_exactly_what_changed(drawn):
             assert {segment_key(u, v) for u, v in edges} == moved
         else:
             assert changed == 0 and now[0] == version
+
+
+def test_the_balancer_refuses_a_directed_graph():
+    graph = GridMap.from_text("...").to_graph().to_directed()
+    with pytest.raises(ValueError, match="undirected"):
+        BalancedWeights(graph)

@@ -16,15 +16,15 @@ from workshop_sim.core.segment import segment_key
 from workshop_sim.io.movingai import read_map, read_scen
 from workshop_sim.planning import grid_search, path_length, path_problems
 from workshop_sim.planning.astar import octile_heuristic
+from workshop_sim.planning.graph_arrays import edge_order, graph_arrays
 from workshop_sim.planning.grid_search import (
     GridSearch,
-    edge_order,
     fast_astar,
     grid_search_for,
     weight_version,
     weights_changed,
 )
-from workshop_sim.policies.load_balancing.balancing import segment_index
+from workshop_sim.policies.load_balancing.balancing import preset_range, segment_index
 
 
 def nx_cost(graph, start, goal, weight="length", hidden=()):
@@ -130,7 +130,7 @@ def test_announced_edges_are_patched_and_unannounced_weights_reread():
     graph.edges[(0, 1), (0, 2)]["w"] = 1.0
     weights_changed(graph, "w", [((0, 1), (0, 2))])
     assert weight_version(graph, "w") == 2
-    assert search.weights("w")[search._edge_id[((0, 1), (0, 2))]] == 1.0
+    assert search.weights("w")[search.arrays.edge_id[((0, 1), (0, 2))]] == 1.0
     assert search.astar((0, 0), (0, 3), "w").path == [(0, 0), (0, 1), (0, 2), (0, 3)]
 
 
@@ -143,7 +143,7 @@ def test_announced_values_are_used_without_reading_the_graph():
     search.astar((0, 0), (0, 3), "w")
     graph.edges[(0, 1), (0, 2)]["w"] = 7.0
     weights_changed(graph, "w", [((0, 2), (0, 1))], [7.0])
-    assert search.weights("w")[search._edge_id[((0, 1), (0, 2))]] == 7.0
+    assert search.weights("w")[search.arrays.edge_id[((0, 1), (0, 2))]] == 7.0
     assert search.min_ratio("w") == 1.0
     with pytest.raises(ValueError, match="edges"):
         weights_changed(graph, "w", None, [1.0])
@@ -184,9 +184,11 @@ def test_edge_ids_by_arrays_agree_with_the_edge_dictionary(data_dir):
     search = GridSearch(graph)
     edges = list(graph.edges())[::7]
     both_ways = edges + [(v, u) for u, v in edges]
-    assert search.edge_ids(both_ways).tolist() == [search._edge_id[e] for e in both_ways]
+    assert search.arrays.edge_ids(both_ways).tolist() == [
+        search.arrays.edge_id[e] for e in both_ways
+    ]
     with pytest.raises(KeyError):
-        search.edge_ids([*edges[:3], ((0, 0), (5, 5))])
+        search.arrays.edge_ids([*edges[:3], ((0, 0), (5, 5))])
 
 
 def test_blocked_masks_set_the_cells_of_the_graph_only():
@@ -252,15 +254,15 @@ def next_hops_by_the_rule(search, table):
     """The module docstring's next hops, with numpy: least rounded ``w + h``, then least
     ``h``, then the first neighbour; downhill when ``h`` drops and ``w + h`` equals it."""
     n, dist = search.n, table.dist
-    h_nbr = np.append(dist, np.inf)[search._nbr]
-    via = np.append(table.weights.array, np.inf)[search._nbr_edge] + h_nbr
+    h_nbr = np.append(dist, np.inf)[search.arrays.nbr]
+    via = np.append(table.weights.array, np.inf)[search.arrays.nbr_edge] + h_nbr
     key = np.floor(via * grid_search.F_SCALE)
     k = np.where(key == key.min(axis=1, keepdims=True), h_nbr, np.inf).argmin(axis=1)
     rows = np.arange(n)
     tolerance = 10.0**-grid_search.F_DIGITS * np.maximum(1.0, dist)
     with np.errstate(invalid="ignore"):
         ok = (h_nbr[rows, k] < dist) & (np.abs(via[rows, k] - dist) <= tolerance)
-    return search._nbr[rows, k], search._nbr_edge[rows, k], ok
+    return search.arrays.nbr[rows, k], search.arrays.nbr_edge[rows, k], ok
 
 
 @pytest.mark.parametrize("weighted", [False, True])
@@ -300,11 +302,12 @@ def test_distance_tables_are_scipys_dijkstra_bit_for_bit(special, directed):
             graph.edges[u, v]["w"] = special
     weights_changed(graph, "w")
     search = GridSearch(graph)
-    arc = search.weights("w")[search._arc_edge]
+    arc = search.weights("w")[search.arrays.arc_edge]
     keep = np.isfinite(arc)
     # Reversed arcs: a Dijkstra from the goal gives the distances to it.
     reverse = csr_matrix(
-        (arc[keep], (search._heads[keep], search._tails[keep])), shape=(search.n, search.n)
+        (arc[keep], (search.arrays.heads[keep], search.arrays.tails[keep])),
+        shape=(search.n, search.n),
     )
     for goal in search.cells[::7]:
         expected = dijkstra(reverse, directed=True, indices=search.index[goal])
@@ -399,3 +402,20 @@ def test_distance_grid_is_the_table_on_the_map(data_dir):
     lengths = nx.single_source_dijkstra_path_length(graph, (5, 5), weight="length")
     for cell, d in list(lengths.items())[::37]:
         assert table[cell] == pytest.approx(d)
+
+
+def test_the_search_and_the_balancer_share_one_graph_arrays_object(data_dir):
+    graph = read_map(data_dir / "warehouse-10-20-10-2-1.map").to_graph()
+    arrays = graph_arrays(graph)
+    index = segment_index(graph)
+    assert grid_search_for(graph).arrays is arrays and index.arrays is arrays
+    assert index.code is arrays.edge_id and index.segments is arrays.segments
+    for s in range(0, index.size, 13):
+        u, v = index.segments[s]
+        near = index.near[index.near_start[s] : index.near_start[s] + index.near_count[s]]
+        assert near.tolist() == sorted(index.code[k] for k in preset_range(graph, u, v))
+        assert index.incident[u] == sorted(index.code[u, b] for b in graph[u])
+    graph.remove_edge(*index.segments[0])
+    fresh = graph_arrays(graph)
+    assert fresh is not arrays and fresh.size == arrays.size - 1
+    assert segment_index(graph).arrays is grid_search_for(graph).arrays is fresh

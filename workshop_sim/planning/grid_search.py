@@ -1,13 +1,11 @@
-"""Fast A* on the grid graph: flat arrays, a binary heap and exact distance tables.
+"""The array search: A* on the grid graph's arrays, with exact distance tables.
 
 The networkx graph stays the model that users read and the load balancer
-rewrites; :class:`GridSearch` keeps arrays that follow it:
+rewrites.  :class:`GridSearch` works on the graph's numbering and neighbour
+tables (:class:`~workshop_sim.planning.graph_arrays.GraphArrays`) and keeps,
+beside them:
 
-* **cells** -- node ``i`` is ``cells[i]``, the nodes in ascending ``(row, col)``
-  order, and ``index`` maps a cell back to ``i``;
-* **neighbour table** -- for each node, its ``(neighbour, edge id)`` pairs in
-  ascending neighbour order;
-* **edge weights** -- one float per edge, read from the graph under a
+* **edge weights** -- one float per edge id, read from the graph under a
   ``weight=`` and cached per *weight version* (see below);
 * **distance tables** -- the exact distance from every node to one goal, from
   one backward Dijkstra (compiled, :mod:`workshop_sim.planning.grid_kernels`), cached
@@ -28,9 +26,8 @@ evaluated afresh on every query.
 Blocked cells are a boolean mask over the nodes (or a collection of cells),
 never a ``restricted_view``: a blocked cell is never entered, and a blocked
 start or goal means there is no route, as for a node missing from the graph.
-Cells are ``(row, col)`` pairs; on such a graph, announced edges and blocked
-cells are mapped to indices with array lookups rather than per-cell dictionary
-lookups.
+Cells are ``(row, col)`` pairs; on such a graph, announced edges are mapped to
+their ids with array lookups rather than per-edge dictionary lookups.
 
 Tie-breaking
 ------------
@@ -56,21 +53,17 @@ clear, the route is the chain itself.
 
 from __future__ import annotations
 
-import array
-import math
-import weakref
 from collections import OrderedDict
-from collections.abc import Collection, Iterable, Sequence
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
-from itertools import chain as _chains
 from typing import Any
 
 import networkx as nx
 import numpy as np
 
 from workshop_sim.core.grid import Cell
-from workshop_sim.core.segment import segment_key
-from workshop_sim.planning.base import PlanResult, Weight, weight_function
+from workshop_sim.planning.base import PlanResult, Weight
+from workshop_sim.planning.graph_arrays import graph_arrays
 
 #: ``graph.graph`` key holding ``attr -> (version, touched edges or None, values or None)``.
 VERSIONS_KEY = "weight_versions"
@@ -108,10 +101,10 @@ def weights_changed(
     of ``edges``, are the values just written: with them the patch need not
     read the graph back (they must be what the graph now holds).
 
-    ``ids`` may name the edges instead of ``edges``: their numbers in
-    :func:`edge_order` (for an undirected graph, the codes of
-    :class:`~workshop_sim.policies.load_balancing.balancing.SegmentIndex`), so that the patch is one
-    array assignment, with no cell to look up.
+    ``ids`` may name the edges instead of ``edges``: their ids in the graph's
+    :class:`~workshop_sim.planning.graph_arrays.GraphArrays` (for an undirected
+    graph, the load balancer's segment codes), so that the patch is one array
+    assignment, with no cell to look up.
 
     Examples
     --------
@@ -159,25 +152,6 @@ def weight_version(graph: nx.Graph, attr: Weight) -> int | None:
     return None if entry is None else entry[0]
 
 
-def edge_order(graph: nx.Graph) -> list[tuple[Cell, Cell]]:
-    """The edges of ``graph`` in the order that numbers them (edge ids, ``weights_changed(...,
-    ids=)``): ascending by :func:`~workshop_sim.core.segment.segment_key`, smaller cell first
-    (arcs of a directed graph: ascending), each as networkx yields it.
-
-    The load balancer's :class:`~workshop_sim.policies.load_balancing.balancing.SegmentIndex` codes
-    the segments in the same order, so its codes are these ids.
-
-    Examples
-    --------
-    >>> from workshop_sim.core.grid import GridMap
-    >>> edge_order(GridMap.from_text("..\\n..").to_graph())[:3]
-    [((0, 0), (0, 1)), ((0, 0), (1, 0)), ((0, 0), (1, 1))]
-    """
-    if graph.is_directed():
-        return sorted(graph.edges())
-    return sorted(graph.edges(), key=lambda e: segment_key(*e))
-
-
 @dataclass
 class _Weights:
     """Edge weights under one attribute at one version, one float per edge id (a patch
@@ -207,10 +181,12 @@ class _Table:
 
 
 class GridSearch:
-    """Array mirror of a grid graph, with A* and cached distance-to-goal tables.
+    """A* and cached distance-to-goal tables on a grid graph's arrays.
 
-    Build it once per graph (:func:`grid_search_for` keeps one per graph).  The
-    graph's nodes and edges must not change afterwards; its weights may.
+    :func:`grid_search_for` keeps one per graph, with the graph's
+    :class:`~workshop_sim.planning.graph_arrays.GraphArrays`; one built
+    directly shares those arrays but keeps caches of its own.  The graph's
+    nodes and edges must not change afterwards; its weights may.
 
     Parameters
     ----------
@@ -220,12 +196,9 @@ class GridSearch:
 
     Attributes
     ----------
-    cells : list of cells
-        Node of each index, ascending.
-    index : dict
-        ``cell -> index``.
-    n : int
-        Number of nodes.
+    arrays : GraphArrays
+        The graph's numbering and neighbour tables; ``cells``, ``index`` and
+        ``n`` are theirs.
     dijkstras : int
         Distance tables computed so far (cache misses).
 
@@ -246,72 +219,18 @@ class GridSearch:
 
     def __init__(self, graph: nx.Graph) -> None:
         self.graph = graph
-        self.cells: list[Cell] = sorted(graph.nodes)
-        self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.cells)}
-        self.n = len(self.cells)
-        self._edges: list[tuple[Cell, Cell]] = edge_order(graph)
-        self._edge_id: dict[tuple[Cell, Cell], int] = {}
-        for e, (u, v) in enumerate(self._edges):
-            self._edge_id[(u, v)] = e
-            if not graph.is_directed():
-                self._edge_id[(v, u)] = e
-        index = self.index
-        adjacency: list[tuple[tuple[int, int], ...]] = []
-        for a in self.cells:
-            adjacency.append(tuple(sorted((index[b], self._edge_id[(a, b)]) for b in graph.adj[a])))
-        self._adjacency = adjacency
-        degree = max((len(p) for p in adjacency), default=0)
-        # Dense (node, k) tables padded with a sentinel node n and edge E (both infinitely far).
-        self._nbr = np.full((self.n, max(degree, 1)), self.n, dtype=np.intp)
-        self._nbr_edge = np.full((self.n, max(degree, 1)), len(self._edges), dtype=np.intp)
-        for i, pairs in enumerate(adjacency):
-            for k, (j, e) in enumerate(pairs):
-                self._nbr[i, k], self._nbr_edge[i, k] = j, e
-        real = self._nbr < self.n
-        self._tails = np.nonzero(real)[0]
-        self._heads = self._nbr[real]
-        self._arc_edge = self._nbr_edge[real]
-        self._structure = (graph.number_of_nodes(), graph.number_of_edges())
-        self._code = _cell_codes(self.cells)
-        self._slots = self._slot_table()
-        self._predecessors: tuple[np.ndarray, np.ndarray] | None = None
+        self.arrays = graph_arrays(graph)
+        self.cells: list[Cell] = self.arrays.cells
+        self.index: dict[Cell, int] = self.arrays.index
+        self.n = self.arrays.n
         self._weights: dict[str, _Weights] = {}
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
 
-    def _slot_table(self) -> np.ndarray | None:
-        """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
-        neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
-        integers and every edge joins neighbouring cells; otherwise None."""
-        if self._code is None:
-            return None
-        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
-        dr = rc[self._heads, 0] - rc[self._tails, 0]
-        dc = rc[self._heads, 1] - rc[self._tails, 1]
-        if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
-            return None
-        slots = np.full((self.n + 1, 9), -1, dtype=np.intp)
-        slots[self._tails, (dr + 1) * 3 + dc + 1] = self._arc_edge
-        return slots
-
     # -- the arrays ---------------------------------------------------------------
     def matches(self, graph: nx.Graph) -> bool:
-        """Whether this index was built for ``graph`` as it is now (nodes and edges)."""
-        return graph is self.graph and self._structure == (
-            graph.number_of_nodes(),
-            graph.number_of_edges(),
-        )
-
-    def _read(self, weight: Weight) -> np.ndarray:
-        wf = weight_function(self.graph, weight)
-        adj = self.graph._adj  # the raw dicts: much faster than the views
-        out = np.fromiter(
-            (_as_float(wf(u, v, adj[u][v])) for u, v in self._edges),
-            dtype=float,
-            count=len(self._edges),
-        )
-        _check_non_negative(out)
-        return out
+        """Whether this search was built for ``graph`` as it is now (nodes and edges)."""
+        return self.arrays.matches(graph)
 
     def weights(self, weight: Weight = "length") -> np.ndarray:
         """Edge weights under ``weight``, one per edge id (``inf`` for a hidden edge).
@@ -323,7 +242,7 @@ class GridSearch:
     def _current(self, weight: Weight) -> _Weights:
         version = weight_version(self.graph, weight)
         if version is None:
-            return _Weights(None, self._read(weight))
+            return _Weights(None, self.arrays.read(weight))
         cached = self._weights.get(weight)  # type: ignore[arg-type]
         if cached is not None and cached.version == version:
             return cached
@@ -335,7 +254,7 @@ class GridSearch:
             cached.version = version
             fresh = cached
         else:
-            fresh = _Weights(version, self._read(weight))
+            fresh = _Weights(version, self.arrays.read(weight))
         self._weights[weight] = fresh  # type: ignore[index]
         return fresh
 
@@ -347,17 +266,13 @@ class GridSearch:
         written: np.ndarray | None,
     ) -> None:
         """Bring ``cached`` to the next version: only the announced edges changed."""
-        ids = touched if isinstance(touched, np.ndarray) else self.edge_ids(touched)
-        bad_ids = IndexError(f"edge ids must lie in [0, {len(self._edges)})")
+        arrays = self.arrays
+        ids = touched if isinstance(touched, np.ndarray) else arrays.edge_ids(touched)
+        bad_ids = IndexError(f"edge ids must lie in [0, {arrays.size})")
         if written is None:
-            if ids.size and (ids.min() < 0 or ids.max() >= len(self._edges)):
+            if ids.size and (ids.min() < 0 or ids.max() >= arrays.size):
                 raise bad_ids
-            adj, edges = self.graph._adj, self._edges
-            written = np.fromiter(
-                (_as_float(adj[u][v].get(weight, 1)) for u, v in (edges[i] for i in ids.tolist())),
-                dtype=float,
-                count=len(ids),
-            )
+            written = arrays.read(weight, ids.tolist())
         # One compiled pass checks, writes and bounds the ratio: a balancer announces
         # hundreds of edges before every plan.
         status, least = _kernels().patch(
@@ -373,40 +288,6 @@ class GridSearch:
         if cached.ratio is not None:
             # Still a lower bound of weight / length: the other edges kept their values.
             cached.ratio = min(cached.ratio, least)
-
-    def edge_ids(self, edges: Sequence[tuple[Cell, Cell]]) -> np.ndarray:
-        """Edge id of each ``(u, v)`` (as in :meth:`weights` and :func:`edge_order`); KeyError
-        for a missing edge.
-
-        Cells that are pairs of integers are mapped with array lookups (the
-        cells as integers, then a ``(node, offset)`` table of edge ids); others
-        with one dictionary lookup per edge.  Array lookups cost more with the
-        caches warm but less with them full of the simulation's data: 0.91
-        against 1.03 ms a query on ``bench_search.py``'s ``rewritten`` set.
-        Naming the edges by id (``weights_changed(..., ids=)``) saves both.
-
-        Examples
-        --------
-        >>> from workshop_sim.core.grid import GridMap
-        >>> s = GridSearch(GridMap.from_text("...").to_graph())
-        >>> s.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
-        [1, 0]
-        """
-        count = len(edges)
-        if self._slots is not None and count:
-            flat = _integers(_chain(_chain(edges)), 4 * count)
-            if flat is not None:
-                r0, c0, r1, c1 = flat.reshape(count, 4).T
-                code = self._code
-                rows, cols = code.shape  # type: ignore[union-attr]
-                inside = (np.minimum(r0, c0) >= 0) & (r0 < rows) & (c0 < cols)
-                slot = (r1 - r0 + 1) * 3 + (c1 - c0 + 1)
-                adjacent = (np.abs(r1 - r0) <= 1) & (np.abs(c1 - c0) <= 1)
-                if inside.all() and adjacent.all():
-                    ids = self._slots[code[r0, c0], slot]  # type: ignore[index]
-                    if (ids >= 0).all():
-                        return ids
-        return np.fromiter(map(self._edge_id.__getitem__, edges), dtype=np.intp, count=count)
 
     def min_ratio(self, weight: Weight) -> float:
         """A lower bound of ``weight / length`` over the edges (1.0 for ``length``), to scale ``h``.
@@ -464,7 +345,7 @@ class GridSearch:
                 return hit
         current = current or self._current(weight)
         self.dijkstras += 1
-        into, into_edge = self._into
+        into, into_edge = self.arrays.into
         dist = _kernels().distances_to(t, current.array, into, into_edge)
         entry = _Table(dist, np.isinf(dist).view(np.uint8), current)
         if key is not None:
@@ -481,8 +362,8 @@ class GridSearch:
                 u,
                 table.dist,
                 table.weights.array,
-                self._nbr,
-                self._nbr_edge,
+                self.arrays.nbr,
+                self.arrays.nbr_edge,
                 table.next_hop,
                 table.next_edge,
                 table.downhill,
@@ -568,7 +449,7 @@ class GridSearch:
         kernels = _kernels()
         th, tw = table.dist, table.weights.array
         nxt, edge, ok = table.next_hop, table.next_edge, table.downhill
-        nbr, nbr_edge = self._nbr, self._nbr_edge
+        nbr, nbr_edge = self.arrays.nbr, self.arrays.nbr_edge
         walked = _NO_NODES
         route = None
         if hops:
@@ -594,7 +475,7 @@ class GridSearch:
                 tw,
                 nbr,
                 nbr_edge,
-                self._into[0],
+                self.arrays.into[0],
                 nxt,
                 edge,
                 ok,
@@ -623,28 +504,6 @@ class GridSearch:
                 kept = table.scaled = (scale, table.dist * scale)
         return kept[1]
 
-    @property
-    def _into(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per node, the nodes with an arc into it and the edges of those arcs (the neighbours,
-        when undirected), as dense tables padded with the sentinel node ``n``."""
-        if self._predecessors is None:
-            if self.graph.is_directed():
-                into: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
-                for a, b, e in zip(
-                    self._tails.tolist(), self._heads.tolist(), self._arc_edge.tolist(), strict=True
-                ):
-                    into[b].append((a, e))
-                width = max(1, max((len(p) for p in into), default=1))
-                nodes = np.full((self.n, width), self.n, dtype=np.intp)
-                edges = np.full((self.n, width), len(self._edges), dtype=np.intp)
-                for b, arcs in enumerate(into):
-                    for k, (a, e) in enumerate(sorted(arcs)):
-                        nodes[b, k], edges[b, k] = a, e
-                self._predecessors = (nodes, edges)
-            else:
-                self._predecessors = (self._nbr, self._nbr_edge)
-        return self._predecessors
-
 
 #: No nodes walked (a search that did not descend first).
 _NO_NODES = np.empty(0, dtype=np.int64)
@@ -657,19 +516,6 @@ def _kernels() -> Any:
     return grid_kernels
 
 
-_chain = _chains.from_iterable
-
-
-def _integers(items: Iterable[Any], count: int) -> np.ndarray | None:
-    """``count`` integers as an array, or None when the items are not exactly that many
-    integers (``np.fromiter`` would truncate ``1.5`` and parse ``"3"``; ``array`` refuses)."""
-    try:
-        flat = array.array("q", items)
-    except (TypeError, OverflowError):
-        return None
-    return np.frombuffer(flat, dtype=np.int64) if len(flat) == count else None
-
-
 def _least_ratio(weights: np.ndarray, lengths: np.ndarray) -> float:
     """Least ``weights / lengths`` over finite weights of positive length (0 when none)."""
     finite = np.isfinite(weights) & (lengths > 0)
@@ -678,36 +524,9 @@ def _least_ratio(weights: np.ndarray, lengths: np.ndarray) -> float:
     return max(float(np.min(weights[finite] / lengths[finite])), 0.0)
 
 
-def _check_non_negative(values: Sequence[float] | np.ndarray) -> None:
-    if np.any(np.asarray(values) < 0):
-        raise ValueError("edge weights must be non-negative")
-
-
-def _as_float(value: Any) -> float:
-    # A callable weight returning None hides the edge, as in networkx.
-    return math.inf if value is None else float(value)
-
-
-def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
-    """``(rows, cols)`` array of node indices (-1 off the graph) when every cell is a pair of
-    non-negative integers; otherwise None."""
-    try:
-        rc = np.array(cells, dtype=np.intp).reshape(len(cells), 2)
-    except (TypeError, ValueError):
-        return None
-    if not all(type(a) is int and type(b) is int for a, b in cells) or (rc < 0).any():
-        return None
-    shape = rc.max(axis=0) + 1 if len(cells) else (0, 0)
-    code = np.full(tuple(shape), -1, dtype=np.intp)
-    code[rc[:, 0], rc[:, 1]] = np.arange(len(cells))
-    return code
-
-
-_INDEXES: weakref.WeakKeyDictionary[nx.Graph, GridSearch] = weakref.WeakKeyDictionary()
-
-
 def grid_search_for(graph: nx.Graph) -> GridSearch:
-    """The :class:`GridSearch` of ``graph``, built on first use and rebuilt if its edges changed.
+    """The :class:`GridSearch` kept with ``graph``'s arrays, built on first use and rebuilt
+    (with the arrays) if its nodes or edges changed.
 
     Examples
     --------
@@ -716,10 +535,7 @@ def grid_search_for(graph: nx.Graph) -> GridSearch:
     >>> grid_search_for(g) is grid_search_for(g)
     True
     """
-    search = _INDEXES.get(graph)
-    if search is None or not search.matches(graph):
-        search = _INDEXES[graph] = GridSearch(graph)
-    return search
+    return graph_arrays(graph).attached(GridSearch)
 
 
 def fast_astar(
@@ -731,7 +547,7 @@ def fast_astar(
     heuristic: str = "geometric",
     **_: object,
 ) -> PlanResult:
-    """:meth:`GridSearch.astar` on ``graph``'s cached index, with the planners' call signature.
+    """:meth:`GridSearch.astar` on ``graph``'s kept search, with the planners' call signature.
 
     Examples
     --------

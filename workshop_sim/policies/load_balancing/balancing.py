@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import weakref
 from collections import defaultdict
 from collections.abc import Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ import numpy as np
 from workshop_sim.core.grid import Cell, GridMap
 from workshop_sim.core.segment import Segment, segment_key
 from workshop_sim.planning.base import Weight, weight_function
+from workshop_sim.planning.graph_arrays import graph_arrays
 from workshop_sim.planning.grid_search import weights_changed
 
 #: Edge attribute the balancer's lengths are written to.
@@ -157,14 +157,23 @@ def preset_range(graph: nx.Graph, u: Cell, v: Cell) -> set[Segment]:
 
 
 class SegmentIndex:
-    """Integer codes for the segments of one graph, and their preset ranges as flat arrays.
+    """The segments of one road network as the balancer counts them: codes and preset ranges.
 
-    Built once per graph (:func:`segment_index` keeps one per graph), so that
-    the balancer counts passages with array operations instead of walking the
-    graph for every passage.
+    A segment's code is its edge id in the graph's
+    :class:`~workshop_sim.planning.graph_arrays.GraphArrays` (segments in
+    sorted order), so the balancer announces the weights it rewrites by id and
+    the array search patches them without looking anything up.
+    :func:`segment_index` keeps one per graph, with its arrays.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        An undirected road network (segments have no direction).
 
     Attributes
     ----------
+    arrays : GraphArrays
+        The graph's numbering.
     segments : list of Segment
         Segment of each code, in sorted order.
     code : dict
@@ -186,70 +195,48 @@ class SegmentIndex:
     """
 
     def __init__(self, graph: nx.Graph) -> None:
+        if graph.is_directed():
+            raise ValueError("the load balancer needs an undirected road network")
         self.graph = graph
-        self.segments: list[Segment] = sorted({segment_key(u, v) for u, v in graph.edges()})
-        self.code: dict[tuple[Cell, Cell], int] = {}
-        for k, (u, v) in enumerate(self.segments):
-            self.code[u, v] = self.code[v, u] = k
-        self.incident: dict[Cell, list[int]] = {
-            c: sorted({self.code[c, b] for b in graph[c]}) for c in graph.nodes
-        }
-        ranges = [sorted(self.code[s] for s in preset_range(graph, u, v)) for u, v in self.segments]
+        self.arrays = arrays = graph_arrays(graph)
+        self.segments: list[Segment] = arrays.segments
+        self.code: dict[tuple[Cell, Cell], int] = arrays.edge_id
+        self.incident: dict[Cell, list[int]] = arrays.incident
+        # A segment's preset range: the segments at either of its ends, itself included.
+        incident = self.incident
+        ranges = [sorted({*incident[u], *incident[v]}) for u, v in self.segments]
         self.near_count = np.array([len(r) for r in ranges], dtype=np.int64)
         self.near_start = np.concatenate(([0], np.cumsum(self.near_count)[:-1])).astype(np.int64)
         self.near = np.array([s for r in ranges for s in r], dtype=np.int64)
-        self._structure = (graph.number_of_nodes(), graph.number_of_edges())
-        self._lengths: np.ndarray | None = None
-        self._data: list[dict] | None = None
 
     @property
     def size(self) -> int:
         """Number of segments."""
-        return len(self.segments)
-
-    def matches(self, graph: nx.Graph) -> bool:
-        """Whether this index was built for ``graph`` as it is now (nodes and edges)."""
-        return graph is self.graph and self._structure == (
-            graph.number_of_nodes(),
-            graph.number_of_edges(),
-        )
+        return self.arrays.size
 
     def edge_data(self) -> list[dict]:
         """The attribute dictionary of every segment's edge (both directions share it)."""
-        if self._data is None:
-            adj = self.graph._adj
-            self._data = [adj[u][v] for u, v in self.segments]
-        return self._data
+        return self.arrays.edge_data()
 
-    def base(self, weight: Weight = "length") -> np.ndarray:
-        """The base length of every segment under ``weight`` (cached for ``length``)."""
-        if weight == "length" and self._lengths is not None:
-            return self._lengths
-        wf = weight_function(self.graph, weight)
-        adj = self.graph.adj
-        out = np.array([float(wf(u, v, adj[u][v])) for u, v in self.segments], dtype=float)
-        if weight == "length":
-            self._lengths = out
-        return out
-
-
-_INDEXES: weakref.WeakKeyDictionary[nx.Graph, SegmentIndex] = weakref.WeakKeyDictionary()
+    def base(self) -> np.ndarray:
+        """The geometric length of every segment (shared: do not modify it)."""
+        return self.arrays.lengths
 
 
 def segment_index(graph: nx.Graph) -> SegmentIndex:
-    """The :class:`SegmentIndex` of ``graph``, built on first use and rebuilt if its edges changed.
+    """The :class:`SegmentIndex` kept with ``graph``'s arrays, built on first use and rebuilt
+    (with the arrays) if its nodes or edges changed.
 
     Examples
     --------
     >>> from workshop_sim.core.grid import GridMap
+    >>> from workshop_sim.planning.grid_search import grid_search_for
     >>> g = GridMap.from_text("...").to_graph()
-    >>> segment_index(g) is segment_index(g)
-    True
+    >>> index = segment_index(g)
+    >>> index is segment_index(g), index.arrays is grid_search_for(g).arrays
+    (True, True)
     """
-    index = _INDEXES.get(graph)
-    if index is None or not index.matches(graph):
-        index = _INDEXES[graph] = SegmentIndex(graph)
-    return index
+    return graph_arrays(graph).attached(SegmentIndex)
 
 
 @dataclass(frozen=True)
@@ -654,7 +641,7 @@ class BalancedWeights:
         first = self._values is None
         changed = np.arange(index.size) if first else np.flatnonzero(new != self._values)
         self._values = new
-        attr, data, segments = self.attr, index.edge_data(), index.segments
+        attr, data = self.attr, index.edge_data()
         codes = changed.tolist()
         # Hundreds of edges change before every plan in a crowded fleet: write through the
         # edges' own dictionaries instead of looking each one up by its cells.
@@ -667,11 +654,8 @@ class BalancedWeights:
             hints[attr] = 1.0
         if first:
             weights_changed(self.graph, attr)
-        elif codes and self.graph.is_directed():
-            weights_changed(self.graph, attr, [segments[s] for s in codes], new[changed])
         elif codes:
-            # The segment codes are the grid search's edge ids (both sort the segments):
-            # its patch is then one array assignment.
+            # The segment codes are the array search's edge ids: its patch is one assignment.
             weights_changed(self.graph, attr, ids=changed, values=new[changed])
         return len(codes)
 

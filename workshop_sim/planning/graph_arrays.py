@@ -1,0 +1,333 @@
+"""One graph as flat arrays: node ids, neighbour tables and edge ids, kept once per graph.
+
+The networkx graph stays the model that users read and the load balancer
+rewrites; :class:`GraphArrays` numbers its nodes and edges once, for every
+module that works on arrays:
+
+* **nodes** -- node ``i`` is ``cells[i]``, the nodes in ascending ``(row, col)``
+  order, and ``index`` maps a cell back to ``i``;
+* **edges** -- edge ``e`` is ``edges[e]``, in :func:`edge_order`: ascending by
+  :func:`~workshop_sim.core.segment.segment_key` (arcs of a directed graph:
+  ascending), so on an undirected grid graph an edge id is also the segment's
+  code in the load balancer;
+* **neighbour tables** -- ``nbr[i, k]`` is the ``k``-th neighbour of node ``i``
+  in ascending order and ``nbr_edge[i, k]`` the edge to it, padded with the
+  sentinel node ``n`` and the sentinel edge ``size``.
+
+:func:`graph_arrays` keeps one object per graph and builds a new one when the
+graph's node or edge count changes.  What is derived from the arrays and must
+live as long as they do (the array search and its caches, the balancer's
+preset ranges) is kept with them by :meth:`GraphArrays.attached`, so a graph
+has one cache, whichever modules read it.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import weakref
+from collections.abc import Callable, Iterable, Sequence
+from itertools import chain
+from typing import Any, TypeVar
+
+import networkx as nx
+import numpy as np
+
+from workshop_sim.core.grid import Cell
+from workshop_sim.core.segment import segment_key
+from workshop_sim.planning.base import Weight, weight_function
+
+T = TypeVar("T")
+
+
+def edge_order(graph: nx.Graph) -> list[tuple[Cell, Cell]]:
+    """The edges of ``graph`` in the order that numbers them (edge ids, ``weights_changed(...,
+    ids=)``): ascending by :func:`~workshop_sim.core.segment.segment_key`, smaller cell first
+    (arcs of a directed graph: ascending), each as networkx yields it.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> edge_order(GridMap.from_text("..\\n..").to_graph())[:3]
+    [((0, 0), (0, 1)), ((0, 0), (1, 0)), ((0, 0), (1, 1))]
+    """
+    if graph.is_directed():
+        return sorted(graph.edges())
+    return sorted(graph.edges(), key=lambda e: segment_key(*e))
+
+
+class GraphArrays:
+    """The node and edge numbering of one graph, and its neighbour tables.
+
+    Build it with :func:`graph_arrays` (one per graph).  The graph's nodes and
+    edges must not change afterwards; its edge attributes may.
+
+    Parameters
+    ----------
+    graph : networkx.Graph or networkx.DiGraph
+        Nodes are sortable cells.
+
+    Attributes
+    ----------
+    graph : networkx.Graph
+    cells : list of cells
+        Node of each index, ascending.
+    index : dict
+        ``cell -> index``.
+    n : int
+        Number of nodes.
+    edges : list of (cell, cell)
+        Edge of each id, in :func:`edge_order`.
+    segments : list of Segment
+        :func:`~workshop_sim.core.segment.segment_key` of each edge.
+    edge_id : dict
+        ``(u, v) -> id``, both directions of an undirected edge.
+    nbr, nbr_edge : numpy.ndarray
+        ``(n, degree)`` neighbour tables (see the module docstring).
+    tails, heads, arc_edge : numpy.ndarray
+        Every arc ``tails[a] -> heads[a]`` (both directions of an undirected
+        edge) and its edge id, in node order, then neighbour order.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> arrays = graph_arrays(GridMap.from_text("...\\n.#.").to_graph())
+    >>> arrays.cells
+    [(0, 0), (0, 1), (0, 2), (1, 0), (1, 2)]
+    >>> arrays.edges[:2], arrays.edge_id[(0, 1), (0, 0)]
+    ([((0, 0), (0, 1)), ((0, 0), (1, 0))], 0)
+    >>> arrays.nbr[1].tolist(), arrays.incident[(0, 1)]
+    ([0, 2], [0, 2])
+    """
+
+    def __init__(self, graph: nx.Graph) -> None:
+        self.graph = graph
+        self.directed = graph.is_directed()
+        self.cells: list[Cell] = sorted(graph.nodes)
+        self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.cells)}
+        self.n = len(self.cells)
+        self.edges: list[tuple[Cell, Cell]] = edge_order(graph)
+        self.segments = [segment_key(u, v) for u, v in self.edges]
+        self.edge_id: dict[tuple[Cell, Cell], int] = {}
+        for e, (u, v) in enumerate(self.edges):
+            self.edge_id[(u, v)] = e
+            if not self.directed:
+                self.edge_id[(v, u)] = e
+        index, edge_id = self.index, self.edge_id
+        adjacency = [sorted((index[b], edge_id[(a, b)]) for b in graph.adj[a]) for a in self.cells]
+        width = max(1, max((len(p) for p in adjacency), default=0))
+        self.nbr = np.full((self.n, width), self.n, dtype=np.intp)
+        self.nbr_edge = np.full((self.n, width), self.size, dtype=np.intp)
+        for i, pairs in enumerate(adjacency):
+            for k, (j, e) in enumerate(pairs):
+                self.nbr[i, k], self.nbr_edge[i, k] = j, e
+        real = self.nbr < self.n
+        self.tails = np.nonzero(real)[0]
+        self.heads = self.nbr[real]
+        self.arc_edge = self.nbr_edge[real]
+        self._structure = (graph.number_of_nodes(), graph.number_of_edges())
+        self._code = _cell_codes(self.cells)
+        self._slots = self._slot_table()
+        self._lengths: np.ndarray | None = None
+        self._data: list[dict] | None = None
+        self._incident: dict[Cell, list[int]] | None = None
+        self._into: tuple[np.ndarray, np.ndarray] | None = None
+        self._attached: dict[Callable[[nx.Graph], Any], Any] = {}
+
+    @property
+    def size(self) -> int:
+        """Number of edges."""
+        return len(self.edges)
+
+    def matches(self, graph: nx.Graph) -> bool:
+        """Whether these arrays were built for ``graph`` as it is now (nodes and edges)."""
+        return graph is self.graph and self._structure == (
+            graph.number_of_nodes(),
+            graph.number_of_edges(),
+        )
+
+    def attached(self, kind: Callable[[nx.Graph], T]) -> T:
+        """The one ``kind(graph)`` kept with these arrays, built on first request.
+
+        Examples
+        --------
+        >>> from workshop_sim.core.grid import GridMap
+        >>> arrays = graph_arrays(GridMap.from_text("...").to_graph())
+        >>> arrays.attached(list) is arrays.attached(list)
+        True
+        """
+        kept = self._attached.get(kind)
+        if kept is None:
+            kept = self._attached[kind] = kind(self.graph)
+        return kept
+
+    # -- edge attributes ----------------------------------------------------------
+    def read(self, weight: Weight, ids: Sequence[int] | None = None) -> np.ndarray:
+        """Edge weights under ``weight`` read from the graph, one per id (every edge, or
+        those of ``ids``); ``inf`` for an edge a callable hides.  ValueError when one is
+        negative.
+
+        Examples
+        --------
+        >>> from workshop_sim.core.grid import GridMap
+        >>> arrays = graph_arrays(GridMap.from_text("..\\n..").to_graph())
+        >>> arrays.read("length").round(3).tolist()
+        [1.0, 1.0, 1.414, 1.414, 1.0, 1.0]
+        """
+        wf = weight_function(self.graph, weight)
+        adj = self.graph._adj  # the raw dicts: much faster than the views
+        edges = self.edges if ids is None else [self.edges[i] for i in ids]
+        out = np.fromiter(
+            (_as_float(wf(u, v, adj[u][v])) for u, v in edges), dtype=float, count=len(edges)
+        )
+        if np.any(out < 0):
+            raise ValueError("edge weights must be non-negative")
+        return out
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """The geometric ``length`` of every edge (read once: it is never rewritten).
+
+        The array is shared: do not modify it.
+        """
+        if self._lengths is None:
+            self._lengths = self.read("length")
+        return self._lengths
+
+    def edge_data(self) -> list[dict]:
+        """The attribute dictionary of every edge (both directions of an undirected edge share
+        it), for writers that rewrite many edges without looking each one up."""
+        if self._data is None:
+            adj = self.graph._adj
+            self._data = [adj[u][v] for u, v in self.edges]
+        return self._data
+
+    def edge_ids(self, edges: Sequence[tuple[Cell, Cell]]) -> np.ndarray:
+        """Edge id of each ``(u, v)``; KeyError for a missing edge.
+
+        Cells that are pairs of integers are mapped with array lookups (the
+        cells as integers, then a ``(node, offset)`` table of edge ids); others
+        with one dictionary lookup per edge.
+
+        Examples
+        --------
+        >>> from workshop_sim.core.grid import GridMap
+        >>> arrays = graph_arrays(GridMap.from_text("...").to_graph())
+        >>> arrays.edge_ids([((0, 1), (0, 2)), ((0, 1), (0, 0))]).tolist()
+        [1, 0]
+        """
+        count = len(edges)
+        if self._slots is not None and count:
+            flat = _integers(chain.from_iterable(chain.from_iterable(edges)), 4 * count)
+            if flat is not None:
+                r0, c0, r1, c1 = flat.reshape(count, 4).T
+                code = self._code
+                rows, cols = code.shape  # type: ignore[union-attr]
+                inside = (np.minimum(r0, c0) >= 0) & (r0 < rows) & (c0 < cols)
+                slot = (r1 - r0 + 1) * 3 + (c1 - c0 + 1)
+                adjacent = (np.abs(r1 - r0) <= 1) & (np.abs(c1 - c0) <= 1)
+                if inside.all() and adjacent.all():
+                    ids = self._slots[code[r0, c0], slot]  # type: ignore[index]
+                    if (ids >= 0).all():
+                        return ids
+        return np.fromiter(map(self.edge_id.__getitem__, edges), dtype=np.intp, count=count)
+
+    # -- derived tables -------------------------------------------------------------
+    @property
+    def incident(self) -> dict[Cell, list[int]]:
+        """``cell -> ids`` of the edges at the cell, ascending."""
+        if self._incident is None:
+            self._incident = {
+                c: sorted(e for e in row.tolist() if e < self.size)
+                for c, row in zip(self.cells, self.nbr_edge, strict=True)
+            }
+        return self._incident
+
+    @property
+    def into(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per node, the nodes with an arc into it and the edges of those arcs (the
+        neighbour tables, when undirected), padded with the sentinel node ``n``."""
+        if self._into is None:
+            if self.directed:
+                into: list[list[tuple[int, int]]] = [[] for _ in range(self.n)]
+                for a, b, e in zip(
+                    self.tails.tolist(), self.heads.tolist(), self.arc_edge.tolist(), strict=True
+                ):
+                    into[b].append((a, e))
+                width = max(1, max((len(p) for p in into), default=1))
+                nodes = np.full((self.n, width), self.n, dtype=np.intp)
+                edges = np.full((self.n, width), self.size, dtype=np.intp)
+                for b, arcs in enumerate(into):
+                    for k, (a, e) in enumerate(sorted(arcs)):
+                        nodes[b, k], edges[b, k] = a, e
+                self._into = (nodes, edges)
+            else:
+                self._into = (self.nbr, self.nbr_edge)
+        return self._into
+
+    def _slot_table(self) -> np.ndarray | None:
+        """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
+        neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
+        integers and every edge joins neighbouring cells; otherwise None."""
+        if self._code is None:
+            return None
+        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
+        dr = rc[self.heads, 0] - rc[self.tails, 0]
+        dc = rc[self.heads, 1] - rc[self.tails, 1]
+        if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
+            return None
+        slots = np.full((self.n + 1, 9), -1, dtype=np.intp)
+        slots[self.tails, (dr + 1) * 3 + dc + 1] = self.arc_edge
+        return slots
+
+
+def _integers(items: Iterable[Any], count: int) -> np.ndarray | None:
+    """``count`` integers as an array, or None when the items are not exactly that many
+    integers (``np.fromiter`` would truncate ``1.5`` and parse ``"3"``; ``array`` refuses)."""
+    try:
+        flat = array.array("q", items)
+    except (TypeError, OverflowError):
+        return None
+    return np.frombuffer(flat, dtype=np.int64) if len(flat) == count else None
+
+
+def _as_float(value: Any) -> float:
+    # A callable weight returning None hides the edge, as in networkx.
+    return math.inf if value is None else float(value)
+
+
+def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
+    """``(rows, cols)`` array of node indices (-1 off the graph) when every cell is a pair of
+    non-negative integers; otherwise None."""
+    try:
+        rc = np.array(cells, dtype=np.intp).reshape(len(cells), 2)
+    except (TypeError, ValueError):
+        return None
+    if not all(type(a) is int and type(b) is int for a, b in cells) or (rc < 0).any():
+        return None
+    shape = rc.max(axis=0) + 1 if len(cells) else (0, 0)
+    code = np.full(tuple(shape), -1, dtype=np.intp)
+    code[rc[:, 0], rc[:, 1]] = np.arange(len(cells))
+    return code
+
+
+_ARRAYS: weakref.WeakKeyDictionary[nx.Graph, GraphArrays] = weakref.WeakKeyDictionary()
+
+
+def graph_arrays(graph: nx.Graph) -> GraphArrays:
+    """The :class:`GraphArrays` of ``graph``, built on first use and rebuilt (with nothing
+    attached) if its nodes or edges changed.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import GridMap
+    >>> g = GridMap.from_text("...").to_graph()
+    >>> arrays = graph_arrays(g)
+    >>> g.remove_edge((0, 0), (0, 1))
+    >>> graph_arrays(g) is arrays, graph_arrays(g).size, graph_arrays(g) is graph_arrays(g)
+    (False, 1, True)
+    """
+    arrays = _ARRAYS.get(graph)
+    if arrays is None or not arrays.matches(graph):
+        arrays = _ARRAYS[graph] = GraphArrays(graph)
+    return arrays
