@@ -1,13 +1,19 @@
+import importlib.util
 import math
+import sys
+from pathlib import Path
+from unittest import mock
 
 import networkx as nx
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from workshop_sim.core.grid import GridMap
+from workshop_sim.core.grid import GridMap, random_grid
 from workshop_sim.core.seeding import derive_rng
 from workshop_sim.io.movingai import read_map
-from workshop_sim.planning import PLANNERS, path_length, path_problems, plan
+from workshop_sim.planning import PLANNERS, aco, aco_kernels, path_length, path_problems, plan
 from workshop_sim.planning.aco import VARIANTS, ColonyTables, _convergence, colony
 from workshop_sim.planning.rho import rho_schedule, rho_values
 
@@ -229,8 +235,6 @@ PINNED_PAPER = {
 
 
 def _bench_graph(m):
-    from workshop_sim.core.grid import random_grid
-
     keep = [BENCH_START, BENCH_GOAL]
     return random_grid(20, 20, 0.3, derive_rng(0, "bench-map", m), keep_free=keep).to_graph()
 
@@ -337,3 +341,101 @@ def test_unknown_step_guard_raises(guard):
     graph = GridMap(np.zeros((2, 2), dtype=bool)).to_graph()
     with pytest.raises(ValueError, match="step_guard"):
         plan(graph, (0, 0), (1, 1), "aco-step", step_guard=guard)
+
+
+# The compiled colony against the interpreted one (tests/aco_oracle.py): same routes, lengths,
+# histories and counts, bit for bit, so the shipped scenarios keep their golden hashes.
+_oracle_spec = importlib.util.spec_from_file_location(
+    "aco_oracle", Path(__file__).with_name("aco_oracle.py")
+)
+aco_oracle = importlib.util.module_from_spec(_oracle_spec)
+sys.modules["aco_oracle"] = aco_oracle  # dataclasses look their module up by name
+_oracle_spec.loader.exec_module(aco_oracle)
+
+
+def _both_colonies(graph, start, goal, variant, weight, seed, **params):
+    """The colony's result compiled and interpreted, without the wall-clock timing."""
+    runs = []
+    for search in (aco._search, aco_oracle.search):
+        with mock.patch.object(aco, "_search", search):
+            r = colony(graph, start, goal, variant, weight, np.random.default_rng(seed), **params)
+        r.stats.pop("ms_per_iteration")
+        runs.append(r)
+    return runs
+
+
+@st.composite
+def _colony_cases(draw):
+    """A random map (1-9 x 2-9 cells, 0-50 % blocked, any corner rule) with two free ends."""
+    rows, cols = draw(st.integers(1, 9)), draw(st.integers(2, 9))
+    ends = [(draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1))) for _ in "sg"]
+    grid = random_grid(
+        rows, cols, draw(st.sampled_from([0.0, 0.1, 0.25, 0.5])),
+        np.random.default_rng(draw(st.integers(0, 2**32 - 1))), keep_free=ends,
+        connectivity=draw(st.sampled_from([4, 8])), corner_cutting=draw(st.booleans()),
+        cell_size=draw(st.sampled_from([1.0, 0.5])),
+    )  # fmt: skip
+    return grid.to_graph(), *ends
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    case=_colony_cases(),
+    variant=st.sampled_from(list(VARIANTS)),
+    guard=st.sampled_from(["reinforced", "paper", "lookahead", "closer", "reinforced+lookahead"]),
+    alpha=st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0]),
+    beta=st.sampled_from([0.0, 1.0, 7.0]),
+    ants=st.integers(1, 12),
+    iterations=st.integers(1, 10),
+    weighted=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_the_compiled_colony_is_the_interpreted_one_bit_for_bit(
+    case, variant, guard, alpha, beta, ants, iterations, weighted, seed
+):
+    graph, start, goal = case
+    weight = "length"
+    if weighted:
+        rng = derive_rng(seed, "weights")
+        for _, _, data in graph.edges(data=True):
+            data["cost"] = data["length"] * (1.0 + 3.0 * rng.random())
+        weight = "cost"
+    compiled, interpreted = _both_colonies(
+        graph, start, goal, variant, weight, seed, ants=ants, iterations=iterations,
+        alpha=alpha, beta=beta, step_guard=guard,
+    )  # fmt: skip
+    assert compiled == interpreted
+
+
+@pytest.mark.parametrize("m", range(4))
+def test_the_compiled_colony_is_the_interpreted_one_with_the_papers_parameters(m):
+    graph = _bench_graph(m)
+    for variant in ("aco", "aco-improved"):
+        compiled, interpreted = _both_colonies(graph, BENCH_START, BENCH_GOAL, variant, "length", m)
+        assert compiled == interpreted
+
+
+def test_a_walk_longer_than_the_first_moves_table_grows_it():
+    # A serpentine corridor of 9 x 20 cells: every ant walks about 100 steps.
+    text = "\n".join(
+        "." * 20 if r % 2 == 0 else ("#" * 19 + "." if r % 4 == 1 else "." + "#" * 19)
+        for r in range(9)
+    )
+    graph = GridMap.from_text(text).to_graph()
+    compiled, interpreted = _both_colonies(
+        graph, (0, 0), (8, 19), "aco-improved", "length", 3, ants=4, iterations=3
+    )
+    assert compiled == interpreted and compiled.success
+    assert len(compiled.path) > aco_kernels.FIRST_ROWS  # a row per step, at least
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    values=st.lists(st.floats(0, 1e6, allow_nan=False), max_size=600),
+    zeros=st.integers(0, 300),
+    lo=st.integers(0, 5),
+)
+def test_pairwise_sum_adds_as_numpy_does(values, zeros, lo):
+    x = np.array([0.0] * lo + values + [0.0] * zeros)
+    count = len(values) + zeros
+    assert aco_kernels.pairwise_sum(x, lo, count) == np.add.reduce(x[lo:])

@@ -15,20 +15,21 @@ The double step takes a ``step_guard``: ``"paper"`` is the literal Algorithm 1
 along a segment with strictly more pheromone than the one just walked, which
 keeps greedy ants from jumping into dead ends while the pheromone is uniform.
 
-The colony is vectorised over the ants: flat tables built once per call
-(:class:`ColonyTables`: neighbour, edge-length, edge-id and heuristic arrays)
-let one numpy expression move every walking ant by one step.  The decisions
+Flat tables built once per call (:class:`ColonyTables`: neighbour,
+edge-length, edge-id and heuristic arrays) feed the compiled iterations of
+:mod:`workshop_sim.planning.aco_kernels`.  The decisions
 the paper leaves open (heuristic, dead ants, the double-step rule and its guard, the initial
 pheromone, the two convergence figures) are explained in ``docs/algorithms.md``.
 """
 
 from __future__ import annotations
 
+import functools
 import inspect
 import itertools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
@@ -38,7 +39,7 @@ from workshop_sim.core.seeding import derive_rng
 from workshop_sim.planning.base import PlanResult, Weight, weight_function
 from workshop_sim.planning.rho import rho_schedule as make_schedule
 from workshop_sim.planning.rho import rho_values
-from workshop_sim.planning.simplify import simplify_cells
+from workshop_sim.planning.simplify import case_tables
 
 #: Direction index of each unit offset, in the order of :data:`workshop_sim.core.grid.OFFSETS_8`.
 DIRECTION: dict[Cell, int] = {off: k for k, off in enumerate(OFFSETS_8)}
@@ -79,7 +80,7 @@ VARIANTS: dict[str, Variant] = {
 
 @dataclass
 class ColonyTables:
-    """Flat arrays describing a graph, a weight and a goal for the vectorised colony.
+    """Flat arrays describing a graph, a weight and a goal for the colony.
 
     With ``n`` free cells and ``E`` visible edges, row/entry ``n`` and edge id
     ``E`` are sentinels ("no neighbour"), so the stepping code needs no masks
@@ -296,17 +297,18 @@ def colony(
     rng = derive_rng(0, "aco") if rng is None else rng
     tables = ColonyTables.build(graph, goal, weight)
     t_start = time.perf_counter()
-    arrays = _AntArrays.build(
-        tables, start, goal, ants=ants, beta=beta, double_step=var.double_step, guards=guards
+    prepared = _Colony.prepare(
+        tables, start, goal, beta=beta, double_step=var.double_step, guards=guards
     )
-    tally = _run(arrays, rng, rhos, alpha=alpha, q=q, tau0=tau0, simplify=var.simplify)
+    found = _search(
+        prepared, rng, rhos, ants=ants, alpha=alpha, q=q, tau0=tau0, simplify=var.simplify
+    )
     elapsed_ms = 1000.0 * (time.perf_counter() - t_start) / iterations
-    history, best_path = tally.history, tally.best_route
-    stats = _stats(tally.dead, tally.arrived, tally.double, history, rhos, elapsed_ms)
-    if best_path is None:
-        return PlanResult([], math.inf, False, var.name, history, stats)
-    length = sum(tables.segment_length(a, b) for a, b in itertools.pairwise(best_path))
-    return PlanResult(best_path, length, True, var.name, history, stats)
+    stats = _stats(found.dead, found.arrived, found.double, found.history, rhos, elapsed_ms)
+    if found.route is None:
+        return PlanResult([], math.inf, False, var.name, found.history, stats)
+    length = sum(tables.segment_length(a, b) for a, b in itertools.pairwise(found.route))
+    return PlanResult(found.route, length, True, var.name, found.history, stats)
 
 
 #: The colony's keyword defaults: the paper's parameters (Section IV.B, eq. 6) plus tau0.
@@ -347,300 +349,128 @@ def _stats(dead, arrived, double, history, rhos, ms) -> dict[str, object]:
     }
 
 
-@dataclass
-class _Tally:
-    """What one run of the colony has found so far, and its counts."""
+@dataclass(frozen=True)
+class _Colony:
+    """What stays fixed while one colony runs: its tables and its per-move arrays.
 
-    history: list[float] = field(default_factory=list)
-    best_len: float = math.inf
-    best_route: list[Cell] | None = None
-    dead: int = 0
-    arrived: int = 0
-    double: int = 0
-
-
-@dataclass
-class _AntArrays:
-    """The flat arrays one run of the colony steps its ants on, built once per run.
-
-    Ant ``a`` owns the slice ``a * (n + 1) .. a * (n + 1) + n`` of the flat
-    ``free`` array (its tabu list; the sentinel cell ``n`` is never free), so
-    every per-ant lookup is a single ``take`` on a flat array.  A move is
-    recorded as its flat table index ``cell * 8 + direction``: column ``a`` of
-    ``moves`` lists ant ``a``'s moves (one row per step, two with the double
-    step), and unused entries hold ``no_move``, the sentinel row, whose
-    neighbour is ``n``, edge id ``E`` and length 0.  The walked cells, edge ids
-    and lengths are then single array lookups after the iteration.
-
-    With the double step, ``far_flat[cell * 8 + k]`` is the cell one further
-    in direction ``k`` after the move ``cell -> nbr[cell, k]`` (``n`` where a
-    jump is never allowed), ``far_eid`` its segment and ``again`` the flat
-    index of that second move.
+    A move is its flat table index ``cell * 8 + direction``; ``no_move = 8 * n``
+    is the sentinel row (neighbour ``n``, edge id ``E``, length 0).  With the
+    double step, ``far_flat[move]`` is the cell one further in the move's
+    direction (``n`` where a jump is never allowed: off the graph, after
+    reaching the goal, or away from it under the ``"closer"`` guard),
+    ``far_eid[move]`` that segment and ``again[move]`` the flat index of that
+    second move; ``strict`` and ``lookahead`` are the guards checked while the
+    ants walk.  Without the double step these three arrays are empty.
     """
 
     tables: ColonyTables
     start: int
     goal: int
-    nbr_flat: np.ndarray
-    eid_flat: np.ndarray
-    move_len: np.ndarray
     cand_eta: np.ndarray
-    free: np.ndarray
-    moves: np.ndarray
-    first_slot: np.ndarray
-    double_step: bool = False
-    far_flat: np.ndarray | None = None
-    far_eid: np.ndarray | None = None
-    again: np.ndarray | None = None
-    lookahead: bool = False
-    strict: bool = False
-    rows_used: int = 0
-    routes: dict[bytes, tuple[float, np.ndarray, list[Cell]]] = field(default_factory=dict)
+    move_len: np.ndarray
+    double_step: bool
+    far_flat: np.ndarray
+    far_eid: np.ndarray
+    again: np.ndarray
+    strict: bool
+    lookahead: bool
 
     @property
     def no_move(self) -> int:
         return 8 * self.tables.n
 
     @classmethod
-    def build(
+    def prepare(
         cls,
         tables: ColonyTables,
         start: Cell,
         goal: Cell,
         *,
-        ants: int,
         beta: float,
         double_step: bool,
         guards: frozenset[str],
-    ) -> _AntArrays:
+    ) -> _Colony:
         n, nbr = tables.n, tables.nbr
+        goal_index = tables.index[goal]
         move_len = tables.elen.ravel().copy()
         move_len[8 * n :] = 0.0
-        stride = n + 1
-        out = cls(
+        cand_eta = (tables.eta**beta)[nbr]  # eta[n] = 0 makes missing neighbours weightless
+        far_flat = far_eid = again = np.empty(0, dtype=np.intp)
+        if double_step:
+            dirs = np.arange(8)
+            nbr_flat = nbr.ravel()
+            far_flat = nbr[nbr, dirs].ravel()
+            far_flat[nbr_flat == goal_index] = n  # an ant that reaches the goal stops there
+            if "closer" in guards:
+                # Static: a jump that does not bring the ant nearer the goal is never taken.
+                far_flat[tables.eta[far_flat] <= tables.eta[nbr_flat]] = n
+            far_eid = tables.eid[nbr, dirs].ravel()
+            again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
+        return cls(
             tables,
             tables.index[start],
-            tables.index[goal],
-            nbr.ravel(),
-            tables.eid.ravel(),
+            goal_index,
+            cand_eta,
             move_len,
-            (tables.eta**beta)[nbr],  # eta[n] = 0 makes missing neighbours weightless
-            free=np.empty(ants * stride, dtype=bool),
-            moves=np.full((2 * n + 2, ants), 8 * n, dtype=np.intp),
-            first_slot=np.arange(ants) * stride,
+            double_step,
+            far_flat,
+            far_eid,
+            again,
+            # The paper's ">=" always holds while the pheromone is uniform; "reinforced" asks
+            # for evidence.  Either way the tolerance makes exactly equal sums compare equal.
+            strict="reinforced" in guards,
+            lookahead="lookahead" in guards,
         )
-        if double_step:
-            out._prepare_double_step(guards)
-        return out
-
-    def _prepare_double_step(self, guards: frozenset[str]) -> None:
-        tables, n = self.tables, self.tables.n
-        nbr, nbr_flat = tables.nbr, self.nbr_flat
-        dirs = np.arange(8)
-        far_flat = nbr[nbr, dirs].ravel()
-        far_flat[nbr_flat == self.goal] = n  # an ant that reaches the goal stops there
-        if "closer" in guards:
-            # Static: a jump that does not bring the ant nearer the goal is never taken.
-            far_flat[tables.eta[far_flat] <= tables.eta[nbr_flat]] = n
-        self.double_step = True
-        self.far_flat = far_flat
-        self.far_eid = tables.eid[nbr, dirs].ravel()
-        self.again = nbr_flat * 8 + np.tile(dirs, n + 1)  # the same direction, one cell further
-        self.lookahead = "lookahead" in guards
-        # The paper's ">=" always holds while the pheromone is uniform; "reinforced" asks for
-        # evidence. Either way the tolerance makes exactly equal sums compare equal.
-        self.strict = "reinforced" in guards
-
-    def weights(self, tau: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """This iteration's ``tau**alpha * eta**beta`` per move and, with the double step, the
-        far cell each move may jump on to (``n`` where the pheromone test fails)."""
-        # Pheromone only changes between iterations, so fold it into one table per iteration.
-        weight = tau[self.tables.eid]
-        if alpha != 1.0:
-            weight **= alpha
-        weight *= self.cand_eta
-        if not self.double_step:
-            return weight, None
-        far, walked = tau[self.far_eid], tau[self.eid_flat]
-        if self.strict:
-            passes = far > walked * (1.0 + PHEROMONE_RTOL)
-        else:
-            passes = far >= walked * (1.0 - PHEROMONE_RTOL)
-        return weight, np.where(passes, self.far_flat, self.tables.n)
 
 
-def _walk(
-    arr: _AntArrays,
-    weight: np.ndarray,
-    jump: np.ndarray | None,
-    rng: np.random.Generator,
-    tally: _Tally,
-) -> np.ndarray:
-    """Send every ant out once; the ants that arrived, in order (their moves are in ``arr``)."""
-    n, nbr, nbr_flat, goal = arr.tables.n, arr.tables.nbr, arr.nbr_flat, arr.goal
-    free, moves = arr.free, arr.moves
-    free.fill(True)
-    free[arr.first_slot + n] = False
-    free[arr.first_slot + arr.start] = False
-    moves[: arr.rows_used] = arr.no_move
-    ants = arr.first_slot.size
-    act, slot, here = np.arange(ants), arr.first_slot, np.full(ants, arr.start)
-    arrived: list[np.ndarray] = []
-    row = 0
-    while act.size:
-        w = weight.take(here, axis=0)
-        w *= free.take(slot[:, None] + nbr.take(here, axis=0))
-        cum = w.cumsum(axis=1)
-        total = cum[:, -1]
-        if not total.all():
-            live = total > 0.0
-            tally.dead += act.size - int(np.count_nonzero(live))
-            act, slot, here, cum, total = (
-                act[live], slot[live], here[live], cum[live], total[live]
-            )  # fmt: skip
-            if not act.size:
-                break
-        # u < total, so the first slot with cum > u exists and has a positive weight.
-        u = rng.random(act.size)
-        u *= total
-        flat = here * 8
-        flat += (cum > u[:, None]).argmax(axis=1)
-        nxt = nbr_flat.take(flat)
-        free[slot + nxt] = False
-        moves[row, act] = flat
-        if jump is not None:
-            nxt = _double_step(arr, jump, flat, act, slot, nxt, row + 1, tally)
-            row += 2
-        else:
-            row += 1
-        here = nxt
-        if goal in nxt:
-            done = nxt == goal
-            arrived.append(act[done])
-            keep = ~done
-            act, slot, here = act[keep], slot[keep], here[keep]
-    arr.rows_used = row
-    return np.sort(np.concatenate(arrived)) if arrived else np.arange(ants)[:0]
+@dataclass
+class _Found:
+    """What one run of the colony found: the best length of each iteration, the best route
+    (``None`` when no ant arrived) and the counts."""
+
+    history: list[float]
+    route: list[Cell] | None
+    dead: int
+    arrived: int
+    double: int
 
 
-def _double_step(
-    arr: _AntArrays,
-    jump: np.ndarray,
-    flat: np.ndarray,
-    act: np.ndarray,
-    slot: np.ndarray,
-    nxt: np.ndarray,
-    row: int,
-    tally: _Tally,
-) -> np.ndarray:
-    """Algorithm 1's second move, for the ants whose jump is allowed; where each ant now is."""
-    free = arr.free
-    far = jump.take(flat)
-    ok = free.take(slot + far)
-    if arr.lookahead and ok.any():
-        # The middle cell is already taken, so a free neighbour of the far cell is
-        # a way on; the goal needs none.  Only ants that passed the test are checked.
-        idx = np.flatnonzero(ok)
-        f = far[idx]
-        onward = free.take(slot[idx, None] + arr.tables.nbr.take(f, axis=0)).any(axis=1)
-        ok[idx] = onward | (f == arr.goal)
-    if ok.any():
-        twice, far_ok = act[ok], far[ok]
-        free[slot[ok] + far_ok] = False
-        arr.moves[row, twice] = arr.again.take(flat[ok])
-        nxt = np.where(ok, far, nxt)
-        tally.double += twice.size
-    return nxt
-
-
-def _walked_deposits(
-    arr: _AntArrays, walked: np.ndarray, q: float, tally: _Tally
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lengths, edge ids, deposits) of the walked routes, as walked; updates the best."""
-    # The walked routes are the deposited ones: no Python per ant at all.
-    lengths = arr.move_len[walked].sum(axis=0)
-    edge_ids = arr.eid_flat[walked]  # no_move gives edge id E: tau[E] is reset after deposits
-    best = int(lengths.argmin())
-    if lengths[best] < tally.best_len:
-        tally.best_len = float(lengths[best])
-        tally.best_route = _cells(arr.tables, arr.start, walked[:, best], arr.no_move)
-    deposit = np.broadcast_to(q / np.maximum(lengths, 1e-12), edge_ids.shape)
-    return lengths, edge_ids, deposit
-
-
-def _simplified_deposits(
-    arr: _AntArrays, walked: np.ndarray, q: float, tally: _Tally
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lengths, edge ids, deposits) of the walked routes once simplified; updates the best."""
-    # Many ants walk the same route: group them, then simplify each new route once.
-    walked = np.ascontiguousarray(walked.T)
-    size = walked.shape[1] * walked.itemsize
-    flat_bytes = walked.tobytes()
-    ants_on: dict[bytes, int] = {}
-    for i in range(0, len(flat_bytes), size):
-        key = flat_bytes[i : i + size]
-        ants_on[key] = ants_on.get(key, 0) + 1
-    lengths, edge_ids, deposit = [], [], []
-    for key, count in ants_on.items():
-        route = arr.routes.get(key)
-        if route is None:
-            column = np.frombuffer(key, dtype=walked.dtype)
-            cells = simplify_cells(
-                _cells(arr.tables, arr.start, column, arr.no_move), arr.tables.segment_length
-            )
-            route = arr.routes[key] = _measured(arr.tables, cells)
-        if route[0] < tally.best_len:
-            tally.best_len, tally.best_route = route[0], route[2]
-        lengths.append(route[0])
-        edge_ids.append(route[1])
-        deposit.append(np.full(route[1].size, count * q / max(route[0], 1e-12)))
-    return np.array(lengths), np.concatenate(edge_ids), np.concatenate(deposit)
-
-
-def _run(
-    arr: _AntArrays,
+def _search(
+    colony: _Colony,
     rng: np.random.Generator,
     rhos: list[float],
     *,
+    ants: int,
     alpha: float,
     q: float,
     tau0: float,
     simplify: bool,
-) -> _Tally:
-    """The iterations: walk the ants, then evaporate and deposit (eqs. 3-5)."""
-    n_edges = arr.tables.n_edges
-    tau = np.full(n_edges + 1, float(tau0))
-    tau[n_edges] = 0.0
-    deposits = _simplified_deposits if simplify else _walked_deposits
-    tally = _Tally()
-    for rho in rhos:
-        weight, jump = arr.weights(tau, alpha)
-        done_ants = _walk(arr, weight, jump, rng, tally)
-        tally.arrived += done_ants.size
-        if not done_ants.size:
-            # No arrival, no update: evaporating anyway would wear the initial pheromone
-            # down until the first route found dwarfed everything else.
-            tally.history.append(math.inf)
-            continue
-        lengths, edge_ids, deposit = deposits(arr, arr.moves[: arr.rows_used, done_ants], q, tally)
-        tally.history.append(float(lengths.min()))
-        # Eqs. 3-5: evaporation, then Q / L on every segment of every arrived ant's route.
-        tau *= 1.0 - rho
-        tau += np.bincount(edge_ids.ravel(), weights=deposit.ravel(), minlength=n_edges + 1)
-        tau[n_edges] = 0.0
-    return tally
+) -> _Found:
+    """The iterations, compiled (:func:`workshop_sim.planning.aco_kernels.run_colony`)."""
+    from workshop_sim.planning import aco_kernels
+
+    tables = colony.tables
+    history, route, dead, arrived, double = aco_kernels.run_colony(
+        tables.nbr, tables.eid, tables.elen, colony.cand_eta, colony.move_len,
+        colony.far_flat, colony.far_eid, colony.again, colony.start, colony.goal, ants,
+        np.asarray(rhos, dtype=float), float(alpha), float(q), float(tau0), simplify,
+        colony.double_step, colony.strict, colony.lookahead,
+        1.0 + PHEROMONE_RTOL, 1.0 - PHEROMONE_RTOL, *_case_tables(), rng,
+    )  # fmt: skip
+    cells = tables.cells
+    return _Found(
+        history.tolist(),
+        [cells[i] for i in route.tolist()] if route.size else None,
+        int(dead),
+        int(arrived),
+        int(double),
+    )
 
 
-def _measured(tables: ColonyTables, cells: list[Cell]) -> tuple[float, np.ndarray, list[Cell]]:
-    """(length under the weight, edge ids, cells) of a route."""
-    segs = [tables.segments[ab] for ab in itertools.pairwise(cells)]
-    return sum(w for _, w in segs), np.array([e for e, _ in segs], dtype=np.intp), cells
-
-
-def _cells(tables: ColonyTables, start: int, moves: np.ndarray, no_move: int) -> list[Cell]:
-    """The cells of the route that leaves cell index ``start`` with ``moves``."""
-    reached = tables.nbr.ravel()[moves[moves != no_move]]
-    return [tables.cells[start], *(tables.cells[i] for i in reached.tolist())]
+@functools.cache
+def _case_tables() -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 2's cases over pairs of directions of :data:`OFFSETS_8`."""
+    return case_tables(OFFSETS_8)
 
 
 def _variant_function(name: str):

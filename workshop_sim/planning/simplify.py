@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import networkx as nx
+import numpy as np
 
 from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import Weight, weight_function
@@ -48,6 +49,38 @@ _UNIT = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0
 _CASES: dict[tuple[int, int, int, int], Cell] = {
     (*d1, *d2): case for d1 in _UNIT for d2 in _UNIT if (case := _classify(d1, d2)) is not None
 }
+
+
+def case_tables(offsets: Sequence[Cell]) -> tuple[np.ndarray, np.ndarray]:
+    """The three cases as lookup tables over pairs of direction indices into ``offsets``.
+
+    ``kind[k1, k2]`` is 0 (no case), 1 (``b`` may be dropped) or 2 (a kink)
+    for legs ``offsets[k1]``, ``offsets[k2]``; ``direction[k1, k2]`` is the
+    direction of ``a -> c`` (dropped) or of ``a -> midpoint`` (kink), which is
+    also that of ``midpoint -> c``.  The compiled colony simplifies with them.
+
+    Examples
+    --------
+    >>> from workshop_sim.core.grid import OFFSETS_8
+    >>> kind, direction = case_tables(OFFSETS_8)
+    >>> east, south = OFFSETS_8.index((0, 1)), OFFSETS_8.index((1, 0))
+    >>> int(kind[east, south]), OFFSETS_8[direction[east, south]]  # corner -> diagonal
+    (1, (1, 1))
+    >>> int(kind[east, east])  # straight on
+    0
+    """
+    index = {off: k for k, off in enumerate(offsets)}
+    kind = np.zeros((len(offsets), len(offsets)), dtype=np.int64)
+    direction = np.zeros_like(kind)
+    for (dr1, dc1, dr2, dc2), case in _CASES.items():
+        if (dr1, dc1) not in index or (dr2, dc2) not in index:
+            continue
+        k1, k2 = index[(dr1, dc1)], index[(dr2, dc2)]
+        if case == (0, 0):
+            kind[k1, k2], direction[k1, k2] = 1, index[(dr1 + dr2, dc1 + dc2)]
+        else:
+            kind[k1, k2], direction[k1, k2] = 2, index[case]
+    return kind, direction
 
 
 def _replacement(
