@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 
 from workshop_sim.core.errors import UserError
+from workshop_sim.policies.none.policy import GeometricRoutes
 from workshop_sim.policies.registry import make_policy
 from workshop_sim.run.simulation import simulate
 from workshop_sim.run.testing import event_lines, tiny_scenario
 from workshop_sim.scenario.model import CoordinationSpec
-from workshop_sim.sim import Policy
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.record_points import RecordPoints
 from workshop_sim.sim.workshop import Workshop
@@ -33,7 +33,7 @@ def test_simulation_logs_every_segment_entry():
 
     seen = {}
 
-    class Spy(Policy):
+    class Spy(GeometricRoutes):
         def on_planned(self, workshop, agv_id, route, times):
             seen["workshop"] = workshop
 
@@ -46,7 +46,7 @@ def test_simulation_logs_every_segment_entry():
 def test_policy_is_asked_for_the_weight_and_told_the_schedule():
     calls = []
 
-    class Detour(Policy):
+    class Detour(GeometricRoutes):
         name = "detour"
 
         def plan_weight(self, workshop, agv_id, now):
@@ -88,6 +88,6 @@ def test_workshop_exposes_state_to_policies():
     from workshop_sim.core.grid import GridMap
 
     g = GridMap.from_text("..")
-    ws = Workshop(g, PlannerService(g.to_graph(), "astar", {}, 0), Policy(), window=2.5)
+    ws = Workshop(g, PlannerService(g.to_graph(), "astar", {}, 0), GeometricRoutes(), window=2.5)
     assert ws.now == 0 and ws.window == 2.5 and ws.held_cells() == {}
     assert ws.record_points.window == 2.5

@@ -11,11 +11,11 @@ import pytest
 
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import GridMap
+from workshop_sim.policies.none.policy import GeometricRoutes
 from workshop_sim.run.simulation import build_simulation, simulate
 from workshop_sim.run.testing import event_lines, tiny_scenario
 from workshop_sim.scenario.load import load_scenario_text
 from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
-from workshop_sim.sim import Policy
 from workshop_sim.sim.agv_state import TRANSITIONS, AgvState
 from workshop_sim.sim.messages import UnknownMessageError
 
@@ -147,7 +147,7 @@ def test_a_scenario_built_in_python_is_validated_once_when_built():
 
 
 def test_a_policy_object_is_used_without_registering_it():
-    class Named(Policy):
+    class Named(GeometricRoutes):
         name = "mine"
 
     r = simulate(swap(), policy=Named())

@@ -33,7 +33,7 @@ from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.fleet import busy_routes, parked_cells, queued_cells, retreat_route
 from workshop_sim.sim.messages import (
     BackOff,
-    Booked,
+    DriveLeg,
     GiveWay,
     GiveWayOrder,
     Granted,
@@ -43,10 +43,12 @@ from workshop_sim.sim.messages import (
     UnknownMessageError,
     WaitOutcome,
 )
+from workshop_sim.sim.policy import MotionController
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import AgvSpec, TaskSpec
     from workshop_sim.sim.deadlock import DeadlockResolver
+    from workshop_sim.sim.policy import LegDriver
     from workshop_sim.sim.tasks import Dispatcher
     from workshop_sim.sim.workshop import Workshop
 
@@ -162,6 +164,11 @@ class Agv:
         return self._state is AgvState.PARKED
 
     @property
+    def idle(self) -> bool:
+        """Whether it is parked and nobody has woken it yet (it may get a task or a leg)."""
+        return self._state is AgvState.PARKED and not self.wake.triggered
+
+    @property
     def key(self) -> Key:
         """Request priority: (task priority, AGV index); parked AGVs come last."""
         if self.aside_key is not None:
@@ -205,12 +212,11 @@ class Agv:
                 case TaskAssigned(task=task):
                     self._become(AgvState.DRIVING, "assigned")
                     self.task = task
-                    yield from self.ws.policy.serve(self, task)
-                    self.task = None
+                    yield from self._serve(task)
                     self._become(AgvState.PARKED, "completed")
-                case Booked():
-                    self._become(AgvState.MOVING_ASIDE, "booked")
-                    yield from self.ws.policy.drive_booked(self)
+                case DriveLeg(leg=leg, cause=cause):
+                    self._become(AgvState.MOVING_ASIDE, cause)
+                    yield from leg
                     self._become(AgvState.PARKED, "aside")
                 case GiveWay(waiter=waiter, avoid=avoid):
                     self._become(AgvState.MOVING_ASIDE, f"yield for {waiter.id}")
@@ -219,17 +225,60 @@ class Agv:
                 case _:
                     raise UnknownMessageError(message)
 
-    def serve(self, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
-        """Drive to the pickup (if any), then to the dropoff; completed on arrival."""
+    def _serve(self, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+        """Serve ``task`` as the policy's role says: a motion controller's way, or the core's."""
+        policy = self.ws.policy
+        if isinstance(policy, MotionController):
+            yield from policy.serve(self, task)
+        else:
+            yield from self.serve(task)
+
+    def serve(
+        self, task: TaskSpec, drive: LegDriver | None = None
+    ) -> Generator[simpy.Event, Any, None]:
+        """Drive to the pickup (if any), then to the dropoff; completed on arrival.
+
+        Each leg is driven by ``drive(agv, goal)`` (a motion controller's), by
+        default by the reactive core (:meth:`drive`).
+        """
         if task.pickup is not None:
-            yield from self.drive(tuple(task.pickup), "pickup")
-        yield from self.drive(tuple(task.dropoff), "dropoff")
+            yield from self.drive(tuple(task.pickup), "pickup", drive)
+        yield from self.drive(tuple(task.dropoff), "dropoff", drive)
+        self.complete(task)
+
+    def complete(self, task: TaskSpec) -> None:
+        """Log ``task`` completed where the AGV stands, tell the dispatcher, drop the task."""
         self.ws.log(self.id, task.id, "completed", format_detail(at=self.cell))
         self.dispatcher.completed(task, self)
+        self.task = None
+
+    def standing(self, task: TaskSpec) -> bool:
+        """Whether ``task`` must end with this AGV parked at its dropoff (one-shot MAPF)."""
+        return self.dispatcher.is_standing(task)
 
     def assign(self, task: TaskSpec) -> None:
         """Wake this parked AGV with ``task`` (the dispatcher's call)."""
         self.wake.succeed(TaskAssigned(task))
+
+    def hand_leg(self, leg: Generator[simpy.Event, Any, None], cause: str) -> bool:
+        """Make this AGV, if :attr:`idle`, drive ``leg`` now and park again; whether it will.
+
+        A motion controller's call, for what it booked for a parked AGV
+        (``cause`` names it in the state log).
+        """
+        if not self.idle:
+            return False
+        self.wake.succeed(DriveLeg(leg, cause))
+        return True
+
+    def head_for(self, route: list[Cell]) -> None:
+        """Drive ``route`` now: its first cell is where the AGV stands, its last the goal.
+
+        A motion controller's call, before a leg and after each move of it, so
+        that others read where the AGV is going (:attr:`route`).
+        """
+        self.route = route
+        self.goal = route[-1]
 
     def interrupt_wait(self, order: GiveWayOrder) -> bool:
         """Make this AGV abandon its pending cell request and carry out ``order``.
@@ -268,16 +317,8 @@ class Agv:
 
     # -- planning ---------------------------------------------------------------------
     def propose(self, goal: Cell, blocked: set[Cell] | Sequence[Cell] = ()) -> PlanResult:
-        """Ask the planner service for a route to ``goal`` (not yet adopted)."""
-        ws, policy = self.ws, self.ws.policy
-        return ws.planner.plan_on(
-            self.id,
-            self.cell,
-            goal,
-            lambda: policy.plan_weight(ws, self.id, ws.now),
-            blocked,
-            policy.heuristic,
-        )
+        """Ask the route policy for a route to ``goal`` (not yet adopted)."""
+        return self.ws.routes.propose(self.ws, self.id, self.cell, goal, blocked)
 
     def adopt(self, path: list[Cell], event: str, reason: str) -> list[Cell]:
         """Take ``path`` as the route: log it and tell the policy the planned times."""
@@ -286,7 +327,7 @@ class Agv:
         for a, b in itertools.pairwise(path):
             times.append(times[-1] + graph.edges[a, b]["length"] / self.speed)
         self.ws.schedules[self.id] = list(zip(path, times, strict=True))
-        self.ws.policy.on_planned(self.ws, self.id, path, times)
+        self.ws.routes.on_planned(self.ws, self.id, path, times)
         self.route = path
         self.ws.log(
             self.id,
@@ -331,8 +372,12 @@ class Agv:
         return self.plan_route(goal, "replanned", "timeout")
 
     # -- driving ---------------------------------------------------------------------
-    def drive(self, goal: Cell, leg: str) -> Generator[simpy.Event, Any, None]:
+    def drive(
+        self, goal: Cell, leg: str, driver: LegDriver | None = None
+    ) -> Generator[simpy.Event, Any, None]:
         """Drive to ``goal`` whatever happens on the way (the time cap ends hopeless runs).
+
+        ``driver(agv, goal)`` drives the leg instead of the reactive core, when given.
 
         Re-planning is bounded: each wait that times out without the AGV
         having moved doubles its patience for the next one (``replan_after``,
@@ -340,14 +385,13 @@ class Agv:
         and a granted move resets it.  A timeout while the cell's holder is
         moving re-plans nothing: the holder is about to free the cell or to
         stand in it, and the next timeout will tell which.  Without this, a
-        congested fleet re-plans every ``replan_after`` T for ever (the storm
-        of issue 10).
+        congested fleet would re-plan every ``replan_after`` T for ever.
         """
         self.goal = goal
         if self.cell == goal:
             return
-        if self.ws.policy.controls_motion:
-            yield from self.ws.policy.drive(self, goal)
+        if driver is not None:
+            yield from driver(self, goal)
             return
         doublings = self._backoffs = 0
         path = self.plan_route(goal, "planned", leg)

@@ -4,7 +4,7 @@ Three channels carry them:
 
 * a parked AGV's ``wake`` event: :class:`TaskAssigned` (from the dispatcher),
   :class:`GiveWay` (from an AGV that waits for its cell, or from the
-  deadlock resolver) or :class:`Booked` (from the ``reservation`` policy);
+  deadlock resolver) or :class:`DriveLeg` (from a motion controller);
 * ``Process.interrupt`` of an AGV waiting for a cell: :class:`Replan` or
   :class:`BackOff` (from the deadlock resolver, or from a parked AGV that needs
   the waiter out of its way);
@@ -36,13 +36,15 @@ workshop_sim.sim.messages.UnknownMessageError: no transition for 'timeout'
 
 from __future__ import annotations
 
-from collections.abc import Sequence, Set
+from collections.abc import Generator, Sequence, Set
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from workshop_sim.core.grid import Cell
 
 if TYPE_CHECKING:
+    import simpy
+
     from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
 
@@ -73,10 +75,15 @@ class GiveWay:
 
 
 @dataclass(frozen=True)
-class Booked:
-    """To a parked AGV: the ``reservation`` policy booked schedules for you; drive them now."""
+class DriveLeg:
+    """Motion controller to a parked AGV: drive ``leg`` (a SimPy process body), then park.
 
-    name: ClassVar[str] = "booked"
+    ``cause`` names what the controller booked, for the state log.
+    """
+
+    leg: Generator[simpy.Event, Any, None]
+    cause: str
+    name: ClassVar[str] = "leg"
 
 
 @dataclass(frozen=True)

@@ -1,22 +1,38 @@
-"""The coordination-policy hook: how a multi-AGV strategy steers route planning.
+"""The two roles a coordination policy plays, as narrow protocols.
 
-A policy is consulted by the planner service right before every route is
-planned and is told about every route that was planned.  It never moves AGVs
-itself; it only chooses the edge weight the planner uses.  It reads the
-workshop only through :class:`WorkshopView` (the simulation's
-:class:`~workshop_sim.sim.workshop.Workshop` is one), so a policy can be tested
-against a hand-made view.  Registered policies are in
+A policy is exactly one of:
+
+:class:`RoutePolicy`
+    The reactive core of :mod:`workshop_sim.sim.agv` moves the AGVs (hold,
+    request, wait, re-plan, give way); the route policy only chooses what each
+    of their plans minimises.  ``none`` and ``load-balancing`` are route policies.
+:class:`MotionController`
+    The controller owns how AGVs move: the AGV process hands it each task and
+    drives what the controller gives it.  ``reservation`` (drive this schedule)
+    and ``pibt`` (the fleet moves one step per tick) are controllers.
+
+A controller that knows when each AGV's committed work ends is also an
+:class:`ArrivalEstimates`; the dispatcher then gives tasks to busy AGVs too
+(:mod:`workshop_sim.sim.tasks`).  The core asks which role a policy plays by its
+type (``isinstance``) and nothing else.  Each class lists what a policy may
+override and what it may call, as SimPy's resources list their extension
+points: a policy overrides the one or two methods its role names.
+
+Policies read the workshop through :class:`WorkshopView` and an AGV through
+:class:`VehicleView`; a controller changes an AGV only through the methods of
+:class:`ControlledAgv` (which :class:`~workshop_sim.sim.agv.Agv` implements), so
+a policy can be tested against hand-made views.  Registered policies are in
 :data:`workshop_sim.policies.registry.POLICIES`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Generator, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Protocol
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Collection, Generator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 from workshop_sim.core.grid import Cell
 from workshop_sim.planning.base import Weight
-from workshop_sim.sim.messages import Booked, UnknownMessageError
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -24,8 +40,8 @@ if TYPE_CHECKING:
     import simpy
 
     from workshop_sim.core.trace import Move
+    from workshop_sim.planning import PlanResult
     from workshop_sim.scenario.model import TaskSpec
-    from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.record_points import RecordPoints
 
 
@@ -52,7 +68,7 @@ class WorkshopView(Protocol):
         The networkx grid graph.  Edge attribute ``length`` is geometric and
         must never be overwritten; a policy writes its own attribute (for
         example ``balanced_length``) and returns that name from
-        :meth:`Policy.plan_weight`.
+        :meth:`RoutePolicy.plan_weight`.
     ``record_points``
         The :class:`~workshop_sim.sim.record_points.RecordPoints` passage log.
     ``moves``
@@ -92,64 +108,176 @@ class WorkshopView(Protocol):
     def held_cells(self) -> dict[Cell, str]: ...
 
 
-class Policy:
-    """The default policy ``"none"``: plan every route on geometric lengths.
+#: A controller's way of driving one AGV one leg, to the goal cell: a SimPy process body.
+LegDriver = Callable[["ControlledAgv", Cell], Generator["simpy.Event", Any, None]]
 
-    Subclasses override :meth:`plan_weight` and :meth:`on_planned`.
 
-    Examples
-    --------
-    >>> Policy().plan_weight(None, "AGV1", 0.0)
-    'length'
+class ControlledAgv(VehicleView, Protocol):
+    """What a :class:`MotionController` may read of an AGV and call on it.
+
+    Read: ``id``, ``index`` (declaration order), ``speed``, ``cell``, ``goal``,
+    ``task``, ``task_id`` and ``idle`` besides :class:`VehicleView`'s.  Call:
+
+    ``serve(task, drive)``
+        The core's way of serving a task: each stop is a leg driven by ``drive``,
+        then the task is completed.
+    ``head_for(route)``
+        Say which route it drives now (its first cell the AGV's, its last the goal).
+    ``request(cell)``, ``traverse(cell, request)``
+        Request a neighbouring cell, and drive into it once granted.
+    ``request_vacant(cell)``, ``depart(cell)``, ``arrive(cell, request, t_depart)``
+        A move ordered by a controller that times it itself.
+    ``complete(task)``
+        Log the task completed and tell the dispatcher.
+    ``standing(task)``
+        Whether the task must end with this AGV parked at its dropoff.
+    ``hand_leg(leg, cause)``
+        Make an idle AGV drive ``leg`` (a generator), then park again.
     """
 
-    name = "none"
-    #: Whether the policy moves the AGVs itself (a traffic controller) instead of routes.
-    controls_motion = False
-    #: Whether the policy knows when each AGV's committed work ends (:meth:`arrival`);
-    #: otherwise the dispatcher gives tasks to idle AGVs only, the nearest first.
-    plans_ahead = False
-    #: The fast search's heuristic for this policy's plans (see
-    #: :meth:`~workshop_sim.planning.grid_search.GridSearch.astar`): ``"exact"`` pays a
-    #: distance table per weight version and suits weights that differ from ``length``
-    #: on much of the map.
-    heuristic = "geometric"
+    id: str
+    index: int
+    speed: float
+    cell: Cell
+    goal: Cell | None
+    task: TaskSpec | None
 
-    def start(self, workshop: Any, seed: int) -> None:
-        """Called once the AGVs are in the workshop, before time 0 runs (a controller starts)."""
+    @property
+    def idle(self) -> bool: ...
 
-    def drive(self, agv: Any, goal: Cell) -> Generator[Any, Any, None]:
-        """A controlling policy's leg of ``agv`` to ``goal``: returns once it is there."""
-        raise NotImplementedError(f"policy {self.name!r} does not move AGVs")
-        yield
+    @property
+    def task_id(self) -> str: ...
 
+    def serve(
+        self, task: TaskSpec, drive: LegDriver | None = None
+    ) -> Generator[simpy.Event, Any, None]: ...
+
+    def head_for(self, route: list[Cell]) -> None: ...
+
+    def request(self, nxt: Cell) -> simpy.Event: ...
+
+    def traverse(self, nxt: Cell, req: simpy.Event) -> Generator[simpy.Event, Any, None]: ...
+
+    def request_vacant(self, nxt: Cell) -> simpy.Event: ...
+
+    def depart(self, nxt: Cell) -> float: ...
+
+    def arrive(self, nxt: Cell, req: simpy.Event, t_depart: float) -> None: ...
+
+    def complete(self, task: TaskSpec) -> None: ...
+
+    def standing(self, task: TaskSpec) -> bool: ...
+
+    def hand_leg(self, leg: Generator[simpy.Event, Any, None], cause: str) -> bool: ...
+
+
+class RoutePolicy(ABC):
+    """A policy that chooses what each route the reactive core plans minimises.
+
+    Override:
+
+    :meth:`plan_weight` (required)
+        The ``weight=`` of the plan an AGV is about to make.
+    :attr:`heuristic`
+        The fast search's heuristic for these weights (see
+        :meth:`~workshop_sim.planning.grid_search.GridSearch.astar`): ``"exact"``
+        pays a distance table per weight version and suits weights that differ
+        from ``length`` on much of the map; default ``"geometric"``.
+    :meth:`on_planned`
+        Hear of every route an AGV adopts, with its planned times.
+    :meth:`start`
+        Set up once the AGVs stand in the workshop, before time 0 runs.
+
+    It may read the workshop through :class:`WorkshopView` and write weight
+    attributes of its graph; it never moves an AGV.  The core calls
+    :meth:`propose`, which is not to be overridden.
+    """
+
+    #: The name a scenario's ``coordination.policy`` gives it (its registry entry's).
+    name: ClassVar[str]
+    heuristic: ClassVar[str] = "geometric"
+
+    def start(self, workshop: WorkshopView, seed: int) -> None:
+        """Called once the AGVs are in the workshop, before time 0 runs."""
+        return
+
+    @abstractmethod
     def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
         """The ``weight=`` for the plan that ``agv_id`` is about to make at ``now``."""
-        return "length"
 
     def on_planned(
         self, workshop: WorkshopView, agv_id: str, route: Sequence[Cell], times: Sequence[float]
     ) -> None:
         """Notification: ``agv_id`` will follow ``route``, reaching ``route[k]`` at ``times[k]``."""
+        return
 
-    def arrival_times(self, workshop: Any, agvs: Sequence[Agv]) -> Callable[[Cell], np.ndarray]:
-        """A :attr:`plans_ahead` policy's estimates: when each of ``agvs`` could reach a cell.
+    def propose(
+        self, workshop: Any, agv_id: str, start: Cell, goal: Cell, blocked: Collection[Cell]
+    ) -> PlanResult:
+        """A route for ``agv_id`` from ``start`` to ``goal`` on this policy's weight and heuristic.
 
-        Returns a function of the cell giving one time per AGV (an array), counting the
-        work each has committed to; it is valid until the next booking (the
-        dispatcher asks again on each assignment round, see
-        :mod:`workshop_sim.sim.tasks`).
+        The weight is computed only when it can matter
+        (:meth:`~workshop_sim.sim.planner_service.PlannerService.plan_on`).
         """
-        raise NotImplementedError(f"policy {self.name!r} does not estimate arrivals")
+        return workshop.planner.plan_on(
+            agv_id,
+            start,
+            goal,
+            lambda: self.plan_weight(workshop, agv_id, workshop.now),
+            blocked,
+            self.heuristic,
+        )
 
-    def serve(self, agv: Agv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
-        """How ``agv`` serves ``task``: by default the reactive core's :meth:`Agv.serve`.
 
-        A policy that plans motion itself (``reservation``) drives the AGV here.
+class MotionController(ABC):
+    """A policy that owns how AGVs move: the AGV process hands it every task.
+
+    Override:
+
+    :meth:`serve` (required)
+        How an AGV serves a task, as a SimPy process body: drive it along a
+        booked schedule (``reservation``), or let ``agv.serve(task, drive)``
+        drive each leg with the controller's own ``drive`` (``pibt``).
+    :meth:`start`
+        Set up once the AGVs stand in the workshop, before time 0 runs (a
+        controller that moves the fleet starts its process here).
+
+    It changes an AGV only through the methods :class:`ControlledAgv` lists,
+    and may hand an idle AGV more to drive (``agv.hand_leg``).  The reactive
+    core (waits, re-planning, deadlock resolution, giving way) is never
+    involved, so no route policy is consulted under a controller.
+    """
+
+    name: ClassVar[str]
+
+    def start(self, workshop: Any, seed: int) -> None:
+        """Called once the AGVs are in the workshop, before time 0 runs."""
+        return
+
+    @abstractmethod
+    def serve(self, agv: ControlledAgv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+        """Drive ``agv`` through ``task`` until it is completed (``agv.complete``)."""
+
+
+class ArrivalEstimates(ABC):
+    """A controller that knows when each AGV's committed work ends.
+
+    Override :meth:`arrival_times` (required).  The dispatcher then gives each
+    task to the AGV with the earliest estimated arrival at its first stop, busy
+    or not (:mod:`workshop_sim.sim.tasks`); without it, to the nearest idle AGV.
+    """
+
+    @abstractmethod
+    def arrival_times(
+        self, workshop: Any, agvs: Sequence[ControlledAgv]
+    ) -> Callable[[Cell], np.ndarray]:
+        """When each of ``agvs`` could reach a cell, counting the work it has committed to.
+
+        Returns a function of the cell giving one time per AGV (an array); it is
+        valid until the next booking (the dispatcher asks again on each
+        assignment round).
         """
-        yield from agv.serve(task)
 
-    def drive_booked(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
-        """Drive what this policy booked for the parked ``agv`` (after a ``Booked`` message)."""
-        raise UnknownMessageError(Booked())
-        yield  # pragma: no cover - makes this a generator
+
+#: Either role: what a workshop runs under.
+Policy = RoutePolicy | MotionController

@@ -8,7 +8,7 @@ tasks to idle AGVs: the nearest idle AGV (octile distance to the task's first
 stop, then AGV index) wins, and a task with a fixed ``agv`` waits for that AGV
 while less urgent tasks may go to others.
 
-A policy that plans ahead (:attr:`~workshop_sim.sim.policy.Policy.plans_ahead`,
+A policy that plans ahead (an :class:`~workshop_sim.sim.policy.ArrivalEstimates`,
 ``reservation``) knows when every AGV's committed work ends; then each task goes
 to the AGV with the earliest estimated arrival at its first stop, busy or not
 (then AGV index).  A task whose earliest AGV is busy stays queued until the
@@ -26,6 +26,7 @@ import numpy as np
 import simpy
 
 from workshop_sim.core.trace import format_detail
+from workshop_sim.sim.policy import ArrivalEstimates
 
 if TYPE_CHECKING:
     from workshop_sim.core.grid import Cell
@@ -86,12 +87,16 @@ class Dispatcher:
 
     def assign(self) -> None:
         """Give the most urgent released tasks to idle AGVs (called on every change)."""
-        idle = [a for a in self.ws.agvs if a.parked and not a.wake.triggered]
+        idle = [a for a in self.ws.agvs if a.idle]
         if self._standing:
             self._release_standing(idle)
         if not idle or not self.store.items:
             return
-        choose = self._by_arrival(idle) if self.ws.policy.plans_ahead else self._nearest(idle)
+        policy = self.ws.policy
+        if isinstance(policy, ArrivalEstimates):
+            choose = self._by_arrival(policy, idle)
+        else:
+            choose = self._nearest(idle)
         # By key: simpy's PriorityItem compares in Python, and the queue is long at scale.
         for item in sorted(self.store.items, key=attrgetter("priority")):
             task = item.item
@@ -128,14 +133,14 @@ class Dispatcher:
 
         return choose
 
-    def _by_arrival(self, idle: list[Agv]) -> Chooser:
+    def _by_arrival(self, policy: ArrivalEstimates, idle: list[Agv]) -> Chooser:
         """The AGV the policy expects at the first stop soonest, busy or not, then AGV index.
 
         When that AGV is busy nothing is chosen (the task stays queued), and the
         AGV is not counted for the less urgent tasks of this round.
         """
         agvs = self.ws.agvs  # in index order
-        times = self.ws.policy.arrival_times(self.ws, agvs)
+        times = policy.arrival_times(self.ws, agvs)
         unclaimed = np.ones(len(agvs), dtype=bool)
         by_id = {a.id: k for k, a in enumerate(agvs)}
 

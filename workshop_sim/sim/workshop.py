@@ -16,7 +16,7 @@ import simpy
 from workshop_sim.core.grid import Cell, GridMap, diagonal_block
 from workshop_sim.core.trace import Event, Move
 from workshop_sim.sim.planner_service import PlannerService
-from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.policy import Policy, RoutePolicy
 from workshop_sim.sim.record_points import RecordPoints
 
 if TYPE_CHECKING:
@@ -44,8 +44,9 @@ class Workshop:
         The floor.
     planner : PlannerService
         Where AGVs get their routes.
-    policy : Policy
-        Coordination policy consulted before every plan.
+    policy : RoutePolicy or MotionController
+        The coordination policy: consulted before every plan of the reactive
+        core, or in charge of all motion (:mod:`workshop_sim.sim.policy`).
     window : float
         Record-point window ``W`` in T.
     replan_after : float
@@ -99,6 +100,16 @@ class Workshop:
         self.events: list[Event] = []
         self.moves: list[Move] = []
         self.schedules: dict[str, list[tuple[Cell, float]]] = {}
+
+    @property
+    def routes(self) -> RoutePolicy:
+        """The route policy the reactive core plans with (none under a motion controller)."""
+        if not isinstance(self.policy, RoutePolicy):
+            raise TypeError(
+                f"policy {self.policy.name!r} moves the AGVs itself; the reactive core "
+                "plans no routes under it"
+            )
+        return self.policy
 
     def add_agv(self, agv: Agv) -> None:
         """Register ``agv`` (its index is its position in :attr:`agvs`)."""

@@ -37,7 +37,7 @@ from workshop_sim.policies.load_balancing.balancing import (
     BalancedWeights,
     SegmentIndex,
 )
-from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.policy import RoutePolicy
 
 if TYPE_CHECKING:
     from workshop_sim.sim.agv import Agv
@@ -250,7 +250,7 @@ def _placed(start: np.ndarray, count: np.ndarray) -> np.ndarray:
     return np.repeat(start, count) + offset
 
 
-class LoadBalancingPolicy(Policy):
+class LoadBalancingPolicy(RoutePolicy):
     """Plan every route on ``balanced_length`` (Section VI, Steps 1–5).
 
     The lengths are kept by one

@@ -7,11 +7,12 @@ tells it to.
 
 from __future__ import annotations
 
-from workshop_sim.sim.policy import Policy
+from workshop_sim.planning.base import Weight
+from workshop_sim.sim.policy import RoutePolicy, WorkshopView
 
 
-class GeometricRoutes(Policy):
-    """The ``none`` policy: plans on ``length``, the fast search's geometric heuristic.
+class GeometricRoutes(RoutePolicy):
+    """The ``none`` policy: plans on ``length``, with the fast search's geometric heuristic.
 
     Examples
     --------
@@ -20,3 +21,6 @@ class GeometricRoutes(Policy):
     """
 
     name = "none"
+
+    def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
+        return "length"

@@ -22,11 +22,10 @@ import simpy
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.errors import UserError
 from workshop_sim.policies.pibt.planner import Pibt, workshop_problem
-from workshop_sim.sim.policy import Policy
+from workshop_sim.sim.policy import ControlledAgv, MotionController
 
 if TYPE_CHECKING:
-    from workshop_sim.scenario.model import Scenario
-    from workshop_sim.sim.agv import Agv
+    from workshop_sim.scenario.model import Scenario, TaskSpec
     from workshop_sim.sim.workshop import Workshop
 
 
@@ -58,7 +57,7 @@ class EndOfInstant(simpy.Event):
         env.schedule(self, priority=2)
 
 
-class PibtTraffic(Policy):
+class PibtTraffic(MotionController):
     """The ``pibt`` policy: the controller owns all motion; AGVs only say where to go.
 
     Examples
@@ -72,7 +71,6 @@ class PibtTraffic(Policy):
     """
 
     name = "pibt"
-    controls_motion = True
 
     def start(self, workshop: Workshop, seed: int) -> None:
         grid = workshop.grid
@@ -87,7 +85,12 @@ class PibtTraffic(Policy):
         self._arrival: dict[int, simpy.Event] = {}
         workshop.env.process(self._run())
 
-    def drive(self, agv: Agv, goal: Cell) -> Generator[simpy.Event, Any, None]:
+    def serve(self, agv: ControlledAgv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+        """The core's pickup and dropoff legs, each driven by :meth:`drive`."""
+        yield from agv.serve(task, self.drive)
+
+    def drive(self, agv: ControlledAgv, goal: Cell) -> Generator[simpy.Event, Any, None]:
+        """One leg: ``goal`` becomes the AGV's PIBT goal; returns once the fleet got it there."""
         self.pibt.set_goal(agv.index, goal)
         arrived = self._arrival[agv.index] = self.ws.env.event()
         yield arrived

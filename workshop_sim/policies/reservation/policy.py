@@ -15,10 +15,11 @@ correct and the miss shows in ``conflict_wait_time``).
 
 Lifelong operation: an idle AGV holds its cell open-ended in the table.  When
 a route needs that cell, the planner books the parked AGV a short schedule
-aside, in the same table; the AGV is woken with a :class:`Booked` message and
-drives it (``yielded`` event, ``reason=aside-for-ID``).  An AGV still driving
-gets the aside appended to what it has booked.  The reactive core (waiting,
-re-planning, deadlock resolution, give-way) is never involved.
+aside, in the same table; the AGV is handed its bookings to drive
+(:meth:`~workshop_sim.sim.agv.Agv.hand_leg`) and drives them (``yielded`` event,
+``reason=aside-for-ID``).  An AGV still driving gets the aside appended to what
+it has booked.  The reactive core (waiting, re-planning, deadlock resolution,
+give-way) is never involved.
 
 Order: tasks are planned when they are assigned, and the dispatcher assigns the
 most urgent released tasks first, so within one instant urgent tasks book
@@ -72,12 +73,15 @@ from workshop_sim.policies.reservation.batch import Request, plan_batch
 from workshop_sim.policies.reservation.options import ReservationOptions
 from workshop_sim.policies.reservation.planner import Commitment, PlanOutcome, ReservationPlanner
 from workshop_sim.policies.reservation.schedule import Schedule
-from workshop_sim.sim.messages import Booked
-from workshop_sim.sim.policy import Policy, WorkshopView
+from workshop_sim.sim.policy import (
+    ArrivalEstimates,
+    ControlledAgv,
+    MotionController,
+    WorkshopView,
+)
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import TaskSpec
-    from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
 
 log = logging.getLogger("workshop_sim.policies.reservation.policy")
@@ -90,7 +94,7 @@ SUBOPTIMALITY = 1.3
 MIN_LOGGED_WAIT = 1e-6
 
 
-class ReservationPolicy(Policy):
+class ReservationPolicy(MotionController, ArrivalEstimates):
     """Plan each task's whole schedule ahead in a shared reservation table (see module docs).
 
     Attributes
@@ -104,7 +108,6 @@ class ReservationPolicy(Policy):
     """
 
     name = "reservation"
-    plans_ahead = True
 
     def __init__(self, options: ReservationOptions | None = None) -> None:
         super().__init__()
@@ -122,18 +125,20 @@ class ReservationPolicy(Policy):
         self._batch_done: simpy.Event | None = None
         self._batches = 0
 
-    def start(self, workshop: Any, seed: int) -> None:
+    def start(self, workshop: Workshop, seed: int) -> None:
+        self.ws = workshop
         self._seed = seed
 
     # -- weights ----------------------------------------------------------------------
-    def plan_weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
+    def _weight(self, workshop: WorkshopView, agv_id: str, now: float) -> Weight:
+        """The spatial weight of ``agv_id``'s next schedule: ``length`` or the balanced one."""
         if self._balancer is None:
             return "length"
         return self._balancer.plan_weight(workshop, agv_id, now)
 
     # -- dispatch ---------------------------------------------------------------------
     def arrival_times(
-        self, workshop: Workshop, agvs: Sequence[Agv]
+        self, workshop: Workshop, agvs: Sequence[ControlledAgv]
     ) -> Callable[[Cell], np.ndarray]:
         """Where and when each AGV's bookings end, plus the shortest drive from there.
 
@@ -178,20 +183,20 @@ class ReservationPolicy(Policy):
             self._booked[c.owner].append(c)
             agv = ws.by_id[c.owner]
             news = self._news.get(c.owner)
-            if agv.parked and not agv.wake.triggered:
-                agv.wake.succeed(Booked())
-            elif news is not None and not news.triggered:
+            if agv.hand_leg(self._drive_booked(agv), "booked"):
+                continue
+            if news is not None and not news.triggered:
                 news.succeed()
 
-    def serve(self, agv: Agv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
+    def serve(self, agv: ControlledAgv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
         """Book a schedule for ``task`` (retrying until one is found), then drive it."""
-        ws = agv.ws
+        ws = self.ws
         planner = self._attach(ws)
         stops = [tuple(c) for c in (task.pickup, task.dropoff) if c is not None]
         attempt = 0
         while True:
-            weight = self.plan_weight(ws, agv.id, ws.now)
-            stay = agv.dispatcher.is_standing(task)
+            weight = self._weight(ws, agv.id, ws.now)
+            stay = agv.standing(task)
             if self.refine:
                 outcome, own = yield from self._plan_in_batch(
                     ws, Request(agv.id, tuple(stops), task.priority, weight, stay)
@@ -215,7 +220,7 @@ class ReservationPolicy(Policy):
                 news.succeed()
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
-            yield from self.drive_booked(agv)
+            yield from self._drive_booked(agv)
         s = outcome.schedule
         self._log_leg(agv, task, s, 0)
         if own is None:
@@ -267,21 +272,21 @@ class ReservationPolicy(Policy):
             owns.update((c.owner, c) for c in booked if c.reason == "task")
         done.succeed((outcomes, owns))
 
-    def _resume(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
+    def _resume(self, agv: ControlledAgv) -> Generator[simpy.Event, Any, None]:
         # After the AGV has parked and the dispatcher has had its chance, in this instant.
-        yield agv.ws.env.timeout(0)
-        if agv.parked and not agv.wake.triggered and self._booked[agv.id]:
-            agv.wake.succeed(Booked())
+        yield self.ws.env.timeout(0)
+        if self._booked[agv.id]:
+            agv.hand_leg(self._drive_booked(agv), "booked")
 
     # -- driving ---------------------------------------------------------------------
-    def drive_booked(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
+    def _drive_booked(self, agv: ControlledAgv) -> Generator[simpy.Event, Any, None]:
         """Drive everything booked for ``agv``, in booking order."""
         queue = self._booked[agv.id]
         while queue:
             yield from self._drive(agv, queue.popleft())
 
-    def _drive(self, agv: Agv, booking: Commitment) -> Generator[simpy.Event, Any, None]:
-        ws = agv.ws
+    def _drive(self, agv: ControlledAgv, booking: Commitment) -> Generator[simpy.Event, Any, None]:
+        ws = self.ws
         env = ws.env
         s = booking.schedule
         task = agv.task if booking.reason == "task" else None
@@ -299,13 +304,12 @@ class ReservationPolicy(Policy):
         cells = s.cells
         departs = [m.t_depart for m in s.moves] + [s.t_end]
         ws.schedules[agv.id] = list(zip(cells, departs, strict=True))
-        agv.route = cells
-        agv.goal = s.end
+        agv.head_for(cells)
         for k, m in enumerate(s.moves):
             if k == pickup_at:
                 self._log_leg(agv, task, s, 1)
             if k == done_at:
-                self._complete(agv, task)
+                agv.complete(task)
                 rest = Schedule(m.src, env.now, s.moves[k:])
                 self._booked[agv.id].appendleft(Commitment(agv.id, rest, "park"))
                 return
@@ -328,13 +332,13 @@ class ReservationPolicy(Policy):
             if m.diagonal and ws.block(m.src, m.dst).users:
                 self._miss(agv, "block", cell=m.dst, block=diagonal_block(m.src, m.dst))
             yield from agv.traverse(m.dst, req)
-            agv.route = cells[k + 1 :]
+            agv.head_for(cells[k + 1 :])
         if pickup_at == len(s.moves):
             self._log_leg(agv, task, s, 1)
         if done_at == len(s.moves):
-            self._complete(agv, task)
+            agv.complete(task)
 
-    def _log_leg(self, agv: Agv, task: TaskSpec, s: Schedule, leg: int) -> None:
+    def _log_leg(self, agv: ControlledAgv, task: TaskSpec, s: Schedule, leg: int) -> None:
         """The ``planned`` event of leg ``leg`` (0: to the first stop), as the reactive core's.
 
         The whole schedule was booked at once; the dropoff leg's event is logged
@@ -347,7 +351,7 @@ class ReservationPolicy(Policy):
         t1 = s.moves[last - 1].t_arrive if last else s.t_start
         driving = sum(m.t_arrive - m.t_depart for m in s.moves[first:last])
         stops = [c for c in (task.pickup, task.dropoff) if c is not None]
-        agv.ws.log(
+        self.ws.log(
             agv.id,
             task.id,
             "planned",
@@ -360,16 +364,11 @@ class ReservationPolicy(Policy):
             ),
         )
 
-    def _complete(self, agv: Agv, task: TaskSpec) -> None:
-        agv.ws.log(agv.id, task.id, "completed", format_detail(at=agv.cell))
-        agv.dispatcher.completed(task, agv)
-        agv.task = None
-
     def _wait_granted(
-        self, agv: Agv, req: simpy.Event, cell: tuple[int, int]
+        self, agv: ControlledAgv, req: simpy.Event, cell: tuple[int, int]
     ) -> Generator[simpy.Event, Any, None]:
         # Only reached after a miss: wait like a conflict, so that the trace stays valid.
-        ws = agv.ws
+        ws = self.ws
         t0 = ws.now
         holder = ws.holder(cell)
         ws.log(
@@ -386,8 +385,8 @@ class ReservationPolicy(Policy):
             format_detail(cell=cell, waited=float(ws.now - t0), outcome="granted"),
         )
 
-    def _miss(self, agv: Agv, kind: str, **fields: Any) -> None:
+    def _miss(self, agv: ControlledAgv, kind: str, **fields: Any) -> None:
         self.misses += 1
         detail = format_detail(kind=kind, **fields)
-        agv.ws.log(agv.id, agv.task_id, "reservation_miss", detail)
-        log.error("%.6f %s: table and simulator disagree: %s", agv.ws.now, agv.id, detail)
+        self.ws.log(agv.id, agv.task_id, "reservation_miss", detail)
+        log.error("%.6f %s: table and simulator disagree: %s", self.ws.now, agv.id, detail)
