@@ -66,3 +66,12 @@ def test_ci_runs_the_readme_test_command():
     ci = (root / ".ci" / "run").read_text()
     command = _test_command(_quickstart(readme))
     assert [ln.strip() for ln in ci.splitlines() if "pytest" in ln and "pip" not in ln] == [command]
+
+
+def test_the_readme_and_the_index_list_every_doc():
+    root = Path(__file__).parents[1]
+    docs = sorted(p.name for p in (root / "docs").glob("*.md"))
+    readme = (root / "README.md").read_text().split("## Documentation", 1)[1]
+    index = (root / "docs" / "index.md").read_text().split("## Where to read more", 1)[1]
+    assert [d for d in docs if f"`docs/{d}`" not in readme] == []
+    assert [d for d in docs if d != "index.md" and f"]({d})" not in index] == []
