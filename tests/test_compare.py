@@ -121,7 +121,7 @@ def test_policy_sees_driven_moving_and_planned_traffic_of_others_only():
         held_cells=lambda: {(0, 4): "A", (0, 1): "B", (0, 3): "C", (0, 2): "C"},
     )
     policy = LoadBalancingPolicy()
-    assert policy.traffic(ws, "A", 1.5) == {
+    assert traffic(policy, ws, "A", 1.5) == {
         "B": [((0, 0), (0, 1), 0.5), ((0, 1), (0, 2), 1.5)],
         "C": [((0, 3), (0, 2), 1.0)],
     }
@@ -257,6 +257,25 @@ def test_run_seed_draws_the_generated_tasks(tmp_path):
     assert released(1) != released(2)
 
 
+def traffic(policy, workshop, agv_id, now):
+    """Other AGVs' passages around ``now``, gathered in full: driven in ``[now - W, now)``
+    (a move in progress from its record point) and planned, each AGV's in time order
+    (ties: driven first, newest first), the AGVs in id order -- the order in which the
+    balancer multiplies them.  The reference for the policy's kept, coded passages."""
+    gathered = {name: (d, []) for name, d in policy._driven(workshop, agv_id, now).items()}
+    for other, agv, schedule in policy._others(workshop, agv_id):
+        driven, planned = gathered.setdefault(other, ([], []))
+        planned.append(policy._planned(workshop, other, agv, schedule, driven, now, None))
+    out = {}
+    for name, (driven, planned) in sorted(gathered.items()):
+        ps = list(driven)
+        for plan, which, shift in planned:
+            cells, times = plan.cells, plan.times
+            ps.extend((cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which))
+        out[name] = sorted(ps, key=lambda p: p[2])
+    return out
+
+
 class CheckedBalancing(LoadBalancingPolicy):
     """Load balancing that, at every plan, recomputes the weights from ``traffic()`` in full."""
 
@@ -267,7 +286,7 @@ class CheckedBalancing(LoadBalancingPolicy):
         graph = nx.Graph((u, v, {"length": d}) for u, v, d in workshop.graph.edges(data="length"))
         held = {c: a for c, a in workshop.held_cells().items() if a != agv_id}
         table = balanced_lengths(
-            graph, self.traffic(workshop, agv_id, now), workshop.window, occupied=held
+            graph, traffic(self, workshop, agv_id, now), workshop.window, occupied=held
         )
         apply_balanced_lengths(graph, table)
         assert {segment_key(u, v): d[attr] for u, v, d in workshop.graph.edges(data=True)} == {

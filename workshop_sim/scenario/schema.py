@@ -273,7 +273,8 @@ def coordination_doc() -> type[CoordinationBase]:
     """
     from workshop_sim.policies.registry import POLICIES
 
-    fields: dict[str, Any] = {}
+    names = {"type": "string", "enum": list(POLICIES), "description": "a registered policy"}
+    fields: dict[str, Any] = {"policy": (Annotated[str, WithJsonSchema(names)], "none")}
     for entry in POLICIES.values():
         if entry.options is None:
             continue

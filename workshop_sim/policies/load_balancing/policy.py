@@ -169,8 +169,8 @@ class _Passages(NamedTuple):
         driven: list[Passage],
         planned: tuple[PlannedRoute, slice | np.ndarray, float] | None,
     ) -> _Passages:
-        """``driven`` (any order; ties keep it, as :meth:`LoadBalancingPolicy.traffic`
-        sorts), then the ``planned`` ones, which start at now."""
+        """``driven`` (any order; ties keep it, in time order), then the ``planned``
+        ones, which start at now."""
         if driven:
             driven = sorted(driven, key=_entry_time)
             codes = [_code(index, u, v) for u, v, _t in driven]
@@ -278,25 +278,6 @@ class LoadBalancingPolicy(RoutePolicy):
         """The balancer's output for the latest plan (segment -> BalancedSegment)."""
         return {} if self._weights is None else self._weights.table()
 
-    def _gather(
-        self, workshop: WorkshopView, agv_id: str, now: float, index: SegmentIndex | None
-    ) -> dict[str, tuple[list[Passage], list[tuple[PlannedRoute, slice | np.ndarray, float]]]]:
-        """Per other AGV: its driven passages (trace order) and its planned ones still to come.
-
-        Finished moves come from the trace, newest first (it is appended on
-        arrival, so the scan stops at the first arrival before ``now - W``); a
-        move in progress is the AGV's latest passage in its segment's record point.
-        Schedules are taken apart once each (:class:`PlannedRoute`, cached until
-        the AGV plans again).
-        """
-        out: dict[str, tuple[list[Passage], list]] = {
-            name: (driven, []) for name, driven in self._driven(workshop, agv_id, now).items()
-        }
-        for other, agv, schedule in self._others(workshop, agv_id):
-            driven, planned = out.setdefault(other, ([], []))
-            planned.append(self._planned(workshop, other, agv, schedule, driven, now, index))
-        return out
-
     @staticmethod
     def _driven(workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
         """Other AGVs' finished moves entered within ``[now - W, now)``, newest first."""
@@ -346,26 +327,18 @@ class LoadBalancingPolicy(RoutePolicy):
         which, shift = plan.remaining(route, moving, now)
         return plan, which, shift
 
-    def traffic(self, workshop: WorkshopView, agv_id: str, now: float) -> dict[str, list[Passage]]:
-        """Other AGVs' passages around ``now``: driven in ``[now - W, now)`` and planned.
-
-        Each AGV's passages are in time order (ties: driven first, newest first),
-        the AGVs in id order: the order in which the balancer multiplies them.
-        """
-        out = {}
-        for name, (driven, planned) in sorted(self._gather(workshop, agv_id, now, None).items()):
-            ps = list(driven)
-            for plan, which, shift in planned:
-                cells, times = plan.cells, plan.times
-                ps.extend((cells[i], cells[i + 1], times[i] + shift) for i in plan.passages(which))
-            out[name] = sorted(ps, key=lambda p: p[2])
-        return out
-
     def _coded(
         self, workshop: WorkshopView, agv_id: str, now: float, index: SegmentIndex
     ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
-        """The passages :meth:`traffic` lists, as arrays: AGV names, and per passage the
-        AGV's code (its place in the names), the segment code and the entry time.
+        """Other AGVs' passages around ``now`` (driven in ``[now - W, now)``, and planned),
+        as arrays: AGV names, and per passage the AGV's code (its place in the names),
+        the segment code and the entry time.
+
+        Finished moves come from the trace, newest first (it is appended on
+        arrival, so the scan stops at the first arrival before ``now - W``); a
+        move in progress is the AGV's latest passage in its segment's record
+        point.  Schedules are taken apart once each (:class:`PlannedRoute`,
+        cached until the AGV plans again).
 
         Several AGVs plan at the same instant (a batch of tasks, a deadlock's
         candidates), and between their plans most of the others do not change.
