@@ -1,6 +1,6 @@
 """Growth of CPU per simulated move from a small to a large fleet, measured in interleaved rounds.
 
-The issue-10 target is a ratio: under ``reservation``, CPU per move at 200 AGVs over CPU per
+The target is a ratio: under ``reservation``, CPU per move at 200 AGVs over CPU per
 move at 25 (``fleet_scenario(N, 5, seed)``, seeds 1-3) at most 1.5.  On a shared machine a
 ratio of two runs taken minutes apart measures the load as much as the code, so each round
 runs, for every seed, the small fleet and then the large one back to back (each a capped

@@ -1,6 +1,6 @@
 """Benchmark of replay.html on the 20-AGV, 200-job runs of bench_plots.py (about 30k moves).
 
-Targets (issue 14): the page is at most 5 MB and ready (trace parsed, first
+Targets: the page is at most 5 MB and ready (trace parsed, first
 frame drawn: ``data-ready="true"``) within 2 s in headless Chromium.
 
 For each instance seed, the run is simulated once into a temporary folder

@@ -10,8 +10,8 @@ time the workers spend in the run function with 1 and 2 workers (a process
 pool mapping a timed wrapper): equal sums mean the runs parallelise without
 overhead, whatever share of the cores the machine gives this process.
 
-On a machine shared with other sessions the kernel's autogroup scheduling
-(``/proc/sys/kernel/sched_autogroup_enabled``) gives each session an equal
+On a machine shared with other users the kernel's autogroup scheduling
+(``/proc/sys/kernel/sched_autogroup_enabled``) gives each terminal and its children an equal
 share of the cores, however many processes it runs: while the cores are
 saturated by others, a second worker cannot make a sweep faster.
 
