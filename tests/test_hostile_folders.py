@@ -415,3 +415,128 @@ def test_nothing_beside_out_that_the_tool_did_not_create_is_touched(
             assert read_marker(box / "r") is not None
     finally:
         os.chdir(cwd)
+
+
+# -- 2. a sweep's name is an identifier ------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["../../escape", "/tmp/workshop-sim-absolute", "=cmd|calc", ".x"])
+def test_a_sweep_name_that_is_not_an_identifier_is_refused_at_its_line(box, name):
+    (box / "w.yaml").write_text(f"name: {json.dumps(name)}\n{SWEEP}")
+    before_parent = sorted(os.listdir(box.parent))
+    err = refused(box, "sweep", "w.yaml", "--jobs", "1")
+    assert err.startswith("w.yaml:1:7: name: must be an identifier"), err
+    assert "--out" not in err
+    assert sorted(os.listdir(box.parent)) == before_parent
+    assert not Path("/tmp/workshop-sim-absolute").exists()
+
+
+def test_a_sweep_named_after_a_file_that_is_not_an_identifier_is_refused(box):
+    (box / "=cmd.yaml").write_text(SWEEP)
+    err = refused(box, "sweep", "=cmd.yaml", "--jobs", "1")
+    assert err.startswith("=cmd.yaml:1:1: name: the sweep is named after its file"), err
+    assert "--out" not in err
+
+
+@HYPOTHESIS
+@given(st.text(st.characters(codec="utf-8", exclude_categories=["Cs"]), min_size=1, max_size=70))
+def test_a_sweep_name_is_accepted_exactly_when_it_is_an_identifier(tmp_path_factory, name):
+    from workshop_sim.core.errors import UserError
+    from workshop_sim.core.limits import is_identifier
+    from workshop_sim.sweep.design import load_sweep
+
+    box = tmp_path_factory.mktemp("name")
+    (box / "s.yaml").write_text(SCENARIO)
+    (box / "w.yaml").write_text(f"name: {json.dumps(name)}\n{SWEEP}")
+    try:
+        sweep = load_sweep(box / "w.yaml")
+    except UserError as exc:
+        assert not is_identifier(name), exc
+        assert all(m.startswith(f"{box / 'w.yaml'}:") for m in exc.messages), exc
+    else:
+        assert is_identifier(name) and sweep.name == name
+
+
+# -- 8. factor levels reach the CSVs as data ---------------------------------------------
+
+FORMULAS = ["=cmd|' /C calc'!A0", "+SUM(1,2)", "@A1", "-2+3", '=HYPERLINK("http://x")']
+
+
+def _cells(path: Path, column: str) -> list[str]:
+    import csv
+
+    with path.open(newline="") as fh:
+        return [row[column] for row in csv.DictReader(fh)]
+
+
+def test_formula_levels_reach_results_and_summary_guarded(box):
+    from workshop_sim.io.results import FORMULA_CHARS
+
+    levels = json.dumps(FORMULAS)
+    (box / "w.yaml").write_text(f"scenario: s.yaml\nfactors:\n  description: {levels}\n")
+    code, _o, err = cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1")
+    assert code == 0, err
+    for name in ("results.csv", "summary.csv"):
+        cells = _cells(box / "swx" / name, "description")
+        assert cells == ["'" + f for f in FORMULAS], name
+        assert not [c for c in cells if c.startswith(FORMULA_CHARS)]
+    before = tree(box)
+    code, _o, err = cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1", "--resume")
+    assert code == 0, err  # the guarded text is the level's text: resume agrees with it
+    assert {k: v for k, v in tree(box).items() if k != "swx/run.json"} == {
+        k: v for k, v in before.items() if k != "swx/run.json"
+    }
+
+
+@HYPOTHESIS
+@given(st.text(st.characters(codec="utf-8", exclude_categories=["Cs"]), min_size=1, max_size=20))
+def test_any_level_string_reaches_the_csv_files_guarded(tmp_path_factory, level):
+    from workshop_sim.core.errors import UserError
+    from workshop_sim.io.results import FORMULA_CHARS
+    from workshop_sim.sweep.design import load_sweep
+    from workshop_sim.sweep.results_file import ResultsFile, run_row
+    from workshop_sim.sweep.summary import summarise, write_summary
+
+    box = tmp_path_factory.mktemp("level")
+    (box / "s.yaml").write_text(SCENARIO)
+    quoted = json.dumps(level, ensure_ascii=False)
+    (box / "w.yaml").write_text(f"scenario: s.yaml\nfactors:\n  description: [{quoted}]\n")
+    try:
+        sweep = load_sweep(box / "w.yaml")
+    except UserError:
+        return  # a character YAML does not allow: refused as input, nothing to write
+    results = ResultsFile.create(box / "results.csv", sweep)
+    for run in sweep.runs:
+        results.add(run_row(sweep, run, {"makespan": 1.0}))
+    write_summary(box / "summary.csv", summarise(sweep, results.rows, ["makespan"]))
+    for name in ("results.csv", "summary.csv"):
+        (cell,) = _cells(box / name, "description")
+        assert not cell.startswith(FORMULA_CHARS)
+        assert cell in (level, "'" + level)
+    assert ResultsFile.resume(box / "results.csv", sweep).finished == {0}
+
+
+# -- 9. a row edited to status=error runs again on --resume -----------------------------
+
+
+def test_a_row_edited_to_error_runs_again_on_resume(box):
+    (box / "w.yaml").write_text(SWEEP)
+    assert cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1")[0] == 0
+    path = box / "swx" / "results.csv"
+    good = path.read_bytes()
+    lines = path.read_text().splitlines(keepends=True)
+    lines[1] = lines[1].replace(",ok,", ",error,", 1)
+    path.write_text("".join(lines))
+    code, out, err = cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1", "--resume")
+    assert code == 0, err
+    assert "2 of 2 runs finished (1 this time, 0 errors)" in out
+    assert path.read_bytes() == good
+
+
+def test_a_row_with_an_unknown_status_is_refused_on_resume(box):
+    (box / "w.yaml").write_text(SWEEP)
+    assert cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1")[0] == 0
+    path = box / "swx" / "results.csv"
+    path.write_text(path.read_text().replace(",ok,", ",done,", 1))
+    err = refused(box, "sweep", "w.yaml", "--out", "swx", "--jobs", "1", "--resume")
+    assert err.startswith(f"{path}:2:1: status: expected ok or error, got 'done'"), err

@@ -33,9 +33,11 @@ import numpy as np
 from pydantic import Field, ValidationError
 
 from workshop_sim.core.errors import Diagnostic, UserError
+from workshop_sim.core.limits import ID_RULE, is_identifier
+from workshop_sim.io.results import spreadsheet_safe
 from workshop_sim.scenario.load import EXTENSION, _read, check_marked, schema_problems
 from workshop_sim.scenario.marks import KeyPath, MarkedDocument, compose, graft, split_key
-from workshop_sim.scenario.schema import _Section
+from workshop_sim.scenario.schema import Identifier, _Section
 
 #: At most this many runs in one sweep (factor combinations x replications).
 MAX_RUNS = 10_000
@@ -54,7 +56,9 @@ class SweepDoc(_Section):
     """A sweep file as written in YAML."""
 
     scenario: Annotated[str, Field(min_length=1, description="scenario file, relative to this")]
-    name: Annotated[str, Field(min_length=1)] | None = None
+    name: Identifier | None = Field(
+        default=None, description="names the default folder sweeps/NAME (default: the file name)"
+    )
     description: str | None = None
     replications: Annotated[int, Field(ge=1, le=MAX_RUNS)] = 1
     seed: Annotated[int, Field(ge=0)] = 0
@@ -130,14 +134,20 @@ class Sweep:
 
 
 def level_text(value: Any) -> str:
-    """A factor level as text: strings as they are, anything else as JSON.
+    """A factor level as written in the CSV files: strings kept data, anything else as JSON.
+
+    A string that a spreadsheet would read as a formula gets a leading ``'``
+    (:func:`workshop_sim.io.results.spreadsheet_safe`); this is the one text of a
+    level, so ``results.csv``, ``summary.csv`` and ``--resume`` agree on it.
 
     Examples
     --------
     >>> level_text("none"), level_text(4), level_text(True), level_text([1, 2])
     ('none', '4', 'true', '[1, 2]')
+    >>> level_text("=cmd|' /C calc'!A0"), level_text("-2+3"), level_text(-2)
+    ("'=cmd|' /C calc'!A0", "'-2+3", '-2')
     """
-    return value if isinstance(value, str) else json.dumps(value)
+    return spreadsheet_safe(value) if isinstance(value, str) else json.dumps(value)
 
 
 def replication_seeds(seed: int, replications: int) -> tuple[int, ...]:
@@ -308,6 +318,18 @@ def load_sweep(path: str | Path) -> Sweep:
     except ValidationError as exc:
         raise UserError(schema_problems(exc, marked, SweepDoc)) from None
     problems = _factor_problems(doc, marked)
+    name = doc.name or path.stem.removesuffix(".sweep")
+    if doc.name is None and not is_identifier(name):
+        problems.append(
+            Diagnostic(
+                str(path),
+                1,
+                1,
+                "name",
+                f"the sweep is named after its file, {name!r}, and a name {ID_RULE}; "
+                "add a name: line",
+            )
+        )
     n_runs = doc.replications
     for levels in doc.factors.values():
         n_runs *= len(levels)
@@ -340,7 +362,6 @@ def load_sweep(path: str | Path) -> Sweep:
     documents: list[dict[str, Any]] = []
     runs: list[Run] = []
     sources: set[str] = set()
-    name = doc.name or path.stem.removesuffix(".sweep")
     for choice in itertools.product(*(range(len(v)) for v in doc.factors.values())):
         levels = tuple((k, doc.factors[k][i]) for k, i in zip(keys, choice, strict=True))
         sets = fixed + [

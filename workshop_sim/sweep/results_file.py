@@ -2,13 +2,16 @@
 
 The columns are ``run_id``, the factor columns, ``replication``, ``seed``,
 ``status`` (``ok`` or ``error``), ``message`` (the error), then every scalar
-metric.  Each row is written with one ``write`` and flushed to disk, so a
-killed sweep keeps every row it finished; a torn last line (a kill in the
-middle of a write) is dropped when the sweep resumes.  When a row brings a
+metric.  Factor levels and messages are kept data for spreadsheets (a
+leading ``'`` before ``= + - @``).  Each row is written with one ``write``
+and flushed to disk, so a killed sweep keeps every row it finished; a torn
+last line (a kill in the middle of a write) is dropped when the sweep
+resumes.  When a row brings a
 metric no earlier row had (the first successful run after errors), the file
 is rewritten with the wider header, atomically.  A finished sweep rewrites it
 sorted by ``run_id``, so the same sweep gives the same file whatever the
-executor and the order the runs finished in.
+executor and the order the runs finished in.  ``--resume`` runs again every
+run whose row says ``status=error``, replacing that row.
 """
 
 from __future__ import annotations
@@ -22,10 +25,13 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.core.errors import Diagnostic, UserError
-from workshop_sim.io.results import atomic_file, write_marker
+from workshop_sim.io.results import atomic_file, spreadsheet_safe, write_marker
 from workshop_sim.sweep.design import Run, Sweep
 
 FILE_NAME = "results.csv"
+
+#: The ``status`` of a row: the run finished, or it raised (and runs again on ``--resume``).
+STATUSES = ("ok", "error")
 
 
 def fixed_columns(sweep: Sweep) -> list[str]:
@@ -56,8 +62,8 @@ def run_row(
         "replication": str(run.replication),
         "seed": str(run.seed),
         "status": "ok" if metrics is not None else "error",
-        # One line per row: a message never breaks the table.
-        "message": " ".join(error.split()),
+        # One line per row: a message never breaks the table, nor becomes a formula.
+        "message": spreadsheet_safe(" ".join(error.split())),
     }
     for k, v in (metrics or {}).items():
         if k not in row:
@@ -133,9 +139,18 @@ class ResultsFile:
                 )
             if row["run_id"] in seen:
                 raise UserError([Diagnostic(name, n, 1, "run_id", "run listed twice")])
+            if row["status"] not in STATUSES:
+                problem = f"expected ok or error, got {row['status']!r}"
+                raise UserError([Diagnostic(name, n, 1, "status", problem)])
             seen.add(row["run_id"])
             rows.append({k: v for k, v in row.items() if k is not None})
-        return cls(path, columns, rows)
+        # A run recorded as an error is not a result: it runs again (the row goes at once,
+        # so that a killed resume never finds it listed twice).
+        kept = [r for r in rows if r["status"] == "ok"]
+        results = cls(path, columns, kept)
+        if len(kept) < len(rows):
+            results._rewrite()
+        return results
 
     @property
     def finished(self) -> set[int]:
