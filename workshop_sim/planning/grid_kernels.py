@@ -356,9 +356,8 @@ def distances_to(t: int, w: np.ndarray, into: np.ndarray, into_edge: np.ndarray)
     whatever order the nodes are settled in, so the table is the one any
     exact Dijkstra computes (``scipy.sparse.csgraph.dijkstra``'s included).
     The heap is indexed (one entry per node, lowered in place), four-ary
-    (shallower: a quarter less CPU than a binary one on the warehouse map),
-    and keeps each entry's distance beside its node, so that sifting reads
-    no other array.
+    (shallower than a binary one, so fewer sifting steps), and keeps each
+    entry's distance beside its node, so that sifting reads no other array.
 
     Examples
     --------

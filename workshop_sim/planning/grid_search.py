@@ -77,8 +77,8 @@ F_DIGITS = 9
 F_SCALE = 10.0**F_DIGITS
 
 #: Expansions after which A* checks once whether blocked cells box the goal in, and the
-#: largest region around the goal that check explores (a warehouse aisle is ~10 cells; one in
-#: eight re-plans on the warehouse map with 100 cells held expands more than 256 nodes).
+#: largest region around the goal that check explores (a warehouse aisle is about 10 cells,
+#: and most re-plans around held cells expand fewer than 256 nodes).
 ENCLOSURE_AFTER = 256
 ENCLOSURE_SIZE = 32
 
@@ -373,8 +373,8 @@ class GridSearch:
     # -- search -------------------------------------------------------------------
     def blocked_mask(self, cells: Collection[Cell]) -> bytearray:
         """A mask (one byte per node) with ``cells`` set; cells off the graph are ignored."""
-        # One dictionary lookup per cell: for the hundred-odd cells of a re-plan, three times
-        # cheaper than mapping them with numpy (whose per-call costs dominate at that size).
+        # One dictionary lookup per cell: for the hundred-odd cells of a re-plan, numpy's
+        # per-call costs would outweigh what its vectorised mapping saves.
         mask = bytearray(self.n)
         get = self.index.get
         for c in cells:
