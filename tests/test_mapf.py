@@ -104,7 +104,7 @@ def test_pibt_moves_are_valid_in_both_rules(inst):
 
 @pytest.mark.parametrize(("n", "anchor"), [(50, 1376), (100, 3220), (200, 6916), (400, 18864)])
 def test_pibt_soc_within_ten_percent_of_the_reference_pibt(data_dir, n, anchor):
-    # The anchor: the reference Python PIBT on the first N rows, 4-connected (issue 11).
+    # The anchor: the reference Python PIBT on the first N rows, 4-connected.
     inst = load_instance(
         data_dir / "random-32-32-10.map", data_dir / "random-32-32-10-random-1.scen", n, 4
     )

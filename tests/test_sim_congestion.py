@@ -37,9 +37,9 @@ def gridlock(until: float):
 
 
 def test_a_corridor_gridlock_is_pushed_apart_and_every_job_completes():
-    # Before issue 10 this cycle had no resolution (action=none every 3 T) and every AGV
-    # re-planned every replan_after T until the cap: 5,336 plans and 0 jobs in 1,000 T,
-    # 160,000 plans in 30,000 T.  A huge cap shows that the run now ends by itself.
+    # Without the push this cycle has no resolution (action=none every 3 T) and every AGV
+    # re-plans every replan_after T until the cap.  A huge cap shows that the run ends
+    # by itself.
     scenario = gridlock(until=1e6)
     result = simulate(scenario)
     assert event_lines(result, {"deadlock", "yielded", "completed"})[:6] == [
@@ -62,7 +62,7 @@ def test_a_stand_off_that_can_never_clear_does_a_bounded_amount_of_work():
     # Two AGVs that must swap ends of a dead-end line: nobody can ever pass.  They give
     # way in turn, but each back-off pauses twice as long as the one before and each
     # fruitless wait doubles the patience, so up to the huge cap only a few hundred
-    # events happen (before issue 10: one round every few T, about a million events).
+    # events happen (without the doubling: one round every few T, about a million events).
     scenario = tiny_scenario(
         "....",
         [("A", (0, 1)), ("B", (0, 2))],
