@@ -9,7 +9,12 @@ is reproduced exactly, then generalised with hypothesis where it can be.
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -17,6 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.test_hostile import HYPOTHESIS, SCENARIO, assert_clean, box, cli, refused, tree
+from tests.test_sweep import SLOW, start, sweep_file, wait_for_rows
 
 __all__ = ["box"]  # the fixture, imported for the tests below
 
@@ -176,3 +182,130 @@ def test_any_float_text_given_to_plot_is_a_clean_answer(template, tmp_path_facto
     name, column = where
     set_cell(results / name, 2, column, value)
     answer("plot", results)
+
+
+# -- 5. signals ------------------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _default_sigint() -> None:
+    # A shell starts background jobs with SIGINT ignored, and Python keeps it ignored; the
+    # child must see Ctrl-C as a user at a terminal would.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _catches(pid: int, sig: int) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (Linux: /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(mask, 16) >> (sig - 1) & 1)
+
+
+def _start(argv: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "workshop_sim", *argv],
+        cwd=cwd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        preexec_fn=_default_sigint,
+    )
+
+
+def _started(proc: subprocess.Popen) -> None:
+    """Wait until the command line's own code runs: it catches SIGTERM from its first moment.
+
+    Before that the interpreter is starting up (``site`` and the environment's
+    ``.pth`` files), which no code of this package can take part in.
+    """
+    deadline = time.monotonic() + 60
+    while not _catches(proc.pid, signal.SIGTERM):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.002)
+
+
+COMMANDS_EARLY = {
+    "validate": ["validate", "s.yaml"],
+    "schema": ["schema"],
+    "check": ["check", "r"],
+}
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+@pytest.mark.parametrize("command", sorted(COMMANDS_EARLY))
+@pytest.mark.parametrize("delay", [0.0, 0.05, 0.1, 0.2, 0.3])
+def test_ctrl_c_in_the_first_moments_is_exit_130_and_one_line(results, command, delay):
+    proc = _start(COMMANDS_EARLY[command], results.parent)
+    _started(proc)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    if proc.returncode == 0:  # it finished first: nothing to interrupt
+        return
+    assert proc.returncode == 130, err
+    assert err.strip() == "interrupted"
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_sigterm_and_sighup_in_the_first_moments_are_one_line(results, sig, code):
+    proc = _start(["validate", "s.yaml"], results.parent)
+    _started(proc)
+    proc.send_signal(sig)
+    _out, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err.strip()) in ((code, "terminated"), (0, "")), err
+
+
+def _processes_in_group(pgid: int) -> list[str]:
+    """The live (not zombie) processes of process group ``pgid``, as ``PID STATE``."""
+    out = []
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat_file.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        state, group = fields[0], int(fields[2])
+        if group == pgid and state != "Z":
+            out.append(f"{stat_file.parent.name} {state}")
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_a_sweep_killed_with_sigkill_leaves_no_process_behind(tmp_path):
+    path = sweep_file(tmp_path, SLOW)
+    out = tmp_path / "o"
+    proc = start(path, out)  # in a session of its own: its group holds it and its helpers
+    wait_for_rows(out, 1, proc)
+    assert len(_processes_in_group(proc.pid)) >= 3  # sweep, forkserver, resource tracker, worker
+    proc.kill()  # the sweep's process only: its helpers must notice by themselves
+    proc.communicate()
+    deadline = time.monotonic() + 60
+    while _processes_in_group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = _processes_in_group(proc.pid)
+    if left:
+        os.killpg(proc.pid, signal.SIGKILL)
+    assert left == []
+
+
+@pytest.mark.slow
+def test_sighup_stops_a_sweep_like_sigterm(tmp_path):
+    path = sweep_file(tmp_path, SLOW)
+    out = tmp_path / "o"
+    proc = start(path, out)
+    wait_for_rows(out, 2, proc)
+    proc.send_signal(signal.SIGHUP)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 129, err
+    assert "Traceback" not in err
+    assert "interrupted (SIGHUP): rerun with --resume" in err
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted (SIGHUP)"
+    assert not (out / "summary.csv").exists()

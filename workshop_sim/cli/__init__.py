@@ -11,10 +11,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import os
 import signal
 import sys
 import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import NoReturn
 
@@ -49,7 +50,7 @@ REPORT_HINT = (
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like SIGINT's KeyboardInterrupt so that every cleanup path is shared."""
+    """SIGTERM or SIGHUP, raised like SIGINT's KeyboardInterrupt so that every cleanup is shared."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
@@ -92,20 +93,55 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Signals that stop any command as Ctrl-C does (SIGHUP: the terminal was closed).
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+def _exit_at_once(signum: int, frame: object) -> None:
+    # Nothing is written yet and nothing needs undoing; an exception raised now could land in
+    # a callback of the import machinery, which would print it and carry on.
+    os.write(2, b"interrupted\n" if signum == signal.SIGINT else b"terminated\n")
+    os._exit(128 + signum)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Terminated(signum)
+
+
 @contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    def handler(signum: int, frame: object) -> None:
-        raise Terminated(signum)
+def _signals_handled(restore: bool) -> Iterator[Callable[[], None]]:
+    """SIGINT, SIGTERM and SIGHUP end the process at once, until the returned call is made.
+
+    That call (made when the command starts its work) turns them into
+    :class:`KeyboardInterrupt` and :class:`Terminated`, so that every cleanup
+    path runs.  On exit the handlers found are put back if ``restore``;
+    otherwise (the process is about to end) a signal ends it at once again.
+    """
+    signals = (signal.SIGINT, *STOP_SIGNALS)
+    previous: dict[int, object] = {}
+
+    def install(handler: Callable[[int, object], None]) -> None:
+        for sig in signals:
+            before = signal.signal(sig, handler)
+            previous.setdefault(sig, before)
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        install(_exit_at_once)
     except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
+
+        def install(handler: Callable[[int, object], None]) -> None:
+            pass
+
     try:
-        yield
+        yield lambda: install(_raise_interrupt)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if restore:
+            for sig, before in previous.items():
+                signal.signal(sig, before)
+        else:
+            install(_exit_at_once)
 
 
 def _one_line(text: str) -> str:
@@ -118,7 +154,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     Bad input (a :class:`~workshop_sim.core.errors.UserError`, a usage error, a
     file that cannot be read or written) prints one line per problem to
     standard error and returns 2, with no traceback.  SIGINT and SIGTERM stop
-    the command cleanly (exit 130 and 143).  Anything else is a bug: one line
+    the command cleanly (exit 130 and 143), and so does SIGHUP (129), from the
+    moment this function starts.  Called without ``argv`` (this process's own
+    command line, as the ``workshop-sim`` script and ``python -m workshop_sim``
+    do), it leaves a signal ending the process at once while it shuts down;
+    with ``argv`` it puts the signal handlers it found back.  Anything else is a bug: one line
     ``internal error: TYPE: MESSAGE`` and where to report it, exit 3; the
     traceback is shown only with ``--debug``.
 
@@ -127,13 +167,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> main(["run", "--seed", "-1", "x.yaml"])
     2
     """
-    parser = build_parser()
+    args = None
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version, usage errors: already printed
-        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
-    try:
-        with _sigterm_as_interrupt():
+        # The handling is in place before the subcommands and their libraries are imported,
+        # so that a signal even in the first moments ends the command with one line.
+        with _signals_handled(restore=argv is not None) as start_work:
+            try:
+                args = build_parser().parse_args(argv)
+            except SystemExit as exc:  # --help, --version, usage errors: already printed
+                return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+            start_work()
             return int(args.func(args) or 0)
     except UserError as exc:
         for message in exc.messages:
@@ -155,7 +198,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_one_line(f"{where}{exc.strerror or exc}"), file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:
-        if getattr(args, "debug", False):
+        given = sys.argv[1:] if argv is None else argv
+        if getattr(args, "debug", False) or (args is None and "--debug" in given):
             traceback.print_exc()
         print(
             _one_line(f"internal error: {type(exc).__name__}: {exc}") + f" ({REPORT_HINT})",

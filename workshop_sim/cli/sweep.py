@@ -66,6 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import signal
     import sys
 
     from workshop_sim.core.errors import UserError
@@ -100,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"interrupted ({outcome.interrupted}): rerun with --resume to finish", file=sys.stderr
         )
-        return 130 if outcome.interrupted == "SIGINT" else 143
+        return 128 + signal.Signals[outcome.interrupted]
     if not (out / "sweep.png").exists():
         print(f"no sweep.png: no run has the metric {args.plot!r}", file=sys.stderr)
     return 1 if outcome.errors else 0

@@ -65,8 +65,14 @@ class SweepOutcome:
         return self.done_before + self.ran
 
 
+#: The signals that stop a sweep between runs: Ctrl-C, SIGTERM, and SIGHUP (its terminal closed).
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
 class StopRequest:
-    """Ctrl-C or SIGTERM, noted and acted on between runs (a second Ctrl-C stops at once)."""
+    """Ctrl-C, SIGTERM or SIGHUP, noted and acted on between runs (a second Ctrl-C: at once)."""
 
     def __init__(self) -> None:
         self.signal: str | None = None
@@ -78,10 +84,10 @@ class StopRequest:
 
     @contextmanager
     def installed(self) -> Iterator[StopRequest]:
-        """Within the block, SIGINT and SIGTERM set :attr:`signal` (main thread only)."""
+        """Within the block, :data:`STOP_SIGNALS` set :attr:`signal` (main thread only)."""
         previous = {}
         try:
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in STOP_SIGNALS:
                 previous[sig] = signal.signal(sig, self._handler)
         except ValueError:  # not the main thread: leave signals alone
             pass

@@ -17,7 +17,10 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import select
 import signal
+import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
@@ -49,9 +52,45 @@ def default_jobs() -> int:
         return os.cpu_count() or 1
 
 
-def _quiet_worker() -> None:
-    # Ctrl-C goes to the whole process group; only the sweep itself handles it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+#: Seconds between looks at whether the sweep's process is alive, where it cannot be waited on.
+PARENT_POLL_S = 1.0
+
+
+def _wait_for_exit(pid: int) -> None:
+    """Return once process ``pid`` has ended (at once if it already has)."""
+    try:
+        handle = os.pidfd_open(pid)  # Linux: readable once the process has ended
+    except ProcessLookupError:
+        return
+    except (AttributeError, OSError):  # another system, or pidfd refused: look now and then
+        handle = None
+    if handle is not None:
+        select.select([handle], [], [])
+        return
+    while True:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        except PermissionError:  # it exists, under another user: keep looking
+            pass
+        time.sleep(PARENT_POLL_S)
+
+
+def _exit_with(pid: int) -> None:
+    _wait_for_exit(pid)
+    os._exit(1)
+
+
+def _start_worker(sweep_pid: int) -> None:
+    # Ctrl-C (and a closed terminal's SIGHUP) go to the whole process group; only the sweep
+    # itself handles them, and stops its workers.
+    for name in ("SIGINT", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    # A worker of a sweep killed with SIGKILL would wait for work forever (its siblings hold
+    # the queue open), and keep the forkserver and the resource tracker alive with it.
+    threading.Thread(target=_exit_with, args=(sweep_pid,), daemon=True).start()
 
 
 def stop_processes(executor: Executor) -> None:
@@ -84,7 +123,9 @@ def open_executor(
         # simulator once, not from this process and its threads.
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["workshop_sim.sweep.worker", "workshop_sim.sim"])
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_quiet_worker)
+        pool = ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_start_worker, initargs=(os.getpid(),)
+        )
         try:
             yield pool, ExecutorInfo("processes", workers)
         finally:
