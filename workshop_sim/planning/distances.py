@@ -137,8 +137,7 @@ class GoalDistances:
         from scipy.sparse import csr_array
         from scipy.sparse.csgraph import connected_components
 
-        pairs = [(self.index[a], self.index[b]) for a, b in self.graph.edges()]
-        rows, cols = zip(*pairs, strict=True) if pairs else ((), ())
-        n = len(self.cells)
-        adjacency = csr_array((np.ones(len(pairs)), (rows, cols)), shape=(n, n))
+        arrays = self._search.arrays
+        arcs = (arrays.tails, arrays.heads)
+        adjacency = csr_array((np.ones(len(arrays.tails)), arcs), shape=(arrays.n, arrays.n))
         return connected_components(adjacency, directed=False)[1]

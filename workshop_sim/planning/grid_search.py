@@ -227,7 +227,7 @@ class GridSearch:
         self._tables: OrderedDict[tuple[int, str, int], _Table] = OrderedDict()
         self.dijkstras = 0
 
-    # -- the arrays ---------------------------------------------------------------
+    # -- weights ------------------------------------------------------------------
     def matches(self, graph: nx.Graph) -> bool:
         """Whether this search was built for ``graph`` as it is now (nodes and edges)."""
         return self.arrays.matches(graph)
