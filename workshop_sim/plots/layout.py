@@ -88,10 +88,16 @@ def draw_map(ax, grid: GridMap) -> None:
         zorder=0,
     )
     if max(rows, cols) <= 64:
-        ax.set_xticks(np.arange(-0.5, cols, 1.0), minor=True)
-        ax.set_yticks(np.arange(-0.5, rows, 1.0), minor=True)
-        ax.grid(which="minor", color="0.85", linewidth=0.4)
-        ax.tick_params(which="minor", length=0)
+        from matplotlib.collections import LineCollection
+
+        # The cell borders, as one collection: a minor tick per border costs a tick
+        # artist (line, label, grid line) each.  Zorder 1.5 is where gridlines go.
+        xs, ys = np.arange(-0.5, cols, 1.0), np.arange(-0.5, rows, 1.0)
+        borders = [((x, -0.5), (x, rows - 0.5)) for x in xs]
+        borders += [((-0.5, y), (cols - 0.5, y)) for y in ys]
+        ax.add_collection(
+            LineCollection(borders, colors="0.85", linewidths=0.4, zorder=1.5), autolim=False
+        )
     ax.set_xlim(-0.5, cols - 0.5)
     ax.set_ylim(rows - 0.5, -0.5)
     ax.set_xlabel("column (cells)")
