@@ -11,7 +11,8 @@ from workshop_sim.analysis.lower_bounds import lower_bounds
 from workshop_sim.run.simulation import simulate
 from workshop_sim.run.testing import random_workshops, tiny_scenario
 
-EPS = 1e-9
+# The run's figures come from the trace as written (times at 6 decimals).
+EPS = 1e-6
 
 
 def test_two_agvs_queueing_for_one_corridor_by_hand():

@@ -48,10 +48,13 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from workshop_sim.analysis.deadlock_kinds import Deadlock, classify_deadlocks, deadlocks_by_kind
+from workshop_sim.analysis.lower_bounds import lower_bounds
 from workshop_sim.analysis.operations import operations_metrics
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.trace import Event, Move, parse_detail, waits
+from workshop_sim.planning.distances import GoalDistances
+from workshop_sim.scenario.model import Scenario
 
 
 def planned_waits(events: Sequence[Event], end_time: float) -> dict[str, float]:
@@ -174,3 +177,48 @@ def compute_metrics(
         "per_agv": per_agv,
         "tasks": tasks,
     }
+
+
+def run_metrics(
+    scenario: Scenario,
+    moves: Sequence[Move],
+    events: Sequence[Event],
+    end_time: float,
+    seed: int,
+    distances: GoalDistances | None = None,
+    deadlocks: Sequence[Deadlock] | None = None,
+) -> dict[str, Any]:
+    """Every figure of ``metrics.json`` of a run of ``scenario`` with ``seed``.
+
+    The run's trace figures (:func:`compute_metrics`, given its ``deadlocks``
+    if already classified), its ``lower_bounds``, the seed and the resolved
+    scenario.  The runners call it on the trace as written
+    (:func:`workshop_sim.core.trace.as_written`) and ``workshop-sim check`` on
+    the files, so both give the same figures.
+
+    Examples
+    --------
+    >>> from workshop_sim.scenario.model import AgvSpec, TaskSpec
+    >>> s = Scenario("line", GridMap.from_text("..."), (AgvSpec("A", (0, 0)),),
+    ...              (TaskSpec("J", dropoff=(0, 2)),))
+    >>> ev = [Event(0.0, "A", "J", "assigned", "from=0,0"), Event(2.0, "A", "J", "completed")]
+    >>> m = run_metrics(s, [], ev, end_time=2.0, seed=3)
+    >>> m["makespan"], m["lower_bounds"]["soc_lb"], m["scenario"]["seed"]
+    (2.0, 2.0, 3)
+    """
+    metrics = compute_metrics(
+        moves,
+        events,
+        scenario.grid,
+        [a.id for a in scenario.agvs],
+        [t.id for t in scenario.tasks],
+        end_time=end_time,
+        warmup=scenario.simulation.warmup,
+        starts={a.id: tuple(a.start) for a in scenario.agvs},
+        deadlocks=deadlocks,
+    )
+    metrics["lower_bounds"] = lower_bounds(scenario, events, end_time, distances)
+    metrics["seed"] = seed
+    metrics["scenario"] = scenario.to_dict()
+    metrics["scenario"]["seed"] = seed
+    return metrics

@@ -62,6 +62,21 @@ def _fmt(t: float) -> str:
     return f"{t:.6f}"
 
 
+def written_time(t: float) -> float:
+    """The time ``t`` as the trace files hold it (6 decimals); an int time is already exact.
+
+    Metrics are computed from the times as written, so that ``workshop-sim check``
+    recomputes every figure of ``metrics.json`` exactly from ``moves.csv`` and
+    ``events.csv``.
+
+    Examples
+    --------
+    >>> written_time(2 ** 0.5), written_time(0)
+    (1.414214, 0)
+    """
+    return t if isinstance(t, int) else float(_fmt(t))
+
+
 @dataclass(frozen=True)
 class Move:
     """One segment: ``agv`` leaves ``src`` at ``t_depart`` and reaches ``dst`` at ``t_arrive``.
@@ -284,6 +299,22 @@ def _parse_move(r: dict) -> Move:
 def _parse_event(r: dict) -> Event:
     return Event(
         _time(r, "t"), _text(r, "agv"), _text(r, "task"), _text(r, "event"), _text(r, "detail")
+    )
+
+
+def as_written(moves: Iterable[Move], events: Iterable[Event]) -> tuple[list[Move], list[Event]]:
+    """The moves and events with their times as ``moves.csv`` and ``events.csv`` hold them.
+
+    Examples
+    --------
+    >>> mv, ev = as_written([Move("A", "J", (0, 0), (1, 1), 0.0, 2 ** 0.5)], [])
+    >>> mv[0].t_arrive
+    1.414214
+    """
+    w = written_time
+    return (
+        [Move(m.agv, m.task, m.src, m.dst, w(m.t_depart), w(m.t_arrive)) for m in moves],
+        [Event(w(e.t), e.agv, e.task, e.event, e.detail) for e in events],
     )
 
 

@@ -89,11 +89,12 @@ class OutputError(UserError):
     """The file system refused to let the results be written (full disk, permissions, ...)."""
 
 
-def _rounded(obj: Any, digits: int) -> Any:
+def _rounded(obj: Any, digits: int | None) -> Any:
+    """``obj`` ready for JSON: floats rounded to ``digits`` (kept exact if ``None``)."""
     if isinstance(obj, float):
         if math.isnan(obj) or math.isinf(obj):
             return None
-        return round(obj, digits) + 0.0  # + 0.0 turns -0.0 into 0.0
+        return (obj if digits is None else round(obj, digits)) + 0.0  # + 0.0: -0.0 -> 0.0
     if isinstance(obj, dict):
         return {str(k): _rounded(v, digits) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -103,19 +104,38 @@ def _rounded(obj: Any, digits: int) -> Any:
     return obj
 
 
-def dumps_json(obj: Any, digits: int = 6) -> str:
+def dumps_json(obj: Any, digits: int = 6, exact: Iterable[str] = ()) -> str:
     """JSON with sorted keys and floats rounded to ``digits``; non-finite floats become null.
+
+    The floats under the top-level keys ``exact`` are written in full instead
+    (the shortest text that reads back as the same float), e.g. the resolved
+    scenario in ``metrics.json``, which must read back as it was run.  A float
+    with at most ``digits`` decimals is written the same either way.
 
     Examples
     --------
     >>> dumps_json({"b": 1 / 3, "a": float("inf")})
     '{\\n  "a": null,\\n  "b": 0.333333\\n}\\n'
+    >>> print(dumps_json({"scenario": {"speed": 1.4e-06}, "t": 0.25}, exact=["scenario"]))
+    {
+      "scenario": {
+        "speed": 1.4e-06
+      },
+      "t": 0.25
+    }
+    <BLANKLINE>
     """
-    return json.dumps(_rounded(obj, digits), sort_keys=True, indent=2) + "\n"
+    keep = set(exact)
+    if keep and isinstance(obj, dict):
+        data = {str(k): _rounded(v, None if k in keep else digits) for k, v in obj.items()}
+    else:
+        data = _rounded(obj, digits)
+    return json.dumps(data, sort_keys=True, indent=2) + "\n"
 
 
-def write_json(path: str | Path, obj: Any, digits: int = 6) -> None:
-    Path(path).write_text(dumps_json(obj, digits))
+def write_json(path: str | Path, obj: Any, digits: int = 6, exact: Iterable[str] = ()) -> None:
+    """Write :func:`dumps_json` of ``obj`` to ``path``."""
+    Path(path).write_text(dumps_json(obj, digits, exact))
 
 
 @contextlib.contextmanager

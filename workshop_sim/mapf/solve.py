@@ -135,23 +135,14 @@ class MapfResult:
 
     def metrics(self) -> dict[str, Any]:
         """``metrics.json``: the summary (no timing), the trace metrics and the scenario."""
-        from workshop_sim.analysis.lower_bounds import lower_bounds
-        from workshop_sim.analysis.metrics import compute_metrics
+        from workshop_sim.analysis.metrics import run_metrics
+        from workshop_sim.core.trace import as_written, written_time
 
         scenario = self.instance.scenario(self.policy, self.end_time, options=self.options)
-        out = compute_metrics(
-            self.moves,
-            self.events,
-            self.instance.grid,
-            self.instance.agent_ids,
-            self.instance.task_ids,
-            end_time=self.end_time,
-        )
-        out["lower_bounds"] = lower_bounds(
-            scenario, self.events, self.end_time, self.instance.distances
-        )
-        out["seed"] = scenario.seed
-        out["scenario"] = scenario.to_dict()
+        # From the trace as written, as every run's metrics, so that `check` recomputes them.
+        moves, events = as_written(self.moves, self.events)
+        end_time = written_time(self.end_time)
+        out = run_metrics(scenario, moves, events, end_time, scenario.seed, self.instance.distances)
         mapf = self.summary()
         del mapf["runtime_s"]  # metrics.json is deterministic; timings go to run.json
         mapf["following"] = self.following
@@ -280,5 +271,5 @@ def write_result(result: MapfResult, out_dir: str | Path) -> None:
     with atomic_output_dir(out_dir, kind="mapf") as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
-        write_json(tmp / "metrics.json", result.metrics())
+        write_json(tmp / "metrics.json", result.metrics(), exact=("scenario",))
         write_json(tmp / "run.json", {"version": __version__, "wall_time_s": result.runtime_s})

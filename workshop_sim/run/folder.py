@@ -54,7 +54,7 @@ def run_scenario(
     with atomic_output_dir(out_dir, kind="run") as tmp:
         write_moves(tmp / "moves.csv", result.moves)
         write_events(tmp / "events.csv", result.events)
-        write_json(tmp / "metrics.json", result.metrics)
+        write_json(tmp / "metrics.json", result.metrics, exact=("scenario",))
         (tmp / DEADLOCKS_FILE).write_text(deadlocks_csv(result.deadlocks))
         write_json(tmp / "run.json", result.run_info)
         if plots:

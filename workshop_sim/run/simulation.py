@@ -14,10 +14,9 @@ import simpy
 
 from workshop_sim import __version__
 from workshop_sim.analysis.deadlock_kinds import Deadlock, classify_deadlocks
-from workshop_sim.analysis.lower_bounds import lower_bounds
-from workshop_sim.analysis.metrics import compute_metrics
+from workshop_sim.analysis.metrics import run_metrics
 from workshop_sim.core.errors import UserError
-from workshop_sim.core.trace import Event, Move
+from workshop_sim.core.trace import Event, Move, as_written, written_time
 from workshop_sim.policies.registry import make_policy
 from workshop_sim.scenario.model import Scenario
 from workshop_sim.sim.agv import Agv
@@ -99,9 +98,13 @@ def simulate(
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     ws = run.workshop
+    # Everything derived from the trace is derived from it as written, so that
+    # `check` recomputes it from the files.
+    moves, events = as_written(ws.moves, ws.events)
     starts = {a.id: tuple(a.start) for a in scenario.agvs}
-    deadlocks = classify_deadlocks(ws.moves, ws.events, scenario.grid, starts)
-    metrics = _metrics(scenario, seed, ws, deadlocks)
+    deadlocks = classify_deadlocks(moves, events, scenario.grid, starts)
+    end_time = written_time(ws.env.now)
+    metrics = run_metrics(scenario, moves, events, end_time, seed, deadlocks=deadlocks)
     if policy is not None:
         metrics["scenario"]["coordination"]["policy"] = policy.name
     stats = run.planner.stats()
@@ -171,23 +174,3 @@ def _run_until_done(run: Simulation, until: float) -> None:
 
     env.process(cap())
     env.run(until=done)
-
-
-def _metrics(
-    scenario: Scenario, seed: int, ws: Workshop, deadlocks: list[Deadlock]
-) -> dict[str, Any]:
-    metrics = compute_metrics(
-        ws.moves,
-        ws.events,
-        scenario.grid,
-        [a.id for a in scenario.agvs],
-        [t.id for t in scenario.tasks],
-        end_time=ws.env.now,
-        warmup=scenario.simulation.warmup,
-        deadlocks=deadlocks,
-    )
-    metrics["lower_bounds"] = lower_bounds(scenario, ws.events, ws.env.now)
-    metrics["seed"] = seed
-    metrics["scenario"] = scenario.to_dict()
-    metrics["scenario"]["seed"] = seed
-    return metrics
