@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
-
 from workshop_sim.analysis.check import check_results_dir, check_trace, holding_intervals
 from workshop_sim.cli import main
 from workshop_sim.core.grid import GridMap
-from workshop_sim.core.trace import Move, write_moves
+from workshop_sim.core.trace import Move
+from workshop_sim.run import run_scenario
+from workshop_sim.run.testing import tiny_scenario
 
 OPEN = GridMap.from_text("...\n...\n...")
 
@@ -79,32 +79,30 @@ def test_holding_intervals():
     ]
 
 
-def _results_dir(tmp_path, moves):
-    tmp_path.mkdir()
-    write_moves(tmp_path / "moves.csv", moves)
-    scenario = {
-        "map": {
-            "grid": OPEN.to_text(),
-            "cell_size": 1.0,
-            "connectivity": 8,
-            "corner_cutting": False,
-        },
-        "agvs": [{"id": "A", "start": [0, 0]}],
-    }
-    # The figures check cross-checks the trace against: as the run would write them.
-    distance = sum(OPEN.step_length(m.src, m.dst) for m in moves)
-    per_agv = {"A": {"moves": len(moves), "distance": distance, "tasks_completed": 0}}
-    metrics = {"scenario": scenario, "per_agv": per_agv, "tasks": {}}
-    (tmp_path / "metrics.json").write_text(json.dumps(metrics))
-    return tmp_path
+def _results_dir(folder):
+    """A clean results folder of a one-AGV run on OPEN, as ``workshop-sim run`` writes it."""
+    scenario = tiny_scenario(OPEN.to_text(), [("A", (0, 0))], [dict(id="J", dropoff=(0, 2))])
+    run_scenario(scenario, folder, plots=False)
+    return folder
 
 
 def test_check_cli_exit_codes(tmp_path, capsys):
-    clean = _results_dir(tmp_path / "clean", [mv("A", (0, 0), (0, 1), 0, 1)])
+    clean = _results_dir(tmp_path / "clean")
     assert main(["check", str(clean)]) == 0
-    bad = _results_dir(tmp_path / "bad", [mv("A", (0, 0), (0, 2), 0, 1)])
+    assert capsys.readouterr().out == f"OK {clean}: no violations\n"
+    bad = _results_dir(tmp_path / "bad")
+    lines = (bad / "moves.csv").read_text().splitlines()
+    lines[1] = lines[1].replace("A,J,0,0,0,1,", "A,J,0,0,0,2,")
+    (bad / "moves.csv").write_text("\n".join(lines) + "\n")
     assert main(["check", str(bad)]) == 1
     out = capsys.readouterr().out
-    assert "A 0,0->0,2 at 0: illegal move" in out and "1 violation(s)" in out
+    assert "A 0,0->0,2 at 0: illegal move" in out and f"violation(s) in {bad}" in out
     assert check_results_dir(bad) != []
     assert main(["check", str(tmp_path / "missing")]) == 2
+
+
+def test_a_folder_without_events_is_an_input_error(tmp_path, capsys):
+    folder = _results_dir(tmp_path / "r")
+    (folder / "events.csv").unlink()
+    assert main(["check", str(folder)]) == 2
+    assert "events.csv: no such file" in capsys.readouterr().err

@@ -1083,7 +1083,7 @@ def test_a_moved_completion_is_a_violation(results):
     metrics = json.loads((results / "metrics.json").read_text())
     metrics["tasks"]["J1"]["completed"] = 0.5
     (results / "metrics.json").write_text(json.dumps(metrics))
-    tampered(results, rows(results), fragment="task J1")
+    tampered(results, rows(results), fragment="tasks.J1.completed: 0.5 in the file")
 
 
 BAD_METRICS = [
@@ -1127,7 +1127,8 @@ def test_deleting_any_rows_is_always_caught(tmp_path_factory, data):
         (box / "two.yaml").write_text(TWO)
         assert cli("run", box / "two.yaml", "--out", results, "--no-plots")[0] == 0
         test_deleting_any_rows_is_always_caught.template = {
-            name: (results / name).read_bytes() for name in ("moves.csv", "metrics.json")
+            name: (results / name).read_bytes()
+            for name in ("moves.csv", "events.csv", "metrics.json")
         }
     else:
         results.mkdir()

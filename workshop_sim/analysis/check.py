@@ -8,15 +8,20 @@ from the start of the run and the last cell until the end.
 
 from __future__ import annotations
 
+import json
 import math
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from workshop_sim.core.cell import format_cell
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import Cell, GridMap, diagonal_block
-from workshop_sim.core.trace import Move, holding_intervals, read_moves
+from workshop_sim.core.trace import Event, Move, holding_intervals, read_events, read_moves
+
+if TYPE_CHECKING:
+    from workshop_sim.scenario.model import Scenario
 
 #: Times in moves.csv have 6 decimals; differences below this are rounding.
 EPS = 1e-6
@@ -151,34 +156,101 @@ def grid_from_scenario_dict(data: Mapping) -> GridMap:
 
 
 def check_results_dir(path: str | Path) -> list[str]:
-    """Check ``moves.csv`` of a results folder against its ``metrics.json``.
+    """Every violation in a results folder; an empty list means it is clean.
 
-    The trace is checked on its own (:func:`check_trace`, with the map, the
-    AGVs' starts and speeds of the scenario saved in ``metrics.json``) and
-    against the figures of ``metrics.json``
-    (:func:`workshop_sim.analysis.consistency.metrics_problems`), so a truncated or
-    edited trace is a violation.
+    The folder's ``moves.csv`` and ``events.csv`` are checked against the
+    resolved scenario saved in its ``metrics.json``, and every figure of
+    ``metrics.json`` is recomputed from them:
+
+    * the scenario must be valid
+      (:func:`~workshop_sim.analysis.consistency.saved_scenario`);
+    * the trace must be legal on its map, with the AGVs' starts and speeds
+      (:func:`check_trace`);
+    * the trace must agree with the scenario and the end of the run
+      (:func:`~workshop_sim.analysis.consistency.log_problems`);
+    * each figure must be what the trace gives
+      (:func:`~workshop_sim.analysis.consistency.figure_problems`).
 
     Raises :class:`~workshop_sim.core.errors.UserError` when the folder or its files
     are missing, unreadable or of the wrong shape.
     """
-    from workshop_sim.analysis.consistency import metrics_problems, read_metrics
-    from workshop_sim.core.limits import MAX_FILE_BYTES
+    from workshop_sim.analysis.consistency import read_metrics, saved_scenario
 
     path = Path(path)
-    moves_path, metrics_path = path / "moves.csv", path / "metrics.json"
-    for p in (moves_path, metrics_path):
+    names = ("moves.csv", "events.csv", "metrics.json")
+    for p in (path / name for name in names):
         if not p.is_file():
             raise UserError(f"{p}: no such file (is {path} a results folder of workshop-sim run?)")
+    metrics_path = path / "metrics.json"
     metrics = read_metrics(metrics_path)
-    if moves_path.stat().st_size > 64 * MAX_FILE_BYTES:
-        raise UserError(f"{moves_path}: larger than {64 * MAX_FILE_BYTES} bytes")
+    moves, events = _read_trace(path)
+    scenario, problems = saved_scenario(metrics, metrics_path)
+    if scenario is None:
+        # Without a valid scenario only the trace itself can be checked, on the saved map.
+        try:
+            grid = grid_from_scenario_dict(metrics["scenario"])
+        except ValueError as exc:
+            return [*problems, f"{metrics_path}: scenario.map: {' '.join(str(exc).split())}"]
+        agvs = metrics["scenario"]["agvs"]
+        starts = {a["id"]: (a["start"][0], a["start"][1]) for a in agvs}
+        return problems + check_trace(moves, grid, starts)
+    return _run_problems(scenario, moves, events, metrics, metrics_path)
+
+
+def _read_trace(path: Path) -> tuple[list[Move], list[Event]]:
+    from workshop_sim.core.limits import MAX_FILE_BYTES
+
+    for name in ("moves.csv", "events.csv"):
+        if (path / name).stat().st_size > 64 * MAX_FILE_BYTES:
+            raise UserError(f"{path / name}: larger than {64 * MAX_FILE_BYTES} bytes")
     try:
-        moves = read_moves(moves_path)
-        grid = grid_from_scenario_dict(metrics["scenario"])
-    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        return read_moves(path / "moves.csv"), read_events(path / "events.csv")
+    except (ValueError, UnicodeDecodeError) as exc:
         raise UserError(f"{path}: cannot read results: {' '.join(str(exc).split())}") from None
-    agvs = metrics["scenario"]["agvs"]
-    starts = {a["id"]: (a["start"][0], a["start"][1]) for a in agvs}
-    speeds = {a["id"]: float(a.get("speed", 1.0)) for a in agvs}
-    return check_trace(moves, grid, starts, speeds) + metrics_problems(moves, metrics, grid)
+
+
+def _run_problems(
+    scenario: Scenario,
+    moves: list[Move],
+    events: list[Event],
+    metrics: Mapping[str, Any],
+    metrics_path: Path,
+) -> list[str]:
+    from workshop_sim.analysis.consistency import NOT_RECOMPUTED, figure_problems, log_problems
+    from workshop_sim.analysis.metrics import run_metrics
+    from workshop_sim.io.results import dumps_json
+
+    starts = {a.id: tuple(a.start) for a in scenario.agvs}
+    speeds = {a.id: a.speed for a in scenario.agvs}
+    problems = check_trace(moves, scenario.grid, starts, speeds)
+    end_time = metrics.get("end_time")
+    if not (_is_time(end_time)):
+        return [*problems, f"{metrics_path}: end_time: expected the time the run ended"]
+    standing = any(key in metrics for key in NOT_RECOMPUTED)  # a mapf run's standing tasks
+    problems += log_problems(moves, events, scenario, float(end_time), standing)
+    # Rows that name no AGV or task of the scenario, or have no finite time, are
+    # reported above and left out of the figures, which cannot count them.
+    agvs, tasks = set(starts), {t.id for t in scenario.tasks}
+    moves = [m for m in moves if m.agv in agvs and _is_time(m.t_depart) and _is_time(m.t_arrive)]
+    events = [
+        e for e in events if e.agv in {*agvs, ""} and e.task in {*tasks, ""} and _is_time(e.t)
+    ]
+    seed = scenario.seed
+    try:
+        fresh = run_metrics(scenario, moves, events, float(end_time), seed)
+    except (ValueError, KeyError, TypeError, ZeroDivisionError, OverflowError) as exc:
+        return [
+            *problems,
+            f"{metrics_path}: its figures cannot be recomputed from the trace: {exc}",
+        ]
+    fresh = json.loads(dumps_json(fresh, exact=("scenario",)))
+    return problems + figure_problems(metrics, fresh, metrics_path)
+
+
+def _is_time(value: Any) -> bool:
+    return (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value >= 0
+    )

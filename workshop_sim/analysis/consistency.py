@@ -1,35 +1,52 @@
-"""Whether a trace agrees with the metrics written beside it, so that tampering shows.
+"""Whether a results folder agrees with itself, so that tampering shows.
 
-``workshop-sim check`` reads ``moves.csv`` and ``metrics.json`` of a results
-folder.  A trace that is legal on its own may still have been truncated at a
-line boundary, had one AGV's rows deleted, or been edited; each of those
-disagrees with ``metrics.json``.  This module holds both halves of that rule:
+``workshop-sim check`` reads ``moves.csv``, ``events.csv`` and ``metrics.json``
+of a results folder.  A trace that is legal on its own may still have been
+truncated, had rows deleted or edited, or ``metrics.json`` may have been
+edited; each of those disagrees with something else in the folder.  This
+module holds the rules:
 
 * :func:`read_metrics` reads ``metrics.json`` and checks its shape (the keys
   ``check`` relies on, with the right types), so that a malformed file is a
   clean input error (exit 2) rather than a traceback;
-* :func:`metrics_problems` compares the trace with it, per AGV: the number of
-  moves, the distance driven, the tasks completed (each completion is where
-  the AGV is at that time: the task's dropoff) and the final cell; an AGV in
-  the trace that the scenario does not know is a violation too.
+* :func:`saved_scenario` rebuilds the resolved scenario saved in it with the
+  scenario loader, so it must still be a valid scenario (unique ids, cells on
+  free cells, the documented limits);
+* :func:`log_problems` checks the trace against the scenario: every row names
+  a known AGV and task and lies within the run (``0 <= t <= end_time <=
+  simulation.until``); each task is released no earlier than its ``release``,
+  assigned after that to an AGV allowed to serve it, and completed after that by
+  the same AGV, which visited the pickup in between and stands on the dropoff
+  then; and the run ends when the last task is completed, or at
+  ``simulation.until``;
+* :func:`figure_problems` recomputes every figure of ``metrics.json`` from the
+  trace and the scenario (with :func:`workshop_sim.analysis.metrics.run_metrics`,
+  as the run did) and reports each one that differs.
 """
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from workshop_sim.core.cell import format_cell, format_cell_yaml
 from workshop_sim.core.errors import UserError
-from workshop_sim.core.grid import Cell, GridMap
+from workshop_sim.core.grid import Cell
 from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
-from workshop_sim.core.trace import Move, moves_by_agv
+from workshop_sim.core.trace import EVENT_KINDS, Event, Move, written_time
+from workshop_sim.scenario.model import Scenario
 
-#: metrics.json rounds to 6 decimals; a sum of n rounded values may drift by n of these.
-ROUNDING = 1e-6
+#: ``metrics.json`` sections that ``check`` cannot recompute from the folder: the
+#: summary of ``workshop-sim mapf`` (from its own solver state).
+NOT_RECOMPUTED = frozenset({"mapf"})
+
+#: How far a release may be from the task's release time: float sums of the clock.
+TIME_TOLERANCE = 1e-6
 
 
 def _is_number(value: Any) -> bool:
@@ -152,92 +169,367 @@ def read_metrics(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def saved_scenario(
+    metrics: Mapping[str, Any], path: str | Path
+) -> tuple[Scenario | None, list[str]]:
+    """The resolved scenario saved in ``metrics`` (read from ``path``), or why it is not valid.
+
+    It is checked by the scenario loader, as a scenario file is, so that an
+    edited scenario (a duplicate AGV, a cell moved onto an obstacle, a speed
+    out of the documented range) is a violation, named by its key.
+
+    Examples
+    --------
+    >>> saved = {"scenario": {"name": "s", "map": {"grid": "..."},
+    ...                       "agvs": [{"id": "A", "start": [0, 0]}, {"id": "A", "start": [0, 2]}]}}
+    >>> saved_scenario(saved, "metrics.json")  # doctest: +ELLIPSIS
+    (None, ["metrics.json: scenario.agvs.1.id: duplicate AGV id 'A'..."])
+    """
+    from workshop_sim.scenario.load import check_text
+
+    scenario, problems = check_text(json.dumps(metrics["scenario"]), str(path))
+    return scenario, [f"{path}: scenario.{d.key}: {d.message}" for d in problems]
+
+
 def _position(own: Sequence[Move], start: Cell, t: float) -> Cell:
     """Where an AGV is at time ``t``: the cell of its last arrival at or before ``t``."""
     cell = start
     for m in own:
-        if m.t_arrive <= t + ROUNDING:
+        if m.t_arrive <= t:
             cell = m.dst
         else:
             break
     return cell
 
 
-def metrics_problems(moves: Sequence[Move], metrics: Mapping[str, Any], grid: GridMap) -> list[str]:
-    """Every disagreement between the trace ``moves`` and ``metrics`` (from :func:`read_metrics`).
+def _visits(own: Sequence[Move], start: Cell, cell: Cell, t0: float, t1: float) -> bool:
+    """Whether the AGV stands on ``cell`` at some time in ``[t0, t1]``."""
+    if _position(own, start, t0) == cell:
+        return True
+    return any(m.dst == cell and t0 <= m.t_arrive <= t1 for m in own)
+
+
+@dataclass
+class _TaskLog:
+    """The life of one task in ``events.csv``, as a state machine.
+
+    ``waiting`` -released-> ``queued`` -assigned-> ``serving`` -completed-> ``done``;
+    a standing task (``workshop-sim mapf``) may be released again once done.
+    ``served`` collects ``(agv, assigned, completed)`` of each service.
+    """
+
+    state: str = "waiting"
+    agv: str = ""
+    since: float = 0.0
+    released: float = 0.0
+    releases: int = 0
+    served: list[tuple[str, float, float]] = field(default_factory=list)
+
+    _EXPECTED: ClassVar[dict[str, tuple[str, ...]]] = {
+        "released": ("waiting",),
+        "assigned": ("queued",),
+        "completed": ("serving",),
+    }
+    _AFTER: ClassVar[dict[str, str]] = {
+        "released": "queued",
+        "assigned": "serving",
+        "completed": "done",
+    }
+
+    def step(self, e: Event, standing: bool) -> str | None:
+        """Take event ``e``; the reason it is out of order, or ``None``."""
+        expected = self._EXPECTED[e.event] + (
+            ("done",) if standing and e.event == "released" else ()
+        )
+        if self.state not in expected:
+            return f"{e.event} while {self.state}"
+        if e.event == "completed" and e.agv != self.agv:
+            return f"completed by {e.agv or 'no AGV'}, but assigned to {self.agv}"
+        if e.event == "released":
+            self.releases += 1
+            self.released = e.t
+        elif e.event == "assigned":
+            self.agv = e.agv
+        else:
+            self.served.append((self.agv, self.since, e.t))
+        self.state, self.since = self._AFTER[e.event], e.t
+        return None
+
+
+@dataclass
+class _Log:
+    """What :func:`log_problems` learns from the trace, row by row."""
+
+    scenario: Scenario
+    end_time: float
+    standing: bool
+    problems: list[str] = field(default_factory=list)
+    own: dict[str, list[Move]] = field(default_factory=dict)
+    tasks: dict[str, _TaskLog] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.agvs = {a.id: a for a in self.scenario.agvs}
+        self.specs = {t.id: t for t in self.scenario.tasks}
+        self.own = {a: [] for a in self.agvs}
+        self.tasks = {t: _TaskLog() for t in self.specs}
+
+
+def log_problems(
+    moves: Sequence[Move],
+    events: Sequence[Event],
+    scenario: Scenario,
+    end_time: float,
+    standing: bool = False,
+) -> list[str]:
+    """Every way the trace disagrees with ``scenario`` and the run's ``end_time``.
+
+    ``standing`` tasks (``workshop-sim mapf``) may be served again and the run
+    may end after the last completion.  Messages name the file and its line.
 
     Examples
     --------
-    >>> g = GridMap.from_text("...")
-    >>> metrics = {"scenario": {"agvs": [{"id": "A", "start": [0, 0]}],
-    ...                         "tasks": [{"id": "J", "dropoff": [0, 2]}]},
-    ...            "per_agv": {"A": {"moves": 2, "distance": 2.0, "tasks_completed": 1}},
-    ...            "tasks": {"J": {"agv": "A", "completed": 2.0}}}
-    >>> trace = [Move("A", "J", (0, 0), (0, 1), 0.0, 1.0), Move("A", "J", (0, 1), (0, 2), 1.0, 2.0)]
-    >>> metrics_problems(trace, metrics, g)
-    []
-    >>> for p in metrics_problems(trace[:1], metrics, g):
+    >>> from workshop_sim.core.grid import GridMap
+    >>> from workshop_sim.scenario.model import AgvSpec, SimulationSpec, TaskSpec
+    >>> s = Scenario("s", GridMap.from_text("..."), (AgvSpec("A", (0, 0)),),
+    ...              (TaskSpec("J", pickup=(0, 2), dropoff=(0, 1), release=1.0),),
+    ...              simulation=SimulationSpec(until=10.0))
+    >>> ev = [Event(0.0, "", "J", "released", "priority=0"), Event(0.0, "A", "J", "assigned"),
+    ...       Event(1.0, "A", "J", "completed")]
+    >>> for p in log_problems([Move("A", "J", (0, 0), (0, 1), 0.0, 1.0)], ev, s, 1.0):
     ...     print(p)
-    A: 1 moves in the trace, 2 in metrics.json
-    A: drove 1 m in the trace, 2 m in metrics.json
-    task J: completed by A at 2 at [0, 2], but the trace has A at [0, 1] then
+    events.csv:2: task J released at 0, but its release is at 1
+    events.csv:4: task J completed by A without a visit to its pickup 0,2
     """
-    scenario = metrics["scenario"]
-    starts = {a["id"]: (a["start"][0], a["start"][1]) for a in scenario["agvs"]}
-    dropoffs = {t["id"]: (t["dropoff"][0], t["dropoff"][1]) for t in scenario.get("tasks", [])}
-    per_agv = metrics["per_agv"]
-    own_moves = moves_by_agv(moves)
-    problems = [
-        f"{agv}: in the trace, but not an AGV of the scenario"
-        for agv in sorted(own_moves)
-        if agv not in starts
-    ]
-    for agv in starts:
-        own = own_moves.get(agv, [])
-        row = per_agv.get(agv)
-        if row is None:
-            problems.append(f"{agv}: an AGV of the scenario missing from metrics.json per_agv")
+    log = _Log(scenario, end_time, standing)
+    until = written_time(scenario.simulation.until)
+    if end_time > until:
+        log.problems.append(
+            f"metrics.json: end_time {end_time:g} is after simulation.until {until:g}"
+        )
+    _check_moves(log, moves)
+    _check_events(log, events)
+    _check_move_tasks(log, moves)
+    _check_end(log, until)
+    return log.problems
+
+
+def _check_moves(log: _Log, moves: Sequence[Move]) -> None:
+    previous = -math.inf
+    for line, m in enumerate(moves, start=2):
+        where = f"moves.csv:{line}"
+        if m.agv not in log.agvs:
+            log.problems.append(f"{m.agv}: in the trace, but not an AGV of the scenario ({where})")
             continue
-        if len(own) != row["moves"]:
-            problems.append(f"{agv}: {len(own)} moves in the trace, {row['moves']} in metrics.json")
-        distance = sum(grid.step_length(m.src, m.dst) for m in own)
-        if abs(distance - row["distance"]) > ROUNDING * (len(own) + 1):
-            problems.append(
-                f"{agv}: drove {distance:g} m in the trace, {row['distance']:g} m in metrics.json"
+        if m.task and m.task not in log.specs:
+            log.problems.append(f"{where}: task {m.task} is not a task of the scenario")
+        if m.t_arrive > log.end_time:
+            log.problems.append(
+                f"{where}: arrives at {m.t_arrive:g}, after the run ended at {log.end_time:g}"
             )
-        final = own[-1].dst if own else None
-        saved = row.get("final_cell")
-        if "final_cell" in row and (None if saved is None else tuple(saved)) != final:
-            problems.append(
-                f"{agv}: ends on {_cell_or_start(final)} in the trace, "
-                f"on {_cell_or_start(saved)} in metrics.json"
+        if m.t_arrive < previous:
+            log.problems.append(
+                f"{where}: arrives at {m.t_arrive:g}, before the row above ({previous:g})"
             )
-    completed: dict[str, int] = dict.fromkeys(starts, 0)
-    for task, row in sorted(metrics.get("tasks", {}).items()):
-        agv, t = row.get("agv"), row.get("completed")
-        if t is None or agv is None:
+        previous = max(previous, m.t_arrive)
+        log.own[m.agv].append(m)
+
+
+def _check_events(log: _Log, events: Sequence[Event]) -> None:
+    previous = -math.inf
+    waiting: set[str] = set()  # AGVs with a wait open
+    for line, e in enumerate(events, start=2):
+        where = f"events.csv:{line}"
+        if not math.isfinite(e.t) or not 0 <= e.t <= log.end_time:
+            log.problems.append(f"{where}: time {e.t:g} is outside the run [0, {log.end_time:g}]")
             continue
-        if agv not in starts:
-            problems.append(f"task {task}: completed by {agv}, not an AGV of the scenario")
+        if e.t < previous:
+            log.problems.append(f"{where}: at {e.t:g}, before the row above ({previous:g})")
+        previous = e.t
+        if e.event not in EVENT_KINDS:
+            log.problems.append(f"{where}: unknown event {e.event!r}")
+        if e.agv and e.agv not in log.agvs:
+            log.problems.append(f"{where}: {e.agv} is not an AGV of the scenario")
+        elif e.task and e.task not in log.specs:
+            log.problems.append(f"{where}: task {e.task} is not a task of the scenario")
+        elif e.event in ("released", "assigned", "completed"):
+            log.problems.extend(f"{where}: task {e.task} {p}" for p in _task_step(log, e))
+        elif e.event in ("wait_start", "wait_end"):
+            # The simulator closes every wait before it opens the next one.
+            opening = e.event == "wait_start"
+            if (e.agv in waiting) == opening:
+                state = "while a wait is open" if opening else "without a wait_start"
+                log.problems.append(f"{where}: {e.agv or 'no AGV'}: {e.event} {state}")
+            (waiting.add if opening else waiting.discard)(e.agv)
+
+
+def _task_step(log: _Log, e: Event) -> Iterator[str]:
+    """The problems of one ``released``, ``assigned`` or ``completed`` event."""
+    task = log.specs.get(e.task)
+    if task is None:
+        yield f"{e.event}: the event names no task"
+        return
+    state = log.tasks[task.id]
+    since = state.since
+    if (problem := state.step(e, log.standing)) is not None:
+        yield problem
+        return
+    if e.event == "released":
+        # The first release is at the task's release time; a standing task's later ones are not.
+        if state.releases == 1 and abs(e.t - task.release) > TIME_TOLERANCE:
+            yield f"released at {e.t:g}, but its release is at {task.release:g}"
+        if _number(e.fields.get("priority")) != task.priority:
+            yield f"released with {e.detail!r}, but its priority is {task.priority:g}"
+    elif e.event == "assigned":
+        if e.agv not in log.agvs:
+            yield "assigned to no AGV"
+        elif task.agv is not None and e.agv != task.agv:
+            yield f"assigned to {e.agv}, but the scenario gives it to {task.agv}"
+    else:
+        if e.t < state.released:
+            yield f"completed at {e.t:g}, before its release at {state.released:g}"
+        trace, start = log.own[e.agv], tuple(log.agvs[e.agv].start)
+        if task.pickup is not None and not _visits(trace, start, tuple(task.pickup), since, e.t):
+            yield f"completed by {e.agv} without a visit to its pickup {format_cell(task.pickup)}"
+        at = _position(trace, start, e.t)
+        if at != tuple(task.dropoff):
+            yield (
+                f"completed by {e.agv} at {e.t:g} at {format_cell_yaml(task.dropoff)}, "
+                f"but the trace has {e.agv} at {format_cell_yaml(at)} then"
+            )
+
+
+def _check_move_tasks(log: _Log, moves: Sequence[Move]) -> None:
+    """Each move names the task its AGV serves when it arrives, or none when it serves none.
+
+    A move is recorded on arrival: it serves a task from just after the
+    assignment up to and including the completion, which is an arrival.
+    """
+    serving: dict[str, list[tuple[float, float, str]]] = {a: [] for a in log.agvs}
+    for task, state in log.tasks.items():
+        services = list(state.served)
+        if state.state == "serving":
+            services.append((state.agv, state.since, math.inf))
+        for agv, t0, t1 in services:
+            if agv in serving:
+                serving[agv].append((t0, t1, task))
+    spans = {a: sorted(s) for a, s in serving.items()}
+    for line, m in enumerate(moves, start=2):
+        own = spans.get(m.agv)
+        if own is None:
             continue
-        completed[agv] += 1
-        where = dropoffs.get(task)
-        own = own_moves.get(agv, [])
-        at = _position(own, starts[agv], t)
-        if where is not None and at != where:
-            problems.append(
-                f"task {task}: completed by {agv} at {t:g} at {format_cell_yaml(where)}, "
-                f"but the trace has {agv} at {format_cell_yaml(at)} then"
+        k = bisect.bisect_left(own, (m.t_arrive,)) - 1
+        expected = own[k][2] if k >= 0 and m.t_arrive <= own[k][1] else ""
+        if m.task != expected:
+            serves = f"serves {expected}" if expected else "serves no task"
+            log.problems.append(
+                f"moves.csv:{line}: {m.agv} moves for {m.task or 'no task'} arriving at "
+                f"{m.t_arrive:g}, but {serves} then"
             )
-    for agv, n in completed.items():
-        row = per_agv.get(agv)
-        if row is not None and row["tasks_completed"] != n:
-            problems.append(
-                f"{agv}: {row['tasks_completed']} tasks completed in per_agv, "
-                f"{n} in metrics.json tasks"
-            )
-    return problems
+
+
+def _check_end(log: _Log, until: float) -> None:
+    """The run ends when the last task is completed, or at ``simulation.until``."""
+    end_time = log.end_time
+    done = all(state.state == "done" for state in log.tasks.values())
+    last = max((t1 for s in log.tasks.values() for _a, _t0, t1 in s.served), default=0.0)
+    if not done and end_time != until:
+        log.problems.append(
+            f"metrics.json: end_time {end_time:g}: tasks remain open, so the run ends at "
+            f"simulation.until {until:g}"
+        )
+    if done and (end_time < last or (not log.standing and end_time != last)):
+        log.problems.append(
+            f"metrics.json: end_time {end_time:g}: every task is completed, the last at "
+            f"{last:g}, when the run ends"
+        )
+
+
+def _number(text: Any) -> float | None:
+    """The number an event field spells, or ``None``."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def _short(value: Any) -> str:
+    text = json.dumps(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _friendly(path: tuple[str, ...], saved: Any, fresh: Any) -> str | None:
+    """The message for a per-AGV figure that says most about the trace, if ``path`` is one."""
+    if len(path) != 3 or path[0] != "per_agv":
+        return None
+    agv, key = path[1], path[2]
+    if key == "moves" and _is_number(saved):
+        return f"{agv}: {fresh} moves in the trace, {saved} in metrics.json"
+    if key == "distance" and _is_number(saved) and _is_number(fresh):
+        return f"{agv}: drove {fresh:g} m in the trace, {saved:g} m in metrics.json"
+    if key == "final_cell" and (saved is None or _is_cell(saved)):
+        return (
+            f"{agv}: ends on {_cell_or_start(fresh)} in the trace, "
+            f"on {_cell_or_start(saved)} in metrics.json"
+        )
+    return None
 
 
 def _cell_or_start(cell: Sequence[int] | None) -> str:
-    return "its start (no moves)" if cell is None else format_cell(cell)
+    return "its start (no moves)" if not isinstance(cell, list) else format_cell(cell)
+
+
+def _same(saved: Any, fresh: Any) -> bool:
+    if _is_number(saved) and _is_number(fresh):
+        return saved == fresh
+    return type(saved) is type(fresh) and saved == fresh
+
+
+def _differences(
+    saved: Any, fresh: Any, path: tuple[str, ...]
+) -> Iterator[tuple[tuple[str, ...], Any, Any]]:
+    if isinstance(saved, dict) and isinstance(fresh, dict):
+        for key in sorted(set(saved) | set(fresh)):
+            if path == () and key in NOT_RECOMPUTED:
+                continue
+            yield from _differences(
+                saved.get(key, _MISSING), fresh.get(key, _MISSING), (*path, key)
+            )
+    elif not _same(saved, fresh):
+        yield path, saved, fresh
+
+
+_MISSING = object()
+
+
+def figure_problems(
+    saved: Mapping[str, Any], fresh: Mapping[str, Any], path: str | Path = "metrics.json"
+) -> list[str]:
+    """Every figure of ``saved`` (metrics.json at ``path``) that differs from ``fresh``.
+
+    ``fresh`` holds the figures recomputed from the trace and scenario, written
+    and read back as ``metrics.json`` is (so rounded the same way).  Numbers
+    are compared exactly: the run computed them from the trace as written.
+    The sections in :data:`NOT_RECOMPUTED` are not compared.
+
+    Examples
+    --------
+    >>> figure_problems({"makespan": 12, "tasks_completed": 2}, {"makespan": 11.0,
+    ...                  "tasks_completed": 2.0})
+    ['metrics.json: makespan: 12 in the file, 11.0 recomputed from the trace']
+    >>> figure_problems({"per_agv": {"A": {"moves": 3}}}, {"per_agv": {"A": {"moves": 2}}})
+    ['A: 2 moves in the trace, 3 in metrics.json']
+    """
+    problems = []
+    for key, old, new in _differences(saved, fresh, ()):
+        dotted = ".".join(key)
+        if old is _MISSING:
+            problems.append(f"{path}: {dotted}: missing; recomputed from the trace: {_short(new)}")
+        elif new is _MISSING:
+            problems.append(f"{path}: {dotted}: not a figure that the trace gives")
+        else:
+            problems.append(
+                _friendly(key, old, new)
+                or f"{path}: {dotted}: {_short(old)} in the file, "
+                f"{_short(new)} recomputed from the trace"
+            )
+    return problems

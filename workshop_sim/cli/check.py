@@ -1,4 +1,4 @@
-"""``workshop-sim check``: the collision check of a results folder's moves.csv."""
+"""``workshop-sim check``: a results folder's trace is legal and its figures are what it gives."""
 
 from __future__ import annotations
 
@@ -13,13 +13,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         sub,
         "check",
         run,
-        "check a results folder's trace for collisions and illegal moves",
-        "Check moves.csv of a results folder (map, starts and speeds from its "
-        "metrics.json): cell overlaps between AGVs, diagonal crossings, contiguity, obstacles, "
-        "the corner rule, finite times and no move faster than length / speed; and cross-check "
-        "it against metrics.json (each AGV's moves, distance, completed tasks and final cell), "
-        "so a truncated or edited trace is caught. Exit 0 when clean, 1 listing the "
-        "violations, 2 when a file is missing or malformed.",
+        "check a results folder: the trace is legal and every figure is what it gives",
+        "Check a results folder of workshop-sim run (or mapf): moves.csv and events.csv "
+        "against the resolved scenario saved in metrics.json, and every figure of metrics.json "
+        "against the trace. The saved scenario must still be valid, as validate checks a file. "
+        "The trace must be legal: no two AGVs hold one cell or cross the diagonals of one 2x2 "
+        "block at once; moves are contiguous, between adjacent free cells (the corner rule), "
+        "in time order, with finite times, none faster than length / speed and none after the "
+        "run's end_time, which is the last completion or simulation.until. Each task is "
+        "released at its release time with its priority, assigned to an AGV allowed to serve "
+        "it, and completed by that AGV on its dropoff after a visit to its pickup; each move "
+        "names the task its AGV serves; waits open and close in pairs. Exit 0 when clean, 1 "
+        "listing the violations (each naming its file and line or key), 2 when a file is "
+        "missing or malformed.",
+    )
+    p.epilog = (
+        "Recomputed exactly from the trace and the scenario, as the run computed them: every "
+        "figure of metrics.json (makespan, end_time, counts, waits, distances, throughput, "
+        "utilisation, lead and queue times, deadlocks by kind, per_agv, tasks, lower_bounds, "
+        "seed and the scenario itself). Not recomputed: the mapf section of workshop-sim mapf, "
+        "run.json (timings), deadlocks.csv and the plots; and what only the simulation decides "
+        "and no figure shows: the planner and its parameters, the policy and its window, "
+        "replan_after, backoff_delay, the name, and the times of planned, plan_failed and "
+        "reservation_miss events (a dropoff leg's start counts in the utilisation). check "
+        "verifies a trace; it does not run the simulation again."
     )
     p.add_argument("results", type=Path, help="results folder written by workshop-sim run")
 
@@ -31,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     for problem in problems:
         print(problem)
     if problems:
-        print(f"{len(problems)} violation(s) in {args.results / 'moves.csv'}")
+        print(f"{len(problems)} violation(s) in {args.results}")
         return 1
-    print(f"OK {args.results / 'moves.csv'}: no violations")
+    print(f"OK {args.results}: no violations")
     return 0

@@ -75,6 +75,11 @@ MAX_JOBS = 256
 #: lengths and times lose the precision the trace is written with (6 decimals) or overflow.
 CELL_SIZE_RANGE = (0.01, 100.0)
 
+#: AGV speed in m/T, least and most.  Real AGVs drive about 0.3-3 m/s: 0.3-3 m/T with
+#: T = 1 s, 18-180 with T = 1 min.  With the cell sizes above a step takes 1e-5 to 1e5 T,
+#: which the trace's 6-decimal times and :data:`MAX_UNTIL` can hold.
+SPEED_RANGE = (1e-3, 1e3)
+
 #: Longest name or id.
 MAX_ID_CHARS = 64
 
@@ -158,6 +163,28 @@ def regular_file_problem(path: str | Path, limit: int, what: str = "file") -> st
 
 def _too_big(what: str, limit: int) -> str:
     return f"the {what} has more than {limit} bytes (a documented limit, see docs/scenarios.md)"
+
+
+def range_problem(value: float, low: float, high: float, unit: str) -> str | None:
+    """Why ``value`` is outside the documented range ``[low, high]``, or ``None``.
+
+    Examples
+    --------
+    >>> range_problem(1e-7, *CELL_SIZE_RANGE, "m") is None
+    False
+    >>> range_problem(0.5, *CELL_SIZE_RANGE, "m") is None
+    True
+    >>> range_problem(1e300, *SPEED_RANGE, "m/T")
+    '1e+300 m/T is outside 0.001 to 1000 m/T (a documented limit, see docs/scenarios.md)'
+    >>> range_problem(1e-320, *CELL_SIZE_RANGE, "m")  # doctest: +ELLIPSIS
+    '1e-320 m is outside 0.01 to 100 m ...'
+    """
+    if low <= value <= high:
+        return None
+    return (
+        f"{value!r} {unit} is outside {low:g} to {high:g} {unit} "
+        "(a documented limit, see docs/scenarios.md)"
+    )
 
 
 def read_bounded(path: str | Path, limit: int, what: str = "file") -> str:

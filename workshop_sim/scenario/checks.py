@@ -506,6 +506,21 @@ class _Resolution:
             if problem:
                 self.error(("planner", "ants" if p.ants is not None else "iterations"), problem)
 
+    def check_ranges(self) -> None:
+        """Cell size and speeds within their documented ranges (:mod:`workshop_sim.core.limits`)."""
+        d = self.doc
+        values: list[tuple[KeyPath, float, float, float, str]] = [
+            (("map", "cell_size"), d.map.cell_size, *limits.CELL_SIZE_RANGE, "m")
+        ]
+        if d.fleet is not None:
+            values.append((("fleet", "speed"), d.fleet.speed, *limits.SPEED_RANGE, "m/T"))
+        for pos, a in enumerate(d.agvs or ()):
+            path = self.item_path("agvs", pos, "speed")
+            values.append((path, a.speed, *limits.SPEED_RANGE, "m/T"))
+        for path, value, low, high, unit in values:
+            if (problem := limits.range_problem(value, low, high, unit)) is not None:
+                self.error(path, problem)
+
     def check_names(self) -> None:
         from workshop_sim.planning import PLANNERS
         from workshop_sim.policies.registry import POLICIES
@@ -627,6 +642,7 @@ def resolve(
             f"generated ids clash with listed tasks: {', '.join(clash[:5])}",
         )
     run.check_limits(len(tasks) + len(generated))
+    run.check_ranges()
     run.check_reachable(agvs, (*tasks, *generated))
     run.check_names()
     coordination = run.coordination()
