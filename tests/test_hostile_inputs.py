@@ -8,6 +8,7 @@ is reproduced exactly, then generalised with hypothesis where it can be.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import shutil
@@ -22,9 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.test_hostile import HYPOTHESIS, SCENARIO, assert_clean, box, cli, refused, tree
+from tests.test_hostile_commands import mapf, mapf_box
 from tests.test_sweep import SLOW, start, sweep_file, wait_for_rows
 
-__all__ = ["box"]  # the fixture, imported for the tests below
+__all__ = ["box", "mapf_box"]  # the fixtures, imported for the tests below
 
 
 @pytest.fixture(scope="module")
@@ -309,3 +311,108 @@ def test_sighup_stops_a_sweep_like_sigterm(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted (SIGHUP)"
     assert not (out / "summary.csv").exists()
+
+
+# -- 9. small ones ---------------------------------------------------------------------
+
+MAP_SCENARIO = """\
+name: t
+map: {{file: {path}}}
+agvs: [{{id: A, start: [0, 0]}}]
+tasks: [{{id: J1, dropoff: [0, 1]}}]
+"""
+
+
+def _special(box: Path, kind: str) -> str:
+    if kind == "fifo":
+        os.mkfifo(box / "f")
+        return "f"
+    if kind == "folder":
+        (box / "d").mkdir()
+        return "d"
+    if kind == "symlink to a device":
+        (box / "z").symlink_to("/dev/zero")
+        return "z"
+    return "/dev/zero"
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder", "symlink to a device"])
+def test_a_map_file_that_is_not_regular_says_so(box, kind):
+    path = _special(box, kind)
+    (box / "m.yaml").write_text(MAP_SCENARIO.format(path=path))
+    err = refused(box, "validate", "m.yaml")
+    assert err.startswith("m.yaml:2:13: map.file: "), err
+    assert "not found" not in err
+    assert ("is a folder" if kind == "folder" else "not a regular file") in err
+
+
+def test_a_missing_map_file_is_not_found(box):
+    (box / "m.yaml").write_text(MAP_SCENARIO.format(path="nowhere.map"))
+    assert "not found" in refused(box, "validate", "m.yaml")
+
+
+def test_a_policy_the_scenario_cannot_take_is_placed_at_policies(box):
+    err = refused(box, "compare", "s.yaml", "--policies", "pibt")
+    assert err.startswith("--policies: pibt needs a 4-connected map"), err
+    assert "--set" not in err
+
+
+def test_a_users_own_set_keeps_its_place_beside_policies(box):
+    err = refused(box, "compare", "s.yaml", "--policies", "none", "--set", "seed=-1")
+    assert err.startswith("--set:1:6: seed:"), err
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("none,,none", "name 2 is empty, 'none' is given twice"),
+        ("none,none", "'none' is given twice"),
+        ("", "name 1 is empty"),
+        (",", "name 1 is empty, name 2 is empty"),
+        ("none, load-balancing,none", "'none' is given twice"),
+    ],
+)
+def test_empty_and_repeated_policies_are_refused(box, text, fragment):
+    err = refused(box, "compare", "s.yaml", "--policies", text)
+    assert "argument --policies: expected distinct policy names" in err and fragment in err, err
+
+
+@given(st.lists(st.sampled_from(["none", "load-balancing", "reservation", "pibt", "", " "])))
+@HYPOTHESIS
+def test_any_policy_list_is_accepted_exactly_when_distinct_and_named(names):
+    from workshop_sim.cli.compare import policies_arg
+
+    text = ",".join(names)
+    parts = [n.strip() for n in text.split(",")]
+    ok = all(parts) and len(set(parts)) == len(parts)
+    try:
+        assert policies_arg(text) == parts and ok
+    except argparse.ArgumentTypeError as exc:
+        assert not ok and "\n" not in str(exc)
+
+
+ROW = "0\ttunnel.map\t0\t0\t0\t5\t0\t2\t0.0\n"
+
+
+@pytest.mark.parametrize(
+    "text",
+    [ROW, "version 99\n" + ROW, "version 2\n" + ROW, "versions 1\n" + ROW, ROW + "version 1\n"],
+    ids=["no version", "version 99", "version 2", "misspelt", "version last"],
+)
+def test_a_scen_without_version_1_first_is_refused(mapf_box, text):
+    (mapf_box / "tunnel.scen").write_text(text)
+    err = refused(mapf_box, *mapf(agents="1"))
+    assert "tunnel.scen:1:" in err or "tunnel.scen:2:" in err, err
+
+
+@pytest.mark.parametrize("first", ["version 1", "version 1.0", "\nversion 1"])
+def test_a_scen_with_version_1_is_read(mapf_box, first):
+    (mapf_box / "tunnel.scen").write_text(f"{first}\n{ROW}")
+    code, _out, err = cli(*mapf(agents="1"))
+    assert code == 0, err
+
+
+@pytest.mark.parametrize("length", ["nan", "inf", "-1"])
+def test_a_scen_optimal_length_must_be_finite(mapf_box, length):
+    (mapf_box / "tunnel.scen").write_text("version 1\n" + ROW.replace("\t0.0\n", f"\t{length}\n"))
+    assert "optimal length" in refused(mapf_box, *mapf(agents="1"))

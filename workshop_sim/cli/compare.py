@@ -10,11 +10,24 @@ from workshop_sim.cli.common import add_command, add_set_option, int_arg, out_ar
 
 
 def policies_arg(text: str) -> list[str]:
-    """Parse ``a,b,c`` into policy names (order kept, repeats dropped)."""
-    names = [p.strip() for p in text.split(",") if p.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError("expected a comma-separated list of policies")
-    return list(dict.fromkeys(names))
+    """Parse ``a,b,c`` into policy names, in order; an empty or repeated name is refused.
+
+    Examples
+    --------
+    >>> policies_arg("none, load-balancing")
+    ['none', 'load-balancing']
+    >>> policies_arg("none,,none")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected distinct policy names ...; name 2 is empty, ...
+    """
+    from workshop_sim.experiments.compare import policy_list_problem
+
+    names = [p.strip() for p in text.split(",")]
+    problem = policy_list_problem(names)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return names
 
 
 def register(sub: argparse._SubParsersAction) -> None:

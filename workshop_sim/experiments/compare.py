@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import statistics
 from collections.abc import Sequence
 from pathlib import Path
@@ -206,6 +207,44 @@ def draw_comparison(rows: Sequence[dict[str, Any]], title: str | None = None):
     return fig
 
 
+def policy_list_problem(names: Sequence[str]) -> str | None:
+    """Why ``names`` is not a list of policies to compare, or ``None`` if it is.
+
+    Each name is given once and none is empty (whether each is a registered
+    policy is for the registry to say).
+
+    Examples
+    --------
+    >>> policy_list_problem(["none", "load-balancing"]) is None
+    True
+    >>> policy_list_problem(["none", "", "none"])
+    "expected distinct policy names separated by commas; name 2 is empty, 'none' is given twice"
+    """
+    empty = [f"name {i} is empty" for i, n in enumerate(names, start=1) if not n.strip()]
+    named = [n for n in names if n.strip()]
+    twice = [f"{n!r} is given twice" for n in dict.fromkeys(named) if named.count(n) > 1]
+    if not names:
+        empty = ["none is given"]
+    if not (empty or twice):
+        return None
+    return "expected distinct policy names separated by commas; " + ", ".join(empty + twice)
+
+
+def _checked(scenario_path: str | Path, overrides: Sequence[str], policy: str) -> Any:
+    """The scenario under ``policy``; a problem with the policy itself is placed at --policies."""
+    from workshop_sim.scenario.load import load_scenario
+    from workshop_sim.scenario.marks import OVERRIDE_FILE
+
+    try:
+        return load_scenario(scenario_path, [*overrides, f"coordination.policy={policy}"])
+    except UserError as exc:
+        # The policy goes in as one more override; its own marks name that, not the user's --set.
+        own = re.compile(
+            rf"{re.escape(OVERRIDE_FILE)}:{len(overrides) + 1}:\d+: coordination\.policy: "
+        )
+        raise UserError([own.sub("--policies: ", m, count=1) for m in exc.messages]) from None
+
+
 def compare_policies(
     scenario_path: str | Path,
     policies: Sequence[str] | None = None,
@@ -238,21 +277,21 @@ def compare_policies(
         The rows of ``compare.csv``; each also carries its per-seed ``runs_detail``.
     """
     from workshop_sim.policies.registry import DEFAULT_COMPARISON, POLICIES
-    from workshop_sim.scenario.load import load_scenario
 
     policies = DEFAULT_COMPARISON if policies is None else policies
+    problem = policy_list_problem(policies)
+    if problem:
+        raise UserError(f"--policies: {problem}")
     unknown = [p for p in policies if p not in POLICIES]
-    if unknown or not policies:
+    if unknown:
         raise UserError(
-            f"--policies: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
+            f"--policies: unknown {', '.join(map(repr, unknown))}; "
             f"choose from {', '.join(POLICIES)}"
         )
     # Every policy's scenario is checked before any run (a policy's own checks, or an
     # alias such as coordination.refine, hold for some policies only); the baseline's
     # gives the seeds.
-    checked = [
-        load_scenario(scenario_path, [*overrides, f"coordination.policy={p}"]) for p in policies
-    ]
+    checked = [_checked(scenario_path, overrides, p) for p in policies]
     base = checked[0]
     seeds = seed_list(base.seed, seeds)
     note = no_randomness_note(base, len(seeds))

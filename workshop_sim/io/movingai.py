@@ -5,6 +5,7 @@ MovingAI gives ``x`` = column and ``y`` = row; this module converts to ``(row, c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,11 +151,26 @@ class ScenarioRow:
     line: int = 0
 
 
-def read_scen(path: str | Path) -> list[ScenarioRow]:
-    """Read a MovingAI ``.scen`` file (``version 1``, tab-separated).
+#: The first line of a ``.scen`` file that is read, split into words.
+SCEN_VERSIONS = (["version", "1"], ["version", "1.0"])
 
-    Columns are bucket, map, width, height, start x, start y, goal x, goal y,
-    optimal length, with x = col and y = row.
+
+def read_scen(path: str | Path) -> list[ScenarioRow]:
+    """Read a MovingAI ``.scen`` file (``version 1``, tab-separated), strictly.
+
+    The first line that is not blank is ``version 1``; every other line that
+    is not blank has 9 tab-separated columns: bucket, map, width, height,
+    start x, start y, goal x, goal y, optimal length, with x = col and y = row.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "t.scen")
+    >>> _ = open(p, "w").write("version 99\\n0\\tt.map\\t3\\t2\\t0\\t0\\t1\\t1\\t1.4\\n")
+    >>> read_scen(p)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    workshop_sim.io.movingai.MapFormatError: ...t.scen:1: expected the line 'version 1' first, ...
     """
     from workshop_sim.core.limits import MAX_MAP_FILE_BYTES, read_bounded
 
@@ -166,9 +182,17 @@ def read_scen(path: str | Path) -> list[ScenarioRow]:
         raise MapFormatError(f"{path}: cannot read scen: {exc.strerror or exc}") from None
     except ValueError as exc:
         raise MapFormatError(f"{path}: {exc}") from None
+    lines = text.splitlines()
+    first = next((n for n, line in enumerate(lines, start=1) if line.strip()), None)
+    if first is None or lines[first - 1].split() not in SCEN_VERSIONS:
+        got = repr(lines[first - 1].strip()[:40]) if first else "an empty file"
+        raise MapFormatError(
+            f"{path}:{first or 1}: expected the line 'version 1' first, got {got}"
+            " (only version 1 of the scen format is read)"
+        )
     out = []
-    for n, line in enumerate(text.splitlines(), start=1):
-        if not line.strip() or line.lower().startswith("version"):
+    for n, line in enumerate(lines[first:], start=first + 1):
+        if not line.strip():
             continue
         parts = line.split("\t")
         if len(parts) != 9:
@@ -180,6 +204,8 @@ def read_scen(path: str | Path) -> list[ScenarioRow]:
             )
         except ValueError as exc:
             raise MapFormatError(f"{path}:{n}: {exc}") from None
+        if not (math.isfinite(row.optimal_length) and row.optimal_length >= 0):
+            raise MapFormatError(f"{path}:{n}: the optimal length must be finite and >= 0")
         out.append(row)
     return out
 

@@ -210,7 +210,7 @@ class _Resolution:
             path = Path(m.file).expanduser()
             if not path.is_absolute():
                 path = self.base_dir / path
-            if not path.is_file():
+            if not path.exists():  # read_map says why anything else that is there is refused
                 self.error(("map", "file"), f"map file {m.file!r} not found (looked for {path})")
                 return
             try:
