@@ -41,7 +41,7 @@ tasks:
 simulation: {until: 100}
 """
 
-FILES = ("moves.csv", "events.csv", "metrics.json", "workshop-sim.json")
+FILES = ("moves.csv", "events.csv", "metrics.json", "deadlocks.csv", "workshop-sim.json")
 
 
 def cli(*argv: object) -> tuple[int, str, str]:
@@ -167,6 +167,15 @@ def test_scenario_tasks_emptied_while_completions_remain(tiny):
 def test_a_completed_task_with_no_agv(tiny):
     edit_metrics(tiny, lambda m: m["tasks"]["J1"].update(agv=None))
     rejected(tiny, 'metrics.json: tasks.J1.agv: null in the file, "A" recomputed from the trace')
+
+
+def test_a_deleted_or_edited_deadlocks_csv(templates, tmp_path):
+    crossing = unpack(templates["crossing"], tmp_path / "c")
+    text = (crossing / "deadlocks.csv").read_text()
+    (crossing / "deadlocks.csv").write_text(text.replace("cyclic", "swap"))
+    rejected(crossing, "deadlocks.csv:2: '3.000000,swap,")
+    (crossing / "deadlocks.csv").unlink()
+    rejected(crossing, "deadlocks.csv: missing, but workshop-sim.json lists it")
 
 
 def test_an_agv_listed_twice(tiny):
@@ -461,7 +470,23 @@ def tamper_scenario(draw, folder: Path, metrics: dict) -> str:
     return f"scenario {how}"
 
 
+def tamper_deadlocks(draw, folder: Path, metrics: dict) -> str:
+    rows = read_rows(folder / "deadlocks.csv")
+    k = _pick(draw, rows)
+    how = draw(st.sampled_from(["field", "delete", "duplicate"]))
+    if how == "field":
+        col = draw(st.integers(0, len(rows[k]) - 1))
+        rows[k][col] += "x"
+    elif how == "delete":
+        del rows[k]
+    else:
+        rows.insert(k, list(rows[k]))
+    write_rows(folder / "deadlocks.csv", rows)
+    return f"deadlocks.csv row {k}: {how}"
+
+
 TAMPERINGS = {
+    "deadlocks": tamper_deadlocks,
     "moves": tamper_moves,
     "events": tamper_events,
     "figure": tamper_figure,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -194,7 +195,7 @@ def check_results_dir(path: str | Path) -> list[str]:
         agvs = metrics["scenario"]["agvs"]
         starts = {a["id"]: (a["start"][0], a["start"][1]) for a in agvs}
         return problems + check_trace(moves, grid, starts)
-    return _run_problems(scenario, moves, events, metrics, metrics_path)
+    return _run_problems(scenario, moves, events, metrics, path)
 
 
 def _read_trace(path: Path) -> tuple[list[Move], list[Event]]:
@@ -214,12 +215,24 @@ def _run_problems(
     moves: list[Move],
     events: list[Event],
     metrics: Mapping[str, Any],
-    metrics_path: Path,
+    folder: Path,
 ) -> list[str]:
-    from workshop_sim.analysis.consistency import NOT_RECOMPUTED, figure_problems, log_problems
+    from workshop_sim.analysis.consistency import (
+        NOT_RECOMPUTED,
+        figure_problems,
+        log_problems,
+        text_problems,
+    )
+    from workshop_sim.analysis.deadlock_kinds import (
+        DEADLOCKS_FILE,
+        classify_deadlocks,
+        deadlocks_csv,
+    )
     from workshop_sim.analysis.metrics import run_metrics
-    from workshop_sim.io.results import dumps_json
+    from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
+    from workshop_sim.io.results import MARKER, dumps_json, read_marker
 
+    metrics_path = folder / "metrics.json"
     starts = {a.id: tuple(a.start) for a in scenario.agvs}
     speeds = {a.id: a.speed for a in scenario.agvs}
     problems = check_trace(moves, scenario.grid, starts, speeds)
@@ -235,16 +248,31 @@ def _run_problems(
     events = [
         e for e in events if e.agv in {*agvs, ""} and e.task in {*tasks, ""} and _is_time(e.t)
     ]
-    seed = scenario.seed
     try:
-        fresh = run_metrics(scenario, moves, events, float(end_time), seed)
+        deadlocks = classify_deadlocks(moves, events, scenario.grid, starts)
+        fresh = run_metrics(
+            scenario, moves, events, float(end_time), scenario.seed, deadlocks=deadlocks
+        )
     except (ValueError, KeyError, TypeError, ZeroDivisionError, OverflowError) as exc:
         return [
             *problems,
             f"{metrics_path}: its figures cannot be recomputed from the trace: {exc}",
         ]
     fresh = json.loads(dumps_json(fresh, exact=("scenario",)))
-    return problems + figure_problems(metrics, fresh, metrics_path)
+    problems += figure_problems(metrics, fresh, metrics_path)
+    table = folder / DEADLOCKS_FILE
+    marker = read_marker(folder)
+    if marker is not None and DEADLOCKS_FILE in marker["files"] and not os.path.lexists(table):
+        problems.append(f"{table}: missing, but {MARKER} lists it")
+    if os.path.lexists(table):  # written by run, not by mapf
+        try:
+            saved = read_bounded(table, 64 * MAX_FILE_BYTES, "deadlocks file")
+        except (OSError, ValueError) as exc:
+            raise UserError(
+                f"{table}: cannot read: {getattr(exc, 'strerror', None) or exc}"
+            ) from None
+        problems += text_problems(table, saved, deadlocks_csv(deadlocks))
+    return problems
 
 
 def _is_time(value: Any) -> bool:

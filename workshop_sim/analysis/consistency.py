@@ -533,3 +533,24 @@ def figure_problems(
                 f"{_short(new)} recomputed from the trace"
             )
     return problems
+
+
+def text_problems(path: str | Path, saved: str, fresh: str) -> list[str]:
+    """How the text of the file at ``path`` (``saved``) differs from ``fresh``, recomputed.
+
+    Its first differing line, or else its number of lines.
+
+    Examples
+    --------
+    >>> text_problems("deadlocks.csv", "t,agv\\n3.0,A\\n", "t,agv\\n3.0,B\\n")
+    ["deadlocks.csv:2: '3.0,A' in the file, '3.0,B' recomputed from the trace"]
+    >>> text_problems("deadlocks.csv", "t,agv\\n", "t,agv\\n3.0,B\\n")
+    ['deadlocks.csv: 1 lines in the file, 2 recomputed from the trace']
+    """
+    old, new = saved.splitlines(), fresh.splitlines()
+    for line, (a, b) in enumerate(zip(old, new, strict=False), start=1):
+        if a != b:
+            return [f"{path}:{line}: {a[:60]!r} in the file, {b[:60]!r} recomputed from the trace"]
+    if saved != fresh:
+        return [f"{path}: {len(old)} lines in the file, {len(new)} recomputed from the trace"]
+    return []
