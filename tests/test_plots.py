@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -323,3 +324,30 @@ def test_holds_cover_each_agvs_time_and_positions_follow_moves(moves):
     for j, m in enumerate(moves):
         assert pos[agvs.index(m.agv), j].tolist() == [float(m.dst[0]), float(m.dst[1])]
     assert sum(len(cells) - 1 for cells in routes(moves).values()) == len(moves)
+
+
+def test_figures_the_forked_process_fails_to_save_are_saved_by_the_caller(tmp_path):
+    from workshop_sim.plots.paired_saving import FORKED_SHARE, save_figures
+
+    caller = os.getpid()
+
+    def save(fig, path, dpi):
+        if os.getpid() != caller:
+            raise OSError("disk full")  # only in the forked process
+        path.write_text(fig)
+
+    figs = {name: name.upper() for name in (*FORKED_SHARE, "layout.png")}
+    save_figures(figs, tmp_path, 100, save)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(figs)
+    assert all((tmp_path / name).read_text() == text for name, text in figs.items())
+
+
+def test_an_error_saving_a_figure_reaches_the_caller(tmp_path):
+    from workshop_sim.plots.paired_saving import save_figures
+
+    def save(fig, path, dpi):
+        raise ValueError(f"cannot draw {path.name}")
+
+    with pytest.raises(ValueError, match="cannot draw"):
+        save_figures({"gantt.png": 1, "layout.png": 2}, tmp_path, 100, save)
+    assert list(tmp_path.iterdir()) == []

@@ -145,6 +145,7 @@ def render_results(
     from workshop_sim.plots.gantt import ROW_KINDS, draw_gantt
     from workshop_sim.plots.heatmap import PANELS, draw_heatmap
     from workshop_sim.plots.layout import draw_layout
+    from workshop_sim.plots.paired_saving import save_figures
 
     zoom = check_window(window)
     if gantt_rows not in ROW_KINDS:
@@ -164,8 +165,7 @@ def render_results(
     }
     # Nothing the user put there (a folder without a marker, say) is overwritten.
     refuse_foreign_files(root, [*figs, *(["animation.gif"] if animate else [])])
-    for name, fig in figs.items():
-        _save(fig, root / name, dpi)
+    save_figures(figs, root, dpi, _save)
     if animate:
         from workshop_sim.io.results import atomic_path
         from workshop_sim.plots.animate import write_animation
