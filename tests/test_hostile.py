@@ -52,6 +52,10 @@ HYPOTHESIS = settings(
 # -- helpers -------------------------------------------------------------------
 
 
+#: Files larger than this are told apart by size and modification time instead of a hash.
+HASHED_UP_TO = 1 << 24
+
+
 def tree(root: Path, skip: Path | None = None) -> dict[str, str]:
     """Every entry below ``root`` -> a hash of its content (or its kind), ``skip`` left out."""
     out = {}
@@ -65,9 +69,13 @@ def tree(root: Path, skip: Path | None = None) -> dict[str, str]:
             if skip is not None and path == skip:
                 continue
             rel = str(path.relative_to(root))
-            mode = path.lstat().st_mode
+            st = path.lstat()
+            mode = st.st_mode
             if stat.S_ISLNK(mode):
                 out[rel] = "link:" + os.readlink(path)
+            elif stat.S_ISREG(mode) and st.st_size > HASHED_UP_TO:
+                # Not read: the limit tests' sparse files of gigabytes would be read whole.
+                out[rel] = f"size:{st.st_size} mtime:{st.st_mtime_ns}"
             elif stat.S_ISREG(mode):
                 out[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
             elif stat.S_ISDIR(mode):
