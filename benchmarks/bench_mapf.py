@@ -20,7 +20,7 @@ solve time the command reports (wall seconds, excluding start-up and file readin
 
 Run from the repository root::
 
-    python benchmarks/bench_mapf.py                 # everything (tens of minutes)
+    python benchmarks/bench_mapf.py                 # everything (the figures of docs/benchmarks.md)
     python benchmarks/bench_mapf.py --quick         # N <= 100, pibt and the baseline only
     python benchmarks/bench_mapf.py --json out.json # also keep the raw figures
     python benchmarks/bench_mapf.py --policies reservation --maps random  # some rows only

@@ -19,7 +19,7 @@ largest fleet.
 
 Run from the repository root::
 
-    python benchmarks/bench_scale.py                       # the whole matrix (hours)
+    python benchmarks/bench_scale.py                       # the whole matrix (docs/performance.md)
     python benchmarks/bench_scale.py --fleets 100 200 --jobs 5 --policies none load-balancing
     python benchmarks/bench_scale.py --fleets 25 --seeds 1 --cpu-cap 30
 
