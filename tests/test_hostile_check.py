@@ -126,6 +126,13 @@ def test_a_pickup_job_completed_without_a_visit_to_the_pickup(tiny):
     rejected(tiny, "events.csv:", "task J1 completed by A without a visit to its pickup 2,5")
 
 
+def test_a_pickup_added_where_the_agv_stood_when_assigned(tiny):
+    # B starts on [2, 5]: as a pickup it is visited at once, and the bounds do not change,
+    # but the dispatcher's distance to the first stop does.
+    edit_metrics(tiny, lambda m: m["scenario"]["tasks"][1].update(pickup=[2, 5]))
+    rejected(tiny, "task J2 assigned with distance=2.000000, but its first stop 2,5 is 0.000000")
+
+
 @pytest.mark.parametrize("t", [101.0, 1e7, 1e300])
 def test_moves_after_simulation_until(tiny, t):
     rows = read_rows(tiny / "moves.csv")

@@ -14,8 +14,9 @@ module holds the rules:
   free cells, the documented limits);
 * :func:`log_problems` checks the trace against the scenario: every row names
   a known AGV and task and lies within the run (``0 <= t <= end_time <=
-  simulation.until``); each task is released no earlier than its ``release``,
-  assigned after that to an AGV allowed to serve it, and completed after that by
+  simulation.until``); each task is released at its ``release`` time,
+  assigned after that to an AGV allowed to serve it (from the cell where it
+  stands, at the distance to its first stop written), and completed after that by
   the same AGV, which visited the pickup in between and stands on the dropoff
   then; and the run ends when the last task is completed, or at
   ``simulation.until``;
@@ -38,7 +39,14 @@ from workshop_sim.core.cell import format_cell, format_cell_yaml
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import Cell
 from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
-from workshop_sim.core.trace import EVENT_KINDS, Event, Move, written_time
+from workshop_sim.core.trace import (
+    EVENT_KINDS,
+    Event,
+    Move,
+    detail_cell,
+    format_detail,
+    written_time,
+)
 from workshop_sim.scenario.model import Scenario
 
 #: ``metrics.json`` sections that ``check`` cannot recompute from the folder: the
@@ -382,8 +390,10 @@ def _task_step(log: _Log, e: Event) -> Iterator[str]:
     elif e.event == "assigned":
         if e.agv not in log.agvs:
             yield "assigned to no AGV"
-        elif task.agv is not None and e.agv != task.agv:
+            return
+        if task.agv is not None and e.agv != task.agv:
             yield f"assigned to {e.agv}, but the scenario gives it to {task.agv}"
+        yield from _assignment_problems(log, e, task)
     else:
         if e.t < state.released:
             yield f"completed at {e.t:g}, before its release at {state.released:g}"
@@ -395,6 +405,26 @@ def _task_step(log: _Log, e: Event) -> Iterator[str]:
             yield (
                 f"completed by {e.agv} at {e.t:g} at {format_cell_yaml(task.dropoff)}, "
                 f"but the trace has {e.agv} at {format_cell_yaml(at)} then"
+            )
+
+
+def _assignment_problems(log: _Log, e: Event, task: Any) -> Iterator[str]:
+    """The ``from`` cell of an assignment is where its AGV stands; ``distance`` its octile
+    distance to the task's first stop (the dispatcher writes both)."""
+    at = _position(log.own[e.agv], tuple(log.agvs[e.agv].start), e.t)
+    origin = detail_cell(e.fields, "from")
+    if origin is not None and origin != at:
+        yield (
+            f"assigned to {e.agv} from {format_cell(origin)}, "
+            f"but the trace has it at {format_cell(at)}"
+        )
+    if "distance" in e.fields:
+        first = tuple(task.pickup if task.pickup is not None else task.dropoff)
+        distance = format_detail(d=float(log.scenario.grid.octile(at, first)))[2:]
+        if e.fields["distance"] != distance:
+            yield (
+                f"assigned with distance={e.fields['distance']}, but its first stop "
+                f"{format_cell(first)} is {distance} m away"
             )
 
 

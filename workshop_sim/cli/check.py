@@ -22,8 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "in time order, with finite times, none faster than length / speed and none after the "
         "run's end_time, which is the last completion or simulation.until. Each task is "
         "released at its release time with its priority, assigned to an AGV allowed to serve "
-        "it, and completed by that AGV on its dropoff after a visit to its pickup; each move "
-        "names the task its AGV serves; waits open and close in pairs. Exit 0 when clean, 1 "
+        "it (from where it stands, at the distance written), and completed by that AGV on its "
+        "dropoff after a visit to its pickup; each move names the task its AGV serves; waits "
+        "open and close in pairs. Exit 0 when clean, 1 "
         "listing the violations (each naming its file and line or key), 2 when a file is "
         "missing or malformed.",
     )
