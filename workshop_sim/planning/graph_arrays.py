@@ -34,7 +34,7 @@ import networkx as nx
 import numpy as np
 
 from workshop_sim.core.grid import Cell
-from workshop_sim.core.segment import segment_key
+from workshop_sim.core.segment import Segment, segment_key
 from workshop_sim.planning.base import Weight, weight_function
 
 T = TypeVar("T")
@@ -78,8 +78,6 @@ class GraphArrays:
         Number of nodes.
     edges : list of (cell, cell)
         Edge of each id, in :func:`edge_order`.
-    segments : list of Segment
-        :func:`~workshop_sim.core.segment.segment_key` of each edge.
     edge_id : dict
         ``(u, v) -> id``, both directions of an undirected edge.
     nbr, nbr_edge : numpy.ndarray
@@ -107,7 +105,6 @@ class GraphArrays:
         self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.cells)}
         self.n = len(self.cells)
         self.edges: list[tuple[Cell, Cell]] = edge_order(graph)
-        self.segments = [segment_key(u, v) for u, v in self.edges]
         self.edge_id: dict[tuple[Cell, Cell], int] = {}
         for e, (u, v) in enumerate(self.edges):
             self.edge_id[(u, v)] = e
@@ -128,6 +125,7 @@ class GraphArrays:
         self._structure = (graph.number_of_nodes(), graph.number_of_edges())
         self._code = _cell_codes(self.cells)
         self._slots = self._slot_table()
+        self._segments: list[Segment] | None = None
         self._lengths: np.ndarray | None = None
         self._data: list[dict] | None = None
         self._incident: dict[Cell, list[int]] | None = None
@@ -183,6 +181,13 @@ class GraphArrays:
         if np.any(out < 0):
             raise ValueError("edge weights must be non-negative")
         return out
+
+    @property
+    def segments(self) -> list[Segment]:
+        """:func:`~workshop_sim.core.segment.segment_key` of each edge, by id."""
+        if self._segments is None:
+            self._segments = [segment_key(u, v) for u, v in self.edges]
+        return self._segments
 
     @property
     def lengths(self) -> np.ndarray:
