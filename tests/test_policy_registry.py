@@ -180,3 +180,21 @@ def test_every_shipped_policy_has_one_entry_built_from_its_options():
         policy = registry.make_policy(CoordinationSpec(name))
         assert policy.name == entry.name == name
         assert isinstance(policy, RoutePolicy) != isinstance(policy, MotionController)
+
+
+def test_an_entry_may_not_take_another_policys_coordination_keys(logged):
+    for clash in (
+        registry.PolicyEntry("window", logged.LoggedLength, logged.LoggedOptions),
+        registry.PolicyEntry(
+            "other", logged.LoggedLength, logged.LoggedOptions, aliases={"refine": "tag"}
+        ),
+    ):
+        with pytest.raises(ValueError, match="are taken"):
+            registry.register(clash)
+    with pytest.raises(ValueError, match="aliases of unknown options"):
+        registry.register(
+            registry.PolicyEntry(
+                "other", logged.LoggedLength, logged.LoggedOptions, aliases={"t": "x"}
+            )
+        )
+    assert "window" not in registry.POLICIES and "other" not in registry.POLICIES

@@ -101,6 +101,17 @@ class PolicyEntry:
     planner: Callable[[Any], str] | None = None
 
     @property
+    def field(self) -> str:
+        """The attribute its options have on the coordination section's model (``-`` -> ``_``).
+
+        Examples
+        --------
+        >>> entry("load-balancing").field
+        'load_balancing'
+        """
+        return self.name.replace("-", "_")
+
+    @property
     def option_names(self) -> tuple[str, ...]:
         """The keys its options model accepts (none without one)."""
         return () if self.options is None else tuple(self.options.model_fields)
@@ -143,10 +154,11 @@ def register(new: PolicyEntry) -> PolicyEntry:
     The scenario schema is rebuilt, so that its options are accepted under
     ``coordination.NAME`` (and in ``workshop-sim schema``) from now on.
     """
-    taken = {a for e in POLICIES.values() if e.name != new.name for a in e.aliases}
-    clash = sorted(taken & set(new.aliases))
+    others = [e for e in POLICIES.values() if e.name != new.name]
+    taken = {"policy", "window"} | {k for e in others for k in (e.field, *e.aliases)}
+    clash = sorted(taken & {new.field, *new.aliases})
     if clash:
-        raise ValueError(f"policy {new.name!r}: aliases {clash} belong to another policy")
+        raise ValueError(f"policy {new.name!r}: coordination keys {clash} are taken")
     unknown = sorted(set(new.aliases.values()) - set(new.option_names))
     if unknown:
         raise ValueError(f"policy {new.name!r}: aliases of unknown options {unknown}")

@@ -550,7 +550,7 @@ class _Resolution:
         doc = self.doc.coordination
         nested = {}
         for entry in POLICIES.values():
-            given = getattr(doc, entry.name.replace("-", "_"), None)
+            given = getattr(doc, entry.field, None)
             mine = entry.name == doc.policy
             if mine and given is not None:
                 nested = given.model_dump(exclude_defaults=True)

@@ -278,7 +278,7 @@ def coordination_doc() -> type[CoordinationBase]:
     for entry in POLICIES.values():
         if entry.options is None:
             continue
-        fields[entry.name.replace("-", "_")] = (
+        fields[entry.field] = (
             entry.options | None,
             Field(
                 default=None,

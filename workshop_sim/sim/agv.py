@@ -12,6 +12,12 @@ What the AGV is doing is an :class:`~workshop_sim.sim.agv_state.AgvState`;
 what it is told and what its waits end with are the typed messages of
 :mod:`workshop_sim.sim.messages`.  The state machine is drawn in
 ``docs/simulation.md``.
+
+Under a motion controller (:class:`~workshop_sim.sim.policy.MotionController`)
+the AGV hands each task to the controller instead, which moves it only through
+the methods :class:`~workshop_sim.sim.policy.ControlledAgv` lists
+(:meth:`Agv.head_for`, :meth:`Agv.traverse`, :meth:`Agv.complete`,
+:meth:`Agv.hand_leg`, ...).
 """
 
 from __future__ import annotations
