@@ -1,7 +1,9 @@
 """The fast grid search costs exactly what networkx's A* costs, on the same weights."""
 
+import gc
 import itertools
 import math
+import weakref
 
 import networkx as nx
 import numpy as np
@@ -16,6 +18,7 @@ from workshop_sim.core.segment import segment_key
 from workshop_sim.io.movingai import read_map, read_scen
 from workshop_sim.planning import grid_search, path_length, path_problems
 from workshop_sim.planning.astar import octile_heuristic
+from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.planning.graph_arrays import edge_order, graph_arrays
 from workshop_sim.planning.grid_search import (
     GridSearch,
@@ -419,3 +422,14 @@ def test_the_search_and_the_balancer_share_one_graph_arrays_object(data_dir):
     fresh = graph_arrays(graph)
     assert fresh is not arrays and fresh.size == arrays.size - 1
     assert segment_index(graph).arrays is grid_search_for(graph).arrays is fresh
+
+
+def test_a_graph_is_freed_with_its_arrays_and_what_is_attached_to_them():
+    graph = GridMap.from_text("...\n...").to_graph()
+    grid_search_for(graph).astar((0, 0), (1, 2))
+    segment_index(graph)
+    GoalDistances(graph).to((0, 0))
+    ref = weakref.ref(graph)
+    del graph
+    gc.collect()
+    assert ref() is None

@@ -14,18 +14,18 @@ module that works on arrays:
   in ascending order and ``nbr_edge[i, k]`` the edge to it, padded with the
   sentinel node ``n`` and the sentinel edge ``size``.
 
-:func:`graph_arrays` keeps one object per graph and builds a new one when the
-graph's node or edge count changes.  What is derived from the arrays and must
-live as long as they do (the array search and its caches, the balancer's
-preset ranges) is kept with them by :meth:`GraphArrays.attached`, so a graph
-has one cache, whichever modules read it.
+:func:`graph_arrays` keeps one object per graph (on the graph object, so that the
+two are freed together) and builds a new one when the graph's node or edge
+count changes.  What is derived from the arrays and must live as long as they
+do (the array search and its caches, the balancer's preset ranges) is kept
+with them by :meth:`GraphArrays.attached`, so a graph has one cache, whichever
+modules read it.
 """
 
 from __future__ import annotations
 
 import array
 import math
-import weakref
 from collections.abc import Callable, Iterable, Sequence
 from itertools import chain
 from typing import Any, TypeVar
@@ -316,7 +316,10 @@ def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
     return code
 
 
-_ARRAYS: weakref.WeakKeyDictionary[nx.Graph, GraphArrays] = weakref.WeakKeyDictionary()
+#: The graph object's attribute that holds its arrays.  Kept on the graph itself (not in a
+#: weak-key table, whose values would hold their keys alive through ``arrays.graph``), the
+#: arrays and what is attached to them are freed with the graph.
+_ARRAYS_ATTR = "_workshop_sim_arrays"
 
 
 def graph_arrays(graph: nx.Graph) -> GraphArrays:
@@ -332,7 +335,8 @@ def graph_arrays(graph: nx.Graph) -> GraphArrays:
     >>> graph_arrays(g) is arrays, graph_arrays(g).size, graph_arrays(g) is graph_arrays(g)
     (False, 1, True)
     """
-    arrays = _ARRAYS.get(graph)
+    arrays = getattr(graph, _ARRAYS_ATTR, None)
     if arrays is None or not arrays.matches(graph):
-        arrays = _ARRAYS[graph] = GraphArrays(graph)
+        arrays = GraphArrays(graph)
+        setattr(graph, _ARRAYS_ATTR, arrays)
     return arrays
