@@ -153,7 +153,7 @@ def configuration_line(metrics: dict[str, Any]) -> str:
     entry = POLICIES.get(coordination["policy"])
     if entry is not None and entry.planner is not None:
         # The policy plans with its own search whatever planner.algorithm says.
-        own = entry.planner(entry.saved_options(coordination))
+        own = entry.planner_text(entry.saved_options(coordination), "")
         return f"planner {own}, policy {entry.name}, seed {metrics['seed']}"
     return (
         f"planner {scenario['planner']['algorithm']}, policy {coordination['policy']} "

@@ -33,12 +33,22 @@ def summary(scenario: Scenario) -> str:
     >>> from workshop_sim.scenario.load import load_scenario_text
     >>> summary(load_scenario_text("name: t\\nmap: {grid: '..'}\\nagvs: [{id: A, start: [0, 0]}]"))
     'OK t: 1x2 map, 0 stations, 1 AGVs, 0 tasks, planner astar, policy none'
+    >>> text = "name: t\\nmap: {grid: '..'}\\nagvs: [{id: A, start: [0, 0]}]\\n"
+    >>> summary(load_scenario_text(text + "coordination: {policy: reservation}"))[-49:]
+    'tasks, planner SIPP on length, policy reservation'
     """
+    from workshop_sim.policies.registry import entry
+
     g = scenario.grid
+    coordination = scenario.coordination
+    policy = entry(coordination.policy)
+    planner = policy.planner_text(
+        policy.options_of(coordination.options), scenario.planner.algorithm
+    )
     return (
         f"OK {scenario.name}: {g.rows}x{g.cols} map, {len(scenario.stations)} stations, "
         f"{len(scenario.agvs)} AGVs, {len(scenario.tasks)} tasks, "
-        f"planner {scenario.planner.algorithm}, policy {scenario.coordination.policy}"
+        f"planner {planner}, policy {coordination.policy}"
     )
 
 

@@ -138,6 +138,18 @@ class PolicyEntry:
         written = {o: coordination[a] for a, o in self.aliases.items() if a in coordination}
         return self.options_of({**written, **coordination.get(self.name, {})})
 
+    def planner_text(self, options: BaseModel | None, algorithm: str) -> str:
+        """The planner a run of this policy uses: its own search, or ``planner.algorithm``.
+
+        Examples
+        --------
+        >>> entry("reservation").planner_text(entry("reservation").options_of({}), "astar")
+        'SIPP on length'
+        >>> entry("none").planner_text(None, "aco")
+        'aco'
+        """
+        return algorithm if self.planner is None else self.planner(options)
+
     def build(self, spec: CoordinationSpec) -> Any:
         """A new policy object for the resolved ``spec`` (``spec.policy`` is this entry)."""
         options = self.options_of(spec.options)
