@@ -243,11 +243,9 @@ def _run_problems(
     problems += log_problems(moves, events, scenario, float(end_time), standing)
     # Rows that name no AGV or task of the scenario, or have no finite time, are
     # reported above and left out of the figures, which cannot count them.
-    agvs, tasks = set(starts), {t.id for t in scenario.tasks}
+    agvs, tasks = {*starts, ""}, {"", *(t.id for t in scenario.tasks)}
     moves = [m for m in moves if m.agv in agvs and _is_time(m.t_depart) and _is_time(m.t_arrive)]
-    events = [
-        e for e in events if e.agv in {*agvs, ""} and e.task in {*tasks, ""} and _is_time(e.t)
-    ]
+    events = [e for e in events if e.agv in agvs and e.task in tasks and _is_time(e.t)]
     try:
         deadlocks = classify_deadlocks(moves, events, scenario.grid, starts)
         fresh = run_metrics(

@@ -199,22 +199,34 @@ def saved_scenario(
     return scenario, [f"{path}: scenario.{d.key}: {d.message}" for d in problems]
 
 
-def _position(own: Sequence[Move], start: Cell, t: float) -> Cell:
-    """Where an AGV is at time ``t``: the cell of its last arrival at or before ``t``."""
-    cell = start
-    for m in own:
-        if m.t_arrive <= t:
-            cell = m.dst
-        else:
-            break
-    return cell
+class _Track:
+    """Where one AGV is over time: its start, then the cell of each arrival, in time order.
 
+    Examples
+    --------
+    >>> track = _Track((0, 0), [Move("A", "", (0, 0), (0, 1), 0.0, 1.0),
+    ...                         Move("A", "", (0, 1), (0, 2), 1.0, 2.0)])
+    >>> track.at(0.5), track.at(1.0), track.visits((0, 1), 0.0, 0.9)
+    ((0, 0), (0, 1), False)
+    """
 
-def _visits(own: Sequence[Move], start: Cell, cell: Cell, t0: float, t1: float) -> bool:
-    """Whether the AGV stands on ``cell`` at some time in ``[t0, t1]``."""
-    if _position(own, start, t0) == cell:
-        return True
-    return any(m.dst == cell and t0 <= m.t_arrive <= t1 for m in own)
+    def __init__(self, start: Cell, moves: Sequence[Move]) -> None:
+        ordered = sorted(moves, key=lambda m: m.t_arrive)
+        self.start = start
+        self.arrivals = [m.t_arrive for m in ordered]
+        self.cells = [m.dst for m in ordered]
+
+    def at(self, t: float) -> Cell:
+        """The cell of the last arrival at or before ``t``."""
+        k = bisect.bisect_right(self.arrivals, t)
+        return self.cells[k - 1] if k else self.start
+
+    def visits(self, cell: Cell, t0: float, t1: float) -> bool:
+        """Whether the AGV stands on ``cell`` at some time in ``[t0, t1]``."""
+        if self.at(t0) == cell:
+            return True
+        lo, hi = bisect.bisect_left(self.arrivals, t0), bisect.bisect_right(self.arrivals, t1)
+        return cell in self.cells[lo:hi]
 
 
 @dataclass
@@ -280,6 +292,13 @@ class _Log:
         self.specs = {t.id: t for t in self.scenario.tasks}
         self.own = {a: [] for a in self.agvs}
         self.tasks = {t: _TaskLog() for t in self.specs}
+        self._tracks: dict[str, _Track] = {}
+
+    def track(self, agv: str) -> _Track:
+        """Where ``agv`` is over time (once every move has been read)."""
+        if agv not in self._tracks:
+            self._tracks[agv] = _Track(tuple(self.agvs[agv].start), self.own[agv])
+        return self._tracks[agv]
 
 
 def log_problems(
@@ -397,10 +416,10 @@ def _task_step(log: _Log, e: Event) -> Iterator[str]:
     else:
         if e.t < state.released:
             yield f"completed at {e.t:g}, before its release at {state.released:g}"
-        trace, start = log.own[e.agv], tuple(log.agvs[e.agv].start)
-        if task.pickup is not None and not _visits(trace, start, tuple(task.pickup), since, e.t):
+        track = log.track(e.agv)
+        if task.pickup is not None and not track.visits(tuple(task.pickup), since, e.t):
             yield f"completed by {e.agv} without a visit to its pickup {format_cell(task.pickup)}"
-        at = _position(trace, start, e.t)
+        at = track.at(e.t)
         if at != tuple(task.dropoff):
             yield (
                 f"completed by {e.agv} at {e.t:g} at {format_cell_yaml(task.dropoff)}, "
@@ -411,7 +430,7 @@ def _task_step(log: _Log, e: Event) -> Iterator[str]:
 def _assignment_problems(log: _Log, e: Event, task: Any) -> Iterator[str]:
     """The ``from`` cell of an assignment is where its AGV stands; ``distance`` its octile
     distance to the task's first stop (the dispatcher writes both)."""
-    at = _position(log.own[e.agv], tuple(log.agvs[e.agv].start), e.t)
+    at = log.track(e.agv).at(e.t)
     origin = detail_cell(e.fields, "from")
     if origin is not None and origin != at:
         yield (
