@@ -198,3 +198,39 @@ def test_an_entry_may_not_take_another_policys_coordination_keys(logged):
             )
         )
     assert "window" not in registry.POLICIES and "other" not in registry.POLICIES
+
+
+def test_a_motion_controller_moves_agvs_only_through_their_documented_methods():
+    """A controller that drives each leg along a shortest path, waiting for each cell.
+
+    One AGV alone meets nobody, so it moves as under ``none``; the controller sees the
+    AGV only as a ControlledAgv and writes none of its attributes.
+    """
+    import networkx as nx
+
+    from workshop_sim.run.simulation import simulate
+    from workshop_sim.run.testing import move_lines, tiny_scenario
+    from workshop_sim.sim.policy import MotionController
+
+    class ShortestPaths(MotionController):
+        name = "shortest-paths"
+
+        def start(self, workshop, seed):
+            self.graph = workshop.graph
+
+        def serve(self, agv, task):
+            yield from agv.serve(task, self.drive)
+
+        def drive(self, agv, goal):
+            path = nx.shortest_path(self.graph, agv.cell, goal, weight="length")
+            agv.head_for(path)
+            for k, nxt in enumerate(path[1:], start=1):
+                req = agv.request(nxt)
+                yield req
+                yield from agv.traverse(nxt, req)
+                agv.head_for(path[k:])
+
+    s = tiny_scenario(
+        "....\n.##.\n....", [("A", (0, 0))], [dict(id="J", pickup=(2, 3), dropoff=(0, 3))]
+    )
+    assert move_lines(simulate(s, policy=ShortestPaths())) == move_lines(simulate(s))
