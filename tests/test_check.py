@@ -106,3 +106,75 @@ def test_a_folder_without_events_is_an_input_error(tmp_path, capsys):
     (folder / "events.csv").unlink()
     assert main(["check", str(folder)]) == 2
     assert "events.csv: no such file" in capsys.readouterr().err
+
+
+# -- the trace against the scenario: tiny logs, exact messages ------------------------
+
+
+def _line(**kw):
+    from workshop_sim.scenario.model import AgvSpec, Scenario, SimulationSpec, TaskSpec
+
+    return Scenario(
+        "line",
+        GridMap.from_text("...."),
+        (AgvSpec("A", (0, 0)),),
+        (TaskSpec("J", dropoff=(0, 2), **kw),),
+        simulation=SimulationSpec(until=10.0),
+    )
+
+
+def ev(t, agv, task, event, detail=""):
+    from workshop_sim.core.trace import Event
+
+    return Event(float(t), agv, task, event, detail)
+
+
+CLEAN_LOG = [
+    ev(0, "", "J", "released", "priority=0"),
+    ev(0, "A", "J", "assigned", "from=0,0 distance=2.000000"),
+    ev(2, "A", "J", "completed", "at=0,2"),
+]
+CLEAN_MOVES = [mv("A", (0, 0), (0, 1), 0, 1), mv("A", (0, 1), (0, 2), 1, 2)]
+
+
+def test_a_clean_log_has_no_problems():
+    from workshop_sim.analysis.consistency import log_problems
+
+    assert log_problems(CLEAN_MOVES, CLEAN_LOG, _line(), end_time=2.0) == []
+
+
+def test_task_life_out_of_order_and_by_another_agv():
+    from workshop_sim.analysis.consistency import log_problems
+
+    log = [CLEAN_LOG[0], CLEAN_LOG[2], CLEAN_LOG[1]]
+    assert log_problems(CLEAN_MOVES, log, _line(), end_time=2.0) == [
+        "events.csv:3: task J completed while queued",
+        "events.csv:4: at 0, before the row above (2)",
+        "metrics.json: end_time 2: tasks remain open, so the run ends at simulation.until 10",
+    ]
+
+
+def test_waits_open_and_close_in_pairs():
+    from workshop_sim.analysis.consistency import log_problems
+
+    log = [*CLEAN_LOG[:2], ev(0, "A", "J", "wait_end", "cell=0,1"), CLEAN_LOG[2]]
+    assert log_problems(CLEAN_MOVES, log, _line(), end_time=2.0) == [
+        "events.csv:4: A: wait_end without a wait_start"
+    ]
+
+
+def test_a_move_names_the_task_its_agv_serves():
+    from workshop_sim.analysis.consistency import log_problems
+
+    moves = [mv("A", (0, 0), (0, 1), 0, 1, task=""), CLEAN_MOVES[1]]
+    assert log_problems(moves, CLEAN_LOG, _line(), end_time=2.0) == [
+        "moves.csv:2: A moves for no task arriving at 1, but serves J then"
+    ]
+
+
+def test_the_run_ends_at_the_last_completion():
+    from workshop_sim.analysis.consistency import log_problems
+
+    assert log_problems(CLEAN_MOVES, CLEAN_LOG, _line(), end_time=3.0) == [
+        "metrics.json: end_time 3: every task is completed, the last at 2, when the run ends"
+    ]
