@@ -23,8 +23,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-#: The figures the forked process saves: about half the drawing work of a run's pictures.
-FORKED_SHARE = ("gantt.png", "heatmap.png")
+#: The figures the forked process saves.  The caller has built every figure before the fork
+#: (and pays the first drawing's one-off costs), so this share is the larger one: the two
+#: processes then finish at about the same time.
+FORKED_SHARE = ("gantt.png", "heatmap.png", "agv_gantt.png", "deadlocks.png")
 
 Save = Callable[[Any, Path, int], None]
 
