@@ -80,7 +80,9 @@ def main() -> None:
     )
     parser.add_argument("--jobs", type=int, default=5)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--policy", default="reservation")
+    from workshop_sim.policies.reservation.policy import ReservationPolicy
+
+    parser.add_argument("--policy", default=ReservationPolicy.name)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--cpu-cap", type=float, default=120.0)
     parser.add_argument("--baseline", type=Path, help="root of another checkout to run too")

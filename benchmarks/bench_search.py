@@ -133,6 +133,7 @@ def fleet_steps(agvs: int, seed: int) -> list:
     from bench_sim import fleet_scenario
 
     import workshop_sim.policies.load_balancing.balancing as balancing
+    from workshop_sim.policies.load_balancing.policy import LoadBalancingPolicy
     from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import CoordinationSpec
     from workshop_sim.sim import planner_service
@@ -157,7 +158,8 @@ def fleet_steps(agvs: int, seed: int) -> list:
         return plan(self, agv_id, start, goal, weight, blocked, *args, **kwargs)
 
     scenario = fleet_scenario(agvs, jobs_per_agv=5, seed=seed)
-    scenario = replace(scenario, coordination=CoordinationSpec(policy="load-balancing"))
+    balanced = CoordinationSpec(policy=LoadBalancingPolicy.name)
+    scenario = replace(scenario, coordination=balanced)
     balancing.weights_changed = recording_announce
     planner_service.PlannerService.plan = recording_plan
     try:
