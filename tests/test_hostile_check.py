@@ -512,3 +512,37 @@ def test_every_single_tampering_is_a_violation(templates, tmp_path_factory, whic
     except UserError as exc:  # malformed (exit 2) is a rejection too, but not the one wanted
         raise AssertionError(f"{which}, {what}: input error {exc}") from None
     assert problems, f"{which}, {what}: accepted"
+
+
+# -- files that are not what they seem are input errors, read no further ----------------
+
+
+@pytest.mark.parametrize("name", ["moves.csv", "events.csv", "metrics.json"])
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder"])
+def test_a_results_file_that_is_not_a_regular_file_is_refused(tiny, name, kind):
+    import os
+
+    path = tiny / name
+    path.unlink()
+    if kind == "device":
+        path.symlink_to("/dev/zero")
+    elif kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.mkdir()
+    code, out, err = cli("check", tiny)
+    assert (code, out) == (2, "")
+    assert err.strip().startswith(f"{path}: ") and "\n" not in err.strip()
+    assert ("is a folder" if kind == "folder" else "not a regular file") in err
+
+
+def test_an_unreadable_event_detail_is_a_violation_not_a_traceback(tiny):
+    rows = read_rows(tiny / "events.csv")
+    rows.append(["7.000000", "A", "J1", "planned_wait", "cell=2,0 until=soon"])
+    write_rows(tiny / "events.csv", rows)
+    rejected(tiny, "its figures cannot be recomputed from the trace")
+
+
+def test_an_unknown_key_in_metrics_json_is_a_violation(tiny):
+    edit_metrics(tiny, lambda m: m.update(speedup=2.0))
+    rejected(tiny, "metrics.json: speedup: not a figure that the trace gives")

@@ -176,12 +176,15 @@ def check_results_dir(path: str | Path) -> list[str]:
     are missing, unreadable or of the wrong shape.
     """
     from workshop_sim.analysis.consistency import read_metrics, saved_scenario
+    from workshop_sim.core.limits import MAX_FILE_BYTES, regular_file_problem
 
     path = Path(path)
     names = ("moves.csv", "events.csv", "metrics.json")
     for p in (path / name for name in names):
-        if not p.is_file():
+        if not p.exists():
             raise UserError(f"{p}: no such file (is {path} a results folder of workshop-sim run?)")
+        if (problem := regular_file_problem(p, 64 * MAX_FILE_BYTES, "results file")) is not None:
+            raise UserError(f"{p}: {problem}")
     metrics_path = path / "metrics.json"
     metrics = read_metrics(metrics_path)
     moves, events = _read_trace(path)
@@ -199,11 +202,6 @@ def check_results_dir(path: str | Path) -> list[str]:
 
 
 def _read_trace(path: Path) -> tuple[list[Move], list[Event]]:
-    from workshop_sim.core.limits import MAX_FILE_BYTES
-
-    for name in ("moves.csv", "events.csv"):
-        if (path / name).stat().st_size > 64 * MAX_FILE_BYTES:
-            raise UserError(f"{path / name}: larger than {64 * MAX_FILE_BYTES} bytes")
     try:
         return read_moves(path / "moves.csv"), read_events(path / "events.csv")
     except (ValueError, UnicodeDecodeError) as exc:
