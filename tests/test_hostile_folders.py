@@ -316,7 +316,7 @@ def test_three_concurrent_plots_into_one_folder_never_crash(box):
         assert code in (0, 2), err
         if code == 2:
             assert_clean(err)
-            assert "another workshop-sim" in err
+            assert "another workshop-sim" in err and "--out" not in err  # plot has none
     assert any(code == 0 for code, _ in results)
     assert not [e for e in os.listdir(box / "r") if ".tmp" in e]
     assert entries(box) == ["m.map", "r", "s.yaml"]

@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     from workshop_sim.replay import write_replay
 
     # Writing into the folder changes its marker: no writer may replace the folder meanwhile.
-    into_folder = args.out is None and args.results.is_dir()
+    page = args.out if args.out is not None else args.results / "replay.html"
+    into_folder = args.results.is_dir() and page.parent.resolve() == args.results.resolve()
     with lock_folder(args.results) if into_folder else nullcontext():
         print(write_replay(args.results, args.out))
     return 0

@@ -182,7 +182,7 @@ class FolderLock:
                 pid = record.get("pid", "?")
                 raise LockRefusedError(
                     f"{dest}: another workshop-sim (pid {pid}) is writing there; "
-                    "wait for it to finish, or choose another --out"
+                    "wait for it to finish"
                 ) from None
             if not _same_file(path, fd):
                 os.close(fd)

@@ -462,14 +462,14 @@ def check_output(
 _HELD: dict[Path, list[Any]] = {}
 
 
-def _lock(dest: Path) -> FolderLock:
+def _lock(dest: Path, hint: str = "") -> FolderLock:
     if dest in _HELD:
         _HELD[dest][1] += 1
         return _HELD[dest][0]
     try:
         lock = FolderLock.acquire(dest)
     except LockRefusedError as exc:
-        raise OutputRefusedError(exc.messages) from None
+        raise OutputRefusedError([m + hint for m in exc.messages]) from None
     _HELD[dest] = [lock, 1]
     return lock
 
@@ -550,7 +550,7 @@ def reserve_output(
     with _os_errors(dest):
         created = _make_parents(path)
         try:
-            _lock(path)
+            _lock(path, ", or choose another --out")
         except BaseException:
             _remove_empty(created)
             raise
