@@ -1,8 +1,12 @@
 """Single-AGV route planners behind one interface.
 
 Every planner is called as ``planner(graph, start, goal, weight="length", rng=None, **params)``
-and returns a :class:`~workshop_sim.planning.base.PlanResult`.  :func:`plan` looks a planner
-up by its registry name.
+and returns a :class:`~workshop_sim.planning.base.PlanResult`.  :data:`PLANNERS` is the one
+registry of planner names, read by the simulator, ``workshop-sim plan`` and the scenario
+checks: ``astar`` is the array search
+(:func:`~workshop_sim.planning.grid_search.fast_astar`), ``astar-networkx`` networkx's A*
+on the same graph, and the ``aco*`` names the colony's configurations.  :func:`plan` looks a
+planner up by its registry name.
 """
 
 from __future__ import annotations
