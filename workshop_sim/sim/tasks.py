@@ -18,8 +18,7 @@ next round, and that AGV is not counted for less urgent tasks meanwhile.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Collection, Generator, Sequence
-from operator import attrgetter
+from collections.abc import Callable, Collection, Generator, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -33,6 +32,51 @@ if TYPE_CHECKING:
     from workshop_sim.scenario.model import TaskSpec
     from workshop_sim.sim.agv import Agv
     from workshop_sim.sim.workshop import Workshop
+
+
+def by_priority(heap: Sequence[simpy.PriorityItem]) -> Iterator[tuple[int, simpy.PriorityItem]]:
+    """The items of the binary heap ``heap`` with their index, most urgent first, unchanged.
+
+    A walk down the heap from its root, so that looking at the first ``k``
+    items costs ``O(k log k)`` instead of sorting the whole queue (each
+    assignment looks at the few most urgent tasks of a queue that may be long).
+
+    Examples
+    --------
+    >>> items = []
+    >>> for p in [5, 1, 4, 2, 3]:
+    ...     heapq.heappush(items, simpy.PriorityItem(p, f"t{p}"))
+    >>> [(i, it.item) for i, it in by_priority(items)]
+    [(0, 't1'), (1, 't2'), (4, 't3'), (2, 't4'), (3, 't5')]
+    """
+    frontier = [(heap[0].priority, 0)] if heap else []
+    while frontier:
+        _priority, i = heapq.heappop(frontier)
+        yield i, heap[i]
+        for child in (2 * i + 1, 2 * i + 2):
+            if child < len(heap):
+                heapq.heappush(frontier, (heap[child].priority, child))
+
+
+def remove_from_heap(heap: list[simpy.PriorityItem], i: int) -> None:
+    """Remove item ``i`` of the binary heap ``heap`` in ``O(log n)``, keeping it a heap.
+
+    Examples
+    --------
+    >>> items = []
+    >>> for p in [5, 1, 4, 2, 3]:
+    ...     heapq.heappush(items, simpy.PriorityItem(p, p))
+    >>> remove_from_heap(items, 1)
+    >>> [it.item for _i, it in by_priority(items)]
+    [1, 3, 4, 5]
+    """
+    last = heap.pop()
+    if i == len(heap):
+        return
+    heap[i] = last
+    # Down to where it belongs below i, then up, if it is more urgent than its new parent.
+    heapq._siftup(heap, i)
+    heapq._siftdown(heap, 0, i)
 
 
 #: Picks the AGV for a task (given its first stop) and the extra ``assigned`` fields, or None.
@@ -97,15 +141,16 @@ class Dispatcher:
             choose = self._by_arrival(policy, idle)
         else:
             choose = self._nearest(idle)
-        # By key: simpy's PriorityItem compares in Python, and the queue is long at scale.
-        for item in sorted(self.store.items, key=attrgetter("priority")):
+        taken = []
+        # Taken items leave the queue after the round: the walk reads the heap as it was.
+        for where, item in by_priority(self.store.items):
             task = item.item
             first = tuple(task.pickup if task.pickup is not None else task.dropoff)
             chosen = choose(task, first)
             if chosen is None:
                 continue
             agv, why = chosen
-            self._take(item)
+            taken.append((where, item))
             idle.remove(agv)
             self.ws.log(
                 agv.id,
@@ -120,6 +165,8 @@ class Dispatcher:
             agv.assign(task)
             if not idle:
                 break
+        for where, item in taken:
+            self._take(where, item)
 
     def _nearest(self, idle: list[Agv]) -> Chooser:
         """The nearest idle AGV by octile distance, then AGV index."""
@@ -165,10 +212,11 @@ class Dispatcher:
 
         return choose
 
-    def _take(self, item: simpy.PriorityItem) -> None:
-        # The store is a heap; removing an arbitrary item needs a re-heapify.
-        self.store.items.remove(item)
-        heapq.heapify(self.store.items)
+    def _take(self, where: int, item: simpy.PriorityItem) -> None:
+        heap = self.store.items
+        if where >= len(heap) or heap[where] is not item:  # moved by an earlier take
+            where = next(k for k, x in enumerate(heap) if x is item)
+        remove_from_heap(heap, where)
 
     def _release_standing(self, idle: Sequence[Agv]) -> None:
         """Release again the standing task of each idle AGV parked away from its dropoff."""
