@@ -94,19 +94,31 @@ def test_a_nan_in_metrics_json_is_an_input_error(results):
     assert "metrics.json: NaN is not a number" in err
 
 
+def refused_beside(big: Path, *argv: object) -> str:
+    """``refused``, for a sandbox holding the huge file ``big`` (left out of the hashing)."""
+    before = tree(big.parent.parent, skip=big)
+    code, _out, err = cli(*map(str, argv))
+    assert code == 2, err
+    assert_clean(err)
+    assert tree(big.parent.parent, skip=big) == before
+    return err
+
+
 def test_a_huge_sparse_metrics_json_is_refused_unread(results):
-    with open(results / "metrics.json", "wb") as fh:
+    big = results / "metrics.json"
+    with open(big, "wb") as fh:
         fh.truncate(2**30)  # 1 GB of holes: no disk used
     for command in ("plot", "replay"):
-        err = refused(results.parent, command, results)
+        err = refused_beside(big, command, results)
         assert "the metrics file has more than" in err
 
 
 @pytest.mark.parametrize("name", ["moves.csv", "events.csv"])
 def test_a_huge_sparse_trace_is_refused_unread(results, name):
-    with open(results / name, "r+b") as fh:
+    big = results / name
+    with open(big, "r+b") as fh:
         fh.truncate(2**31)
-    err = refused(results.parent, "replay", results)
+    err = refused_beside(big, "replay", results)
     assert f"{name}: the trace file has more than" in err
 
 
@@ -154,7 +166,7 @@ FLOAT_TEXT = st.one_of(
 )
 
 
-@HYPOTHESIS
+@settings(max_examples=20, deadline=None, suppress_health_check=list(HealthCheck))
 @given(
     where=st.sampled_from(
         [("moves.csv", "t_depart"), ("moves.csv", "t_arrive"), ("events.csv", "t")]
@@ -416,3 +428,70 @@ def test_a_scen_with_version_1_is_read(mapf_box, first):
 def test_a_scen_optimal_length_must_be_finite(mapf_box, length):
     (mapf_box / "tunnel.scen").write_text("version 1\n" + ROW.replace("\t0.0\n", f"\t{length}\n"))
     assert "optimal length" in refused(mapf_box, *mapf(agents="1"))
+
+
+# -- 7. limits that hold what they promise ---------------------------------------------
+
+
+@HYPOTHESIS
+@given(
+    keys=st.lists(st.integers(0, 50), unique=True, min_size=1, max_size=40),
+    drops=st.lists(st.integers(0, 10**6), max_size=20),
+)
+def test_the_dispatch_queue_walks_in_order_and_removes_in_place(keys, drops):
+    import heapq
+
+    import simpy
+
+    from workshop_sim.sim.tasks import by_priority, remove_from_heap
+
+    heap: list = []
+    for k in keys:
+        heapq.heappush(heap, simpy.PriorityItem(k, k))
+    left = sorted(keys)
+    for d in drops:
+        assert [it.item for _i, it in by_priority(heap)] == left
+        assert all(heap[i] is it for i, it in by_priority(heap))
+        if not heap:
+            break
+        i = d % len(heap)
+        left.remove(heap[i].item)
+        remove_from_heap(heap, i)
+        assert all(not heap[c] < heap[(c - 1) // 2] for c in range(1, len(heap)))
+
+
+def _listed_tasks(n: int) -> str:
+    cells = [(r, c) for r in range(6) for c in range(6) if (r, c) not in ((0, 0), (5, 5))]
+    drops = (cells[i * 7 % len(cells)] for i in range(n))
+    tasks = "\n".join(f"  - {{id: J{i}, dropoff: [{r}, {c}]}}" for i, (r, c) in enumerate(drops))
+    grid = "\n".join("    ......" for _ in range(6))
+    return (
+        f"name: t{n}\nmap:\n  grid: |\n{grid}\n"
+        "agvs: [{id: A, start: [0, 0]}, {id: B, start: [5, 5]}]\n"
+        f"simulation: {{until: 10000000}}\ntasks:\n{tasks}\n"
+    )
+
+
+def test_dispatching_a_long_task_list_costs_n_log_n_comparisons(box, monkeypatch):
+    # Counted, not timed: each assignment looks at the few most urgent tasks of the queue.
+    # Sorting or re-heaping the whole queue at each assignment would cost n squared.
+    import simpy
+
+    from workshop_sim.run.simulation import simulate
+    from workshop_sim.scenario.load import load_scenario_text
+
+    counts = []
+    compare = simpy.PriorityItem.__lt__
+    for n in (150, 600):
+        calls = [0]
+
+        def counted(a, b, calls=calls):
+            calls[0] += 1
+            return compare(a, b)
+
+        monkeypatch.setattr(simpy.PriorityItem, "__lt__", counted)
+        run = simulate(load_scenario_text(_listed_tasks(n)))
+        assert run.metrics["tasks_completed"] == n
+        counts.append(calls[0])
+    # 4 times the tasks: 5.1 times the comparisons here; n squared would be 16 times.
+    assert counts[1] < 8 * counts[0], counts

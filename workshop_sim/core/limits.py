@@ -13,7 +13,7 @@ Examples
 >>> aco_work_problem(50, 140, 20 * 20) is None
 True
 >>> aco_work_problem(10_000, 100_000, 4096)  # doctest: +ELLIPSIS
-'ants x iterations x cells is 4096000000000; at most 10000000000 ...'
+'ants x iterations x cells is 4096000000000; at most 300000000 ...'
 """
 
 from __future__ import annotations
@@ -42,8 +42,10 @@ MAX_TRACE_BYTES = 64 * MAX_FILE_BYTES
 #: Largest ``metrics.json`` read (bytes): it holds the resolved scenario, map included.
 MAX_METRICS_BYTES = 16 * MAX_FILE_BYTES
 
-#: Cells of a map (rows x cols): 1024 x 1024, the largest MovingAI maps.
-MAX_CELLS = 1024 * 1024
+#: Cells of a map (rows x cols): 256 x 256, the MovingAI city maps.  Building the map's
+#: graph and distance tables takes time and memory in proportion to its cells;
+#: ``docs/scenarios.md`` says what a run at this limit costs.
+MAX_CELLS = 256 * 256
 
 #: Largest ``.map`` file read (bytes): every cell plus a line end per row, and a header.
 MAX_MAP_FILE_BYTES = 2 * MAX_CELLS + 65_536
@@ -54,10 +56,11 @@ MAX_AGVS = 10_000
 #: Tasks in one scenario, listed and generated together.
 MAX_TASKS = 100_000
 
-#: ACO parameters, each and their product with the map's cells.
+#: ACO parameters, each and their product with the map's cells (a bound on the steps the
+#: ants walk); at this product a plan answers within about a minute, see ``docs/scenarios.md``.
 MAX_ANTS = 10_000
 MAX_ITERATIONS = 100_000
-MAX_ACO_WORK = 10**10
+MAX_ACO_WORK = 3 * 10**8
 
 #: ACO exponents alpha and beta: larger ones overflow the colony's float weights.
 MAX_EXPONENT = 100
@@ -79,6 +82,10 @@ CELL_SIZE_RANGE = (0.01, 100.0)
 #: T = 1 s, 18-180 with T = 1 min.  With the cell sizes above a step takes 1e-5 to 1e5 T,
 #: which the trace's 6-decimal times and :data:`MAX_UNTIL` can hold.
 SPEED_RANGE = (1e-3, 1e3)
+
+#: Latest time in a trace that a run can write (T): a move that starts by
+#: :data:`MAX_UNTIL` ends within the slowest diagonal step.  Pictures refuse later times.
+MAX_TRACE_TIME = MAX_UNTIL + 2 * CELL_SIZE_RANGE[1] / SPEED_RANGE[0]
 
 #: Longest name or id.
 MAX_ID_CHARS = 64

@@ -227,79 +227,91 @@ def write_events(path: str | Path, events: Iterable[Event]) -> None:
     _write(path, EVENT_COLUMNS, events)
 
 
-class _BadFieldError(ValueError):
-    """One field of a trace row that cannot be read, with the column it is in."""
+#: How each column of ``moves.csv`` and ``events.csv`` is read: text, a cell coordinate
+#: (an integer) or a time (a finite number: nan or inf would poison every sum and plot).
+TEXT, INTEGER, TIME = "text", "integer", "time"
+MOVE_KINDS = (TEXT, TEXT, INTEGER, INTEGER, INTEGER, INTEGER, TIME, TIME)
+EVENT_COLUMN_KINDS = (TIME, TEXT, TEXT, TEXT, TEXT)
 
-    def __init__(self, column: str, message: str) -> None:
-        super().__init__(f"{column}: {message}")
 
+def field_problem(kind: str, text: str, latest: float = math.inf) -> str | None:
+    """Why ``text`` cannot be a trace field of ``kind``, or ``None`` if it can.
 
-def _integer(r: Mapping[str, str | None], column: str) -> int:
-    text = r.get(column)
+    A time must be finite, and at most ``latest``.
+
+    Examples
+    --------
+    >>> field_problem(TIME, "2.5") is None, field_problem(INTEGER, "3") is None
+    (True, True)
+    >>> field_problem(TIME, "nan")
+    "expected a finite number, got 'nan'"
+    >>> field_problem(INTEGER, "1.0")
+    "expected an integer, got '1.0'"
+    """
     try:
-        return int(text)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise _BadFieldError(column, f"expected an integer, got {text!r}") from None
+        if kind == INTEGER:
+            int(text)
+        elif kind == TIME and not math.isfinite(float(text)):
+            raise ValueError(text)
+    except ValueError:
+        return f"expected {'an integer' if kind == INTEGER else 'a finite number'}, got {text!r}"
+    if kind == TIME and float(text) > latest:
+        return f"{text} is after {latest:g} T, later than any run ends"
+    return None
 
 
-def _time(r: Mapping[str, str | None], column: str) -> float:
-    text = r.get(column)
-    try:
-        value = float(text)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        value = math.nan
-    # The simulator writes only finite times; nan or inf would poison every sum and plot.
-    if not math.isfinite(value):
-        raise _BadFieldError(column, f"expected a finite number, got {text!r}")
-    return value
-
-
-def _text(r: Mapping[str, str | None], column: str) -> str:
-    text = r.get(column)
-    if text is None:
-        raise _BadFieldError(column, "missing (the row has too few fields)")
-    return text
-
-
-def _read(path: str | Path, columns: tuple[str, ...], parse: Callable[[dict], T]) -> list[T]:
+def _read(
+    path: str | Path,
+    columns: tuple[str, ...],
+    kinds: tuple[str, ...],
+    build: Callable[[list[str]], T],
+    latest: float,
+) -> list[T]:
     from workshop_sim.core.limits import MAX_TRACE_BYTES, regular_file_problem
 
     problem = regular_file_problem(path, MAX_TRACE_BYTES, "trace file")
     if problem:
         raise ValueError(f"{path}: {problem}")
+    times = [k for k, kind in enumerate(kinds) if kind == TIME]
     out = []
     with open(path, newline="") as fh:
-        reader = csv.DictReader(fh)
+        reader = csv.reader(fh)
         try:
-            if tuple(reader.fieldnames or ()) != columns:
+            if tuple(next(reader, ())) != columns:
                 raise ValueError(f"{path}:1: expected columns {','.join(columns)}")
-            for n, r in enumerate(reader, start=2):
-                if None in r:
-                    raise ValueError(f"{path}:{n}: the row has more than {len(columns)} fields")
+            for row in reader:
+                if not row:
+                    continue  # a blank line
+                if len(row) != len(columns):
+                    raise ValueError(
+                        f"{path}:{reader.line_num}: expected {len(columns)} fields, got {len(row)}"
+                    )
                 try:
-                    out.append(parse(r))
-                except _BadFieldError as exc:
-                    raise ValueError(f"{path}:{n}: {exc}") from None
+                    record = build(row)
+                    ok = all(math.isfinite(t := float(row[k])) and t <= latest for k in times)
+                except ValueError:
+                    ok = False
+                if not ok:
+                    column, why = next(
+                        (c, p)
+                        for c, kind, text in zip(columns, kinds, row, strict=True)
+                        if (p := field_problem(kind, text, latest))
+                    )
+                    raise ValueError(f"{path}:{reader.line_num}: {column}: {why}")
+                out.append(record)
         except csv.Error as exc:  # a field over csv's size limit, a NUL, ...
             raise ValueError(f"{path}:{reader.line_num}: {exc}") from None
     return out
 
 
-def _parse_move(r: dict) -> Move:
+def _build_move(r: list[str]) -> Move:
     return Move(
-        _text(r, "agv"),
-        _text(r, "task"),
-        (_integer(r, "from_row"), _integer(r, "from_col")),
-        (_integer(r, "to_row"), _integer(r, "to_col")),
-        _time(r, "t_depart"),
-        _time(r, "t_arrive"),
+        r[0], r[1], (int(r[2]), int(r[3])), (int(r[4]), int(r[5])), float(r[6]), float(r[7])
     )
 
 
-def _parse_event(r: dict) -> Event:
-    return Event(
-        _time(r, "t"), _text(r, "agv"), _text(r, "task"), _text(r, "event"), _text(r, "detail")
-    )
+def _build_event(r: list[str]) -> Event:
+    return Event(float(r[0]), r[1], r[2], r[3], r[4])
 
 
 def as_written(moves: Iterable[Move], events: Iterable[Event]) -> tuple[list[Move], list[Event]]:
@@ -318,12 +330,12 @@ def as_written(moves: Iterable[Move], events: Iterable[Event]) -> tuple[list[Mov
     )
 
 
-def read_moves(path: str | Path) -> list[Move]:
+def read_moves(path: str | Path, latest: float = math.inf) -> list[Move]:
     """Read ``moves.csv``; raises ``ValueError`` naming the file, line and column of a bad field.
 
-    Times must be finite numbers and cells integers; a file that is not
-    regular or is larger than :data:`~workshop_sim.core.limits.MAX_TRACE_BYTES`
-    is refused unread.
+    Times must be finite numbers, at most ``latest`` (T), and cells integers;
+    a file that is not regular or is larger than
+    :data:`~workshop_sim.core.limits.MAX_TRACE_BYTES` is refused unread.
 
     Examples
     --------
@@ -334,16 +346,21 @@ def read_moves(path: str | Path) -> list[Move]:
     Traceback (most recent call last):
     ...
     ValueError: ...moves.csv:2: t_arrive: expected a finite number, got 'inf'
+    >>> _ = open(p, "w").write(",".join(MOVE_COLUMNS) + "\\nA,J,0,0,0,1,0.0,1e308\\n")
+    >>> read_moves(p, latest=1e7)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: ...moves.csv:2: t_arrive: 1e308 is after 1e+07 T, later than any run ends
     """
-    return _read(path, MOVE_COLUMNS, _parse_move)
+    return _read(path, MOVE_COLUMNS, MOVE_KINDS, _build_move, latest)
 
 
-def read_events(path: str | Path) -> list[Event]:
+def read_events(path: str | Path, latest: float = math.inf) -> list[Event]:
     """Read ``events.csv``; raises ``ValueError`` naming the file, line and column of a bad field.
 
     The rules of :func:`read_moves` apply to its time ``t``.
     """
-    return _read(path, EVENT_COLUMNS, _parse_event)
+    return _read(path, EVENT_COLUMNS, EVENT_COLUMN_KINDS, _build_event, latest)
 
 
 class Hold(NamedTuple):

@@ -116,9 +116,11 @@ def load_results(results_dir: str | Path) -> Results:
     missing = [n for n in ("moves.csv", "events.csv") if not (root / n).is_file()]
     if missing:
         raise UserError(f"{root}: not a results folder (missing {', '.join(missing)})")
+    from workshop_sim.core.limits import MAX_TRACE_TIME
+
     try:
-        moves = read_moves(root / "moves.csv")
-        events = read_events(root / "events.csv")
+        moves = read_moves(root / "moves.csv", latest=MAX_TRACE_TIME)
+        events = read_events(root / "events.csv", latest=MAX_TRACE_TIME)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     metrics_path = root / "metrics.json"
