@@ -540,3 +540,9 @@ def test_a_row_with_an_unknown_status_is_refused_on_resume(box):
     path.write_text(path.read_text().replace(",ok,", ",done,", 1))
     err = refused(box, "sweep", "w.yaml", "--out", "swx", "--jobs", "1", "--resume")
     assert err.startswith(f"{path}:2:1: status: expected ok or error, got 'done'"), err
+
+
+def test_a_level_that_no_csv_file_can_hold_is_refused_at_its_place(box):
+    (box / "w.yaml").write_text('scenario: s.yaml\nfactors:\n  description: ["ok", "\\ud800"]\n')
+    err = refused(box, "sweep", "w.yaml", "--out", "swx", "--jobs", "1")
+    assert err.startswith("w.yaml:3:23: factors.description.1: is not valid text"), err

@@ -264,6 +264,10 @@ def _factor_problems(doc: SweepDoc, marked: MarkedDocument) -> list[Diagnostic]:
         seen: dict[str, int] = {}
         for i, level in enumerate(levels):
             text = level_text(level)
+            if not text.isascii() and not _encodes(text):
+                problem = "is not valid text: a lone surrogate from a \\u escape"
+                out.append(marked.at(("factors", key, i), problem))
+                continue
             if text in seen:
                 out.append(
                     marked.at(
@@ -272,6 +276,15 @@ def _factor_problems(doc: SweepDoc, marked: MarkedDocument) -> list[Diagnostic]:
                 )
             seen.setdefault(text, i)
     return out
+
+
+def _encodes(text: str) -> bool:
+    # A YAML "\ud800" escape gives a string that no UTF-8 file can hold (results.csv is one).
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def load_sweep(path: str | Path) -> Sweep:
