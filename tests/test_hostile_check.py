@@ -325,6 +325,13 @@ def _pick(draw, rows: list[list[str]], when=lambda r: True) -> int:
     return draw(st.sampled_from(choices))
 
 
+def _delete_or_duplicate(rows: list[list[str]], k: int, how: str) -> None:
+    if how == "delete":
+        del rows[k]
+    else:
+        rows.insert(k, list(rows[k]))
+
+
 def tamper_moves(draw, folder: Path, metrics: dict) -> str:
     rows = read_rows(folder / "moves.csv")
     k = _pick(draw, rows)
@@ -341,10 +348,8 @@ def tamper_moves(draw, folder: Path, metrics: dict) -> str:
         rows[k][0] = draw(st.sampled_from([a for a in agvs if a != rows[k][0]]))
     elif how == "task":
         rows[k][1] = draw(st.sampled_from([t for t in [*tasks, ""] if t != rows[k][1]]))
-    elif how == "delete":
-        del rows[k]
     else:
-        rows.insert(k, list(rows[k]))
+        _delete_or_duplicate(rows, k, how)
     write_rows(folder / "moves.csv", rows)
     return f"moves.csv row {k}: {how}"
 
@@ -362,12 +367,9 @@ def tamper_events(draw, folder: Path, metrics: dict) -> str:
     elif how == "kind":
         k = _pick(draw, rows, lambda r: r[3] in COUNTED)
         rows[k][3] = draw(st.sampled_from([e for e in COUNTED if e != rows[k][3]]))
-    elif how == "delete":
-        k = _pick(draw, rows, lambda r: r[3] in COUNTED)
-        del rows[k]
     else:
         k = _pick(draw, rows, lambda r: r[3] in COUNTED)
-        rows.insert(k, list(rows[k]))
+        _delete_or_duplicate(rows, k, how)
     write_rows(folder / "events.csv", rows)
     return f"events.csv row {k}: {how}"
 
@@ -484,10 +486,8 @@ def tamper_deadlocks(draw, folder: Path, metrics: dict) -> str:
     if how == "field":
         col = draw(st.integers(0, len(rows[k]) - 1))
         rows[k][col] += "x"
-    elif how == "delete":
-        del rows[k]
     else:
-        rows.insert(k, list(rows[k]))
+        _delete_or_duplicate(rows, k, how)
     write_rows(folder / "deadlocks.csv", rows)
     return f"deadlocks.csv row {k}: {how}"
 
