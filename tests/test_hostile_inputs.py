@@ -495,3 +495,108 @@ def test_dispatching_a_long_task_list_costs_n_log_n_comparisons(box, monkeypatch
         counts.append(calls[0])
     # 4 times the tasks: 5.1 times the comparisons here; n squared would be 16 times.
     assert counts[1] < 8 * counts[0], counts
+
+
+# -- metrics.json as plot and replay read it ---------------------------------------------
+
+ODD_VALUES = [
+    None,
+    "x",
+    "",
+    -1,
+    0,
+    1e308,
+    -1e308,
+    0.5,
+    True,
+    [],
+    {},
+    [0],
+    [0, 0],
+    [-1, 5],
+    {"a": 1},
+]
+
+
+def _paths(value: object, prefix: tuple = ()) -> list[tuple]:
+    """Every path into a JSON value (keys and list indices), the root excluded."""
+    out = []
+    items = (
+        value.items()
+        if isinstance(value, dict)
+        else enumerate(value)
+        if isinstance(value, list)
+        else ()
+    )
+    for key, child in items:
+        out.append((*prefix, key))
+        out.extend(_paths(child, (*prefix, key)))
+    return out
+
+
+def _tamper(data: dict, path: tuple, value: object) -> None:
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+
+
+@pytest.fixture(scope="module")
+def metrics_paths(template) -> list[tuple]:
+    data = json.loads((template / "metrics.json").read_text())
+    return [p for p in _paths(data) if p[0] in ("scenario", "makespan", "per_agv", "tasks")]
+
+
+def _tampered_metrics_answer(template, tmp_path_factory, metrics_paths, data, command):
+    results = Path(shutil.copytree(template, tmp_path_factory.mktemp("m") / "r"))
+    metrics = json.loads((results / "metrics.json").read_text())
+    path = data.draw(st.sampled_from(metrics_paths), label="path")
+    value = data.draw(st.sampled_from(ODD_VALUES), label="value")
+    _tamper(metrics, path, value)
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    answer(command, results, *(["--out", results / "x.html"] if command == "replay" else []))
+
+
+@HYPOTHESIS
+@given(data=st.data())
+def test_any_tampered_metrics_given_to_replay_is_a_clean_answer(
+    template, tmp_path_factory, metrics_paths, data
+):
+    _tampered_metrics_answer(template, tmp_path_factory, metrics_paths, data, "replay")
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
+@given(data=st.data())
+def test_any_tampered_metrics_given_to_plot_is_a_clean_answer(
+    template, tmp_path_factory, metrics_paths, data
+):
+    _tampered_metrics_answer(template, tmp_path_factory, metrics_paths, data, "plot")
+
+
+@pytest.mark.parametrize("command", ["plot", "replay"])
+@pytest.mark.parametrize(
+    ("value", "fragment"),
+    [("x", "makespan: expected a time"), (1e308, "makespan: expected a time")],
+)
+def test_an_odd_makespan_is_an_input_error(results, command, value, fragment):
+    metrics = json.loads((results / "metrics.json").read_text())
+    metrics["makespan"] = value
+    (results / "metrics.json").write_text(json.dumps(metrics))
+    assert fragment in refused(results.parent, command, results)
+
+
+@pytest.mark.parametrize("command", ["plot", "replay"])
+def test_a_trace_time_later_than_any_run_is_an_input_error(results, command):
+    set_cell(results / "moves.csv", 5, "t_arrive", "1e308")
+    err = refused(results.parent, command, results)
+    assert "moves.csv:5: t_arrive: 1e308 is after" in err
+
+
+@pytest.mark.parametrize("with_metrics", [True, False])
+def test_a_trace_cell_off_the_map_is_an_input_error(results, with_metrics):
+    set_cell(results / "moves.csv", 2, "to_row", "99999")
+    set_cell(results / "moves.csv", 2, "to_col", "99999")
+    if not with_metrics:
+        (results / "metrics.json").unlink()
+    err = refused(results.parent, "replay", results)
+    assert "moves.csv: A: cell 99999,99999 is" in err

@@ -47,6 +47,7 @@ from workshop_sim.core.trace import (
     read_moves,
 )
 from workshop_sim.core.trace import waits as paired_waits
+from workshop_sim.plots.saved_shape import metrics_shape_problem, off_map_problem, scenario_cells
 from workshop_sim.plots.style import natural_key
 from workshop_sim.plots.time_windows import TimeWindow
 
@@ -125,7 +126,33 @@ def load_results(results_dir: str | Path) -> Results:
         raise UserError(str(exc)) from None
     metrics_path = root / "metrics.json"
     metrics = read_metrics_object(metrics_path) if metrics_path.is_file() else None
-    return Results(root, moves, events, metrics)
+    results = Results(root, moves, events, metrics)
+    problem = off_map_problem(
+        moves,
+        ((f"{metrics_path}: {key}", cell) for key, cell in scenario_cells(results.scenario)),
+        _saved_shape(metrics_path, results.scenario),
+        str(root / "moves.csv"),
+    )
+    if problem:
+        raise UserError(problem)
+    return results
+
+
+def _saved_shape(path: Path, scenario: dict[str, Any]) -> tuple[int, int] | None:
+    """Rows and columns of the map saved in the scenario, or ``None`` if none is."""
+    from workshop_sim.core.grid import GridMap
+    from workshop_sim.core.limits import MAX_CELLS
+
+    text = (scenario.get("map") or {}).get("grid")
+    if not text:
+        return None
+    rows = text.strip().splitlines()
+    if len(rows) * max(len(r.strip()) for r in rows) > MAX_CELLS:
+        raise UserError(f"{path}: scenario.map.grid: more than {MAX_CELLS} cells")
+    try:
+        return GridMap.from_text(text).shape
+    except ValueError as exc:
+        raise UserError(f"{path}: scenario.map.grid: {' '.join(str(exc).split())}") from None
 
 
 def _refuse_constant(name: str) -> float:
@@ -169,6 +196,9 @@ def read_metrics_object(path: Path) -> dict[str, Any]:
         raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if not isinstance(metrics, dict):
         raise UserError(f"{path}: expected a JSON object")
+    problem = metrics_shape_problem(metrics)
+    if problem:
+        raise UserError(f"{path}: {problem}")
     return metrics
 
 
