@@ -26,7 +26,8 @@ Every command is also a documented Python function. Exit codes: 0 success; 1 a n
 finding (violations found by `check`, failed runs); 2 bad input or a refused output folder,
 with one line per problem and never a traceback, before any long work; 3 an internal error
 (a bug: one line `internal error: TYPE: MESSAGE` and where to report it; `--debug` shows the
-traceback); 130 and 143 after SIGINT and SIGTERM, leaving nothing half-written.
+traceback); 130, 143 and 129 after SIGINT, SIGTERM and SIGHUP (from the first moment a
+command runs), leaving nothing half-written.
 """
 
 
