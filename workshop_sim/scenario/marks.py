@@ -146,6 +146,14 @@ class LimitError(yaml.MarkedYAMLError):
     """A documented limit exceeded while composing (too many values, too deep, a cycle)."""
 
 
+class UnreadableValueError(LimitError):
+    """A scalar that PyYAML resolves (an integer, a timestamp) but cannot build.
+
+    Reported like a limit: one line at the value, and nothing else of the file
+    is checked, since the document could not be read.
+    """
+
+
 class _CountingComposer(Composer):
     """PyYAML's composer, counting values as if aliases were expanded, and nesting depth.
 
@@ -275,7 +283,7 @@ def _walk(
         loader.flatten_mapping(node)  # resolves "<<" merge keys like the constructor does
         out: dict[Any, Any] = {}
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
+            key = _construct(loader, key_node)
             if not isinstance(key, str | int | float | bool) and key is not None:
                 key = str(key)
             child = (*path, key)
@@ -295,7 +303,28 @@ def _walk(
     # Only a literal block keeps one grid row per source line; a folded one joins them.
     if isinstance(node, yaml.ScalarNode) and node.style == "|" and line is None:
         doc.first_row[path] = node.start_mark.line + 2
-    return loader.construct_object(node, deep=True)
+    return _construct(loader, node)
+
+
+def _construct(loader: Any, node: yaml.Node) -> Any:
+    """The value of a scalar ``node``; a value PyYAML resolves but cannot build is a YAML error.
+
+    An integer longer than Python's digit limit (``sys.get_int_max_str_digits()``,
+    4300 by default) and a timestamp with no such date (``2001-13-45``) resolve
+    to ``int`` and ``timestamp`` and then fail in the constructor.
+
+    Examples
+    --------
+    >>> print(*compose("seed: 2001-13-45\\n", "s.yaml").problems)
+    s.yaml:1:7: yaml: cannot read this value: month must be in 1..12
+    """
+    try:
+        return loader.construct_object(node, deep=True)
+    except (ValueError, OverflowError) as exc:
+        reason = str(exc).split(";")[0]  # int()'s message goes on to suggest a Python call
+        raise UnreadableValueError(
+            None, None, f"cannot read this value: {reason}", node.start_mark
+        ) from None
 
 
 def _compose(
@@ -352,19 +381,33 @@ def compose(text: str, file: str = "<string>") -> MarkedDocument:
 def split_key(key: str, data: Any) -> list[str | int]:
     """The path of ``dotted.key`` in ``data``: parts that index a list become integers.
 
-    Raises ``ValueError`` when a list is indexed by something else.
+    Raises ``ValueError``, saying why, when a list is indexed by something else
+    or the key has more levels than a scenario may nest
+    (:data:`~workshop_sim.core.limits.MAX_DEPTH`).
 
     Examples
     --------
     >>> split_key("agvs.0.speed", {"agvs": [{"speed": 1}]}), split_key("fleet.count", {})
     (['agvs', 0, 'speed'], ['fleet', 'count'])
+    >>> split_key("agvs.first", {"agvs": []})
+    Traceback (most recent call last):
+    ValueError: a list is indexed by an integer
     """
+    levels = key.count(".") + 1
+    if levels > limits.MAX_DEPTH:
+        raise ValueError(
+            f"a key of {levels} levels is nested deeper than {limits.MAX_DEPTH} levels "
+            "(a documented limit)"
+        )
     parts: list[str | int] = []
     node = data
     for raw in key.split("."):
         part: str | int = raw
         if isinstance(node, list):
-            part = int(raw)  # ValueError is reported by the caller
+            try:
+                part = int(raw)
+            except ValueError:
+                raise ValueError("a list is indexed by an integer") from None
         parts.append(part)
         if isinstance(node, dict):
             node = node.get(part)
@@ -403,10 +446,8 @@ def apply_overrides(doc: MarkedDocument, overrides: Sequence[str]) -> None:
             doc.data = {} if doc.data is None else doc.data
         try:
             path = tuple(split_key(key, doc.data))
-        except ValueError:
-            doc.problems.append(
-                Mark(OVERRIDE_FILE, n, 1).diagnostic(key, "a list is indexed by an integer")
-            )
+        except ValueError as exc:
+            doc.problems.append(Mark(OVERRIDE_FILE, n, 1).diagnostic(key, str(exc)))
             continue
         sub, has_node = _compose(text, OVERRIDE_FILE, line=n, col0=col0)
         if sub.problems:

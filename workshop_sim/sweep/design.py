@@ -219,8 +219,8 @@ class _Checker:
             key_mark = self.sweep.key_mark(source_path[:2])
             try:
                 path = tuple(split_key(key, doc.data))
-            except ValueError:
-                self.report([key_mark.diagnostic(key, "a list is indexed by an integer")], ())
+            except ValueError as exc:
+                self.report([key_mark.diagnostic(key, str(exc))], ())
                 return None
             problem = graft(doc, path, value, self.sweep, source_path, key_mark)
             if problem:
