@@ -546,3 +546,44 @@ def test_a_level_that_no_csv_file_can_hold_is_refused_at_its_place(box):
     (box / "w.yaml").write_text('scenario: s.yaml\nfactors:\n  description: ["ok", "\\ud800"]\n')
     err = refused(box, "sweep", "w.yaml", "--out", "swx", "--jobs", "1")
     assert err.startswith("w.yaml:3:23: factors.description.1: is not valid text"), err
+
+
+@HYPOTHESIS
+@given(
+    st.one_of(
+        st.binary(max_size=200),
+        st.sampled_from(
+            [
+                b'{"workshop_sim": "workshop-sim lock", "dest": "other", "pid": 1, "scratch": {}}',
+                b'{"workshop_sim": "workshop-sim lock", "dest": "r", "pid": 1, "scratch": []}',
+                b'{"workshop_sim": "lock", "dest": "r", "pid": 1, "scratch": {}}',
+                b"12345\n",
+            ]
+        ),
+    )
+)
+def test_any_file_at_the_lock_path_that_is_not_our_record_is_refused_and_kept(
+    tmp_path_factory, content
+):
+    box = tmp_path_factory.mktemp("lock")
+    (box / "s.yaml").write_text(SCENARIO)
+    (box / ".r.lock").write_bytes(content)
+    cwd = Path.cwd()
+    os.chdir(box)
+    try:
+        before = tree(box)
+        code, _o, err = run_into("r")
+        assert code == 2, err
+        assert_clean(err)
+        assert "not a lock of workshop-sim" in err
+        assert tree(box) == before
+    finally:
+        os.chdir(cwd)
+
+
+def test_a_dead_writers_lock_is_taken_over_and_removed(box):
+    dies_while(box, KILLED_WHILE_WRITING)
+    record = json.loads((box / ".r.lock").read_text())
+    assert record["dest"] == "r" and len(record["scratch"]) == 1
+    assert run_into("r")[0] == 0
+    assert entries(box) == ["m.map", "r", "s.yaml"]
