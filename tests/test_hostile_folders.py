@@ -505,6 +505,7 @@ def test_any_level_string_reaches_the_csv_files_guarded(tmp_path_factory, level)
         sweep = load_sweep(box / "w.yaml")
     except UserError:
         return  # a character YAML does not allow: refused as input, nothing to write
+    ((_key, (level,)),) = sweep.factors  # as YAML read it (it folds some line breaks)
     results = ResultsFile.create(box / "results.csv", sweep)
     for run in sweep.runs:
         results.add(run_row(sweep, run, {"makespan": 1.0}))
@@ -587,3 +588,13 @@ def test_a_dead_writers_lock_is_taken_over_and_removed(box):
     assert record["dest"] == "r" and len(record["scratch"]) == 1
     assert run_into("r")[0] == 0
     assert entries(box) == ["m.map", "r", "s.yaml"]
+
+
+def test_a_level_with_a_carriage_return_stays_one_cell(box):
+    (box / "w.yaml").write_text('scenario: s.yaml\nfactors:\n  description: ["a\\rb", "\\r"]\n')
+    code, _o, err = cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1")
+    assert code == 0, err
+    for name in ("results.csv", "summary.csv"):
+        assert _cells(box / "swx" / name, "description") == ["a\rb", "'\r"], name
+    code, _o, err = cli("sweep", "w.yaml", "--out", "swx", "--jobs", "1", "--resume")
+    assert code == 0, err

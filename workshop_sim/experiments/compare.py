@@ -10,7 +10,6 @@ finished, and ``errors`` counts the others.
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 import statistics
@@ -19,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.core.errors import UserError
-from workshop_sim.io.results import atomic_output_dir, spreadsheet_safe, write_json
+from workshop_sim.io.results import atomic_output_dir, csv_line, spreadsheet_safe, write_json
 
 #: The compared metrics, under their ``metrics.json`` names, in table order.
 METRICS = (
@@ -163,10 +162,9 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
 
 def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
     with path.open("w", newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(columns)
+        fh.write(csv_line(columns))
         for r in rows:
-            w.writerow([_csv_value(r[c]) for c in columns])
+            fh.write(csv_line(_csv_value(r[c]) for c in columns))
 
 
 def _csv_value(value: Any) -> Any:

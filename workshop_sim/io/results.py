@@ -42,7 +42,9 @@ workshop_sim.io.results.OutputRefusedError: ...mine.txt: is a file; ...
 from __future__ import annotations
 
 import contextlib
+import csv
 import errno
+import io
 import json
 import math
 import os
@@ -214,6 +216,22 @@ def spreadsheet_safe(text: str) -> str:
     ("'=cmd|' /C calc'!A0", 'ValueError: boom')
     """
     return "'" + text if text.startswith(FORMULA_CHARS) else text
+
+
+def csv_line(values: Iterable[Any]) -> str:
+    """One CSV row ending in ``\\n``, any field holding a line break (``\\r`` too) quoted.
+
+    With ``lineterminator="\\n"`` the csv module leaves a lone ``\\r`` unquoted, and
+    every reader then sees two rows; quoting is decided here as for ``\\r\\n``.
+
+    Examples
+    --------
+    >>> csv_line(["a", "b\\rc", 1])
+    'a,"b\\rc",1\\n'
+    """
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\r\n").writerow(values)
+    return buf.getvalue()[:-2] + "\n"
 
 
 # -- the marker ----------------------------------------------------------------

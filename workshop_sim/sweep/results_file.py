@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.core.errors import Diagnostic, UserError
-from workshop_sim.io.results import atomic_file, spreadsheet_safe, write_marker
+from workshop_sim.io.results import atomic_file, csv_line, spreadsheet_safe, write_marker
 from workshop_sim.sweep.design import Run, Sweep
 
 FILE_NAME = "results.csv"
@@ -72,9 +72,7 @@ def run_row(
 
 
 def _line(columns: Sequence[str], row: dict[str, str]) -> str:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([row.get(c, "") for c in columns])
-    return buf.getvalue()
+    return csv_line(row.get(c, "") for c in columns)
 
 
 class ResultsFile:

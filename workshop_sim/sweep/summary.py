@@ -9,14 +9,13 @@ knee is the smallest fleet whose mean throughput is within
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from workshop_sim.experiments.stats import mean_ci
-from workshop_sim.io.results import atomic_file
+from workshop_sim.io.results import atomic_file, csv_line
 from workshop_sim.sweep.design import Sweep, level_text
 from workshop_sim.sweep.results_file import cell_text
 
@@ -61,9 +60,9 @@ def write_summary(path: Path, summary: Sequence[dict[str, Any]]) -> None:
     """Write ``summary.csv`` atomically."""
     columns = list(summary[0]) if summary else []
     with atomic_file(path) as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(columns)
-        w.writerows([cell_text(r[c]) for c in columns] for r in summary)
+        fh.write(csv_line(columns))
+        for r in summary:
+            fh.write(csv_line(cell_text(r[c]) for c in columns))
 
 
 def plot_factor(sweep: Sweep) -> str | None:
