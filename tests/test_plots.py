@@ -351,3 +351,22 @@ def test_an_error_saving_a_figure_reaches_the_caller(tmp_path):
     with pytest.raises(ValueError, match="cannot draw"):
         save_figures({"gantt.png": 1, "layout.png": 2}, tmp_path, 100, save)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_figures_are_saved_in_the_caller_while_other_threads_run(tmp_path):
+    import threading
+
+    from workshop_sim.plots.paired_saving import FORKED_SHARE, save_figures
+
+    def save(fig, path, dpi):
+        path.write_text(str(os.getpid()))
+
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        save_figures({name: None for name in (*FORKED_SHARE, "layout.png")}, tmp_path, 100, save)
+    finally:
+        release.set()
+        other.join()
+    assert {p.read_text() for p in tmp_path.iterdir()} == {str(os.getpid())}

@@ -451,7 +451,8 @@ def _search(
 
     tables = colony.tables
     history, route, dead, arrived, double = aco_kernels.run_colony(
-        tables.nbr, tables.eid, tables.elen, colony.cand_eta, colony.move_len,
+        tables.nbr, tables.nbr.ravel(), tables.eid, tables.eid.ravel(), tables.n_edges,
+        tables.elen, colony.cand_eta, colony.move_len,
         colony.far_flat, colony.far_eid, colony.again, colony.start, colony.goal, ants,
         np.asarray(rhos, dtype=float), float(alpha), float(q), float(tau0), simplify,
         colony.double_step, colony.strict, colony.lookahead,

@@ -63,7 +63,9 @@ def _block_sum(values: np.ndarray, lo: int, count: int) -> float:
         for i in range(lo, lo + count):
             res += values[i]
         return res
-    r = values[lo : lo + 8].copy()
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = values[lo + j]
     i = 8
     while i < count - (count % 8):
         for j in range(8):
@@ -155,9 +157,11 @@ def simplify_route(
             before = elen[a, k1] + elen[b, k2]
             if kind == DROP and nbr[a, k] != n and elen[a, k] < before:
                 on_path[b] -= 1
-                path[i + 1 : size - 1] = path[i + 2 : size].copy()
+                for j in range(i + 1, size - 1):  # drop path[i + 1]
+                    path[j] = path[j + 1]
                 dirs[i] = k
-                dirs[i + 1 : size - 2] = dirs[i + 2 : size - 1].copy()
+                for j in range(i + 1, size - 2):
+                    dirs[j] = dirs[j + 1]
                 size -= 1
             elif kind == KINK and on_path[nbr[a, k]] == 0 and nbr[a, k] != n:
                 m = nbr[a, k]
@@ -183,7 +187,9 @@ def simplify_route(
 def _grown(moves: np.ndarray, no_move: int) -> np.ndarray:
     """``moves`` with twice the rows, the new ones holding ``no_move``."""
     out = np.full((moves.shape[0], 2 * moves.shape[1]), no_move, dtype=moves.dtype)
-    out[:, : moves.shape[1]] = moves
+    for a in range(moves.shape[0]):
+        for r in range(moves.shape[1]):
+            out[a, r] = moves[a, r]
     return out
 
 
@@ -311,8 +317,8 @@ def _walked_update(moves, rows, arrived, start, nbr_flat, eid_flat, move_len, q,
 
 @numba.njit(cache=True, error_model="numpy")
 def _simplified_update(
-    moves, rows, arrived, start, nbr, eid, elen, case_kind, case_dir, q, dep, best, best_path,
-    on_path, path, dirs,
+    moves, rows, arrived, start, nbr, nbr_flat, eid, elen, case_kind, case_dir, q, dep, best,
+    best_path, on_path, path, dirs,
 ):  # fmt: skip
     """Deposits of the simplified routes into ``dep``; ``(least length, best size)``.
 
@@ -323,7 +329,6 @@ def _simplified_update(
     """
     ants = moves.shape[0]
     no_move = 8 * (nbr.shape[0] - 1)
-    nbr_flat = nbr.ravel()
     first = np.empty(ants, dtype=np.int64)
     count = np.zeros(ants, dtype=np.int64)
     groups = 0
@@ -356,7 +361,8 @@ def _simplified_update(
             length += elen[path[i], dirs[i]]
         if length < best:
             best, best_size = length, size
-            best_path[:size] = path[:size]
+            for i in range(size):
+                best_path[i] = path[i]
         least = min(least, length)
         deposit = count[g] * q / max(length, 1e-12)
         for i in range(size - 1):
@@ -366,25 +372,25 @@ def _simplified_update(
 
 @numba.njit(cache=True, error_model="numpy")
 def run_colony(
-    nbr, eid, elen, cand_eta, move_len, far_flat, far_eid, again, start, goal, ants, rhos,
-    alpha, q, tau0, simplify, double_step, strict, lookahead, up, down, case_kind, case_dir,
-    rng,
+    nbr, nbr_flat, eid, eid_flat, n_edges, elen, cand_eta, move_len, far_flat, far_eid, again,
+    start, goal, ants, rhos, alpha, q, tau0, simplify, double_step, strict, lookahead, up, down,
+    case_kind, case_dir, rng,
 ):  # fmt: skip
     """The iterations of one colony: walk the ants, then evaporate and deposit (eqs. 3-5).
 
-    Returns ``(history, best route as cell indices, dead ants, arrived ants,
-    double steps)``; the route is empty when no ant ever arrived.  An
-    iteration in which no ant arrives changes no pheromone.
+    ``nbr_flat`` and ``eid_flat`` are the tables flattened, ``n_edges`` the
+    sentinel edge id.  Returns ``(history, best route as cell indices, dead
+    ants, arrived ants, double steps)``; the route is empty when no ant ever
+    arrived.  An iteration in which no ant arrives changes no pheromone.
     """
     n = nbr.shape[0] - 1
-    n_edges = eid.max()  # the sentinel edge
     no_move = 8 * n
-    nbr_flat, eid_flat = nbr.ravel(), eid.ravel()
     tau = np.full(n_edges + 1, tau0)
     tau[n_edges] = 0.0
     dep = np.zeros(n_edges + 1)
     free = np.ones((ants, n + 1), dtype=np.bool_)
-    free[:, n] = False
+    for a in range(ants):
+        free[a, n] = False  # the sentinel cell is never free
     moves = np.full((ants, min(FIRST_ROWS, 2 * n + 2)), no_move, dtype=np.int64)
     here = np.empty(ants, dtype=np.int64)
     active = np.empty(ants, dtype=np.int64)
@@ -420,8 +426,8 @@ def run_colony(
             continue
         if simplify:
             least, size = _simplified_update(
-                moves, rows, arrived, start, nbr, eid, elen, case_kind, case_dir, q, dep, best,
-                best_path, on_path, path, dirs,
+                moves, rows, arrived, start, nbr, nbr_flat, eid, elen, case_kind, case_dir, q,
+                dep, best, best_path, on_path, path, dirs,
             )  # fmt: skip
         else:
             least, size = _walked_update(
