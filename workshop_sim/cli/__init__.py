@@ -16,7 +16,7 @@ import signal
 import sys
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import NoReturn
 
 from workshop_sim import __version__
@@ -144,6 +144,22 @@ def _signals_handled(restore: bool) -> Iterator[Callable[[], None]]:
             install(_exit_at_once)
 
 
+def _stopped(code: int, argv: Sequence[str] | None) -> int:
+    """The exit code of a command stopped by a signal, after its cleanup has run.
+
+    As this process's own command line (``argv`` is ``None``) it ends the
+    process here: CPython exits by SIGINT instead of with ``code`` once a
+    KeyboardInterrupt has passed through code it compiled from text (as
+    dataclasses and named tuples are made while importing), even if caught.
+    """
+    if argv is not None:
+        return code
+    for stream in (sys.stdout, sys.stderr):
+        with suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -188,10 +204,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except Terminated as exc:
         print("terminated", file=sys.stderr)
-        return 128 + exc.signum
+        return _stopped(128 + exc.signum, argv)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return _stopped(130, argv)
     except OSError as exc:
         # The environment refused (a file vanished, a device error): not a bug of ours.
         where = f"{exc.filename}: " if exc.filename else ""
