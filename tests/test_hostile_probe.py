@@ -1,4 +1,7 @@
-"""Hostile input found by a probe written from the user docs: values YAML resolves but cannot build.
+"""Hostile input found by a probe written from the user docs.
+
+Values YAML resolves but cannot build, keys nested past the limit, and a
+wait's ``waited=`` figure edited in ``events.csv``.
 
 The rules of tests/test_hostile.py, whose helpers are reused: bad input is
 exit 2 with one line, with no traceback and no ``internal error``, and
@@ -8,14 +11,16 @@ with hypothesis.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from hypothesis import given
 from hypothesis import strategies as st
 
 from tests.test_hostile import HYPOTHESIS, SCENARIO, box, refused
+from tests.test_hostile_check import cli, read_rows, rejected, templates, unpack, write_rows
 
-__all__ = ["box"]  # the fixture, imported for the tests below
+__all__ = ["box", "templates"]  # the fixtures, imported for the tests below
 
 
 def scenario_with_seed(box: Path, seed: str) -> None:
@@ -72,3 +77,39 @@ def test_any_set_key_deeper_than_the_limit_is_refused(box, levels):
 def test_any_unbuildable_scalar_is_one_input_error(box, value):
     scenario_with_seed(box, value)
     assert "s.yaml:" in refused(box, "validate", "s.yaml")
+
+
+def first_wait_end(folder: Path) -> tuple[list[list[str]], int, float]:
+    """The rows of ``events.csv``, the index of its first ``wait_end`` and that wait's span."""
+    rows = read_rows(folder / "events.csv")
+    opened = {}
+    for i, (t, agv, _task, event, _detail) in enumerate(rows[1:], start=1):
+        if event == "wait_start":
+            opened[agv] = float(t)
+        elif event == "wait_end":
+            return rows, i, float(t) - opened[agv]
+    raise AssertionError("no wait in the template")
+
+
+def set_waited(rows: list[list[str]], i: int, text: str) -> None:
+    rows[i][4] = re.sub(r"waited=[^ ]*", f"waited={text}", rows[i][4])
+
+
+def test_an_edited_waited_figure_is_a_violation(templates, tmp_path):
+    folder = unpack(templates["crossing"], tmp_path / "r")
+    rows, i, _span = first_wait_end(folder)
+    set_waited(rows, i, "9.000000")
+    write_rows(folder / "events.csv", rows)
+    rejected(folder, f"events.csv:{i + 1}: ", "says waited=9, but its wait_start was")
+
+
+@HYPOTHESIS
+@given(delta=st.one_of(st.floats(-1e6, -1e-5), st.floats(1e-5, 1e6), st.sampled_from([0.0])))
+def test_a_waited_figure_passes_only_when_it_is_the_wait(templates, tmp_path, delta):
+    folder = unpack(templates["crossing"], tmp_path / "r")
+    rows, i, span = first_wait_end(folder)
+    if delta:
+        set_waited(rows, i, f"{span + delta:.6f}")
+        write_rows(folder / "events.csv", rows)
+    code, out, err = cli("check", folder)
+    assert (code, err) == ((1 if delta else 0), ""), out

@@ -363,7 +363,7 @@ def _check_moves(log: _Log, moves: Sequence[Move]) -> None:
 
 def _check_events(log: _Log, events: Sequence[Event]) -> None:
     previous = -math.inf
-    waiting: set[str] = set()  # AGVs with a wait open
+    waiting: dict[str, float] = {}  # AGVs with a wait open -> its start
     for line, e in enumerate(events, start=2):
         where = f"events.csv:{line}"
         if not math.isfinite(e.t) or not 0 <= e.t <= log.end_time:
@@ -386,7 +386,32 @@ def _check_events(log: _Log, events: Sequence[Event]) -> None:
             if (e.agv in waiting) == opening:
                 state = "while a wait is open" if opening else "without a wait_start"
                 log.problems.append(f"{where}: {e.agv or 'no AGV'}: {e.event} {state}")
-            (waiting.add if opening else waiting.discard)(e.agv)
+            if opening:
+                waiting[e.agv] = e.t
+            elif e.agv in waiting:
+                problem = _waited_problem(e, e.t - waiting.pop(e.agv))
+                if problem:
+                    log.problems.append(f"{where}: {e.agv}: {problem}")
+
+
+def _waited_problem(end: Event, span: float) -> str | None:
+    """Why the ``waited=`` figure of a ``wait_end`` is not the time since its ``wait_start``.
+
+    The figure and both times are each written to 6 decimals, so they may differ
+    by up to 1.5e-6 T.
+
+    Examples
+    --------
+    >>> _waited_problem(Event(2.5, "A", "J", "wait_end", "cell=0,2 waited=1.500000"), 1.5)
+    >>> _waited_problem(Event(2.5, "A", "J", "wait_end", "cell=0,2 waited=9.000000"), 1.5)
+    'wait_end says waited=9, but its wait_start was 1.5 T earlier'
+    """
+    waited = _number(end.fields.get("waited"))
+    if waited is None:
+        return f"wait_end without a waited= figure ({end.detail!r})"
+    if abs(waited - span) > 2 * TIME_TOLERANCE:
+        return f"wait_end says waited={waited:g}, but its wait_start was {span:g} T earlier"
+    return None
 
 
 def _task_step(log: _Log, e: Event) -> Iterator[str]:

@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "released at its release time with its priority, assigned to an AGV allowed to serve "
         "it (from where it stands, at the distance written), and completed by that AGV on its "
         "dropoff after a visit to its pickup; each move names the task its AGV serves; waits "
-        "open and close in pairs. Exit 0 when clean, 1 "
+        "open and close in pairs, each waited= figure the time since its wait_start. "
+        "Exit 0 when clean, 1 "
         "listing the violations (each naming its file and line or key), 2 when a file is "
         "missing or malformed.",
     )
