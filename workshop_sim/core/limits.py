@@ -53,8 +53,8 @@ MAX_MAP_FILE_BYTES = 2 * MAX_CELLS + 65_536
 #: AGVs in one scenario.
 MAX_AGVS = 10_000
 
-#: Tasks in one scenario, listed and generated together.
-MAX_TASKS = 100_000
+#: Tasks in one scenario, listed and generated together: the run's time grows in proportion.
+MAX_TASKS = 20_000
 
 #: ACO parameters, each and their product with the map's cells (a bound on the steps the
 #: ants walk); at this product a plan answers within about a minute, see ``docs/scenarios.md``.
