@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from workshop_sim.core.errors import UserError
+from workshop_sim.io.marker import read_marker
 
 #: The tag of a lock record: a file without it is not a lock of this tool.
 LOCK_TAG = "workshop-sim lock"
@@ -303,8 +304,6 @@ class FolderLock:
 
     def _restore(self, old: Path) -> None:
         """``old`` holds the earlier results moved aside: put them back, or drop them."""
-        from workshop_sim.io.results import read_marker
-
         inner = old / self.dest.name
         if set(os.listdir(old)) - {PROOF, self.dest.name}:
             return  # something else in there: not ours to judge

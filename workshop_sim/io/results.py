@@ -57,9 +57,9 @@ from typing import IO, Any
 from workshop_sim import __version__
 from workshop_sim.core.errors import UserError
 from workshop_sim.io.folder_lock import PROOF, FolderLock, LockRefusedError
+from workshop_sim.io.marker import MARKER, read_marker
 
 #: The marker file of a results folder.
-MARKER = "workshop-sim.json"
 
 #: Version of the results-folder layout recorded in the marker.
 FORMAT = 1
@@ -263,30 +263,6 @@ def folder_kind(marker: dict[str, Any]) -> str | None:
         return kind
     files = set(marker["files"])
     return next((k for name, k in _LEGACY_KIND_FILES if name in files), None)
-
-
-def read_marker(folder: str | Path) -> dict[str, Any] | None:
-    """The marker of ``folder``, or ``None`` if it has none (or not one of this tool).
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> read_marker(tempfile.mkdtemp()) is None
-    True
-    """
-    path = Path(folder) / MARKER
-    try:
-        if path.is_symlink() or not path.is_file() or path.stat().st_size > 1_000_000:
-            return None
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or not isinstance(data.get("workshop_sim"), dict):
-        return None
-    files = data.get("files")
-    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-        return None
-    return data
 
 
 def write_marker(folder: str | Path, names: Iterable[str], state: str, kind: str) -> None:
