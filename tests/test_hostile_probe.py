@@ -1,7 +1,8 @@
 """Hostile input found by a probe written from the user docs.
 
-Values YAML resolves but cannot build, keys nested past the limit, and a
-wait's ``waited=`` figure edited in ``events.csv``.
+Values YAML resolves but cannot build, keys nested past the limit, a wait's
+``waited=`` figure edited in ``events.csv``, and a sweep stopped while it
+writes its reports.
 
 The rules of tests/test_hostile.py, whose helpers are reused: bad input is
 exit 2 with one line, with no traceback and no ``internal error``, and
@@ -19,6 +20,8 @@ from hypothesis import strategies as st
 
 from tests.test_hostile import HYPOTHESIS, SCENARIO, box, refused
 from tests.test_hostile_check import cli, read_rows, rejected, templates, unpack, write_rows
+from workshop_sim.io.results import read_marker
+from workshop_sim.sweep import engine
 
 __all__ = ["box", "templates"]  # the fixtures, imported for the tests below
 
@@ -113,3 +116,22 @@ def test_a_waited_figure_passes_only_when_it_is_the_wait(templates, tmp_path, de
         write_rows(folder / "events.csv", rows)
     code, out, err = cli("check", folder)
     assert (code, err) == ((1 if delta else 0), ""), out
+
+
+def test_a_signal_while_a_sweep_writes_its_reports_leaves_it_resumable(box, monkeypatch):
+    (box / "w.yaml").write_text(
+        "scenario: s.yaml\nreplications: 1\nseed: 1\nfactors:\n  simulation.until: [50, 60]\n"
+    )
+    write_summary = engine.write_summary
+
+    def interrupted(path, summary):
+        write_summary(path, summary)
+        raise KeyboardInterrupt  # the signal, just after summary.csv is in place
+
+    monkeypatch.setattr(engine, "write_summary", interrupted)
+    argv = ("sweep", "w.yaml", "--out", "sw", "--jobs", "1", "--no-progress")
+    assert cli(*argv)[0] == 130
+    monkeypatch.setattr(engine, "write_summary", write_summary)
+    code, out, err = cli(*argv, "--resume")
+    assert code == 0, out + err
+    assert read_marker(box / "sw")["state"] == "complete"

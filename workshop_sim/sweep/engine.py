@@ -253,6 +253,11 @@ def _write_reports(
     summary = summarise(sweep, results.rows, metrics)
     out = outcome.out_dir
     complete = outcome.interrupted is None and outcome.finished == outcome.total
+    # Listed before they are written: a signal between two writes then leaves no file the
+    # marker does not claim, and --resume takes the folder up again.
+    coming = {FILE_NAME, "run.json"} | ({"summary.csv", "sweep.png"} if complete else set())
+    present = {name for name in OUTPUTS if (out / name).exists()}
+    write_marker(out, sorted(coming | present), "running", "sweep")
     if complete:
         write_summary(out / "summary.csv", summary)
         outcome.knees = knees(sweep, summary)
