@@ -1,6 +1,6 @@
 """Operations metrics of a run: throughput, job lead and queue times, AGV utilisation.
 
-These are the figures a production engineer sizes a fleet with.  Like every
+These are the figures a fleet is sized with.  Like every
 other metric they are derived only from the trace (the move and event lists),
 so they can be recomputed from ``moves.csv`` and ``events.csv`` alone.
 
