@@ -176,14 +176,14 @@ def check_results_dir(path: str | Path) -> list[str]:
     are missing, unreadable or of the wrong shape.
     """
     from workshop_sim.analysis.consistency import read_metrics, saved_scenario
-    from workshop_sim.core.limits import MAX_FILE_BYTES, regular_file_problem
+    from workshop_sim.core.limits import MAX_TRACE_BYTES, regular_file_problem
 
     path = Path(path)
     names = ("moves.csv", "events.csv", "metrics.json")
     for p in (path / name for name in names):
         if not p.exists():
             raise UserError(f"{p}: no such file (is {path} a results folder of workshop-sim run?)")
-        if (problem := regular_file_problem(p, 64 * MAX_FILE_BYTES, "results file")) is not None:
+        if (problem := regular_file_problem(p, MAX_TRACE_BYTES, "results file")) is not None:
             raise UserError(f"{p}: {problem}")
     metrics_path = path / "metrics.json"
     metrics = read_metrics(metrics_path)
@@ -227,7 +227,7 @@ def _run_problems(
         deadlocks_csv,
     )
     from workshop_sim.analysis.metrics import run_metrics
-    from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
+    from workshop_sim.core.limits import MAX_TRACE_BYTES, read_bounded
     from workshop_sim.io.results import MARKER, dumps_json, read_marker
 
     metrics_path = folder / "metrics.json"
@@ -262,7 +262,7 @@ def _run_problems(
         problems.append(f"{table}: missing, but {MARKER} lists it")
     if os.path.lexists(table):  # written by run, not by mapf
         try:
-            saved = read_bounded(table, 64 * MAX_FILE_BYTES, "deadlocks file")
+            saved = read_bounded(table, MAX_TRACE_BYTES, "deadlocks file")
         except (OSError, ValueError) as exc:
             raise UserError(
                 f"{table}: cannot read: {getattr(exc, 'strerror', None) or exc}"

@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 from workshop_sim.core.cell import format_cell, format_cell_yaml
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import Cell
-from workshop_sim.core.limits import MAX_FILE_BYTES, read_bounded
+from workshop_sim.core.limits import MAX_METRICS_BYTES, read_bounded
 from workshop_sim.core.trace import (
     EVENT_KINDS,
     Event,
@@ -166,7 +166,7 @@ def read_metrics(path: str | Path) -> dict[str, Any]:
     workshop_sim.core.errors.UserError: ...metrics.json: scenario.agvs.0.start: expected [row, col]
     """
     try:
-        data = json.loads(read_bounded(path, MAX_FILE_BYTES * 16, "metrics file"))
+        data = json.loads(read_bounded(path, MAX_METRICS_BYTES, "metrics file"))
     except OSError as exc:
         raise UserError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except (ValueError, RecursionError) as exc:  # JSONDecodeError, or nested too deeply

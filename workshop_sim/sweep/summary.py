@@ -127,6 +127,23 @@ def _bars(ys: Sequence[float], rows: Sequence[dict[str, Any]], metric: str) -> l
     ]
 
 
+def _shown(text: object) -> str:
+    """``text`` as a label matplotlib draws literally: control characters escaped, ``$`` too.
+
+    A level is the user's string; drawn raw, a carriage return has no glyph and
+    ``$...$`` would be parsed as mathematics.
+
+    Examples
+    --------
+    >>> _shown("a\\rb"), _shown("$x$"), _shown(3)
+    ('a\\\\rb', '\\\\$x\\\\$', '3')
+    """
+    out = "".join(
+        c.encode("unicode_escape").decode("ascii") if not c.isprintable() else c for c in str(text)
+    )
+    return out.replace("$", r"\$")
+
+
 def draw_sweep(sweep: Sweep, summary: Sequence[dict[str, Any]], metric: str = "throughput"):
     """The figure of ``sweep.png``: ``metric`` against the plotted factor, one line per level."""
     import matplotlib
@@ -150,7 +167,7 @@ def draw_sweep(sweep: Sweep, summary: Sequence[dict[str, Any]], metric: str = "t
         rows = [r for _, r in points]
         ys = [r[f"{metric}_mean"] for r in rows]
         shown = ax.errorbar(
-            xs, ys, yerr=_bars(ys, rows, metric), marker="o", capsize=3, label=label
+            xs, ys, yerr=_bars(ys, rows, metric), marker="o", capsize=3, label=_shown(label)
         )
         k = marks.get(label)
         if k is not None:
@@ -165,7 +182,7 @@ def draw_sweep(sweep: Sweep, summary: Sequence[dict[str, Any]], metric: str = "t
                 fontsize="small",
             )
         if not numeric:
-            ax.set_xticks(xs, [x for x, _ in points])
+            ax.set_xticks(xs, [_shown(x) for x, _ in points])
     ax.set_xlabel(x_key or "")
     ax.set_ylabel(metric + (" (jobs per 1000 T)" if metric.startswith("throughput") else ""))
     reps = sweep.replications if not sweep.note else 1
