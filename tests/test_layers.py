@@ -1,8 +1,9 @@
 """The layers of docs/architecture.md hold: every import goes down, never up.
 
 The check reads the source with :mod:`ast` (nothing is imported), so it sees
-imports inside functions and under ``TYPE_CHECKING`` too.  A module that is not
-in :data:`LAYERS` (a new one) is not checked until it is added here and to
+imports inside functions and under ``TYPE_CHECKING`` too.  Every module of the
+package belongs to a layer: a new top-level module or subpackage fails
+:func:`test_every_module_has_a_layer` until it is added here and to
 docs/architecture.md.
 """
 
@@ -96,6 +97,15 @@ def _upward_imports() -> list[str]:
                     f"{module} (layer {LAYERS[here]}) imports {target} (layer {LAYERS[there]})"
                 )
     return problems
+
+
+def test_every_module_has_a_layer():
+    unlisted = sorted(
+        module
+        for module in map(_module, SOURCES)
+        if _top(module) is not None and _top(module) not in LAYERS
+    )
+    assert unlisted == [], f"modules outside every layer: {unlisted}"
 
 
 def test_every_import_goes_down_a_layer():
