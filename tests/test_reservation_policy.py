@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 
 from workshop_sim.analysis.check import check_trace
@@ -125,15 +124,9 @@ def test_random_workshops_under_reservation(scenario):
     assert r.metrics["end_time"] < scenario.simulation.until
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known bug: a parked AGV whose only way out is the planning AGV's own cell is "
-    "never moved aside; the planner retries for ever (found by "
-    "test_random_workshops_under_reservation, not fixed yet)",
-)
 def test_dropoff_on_a_parked_agv_whose_only_exit_is_the_planner():
     # A1 parks at the end of a dead end (0, 1), whose only neighbour is A0's cell (0, 0);
-    # A0 must drop off at (0, 1). A0 has to leave first, let A1 out, then drive in.
+    # A0 must drop off at (0, 1). A0 steps off to (3, 0), lets A1 out to (2, 1), drives in.
     s = tiny_scenario(
         "..#.\n.#..\n....\n....",
         [("A0", (0, 0)), ("A1", (0, 1))],
@@ -142,5 +135,66 @@ def test_dropoff_on_a_parked_agv_whose_only_exit_is_the_planner():
         until=400.0,
         replan_after=1.0,
     )
-    result, _ = run(s)
-    assert result.metrics["unfinished_tasks"] == []
+    r, policy = run(s)
+    assert policy.failures == 0 and r.metrics["conflicts"] == 0
+    assert event_lines(r) == [
+        "0.000  J0 released priority=0",
+        "0.000 A0 J0 assigned from=0,0 distance=1.000000 eta=1.000000",
+        "0.000 A0 J0 planned reason=dropoff to=0,1 cells=5 length=6.000000 wait=2.000000",
+        "0.000 A0  yielded reason=aside-for-A1 from=0,0 to=3,0",
+        "0.000 A1  yielded reason=aside-for-A0 from=0,1 to=2,1",
+        "0.000 A1  planned_wait cell=0,1 until=1.000000",
+        "3.000 A0 J0 planned_wait cell=3,0 until=5.000000",
+        "9.000 A0 J0 completed at=0,1",
+    ]
+    assert move_lines(r) == [
+        "A0 0,0->1,0 0-1",
+        "A0 1,0->2,0 1-2",
+        "A1 0,1->0,0 1-2",
+        "A0 2,0->3,0 2-3",
+        "A1 0,0->1,0 2-3",
+        "A1 1,0->2,0 3-4",
+        "A1 2,0->2,1 4-5",
+        "A0 3,0->2,0 5-6",
+        "A0 2,0->1,0 6-7",
+        "A0 1,0->0,0 7-8",
+        "A0 0,0->0,1 8-9",
+    ]
+
+
+def test_dropoff_at_the_end_of_a_long_dead_end_behind_a_parked_agv():
+    # A1 parks at the far end (0, 0) of an 8-cell dead end that opens at (3, 5); A0 stands
+    # inside it and must drop off at (0, 0). A0 drives out past the mouth to (3, 2), A1 follows
+    # it out and turns into (2, 3), which is off A0's way back in.
+    s = tiny_scenario(
+        "......\n#####.\n....#.\n......",
+        [("A0", (0, 4)), ("A1", (0, 0))],
+        [dict(id="J0", dropoff=(0, 0), agv="A0")],
+        connectivity=4,
+        until=400.0,
+        replan_after=1.0,
+    )
+    r, policy = run(s)
+    assert policy.failures == 0 and r.metrics["conflicts"] == 0
+    assert event_lines(r) == [
+        "0.000  J0 released priority=0",
+        "0.000 A0 J0 assigned from=0,4 distance=4.000000 eta=4.000000",
+        "0.000 A0 J0 planned reason=dropoff to=0,0 cells=12 length=15.000000 wait=4.000000",
+        "0.000 A0  yielded reason=aside-for-A1 from=0,4 to=3,2",
+        "0.000 A1  yielded reason=aside-for-A0 from=0,0 to=2,3",
+        "7.000 A0 J0 planned_wait cell=3,2 until=11.000000",
+        "22.000 A0 J0 completed at=0,0",
+    ]
+    assert [m for m in move_lines(r) if m.startswith("A1")] == [
+        "A1 0,0->0,1 0-1",
+        "A1 0,1->0,2 1-2",
+        "A1 0,2->0,3 2-3",
+        "A1 0,3->0,4 3-4",
+        "A1 0,4->0,5 4-5",
+        "A1 0,5->1,5 5-6",
+        "A1 1,5->2,5 6-7",
+        "A1 2,5->3,5 7-8",
+        "A1 3,5->3,4 8-9",
+        "A1 3,4->3,3 9-10",
+        "A1 3,3->2,3 10-11",
+    ]

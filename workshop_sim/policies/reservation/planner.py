@@ -10,7 +10,11 @@ end (its *ready* cell and time: it parks there, holding the cell open-ended).
    nearest cell off the route where it may stay;
 2. the first route is booked if it is now valid (it touches no parked AGV,
    or the asides cleared it, the usual case); otherwise a second search, in
-   which every hold counts, gives the schedule, which is booked.
+   which every hold counts, gives the schedule, which is booked;
+3. if that search fails because a parked AGV's way out passes the
+   planning AGV's own cell (say, a dead end behind it), the planning AGV first
+   books a move of its own to a cell off that way out, and steps 1-2 are
+   repeated from there: the parked AGV is moved aside past it, and it drives in.
 
 Nothing here depends on SimPy.  Schedules are committed in the order the
 calls are made: a later call plans around everything booked before it, so a
@@ -249,11 +253,72 @@ class ReservationPlanner:
         except DoubleBookingError:
             pass
         schedule = search(start, t0, False)
-        if schedule is None:
-            self.table.park(owner, start, tail.start)
-            outcome.failure = "blocked-by-" + ",".join(in_the_way)
-            return None
-        return self._book(owner, schedule, tail.start, reason)
+        if schedule is not None:
+            return self._book(owner, schedule, tail.start, reason)
+        self.table.park(owner, start, tail.start)
+        if depth > 0 and self._step_off(owner, in_the_way, avoid | set(route.cells), now, outcome):
+            # Off the exit now: the blockers' way out is clear, search again from there.
+            return self._make_way(owner, search, avoid, now, reason, outcome, depth - 1, involved)
+        outcome.failure = "blocked-by-" + ",".join(in_the_way)
+        return None
+
+    def _step_off(
+        self,
+        owner: str,
+        blockers: Sequence[str],
+        keep_off: set[Cell],
+        now: float,
+        outcome: PlanOutcome,
+    ) -> bool:
+        """Book ``owner`` off the way out of the first of ``blockers`` that ``owner`` blocks.
+
+        A parked AGV whose only way out passes ``owner``'s own cell cannot be
+        moved aside while ``owner`` stands there.  ``owner`` first drives to a
+        cell off that way out (an aside of its own, appended to
+        ``outcome.asides``) and is planned again from there.  The two are
+        chosen together: the blocker's way out (to a cell off ``keep_off``,
+        ignoring open-ended holds) and ``owner``'s step-off (respecting them)
+        each avoid the cells the other has been found to need, until the
+        blocker's way out ends off ``owner``'s path and that path ends off the
+        way out.  Both avoided sets only grow, so this stops.  Whether a
+        step-off was booked.
+        """
+        for other in blockers:
+            theirs, mine = set(keep_off), set()
+            while True:
+                way_out = self._plan_aside(other, theirs, now, soft=True)
+                if way_out is None or (not mine and owner not in self._blockers(other, way_out)):
+                    break
+                mine |= set(way_out.cells)
+                off = self._plan_aside(owner, mine, now, soft=False)
+                if off is None:
+                    break
+                if way_out.end not in off.cells and off.end not in way_out.cells:
+                    since = self.table.lift_tail(owner).start
+                    outcome.asides.append(self._book(owner, off, since, f"aside-for-{other}"))
+                    return True
+                if set(off.cells) <= theirs:
+                    break
+                theirs |= set(off.cells)
+        return False
+
+    def _plan_aside(self, owner: str, avoid: set[Cell], now: float, soft: bool) -> Schedule | None:
+        """``owner``'s aside from where it is ready to a cell off ``avoid`` (nothing booked)."""
+        start, t_ready = self._ready[owner]
+        held = self.table.lift_tail(owner)
+        try:
+            return plan_aside(
+                self.table,
+                self.roads,
+                owner,
+                start,
+                max(now, t_ready),
+                avoid,
+                self.speed[owner],
+                soft_tails=soft,
+            )
+        finally:
+            self.table.park(owner, start, held.start)
 
     def _blockers(self, owner: str, route: Schedule) -> list[str]:
         """Owners of open-ended holds that ``route`` would overlap, in route order."""
