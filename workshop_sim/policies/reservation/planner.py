@@ -84,6 +84,10 @@ class PlanOutcome:
 #: How many levels of parked AGVs may be moved aside for one search (blockers of blockers).
 ASIDE_DEPTH = 3
 
+#: Rounds a step-off and the way out it clears may take to settle (each round: two short
+#: searches); a search that fails for a reason no step-off can help then stays cheap.
+STEP_OFF_ROUNDS = 16
+
 
 class ReservationPlanner:
     """Plans AGVs one after another in one :class:`ReservationTable`.
@@ -272,7 +276,7 @@ class ReservationPlanner:
     ) -> bool:
         """Book ``owner`` off the way out of the first of ``blockers`` that ``owner`` blocks.
 
-        A parked AGV whose only way out passes ``owner``'s own cell cannot be
+        A parked AGV whose way out passes ``owner``'s own cell cannot be
         moved aside while ``owner`` stands there.  ``owner`` first drives to a
         cell off that way out (an aside of its own, appended to
         ``outcome.asides``) and is planned again from there.  The two are
@@ -280,12 +284,12 @@ class ReservationPlanner:
         ignoring open-ended holds) and ``owner``'s step-off (respecting them)
         each avoid the cells the other has been found to need, until the
         blocker's way out ends off ``owner``'s path and that path ends off the
-        way out.  Both avoided sets only grow, so this stops.  Whether a
+        way out, for at most :data:`STEP_OFF_ROUNDS` rounds.  Whether a
         step-off was booked.
         """
         for other in blockers:
             theirs, mine = set(keep_off), set()
-            while True:
+            for _round in range(STEP_OFF_ROUNDS):
                 way_out = self._plan_aside(other, theirs, now, soft=True)
                 if way_out is None or (not mine and owner not in self._blockers(other, way_out)):
                     break
@@ -297,8 +301,6 @@ class ReservationPlanner:
                     since = self.table.lift_tail(owner).start
                     outcome.asides.append(self._book(owner, off, since, f"aside-for-{other}"))
                     return True
-                if set(off.cells) <= theirs:
-                    break
                 theirs |= set(off.cells)
         return False
 
