@@ -56,6 +56,24 @@ def test_agvs_that_block_each_other_fall_back_to_moving_aside():
     assert out["B"].schedule.start == (0, 3) and out["B"].schedule.end == (1, 0)
 
 
+def test_the_fallback_steps_off_a_dead_end_to_let_its_parked_agv_out():
+    # A1 is parked in the dead end (0, 1) behind A0, on A0's goal: A0 drives down to (3, 0),
+    # A1 comes out to (2, 1), then A0 drives back in, all booked in the fallback.
+    planner = _batch_planner("..#.\n.#..\n....\n....", [("A0", (0, 0)), ("A1", (0, 1))])
+    out = plan_batch(planner, [Request("A0", ((0, 1),))], 0.0, refine=5)["A0"]
+    assert [(c.owner, c.reason, c.schedule.end, c.schedule.t_start) for c in out.asides] == [
+        ("A0", "aside-for-A1", (3, 0), 0.0),
+        ("A1", "aside-for-A0", (2, 1), 0.0),
+    ]
+    assert out.failure == "" and out.schedule.start == (3, 0)
+    assert [(m.dst, round(m.t_depart, 6)) for m in out.schedule.moves] == [
+        ((2, 0), 5.0),
+        ((1, 0), 6.0),
+        ((0, 0), 7.0),
+        ((0, 1), 8.0),
+    ]
+
+
 def test_withdraw_and_reinstate_leave_the_table_as_it_was():
     table = ReservationTable()
     s = Schedule(

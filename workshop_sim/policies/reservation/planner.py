@@ -202,7 +202,8 @@ class ReservationPlanner:
         outcome = PlanOutcome(None)
         booked = self._make_way(owner, search, set(), now, "task", outcome, ASIDE_DEPTH, {owner})
         if booked is not None:
-            outcome.schedule = booked.schedule
+            # A failure on the way (an aside that could not be planned) did not stop it.
+            outcome.schedule, outcome.failure = booked.schedule, ""
         return outcome
 
     def _make_way(
