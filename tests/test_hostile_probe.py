@@ -13,6 +13,8 @@ with hypothesis.
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 from hypothesis import given
@@ -135,3 +137,27 @@ def test_a_signal_while_a_sweep_writes_its_reports_leaves_it_resumable(box, monk
     code, out, err = cli(*argv, "--resume")
     assert code == 0, out + err
     assert read_marker(box / "sw")["state"] == "complete"
+
+
+def test_a_ctrl_c_while_the_command_line_is_imported_is_one_line_and_exit_130():
+    # The window before main() installs its handlers: the import of workshop_sim.cli itself.
+    code = (
+        "import builtins\n"
+        "real = builtins.__import__\n"
+        "def fake(name, *args, **kwargs):\n"
+        "    if name == 'workshop_sim.cli':\n"
+        "        raise KeyboardInterrupt\n"
+        "    return real(name, *args, **kwargs)\n"
+        "builtins.__import__ = fake\n"
+        "from workshop_sim.__main__ import main\n"
+        "main()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stderr) == (130, "interrupted\n")
+
+
+def test_the_workshop_sim_script_starts_where_ctrl_c_is_caught_early():
+    import tomllib
+
+    project = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
+    assert project["project"]["scripts"]["workshop-sim"] == "workshop_sim.__main__:main"
