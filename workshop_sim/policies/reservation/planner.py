@@ -310,18 +310,17 @@ class ReservationPlanner:
         start, t_ready = self._ready[owner]
         held = self.table.lift_tail(owner)
         try:
-            return plan_aside(
-                self.table,
-                self.roads,
-                owner,
-                start,
-                max(now, t_ready),
-                avoid,
-                self.speed[owner],
-                soft_tails=soft,
-            )
+            return self._aside(owner, start, max(now, t_ready), avoid, soft)
         finally:
             self.table.park(owner, start, held.start)
+
+    def _aside(
+        self, owner: str, start: Cell, t0: float, avoid: set[Cell], soft: bool
+    ) -> Schedule | None:
+        """The earliest schedule of ``owner`` from ``start`` at ``t0`` to a cell off ``avoid``."""
+        return plan_aside(
+            self.table, self.roads, owner, start, t0, avoid, self.speed[owner], soft_tails=soft
+        )
 
     def _blockers(self, owner: str, route: Schedule) -> list[str]:
         """Owners of open-ended holds that ``route`` would overlap, in route order."""
@@ -346,9 +345,7 @@ class ReservationPlanner:
         involved: set[str],
     ) -> None:
         def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
-            return plan_aside(
-                self.table, self.roads, owner, start, t0, avoid, self.speed[owner], soft_tails=soft
-            )
+            return self._aside(owner, start, t0, avoid, soft)
 
         booked = self._make_way(owner, search, avoid, now, reason, outcome, depth, involved)
         if booked is not None:
