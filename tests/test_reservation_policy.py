@@ -124,19 +124,25 @@ def test_random_workshops_under_reservation(scenario):
     assert r.metrics["end_time"] < scenario.simulation.until
 
 
-def test_dropoff_on_a_parked_agv_whose_only_exit_is_the_planner():
-    # A1 parks at the end of a dead end (0, 1), whose only neighbour is A0's cell (0, 0);
-    # A0 must drop off at (0, 1). A0 steps off to (3, 0), lets A1 out to (2, 1), drives in.
+def run_dead_end(grid: str, a0, a1, dropoff):
+    """A0 must drop off on the cell where A1 is parked at the end of a dead end, 4-connected."""
     s = tiny_scenario(
-        "..#.\n.#..\n....\n....",
-        [("A0", (0, 0)), ("A1", (0, 1))],
-        [dict(id="J0", dropoff=(0, 1), agv="A0")],
+        grid,
+        [("A0", a0), ("A1", a1)],
+        [dict(id="J0", dropoff=dropoff, agv="A0")],
         connectivity=4,
         until=400.0,
         replan_after=1.0,
     )
     r, policy = run(s)
     assert policy.failures == 0 and r.metrics["conflicts"] == 0
+    return r
+
+
+def test_dropoff_on_a_parked_agv_whose_only_exit_is_the_planner():
+    # A1 parks at the end of a dead end (0, 1), whose only neighbour is A0's cell (0, 0);
+    # A0 must drop off at (0, 1). A0 steps off to (3, 0), lets A1 out to (2, 1), drives in.
+    r = run_dead_end("..#.\n.#..\n....\n....", (0, 0), (0, 1), (0, 1))
     assert event_lines(r) == [
         "0.000  J0 released priority=0",
         "0.000 A0 J0 assigned from=0,0 distance=1.000000 eta=1.000000",
@@ -166,16 +172,7 @@ def test_dropoff_at_the_end_of_a_long_dead_end_behind_a_parked_agv():
     # A1 parks at the far end (0, 0) of an 8-cell dead end that opens at (3, 5); A0 stands
     # inside it and must drop off at (0, 0). A0 drives out past the mouth to (3, 2), A1 follows
     # it out and turns into (2, 3), which is off A0's way back in.
-    s = tiny_scenario(
-        "......\n#####.\n....#.\n......",
-        [("A0", (0, 4)), ("A1", (0, 0))],
-        [dict(id="J0", dropoff=(0, 0), agv="A0")],
-        connectivity=4,
-        until=400.0,
-        replan_after=1.0,
-    )
-    r, policy = run(s)
-    assert policy.failures == 0 and r.metrics["conflicts"] == 0
+    r = run_dead_end("......\n#####.\n....#.\n......", (0, 4), (0, 0), (0, 0))
     assert event_lines(r) == [
         "0.000  J0 released priority=0",
         "0.000 A0 J0 assigned from=0,4 distance=4.000000 eta=4.000000",
