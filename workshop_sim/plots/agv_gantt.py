@@ -10,9 +10,17 @@ from the scenario's pickups in ``metrics.json``, or from the end of loading).
 With the vehicle model, *turning* (``turn_start`` to ``turn_end``) and
 *handling* (``load_start`` to ``load_end``, ``unload_start`` to ``unload_end``)
 are states of their own, paired as :func:`workshop_sim.core.trace.activities`
-says; a run without them draws as it always has.  A busy AGV that is neither
-moving, turning, handling nor waiting (e.g. at the instant of a pickup) is
-left blank.
+says; a run without them draws as it always has.  With batteries and
+failures three more states are drawn, read as the utilisation split of
+``metrics.json`` reads them (:mod:`workshop_sim.analysis.operations`) and
+named as it names them: *charging* (``charge_start`` to ``charge_end``), *to
+charger* (the moves of a trip to a charger, task ``charge:NAME``, and the
+waits in a charger's queue, ``charger_wait_start`` to ``charger_wait_end``)
+and *broken* (``breakdown`` to ``repaired``), paired as
+:func:`workshop_sim.core.trace.spans` says; a move to a charger is drawn as
+*to charger*, not *moving*, and none of the three is *idle*.  A busy AGV that
+is neither moving, turning, handling nor waiting (e.g. at the instant of a
+pickup) is left blank.
 """
 
 from __future__ import annotations
@@ -22,7 +30,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from workshop_sim.core.trace import activities
+from workshop_sim.core.trace import activities, is_charge_task
+from workshop_sim.core.trace import spans as energy_spans
 from workshop_sim.plots.derive import Results, task_spans, waits
 from workshop_sim.plots.style import (
     agv_colors,
@@ -41,8 +50,22 @@ STATES = {
     "waiting": ("tab:red", 0.6, -0.08),
     "turning": ("tab:purple", 0.6, -0.08),
     "handling": ("tab:green", 0.6, -0.08),
+    "charging": ("tab:olive", 0.6, -0.08),
+    "to_charger": ("tab:cyan", 0.6, -0.08),
+    "broken": ("0.2", 0.6, -0.08),
     "loaded": ("tab:orange", 0.16, 0.32),
 }
+
+
+def state_label(state: str) -> str:
+    """The legend's name of a state: the utilisation split's key, in words.
+
+    Examples
+    --------
+    >>> state_label("to_charger"), state_label("moving")
+    ('to charger', 'moving')
+    """
+    return state.replace("_", " ")
 
 
 @dataclass
@@ -118,6 +141,16 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
     ...                             Event(2.0, "A", "J", "load_end", "at=0,0")])
     >>> agv_states(r)[0]["handling"]
     [('A', 0.0, 2.0)]
+    >>> r = Results(Path("."), [Move("A", "charge:C", (0, 0), (0, 1), 0.0, 1.0)],
+    ...             [Event(1.0, "A", "charge:C", "charge_start", "at=0,1 charger=C soc=0.1"),
+    ...              Event(3.0, "A", "charge:C", "charge_end", "at=0,1 soc=0.9"),
+    ...              Event(4.0, "A", "", "breakdown", "at=0,1"),
+    ...              Event(6.0, "A", "", "repaired", "at=0,1")])
+    >>> states = agv_states(r)[0]
+    >>> states["to_charger"], states["charging"], states["broken"], states["moving"]
+    ([('A', 0.0, 1.0)], [('A', 1.0, 3.0)], [('A', 4.0, 6.0)], [])
+    >>> states["idle"]
+    [('A', 3.0, 4.0)]
     """
     end = results.end
     pickups = results.pickups
@@ -128,12 +161,25 @@ def agv_states(results: Results) -> tuple[dict[str, list[tuple[str, float, float
         busy[s.agv].append((s.t_assigned, s.t_completed))
         if s.t_loaded is not None and s.t_completed > s.t_loaded:
             out["loaded"].append((s.agv, s.t_loaded, s.t_completed))
+    energy = energy_spans(results.events, results.agvs, end)
+    out["charging"] = [(a, t0, t1) for a, own in energy["charging"].items() for t0, t1 in own]
+    out["broken"] = [(a, t0, t1) for a, own in energy["broken"].items() for t0, t1 in own]
+    to_charger = [(m.agv, m.t_depart, m.t_arrive) for m in results.moves if is_charge_task(m.task)]
+    to_charger += [(a, t0, t1) for a, own in energy["charger_wait"].items() for t0, t1 in own]
+    out["to_charger"] = merge_touching(to_charger)
+    wait_list = waits(results.events, results.moves, end)
+    # A wait on a trip to a charger is a wait, but, like the trip, not idle time.
+    for agv, t0, t1 in out["charging"] + out["broken"] + out["to_charger"]:
+        busy[agv].append((t0, t1))
+    for w in wait_list:
+        if is_charge_task(w.task):
+            busy[w.agv].append((w.t_start, w.t_end))
     for agv in results.agvs:
         out["idle"].extend((agv, a, b) for a, b in _complement(busy[agv], 0.0, end))
-    out["moving"] = merge_touching((m.agv, m.t_depart, m.t_arrive) for m in results.moves)
-    out["waiting"] = [
-        (w.agv, w.t_start, w.t_end) for w in waits(results.events, results.moves, end)
-    ]
+    out["moving"] = merge_touching(
+        (m.agv, m.t_depart, m.t_arrive) for m in results.moves if not is_charge_task(m.task)
+    )
+    out["waiting"] = [(w.agv, w.t_start, w.t_end) for w in wait_list]
     for act in activities(results.events, end):
         state = "turning" if act.kind == "turning" else "handling"
         out[state].append((act.agv, act.t_start, act.t_end))
@@ -185,7 +231,7 @@ def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = Non
         coll = PolyCollection(verts, facecolors=color, edgecolors="none", zorder=2)
         ax.add_collection(coll)
         art.states[state] = coll
-        handles.append(Patch(facecolor=color, label=state))
+        handles.append(Patch(facecolor=color, label=state_label(state)))
     if not loaded_known:
         handles.append(Patch(facecolor="none", edgecolor="none", label="loaded: unknown"))
     end = results.end
@@ -207,6 +253,9 @@ def draw_agv_gantt(results: Results, *, window: tuple[float, float] | None = Non
     n_turn, n_handle = (sum(art.counts[s].values()) for s in ("turning", "handling"))
     if n_turn or n_handle:
         title += f", {plural(n_turn, 'turn')}, {plural(n_handle, 'handling stop')}"
+    n_charge, n_broken = (sum(art.counts[s].values()) for s in ("charging", "broken"))
+    if n_charge or n_broken:
+        title += f", {plural(n_charge, 'charge')}, {plural(n_broken, 'breakdown')}"
     ax.set_title(title)
     if handles:
         art.legend = legend_outside(ax, handles, title="state")
