@@ -38,6 +38,11 @@ turn, the open sides two-way); such runs are listed as ``POLICY (one-way)``::
 
     python benchmarks/bench_scale.py --fleets 200 --jobs 5 --policies none --one-way
 
+With ``--connectivity 4`` every instance is the same one on the warehouse without diagonal
+moves (the map ``pibt`` needs); such runs are listed as ``POLICY (4-connected)``::
+
+    python benchmarks/bench_scale.py --fleets 1000 --jobs 5 --policies pibt --connectivity 4
+
 Policies are names for ``coordination.policy``; ``NAME+WEIGHTS`` (for example
 ``reservation+load-balancing``) also sets the policy's ``weights`` option; by default every
 registered policy that serves the workshop.
@@ -83,14 +88,15 @@ def default_policies() -> list[str]:
     return [e.name for e in served] + weighted
 
 
-def _warm_up(coordination) -> None:
-    """Simulate a tiny workshop under ``coordination``: the imports and the loading of the
-    compiled loops (numba) happen once per process, and are no part of CPU per move."""
+def _warm_up(coordination, connectivity: int = 8) -> None:
+    """Simulate a tiny workshop under ``coordination`` on a map of ``connectivity``: the imports
+    and the loading of the compiled loops (numba) happen once per process, and are no part of
+    CPU per move."""
     from workshop_sim.core.grid import GridMap
     from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import AgvSpec, Scenario, TaskSpec
 
-    grid = GridMap.from_text("\n".join(["......"] * 4))
+    grid = GridMap.from_text("\n".join(["......"] * 4), connectivity=connectivity)
     agvs = (AgvSpec("W1", (0, 0)), AgvSpec("W2", (3, 5)))
     tasks = (TaskSpec("J1", pickup=(0, 5), dropoff=(3, 0)), TaskSpec("J2", dropoff=(0, 2)))
     simulate(Scenario("warm-up", grid, agvs, tasks, coordination=coordination))
@@ -109,7 +115,13 @@ def with_vehicle(scenario):
 
 
 def run_one(
-    policy: str, agvs: int, jobs: int, seed: int, vehicle: bool = False, one_way: bool = False
+    policy: str,
+    agvs: int,
+    jobs: int,
+    seed: int,
+    vehicle: bool = False,
+    one_way: bool = False,
+    connectivity: int = 8,
 ) -> dict:
     """Simulate one instance in this process (after :func:`_warm_up`) and return its figures."""
     from bench_sim import fleet_scenario
@@ -119,13 +131,15 @@ def run_one(
     from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import CoordinationSpec
 
-    scenario = fleet_scenario(agvs, jobs_per_agv=jobs, seed=seed, one_way=one_way)
+    scenario = fleet_scenario(
+        agvs, jobs_per_agv=jobs, seed=seed, one_way=one_way, connectivity=connectivity
+    )
     if vehicle:
         scenario = with_vehicle(scenario)
     name, _, weights = policy.partition("+")
     coordination = CoordinationSpec(name, options={"weights": weights} if weights else {})
     scenario = replace(scenario, coordination=coordination)
-    _warm_up(coordination)
+    _warm_up(coordination, connectivity)
     result = simulate(scenario)
     m, info = result.metrics, result.run_info
     starts = {a.id: a.start for a in scenario.agvs}
@@ -162,12 +176,14 @@ def run_capped(
     code: Path | None = None,
     vehicle: bool = False,
     one_way: bool = False,
+    connectivity: int = 8,
 ) -> dict:
     """:func:`run_one` in a child process under CPU, memory and wall-clock limits.
 
     ``code``: the root of another checkout whose benchmark and package the child
     runs instead of this one's (a baseline measured side by side); ``vehicle``:
-    with the ``--vehicle`` model; ``one_way``: on the one-way layout.
+    with the ``--vehicle`` model; ``one_way``: on the one-way layout; ``connectivity``: 4 for
+    the map without diagonal moves.
     """
 
     def limits() -> None:
@@ -184,8 +200,11 @@ def run_capped(
         cmd.append("--vehicle")
     if one_way:
         cmd.append("--one-way")
+    if connectivity != 8:
+        cmd += ["--connectivity", str(connectivity)]
     label = f"{policy} (vehicle)" if vehicle else policy
     label = f"{label} (one-way)" if one_way else label
+    label = f"{label} ({connectivity}-connected)" if connectivity != 8 else label
     base = {"policy": label, "agvs": agvs, "jobs": jobs, "seed": seed}
     try:
         # The machine is shared, so wall time may be several times the CPU time.
@@ -285,13 +304,23 @@ def main() -> None:
         "--one-way", action="store_true", help="the warehouse's one-way layout (see above)"
     )
     parser.add_argument(
+        "--connectivity",
+        type=int,
+        choices=[4, 8],
+        default=8,
+        help="4: the warehouse without diagonal moves (see above)",
+    )
+    parser.add_argument(
         "--child", nargs=4, metavar=("POLICY", "AGVS", "JOBS", "SEED"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
     if args.child:
         policy, agvs, jobs, seed = args.child
         vehicle, one_way = bool(args.vehicle), args.one_way
-        print(json.dumps(run_one(policy, int(agvs), int(jobs), int(seed), vehicle, one_way)))
+        figures = run_one(
+            policy, int(agvs), int(jobs), int(seed), vehicle, one_way, args.connectivity
+        )
+        print(json.dumps(figures))
         return
     print(HEADER, flush=True)
     results = []
@@ -311,6 +340,7 @@ def main() -> None:
                             args.cpu_cap,
                             vehicle=vehicle,
                             one_way=args.one_way,
+                            connectivity=args.connectivity,
                         )
                         pair.append(r)
                         print(row(r), flush=True)

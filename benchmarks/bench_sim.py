@@ -84,11 +84,17 @@ def one_way_aisles(grid: GridMap) -> GridMap:
 
 
 def fleet_scenario(
-    agvs: int, jobs_per_agv: int = 10, seed: int = 1, one_way: bool = False
+    agvs: int,
+    jobs_per_agv: int = 10,
+    seed: int = 1,
+    one_way: bool = False,
+    connectivity: int = 8,
 ) -> Scenario:
     """``agvs`` AGVs and ``jobs_per_agv * agvs`` pickup-and-dropoff jobs on the warehouse map;
-    with ``one_way``, the same instance on its one-way layout (:func:`one_way_aisles`)."""
-    grid = read_map(MAP)
+    with ``one_way``, the same instance on its one-way layout (:func:`one_way_aisles`); with
+    ``connectivity=4``, on the map without diagonal moves (the free cells drawn from are the
+    largest region of that map, which on the warehouse is the same 5,699 cells)."""
+    grid = read_map(MAP, connectivity=connectivity)
     free = sorted(max(nx.connected_components(grid.to_graph()), key=len))
     if one_way:
         grid = one_way_aisles(grid)
