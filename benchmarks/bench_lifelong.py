@@ -22,6 +22,7 @@ Run from the repository root::
 
     python benchmarks/bench_lifelong.py --set mapd-small --agents 10 --f 1
     python benchmarks/bench_lifelong.py --set mapd-small --policies reservation --rules matching
+    python benchmarks/bench_lifelong.py --set mapd-small --rules matching --job-weights 0 0.5
     python benchmarks/bench_lifelong.py --set lorr --policies reservation
     python benchmarks/bench_lifelong.py --json out.json   # also keep the raw figures
 """
@@ -77,18 +78,18 @@ def load(instance: Any, overrides: list[str]) -> Any:
         return load_scenario(paths[0], overrides)
 
 
-def run_one(scenario: Any, policy: str, rule: str) -> dict[str, Any]:
+def run_one(scenario: Any, policy: str, rule: str, job_weight: float = 0.0) -> dict[str, Any]:
     """One run: the published metrics, CPU per simulated step and the collision check."""
     from dataclasses import replace
 
     from workshop_sim.analysis.check import check_trace
     from workshop_sim.run.simulation import simulate
-    from workshop_sim.scenario.model import CoordinationSpec, DispatchSpec
+    from workshop_sim.scenario.model import CoordinationSpec
 
     scenario = replace(
         scenario,
         coordination=CoordinationSpec(policy, scenario.coordination.window),
-        dispatch=DispatchSpec(rule, scenario.dispatch.pool),
+        dispatch=replace(scenario.dispatch, rule=rule, job_weight=job_weight),
     )
     cpu = time.process_time()
     result = simulate(scenario)
@@ -102,6 +103,7 @@ def run_one(scenario: Any, policy: str, rule: str) -> dict[str, Any]:
     return {
         "policy": policy,
         "rule": rule,
+        "job_weight": job_weight,
         "makespan": m["makespan"],
         "service_mean": m["lead_time_mean"],
         "finished": m["tasks_completed"],
@@ -126,8 +128,8 @@ def mapd_runs(args: argparse.Namespace, large: bool) -> list[dict[str, Any]]:
             scenario = load(read_mapd(map_path, task_path), [])
             bound = mean_task_distance(scenario)
             for policy in args.policies:
-                for rule in args.rules:
-                    row = run_one(scenario, policy, rule)
+                for rule, weight in _rules(args):
+                    row = run_one(scenario, policy, rule, weight)
                     row.update(
                         instance=f"kiva-{a} f={f}",
                         bound=bound,
@@ -154,10 +156,10 @@ def lorr_runs(args: argparse.Namespace) -> list[dict[str, Any]]:
         for policy in args.policies:
             turning = "turning" in entry(policy).features
             scenario = load(instance, [] if turning else ["vehicle.turn_time=0"])
-            for rule in args.rules:
+            for rule, weight in _rules(args):
                 if scenario.tasks[0].agv is not None and rule != RULES[0]:
                     continue  # round robin: every task is fixed to its agent
-                row = run_one(scenario, policy, rule)
+                row = run_one(scenario, policy, rule, weight)
                 row.update(
                     instance=name + ("" if turning else " (turns free)"),
                     bound=None,
@@ -168,24 +170,37 @@ def lorr_runs(args: argparse.Namespace) -> list[dict[str, Any]]:
     return rows
 
 
+def _rules(args: argparse.Namespace) -> list[tuple[str, float]]:
+    """Every ``--rules`` with every ``--job-weights`` (``task-order`` has no weight)."""
+    return [
+        (rule, w) for rule in args.rules for w in args.job_weights if rule != RULES[0] or w == 0
+    ] or [(RULES[0], 0.0)]
+
+
+def _label(row: dict[str, Any]) -> str:
+    """The row's rule, with its job weight when it has one."""
+    w = row.get("job_weight", 0.0)
+    return row["rule"] + (f" w={w:g}" if w else "")
+
+
 def _line(row: dict[str, Any]) -> str:
     service = "-" if row["service_mean"] is None else f"{row['service_mean']:.1f}"
     bound = "" if row["bound"] is None else f" (bound {row['bound']:.2f})"
     pub = ", ".join(f"{k} {v}" for k, v in row["published"].items() if v is not None)
     return (
-        f"| {row['instance']} | {row['policy']} | {row['rule']} | {row['makespan']:g} | "
+        f"| {row['instance']} | {row['policy']} | {_label(row)} | {row['makespan']:g} | "
         f"{service}{bound} | {row['finished']}/{row['tasks']} | {row['cpu_per_step'] * 1000:.1f} | "
         f"{'clean' if row['clean'] else 'VIOLATIONS'} | {pub or '-'} |"
     )
 
 
 def matrix(rows: list[dict[str, Any]], policy: str, rule: str) -> str:
-    """The small MAPD rows of one policy and rule as an agents x f table of
-    ``makespan / mean service time``, in Markdown."""
+    """The small MAPD rows of one policy and rule (with its job weight, as :func:`_label`
+    spells it) as an agents x f table of ``makespan / mean service time``, in Markdown."""
     cell = {
         tuple(r["instance"].removeprefix("kiva-").split(" f=")): r
         for r in rows
-        if r["policy"] == policy and r["rule"] == rule and " f=" in r["instance"]
+        if r["policy"] == policy and _label(r) == rule and " f=" in r["instance"]
     }
     lines = [
         f"| {policy}, {rule} | " + " | ".join(f"f = {f}" for f in SMALL_F) + " |",
@@ -214,6 +229,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--f", nargs="*", choices=SMALL_F, help="small MAPD task frequencies")
     p.add_argument("--policies", nargs="*", default=list(POLICIES))
     p.add_argument("--rules", nargs="*", default=list(RULES), choices=RULES)
+    p.add_argument(
+        "--job-weights",
+        type=float,
+        nargs="*",
+        default=[0.0],
+        help="dispatch.job_weight values for the nearest-task and matching rules",
+    )
     p.add_argument("--lorr-tasks", type=int, default=5000, help="LoRR tasks imported")
     p.add_argument("--json", type=Path, help="also write every row here")
     p.add_argument(
@@ -226,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.matrix:
         rows = [r for path in args.matrix for r in json.loads(path.read_text())]
-        for policy, rule in dict.fromkeys((r["policy"], r["rule"]) for r in rows):
+        for policy, rule in dict.fromkeys((r["policy"], _label(r)) for r in rows):
             print(matrix(rows, policy, rule), end="\n\n")
         return 0
     sets = args.sets or ["mapd-small", "mapd-large", "lorr"]

@@ -20,10 +20,10 @@ from workshop_sim.scenario.model import DISPATCH_RULES, DispatchSpec
 KINDS = {"assigned", "completed"}
 
 
-def _run(scenario, rule, pool=None, policy=None):
+def _run(scenario, rule, pool=None, policy=None, job_weight=0.0):
     if policy is not None:
         scenario = replace(scenario, coordination=replace(scenario.coordination, policy=policy))
-    return simulate(replace(scenario, dispatch=DispatchSpec(rule, pool)))
+    return simulate(replace(scenario, dispatch=DispatchSpec(rule, pool, job_weight)))
 
 
 def test_nearest_task_serves_the_near_task_first_where_task_order_serves_the_first():
@@ -142,14 +142,15 @@ def _open_counts(result):
     rule=st.sampled_from(DISPATCH_RULES),
     pool=st.integers(1, 3),
     policy=st.sampled_from(sorted(POLICIES)),
+    job_weight=st.sampled_from([0.0, 0.5, 2.0]),
 )
 def test_a_pool_never_holds_more_than_its_size_and_every_rule_keeps_traces_clean(
-    data, rule, pool, policy
+    data, rule, pool, policy, job_weight
 ):
     scenario = replace(data, coordination=replace(data.coordination, policy=policy))
     if POLICIES[policy].problems(scenario):
         return  # a policy refusing this workshop (pibt: 8-connected maps)
-    result = _run(scenario, rule, pool)
+    result = _run(scenario, rule, pool, job_weight=0.0 if rule == DISPATCH_RULES[0] else job_weight)
     assert max(_open_counts(result), default=0) <= pool
     starts = {a.id: a.start for a in scenario.agvs}
     assert check_trace(result.moves, scenario.grid, starts) == []
@@ -170,6 +171,73 @@ def test_the_dispatch_section_loads_checks_and_is_saved_only_when_set():
     lines = err.value.messages
     assert any(ln.startswith("s.yaml:5:") and "dispatch.rule" in ln for ln in lines), lines
     assert any("dispatch.pool" in ln for ln in lines), lines
+
+
+# -- job_weight: the task's own route in the cost ----------------------------------------
+
+# A is one cell from J1 (6 cells long) and two from J2 (1 cell long).
+SHORT_AND_LONG = [
+    dict(id="J1", pickup=(0, 1), dropoff=(0, 7)),
+    dict(id="J2", pickup=(0, 4), dropoff=(0, 5)),
+]
+
+
+@pytest.mark.parametrize("rule", ["nearest-task", "matching"])
+def test_a_job_weight_serves_the_short_task_first_and_lowers_the_mean_service_time(rule):
+    s = tiny_scenario("........", [("A", (0, 2))], SHORT_AND_LONG, connectivity=4)
+    plain = simulate(replace(s, dispatch=DispatchSpec(rule)))
+    assert event_lines(plain, KINDS) == [
+        "0.000 A J1 assigned from=0,2 distance=1.000000 empty=1.000000",
+        "7.000 A J1 completed at=0,7",
+        "7.000 A J2 assigned from=0,7 distance=3.000000 empty=3.000000",
+        "11.000 A J2 completed at=0,5",
+    ]
+    # Costs 1 + 0.5 * 6 = 4 for J1 and 2 + 0.5 * 1 = 2.5 for J2.
+    weighted = simulate(replace(s, dispatch=DispatchSpec(rule, job_weight=0.5)))
+    assert event_lines(weighted, KINDS) == [
+        "0.000 A J2 assigned from=0,2 distance=2.000000 empty=2.000000 job=1.000000",
+        "3.000 A J2 completed at=0,5",
+        "3.000 A J1 assigned from=0,5 distance=4.000000 empty=4.000000 job=6.000000",
+        "13.000 A J1 completed at=0,7",
+    ]
+    assert (plain.metrics["lead_time_mean"], weighted.metrics["lead_time_mean"]) == (9.0, 8.0)
+
+
+def test_under_reservation_a_job_weight_costs_the_planned_arrival_plus_the_weighted_route():
+    s = tiny_scenario("........", [("A", (0, 2))], SHORT_AND_LONG, connectivity=4)
+    s = replace(s, coordination=replace(s.coordination, policy="reservation"))
+    result = simulate(replace(s, dispatch=DispatchSpec("matching", job_weight=0.5)))
+    assert event_lines(result, KINDS) == [
+        "0.000 A J2 assigned from=0,2 distance=2.000000 eta=2.000000 job=1.000000",
+        "3.000 A J2 completed at=0,5",
+        "3.000 A J1 assigned from=0,5 distance=4.000000 eta=7.000000 job=6.000000",
+        "13.000 A J1 completed at=0,7",
+    ]
+
+
+def test_a_job_weight_loads_is_saved_only_when_set_and_is_refused_under_task_order():
+    base = (
+        "name: t\nmap: {grid: '...'}\nagvs: [{id: A, start: [0, 0]}]\n"
+        "tasks: [{id: J, dropoff: [0, 2]}]\n"
+    )
+    s = load_scenario_text(base + "dispatch: {rule: matching, job_weight: 0.5}\n")
+    assert s.dispatch == DispatchSpec("matching", None, 0.5)
+    assert s.to_dict()["dispatch"] == {"rule": "matching", "job_weight": 0.5}
+    assert (
+        "job_weight"
+        not in load_scenario_text(base + "dispatch: {rule: matching}\n").to_dict()["dispatch"]
+    )
+    with pytest.raises(UserError) as err:
+        load_scenario_text(base + "dispatch: {job_weight: 1}\n", "s.yaml")
+    assert err.value.messages == [
+        "s.yaml:5:24: dispatch.job_weight: the task-order rule serves tasks in release order "
+        "and has no cost to weigh; use nearest-task or matching"
+    ]
+    with pytest.raises(UserError) as err:
+        load_scenario_text(base + "dispatch: {rule: matching, job_weight: -1}\n", "s.yaml")
+    assert any(
+        ln.startswith("s.yaml:5:") and "dispatch.job_weight" in ln for ln in err.value.messages
+    )
 
 
 # -- ordered multi-stop tasks ------------------------------------------------------------

@@ -32,6 +32,7 @@ from workshop_sim.scenario import energy_checks, traffic_checks
 from workshop_sim.scenario.generate import MAX_GENERATED, generate_tasks
 from workshop_sim.scenario.marks import KeyPath, Mark, MarkedDocument
 from workshop_sim.scenario.model import (
+    DISPATCH_RULES,
     AgvSpec,
     CoordinationSpec,
     DispatchSpec,
@@ -762,6 +763,12 @@ def resolve(
     coordination = run.coordination()
     if run.grid is not None and present.map_exact:
         run.check_policy(run.grid, agvs, coordination)
+    if doc.dispatch.job_weight and doc.dispatch.rule == DISPATCH_RULES[0]:
+        run.error(
+            ("dispatch", "job_weight"),
+            f"the {DISPATCH_RULES[0]} rule serves tasks in release order and has no cost to "
+            "weigh; use nearest-task or matching",
+        )
     sim = doc.simulation
     if sim.warmup >= sim.until and "simulation" not in present.failed:
         run.error(
@@ -786,7 +793,7 @@ def resolve(
         ),
         stations=stations,
         vehicle=vehicle,
-        dispatch=DispatchSpec(doc.dispatch.rule, doc.dispatch.pool),
+        dispatch=DispatchSpec(doc.dispatch.rule, doc.dispatch.pool, doc.dispatch.job_weight),
         charging=charging,
         traffic=traffic or NO_RULES,
         random_sources=random_sources(doc),

@@ -137,22 +137,29 @@ DISPATCH_RULES = ("task-order", "nearest-task", "matching")
 @dataclass(frozen=True)
 class DispatchSpec:
     """Which free AGV takes which released task (``rule``, one of :data:`DISPATCH_RULES`),
-    and at most how many tasks are open at once (``pool``; None: no limit).
+    at most how many tasks are open at once (``pool``; None: no limit), and the weight
+    of each task's own route in the rule's cost (``job_weight``; :mod:`~workshop_sim.sim.dispatch`).
 
     Examples
     --------
     >>> DispatchSpec().to_dict(), DispatchSpec("matching", 150).to_dict()
     ({'rule': 'task-order'}, {'rule': 'matching', 'pool': 150})
+    >>> DispatchSpec("matching", job_weight=0.5).to_dict()
+    {'rule': 'matching', 'job_weight': 0.5}
     """
 
     rule: str = DISPATCH_RULES[0]
     pool: int | None = None
+    job_weight: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        """As saved with a result (only when not the default); ``pool`` only when set."""
+        """As saved with a result (only when not the default); ``pool`` and ``job_weight``
+        only when set."""
         out: dict[str, Any] = {"rule": self.rule}
         if self.pool is not None:
             out["pool"] = self.pool
+        if self.job_weight:
+            out["job_weight"] = self.job_weight
         return out
 
 

@@ -340,6 +340,11 @@ class DispatchDoc(_Section):
         description="at most this many tasks released and not completed; the next is released "
         "when one completes (default: no limit)",
     )
+    job_weight: Annotated[float, Field(ge=0, le=1000)] = Field(
+        default=0.0,
+        description="nearest-task and matching: add this times each task's own route "
+        "(pickup to dropoff) to its cost, so that short tasks go first when tasks queue",
+    )
 
 
 class TaskDoc(_Section):

@@ -30,6 +30,14 @@ every first stop at once; under one-way lanes the way there is not the way back,
 so the table to each first stop is read at every AGV's cell instead
 (:func:`route_distances`).
 
+``dispatch.job_weight`` (``w``, default 0) adds ``w`` times each task's own
+route (pickup, stops, dropoff: :func:`own_routes`) to the cost of every pair
+under ``nearest-task`` and ``matching``.  Between AGVs the term is the same, so it
+only decides which tasks are served first when there are more released tasks
+than AGVs to take them: the short ones, as the shortest-processing-time rule of
+scheduling does, which lowers the mean service time when tasks queue.  At
+``w = 1`` the cost is the pair's estimated completion, from now.
+
 ``dispatch.pool`` bounds the tasks open at once (released and not completed):
 a task due while ``pool`` are open is released when one of them completes.
 That is the League of Robot Runners' reveal, and the CONWIP demand model of
@@ -39,6 +47,7 @@ a workshop (a constant amount of work in progress).
 from __future__ import annotations
 
 from collections.abc import Generator, Sequence
+from itertools import pairwise
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -54,7 +63,15 @@ if TYPE_CHECKING:
     from workshop_sim.sim.charging import Charging
     from workshop_sim.sim.workshop import Workshop
 
-__all__ = ["DISPATCH_RULES", "Pairing", "TaskPool", "first_stop", "pair", "route_distances"]
+__all__ = [
+    "DISPATCH_RULES",
+    "Pairing",
+    "TaskPool",
+    "first_stop",
+    "own_routes",
+    "pair",
+    "route_distances",
+]
 
 #: One choice of a rule: the task's index in the store's heap, its item, the AGV and the
 #: extra fields of its ``assigned`` event.
@@ -74,17 +91,23 @@ def first_stop(task: TaskSpec) -> Cell:
 
 
 def pair(
-    rule: str, ws: Workshop, idle: Sequence[Agv], items: Sequence[simpy.PriorityItem]
+    rule: str,
+    ws: Workshop,
+    idle: Sequence[Agv],
+    items: Sequence[simpy.PriorityItem],
+    job_weight: float = 0.0,
 ) -> list[Pairing]:
     """The pairs of idle AGV and released task that ``rule`` makes now.
 
     ``items`` are the store's heap, read as it is (the caller removes the
-    taken items afterwards).
+    taken items afterwards).  ``job_weight`` weighs each task's own route into
+    the cost (see the module docs).
     """
     if not idle or not items:
         return []
+    job = _JobCost(ws, items, job_weight)
     if rule == "matching" and isinstance(ws.policy, ArrivalEstimates):
-        return _matching_ahead(ws, ws.policy, idle, items)
+        return _matching_ahead(ws, ws.policy, idle, items, job)
     # Row k: idle AGV k's route length to every task's first stop.
     dist = route_distances(ws, [tuple(a.cell) for a in idle], [first_stop(it.item) for it in items])
     allowed = np.array([[it.item.agv in (None, a.id) for it in items] for a in idle])
@@ -92,13 +115,56 @@ def pair(
     charging = ws.charging
     if charging is not None:
         dist = _energy_feasible(charging, dist, idle, items)
+    cost = job.added(dist)
     if rule == "nearest-task":
-        chosen = _nearest_task(dist, items)
+        chosen = _nearest_task(cost, items)
     elif rule == "matching":
-        chosen = _matching(dist, items)
+        chosen = _matching(cost, items)
     else:
         raise ValueError(f"unknown dispatch rule {rule!r}; choose from {', '.join(DISPATCH_RULES)}")
-    return [(j, items[j], idle[k], {"empty": float(dist[k, j])}) for k, j in chosen]
+    return [(j, items[j], idle[k], {"empty": float(dist[k, j]), **job.why(j)}) for k, j in chosen]
+
+
+class _JobCost:
+    """The ``job_weight`` term of the cost: ``weight`` times each task's own route."""
+
+    def __init__(self, ws: Any, items: Sequence[simpy.PriorityItem], weight: float) -> None:
+        self.weight = weight
+        self.routes = own_routes(ws, [it.item for it in items]) if weight else None
+
+    def added(self, cost: np.ndarray) -> np.ndarray:
+        """``cost`` (AGVs x tasks) with the term added (``cost`` itself when the weight is 0)."""
+        return cost if self.routes is None else cost + self.weight * self.routes[None, :]
+
+    def why(self, j: int) -> dict[str, float]:
+        """The ``assigned`` event's ``job=`` field for task ``j``, when the term counts."""
+        return {} if self.routes is None else {"job": float(self.routes[j])}
+
+
+def own_routes(ws: Any, tasks: Sequence[TaskSpec]) -> np.ndarray:
+    """Each task's own route length: first stop, then every later stop in order, on ``ws.graph``.
+
+    A task with a dropoff only has an own route of 0 (its route is all empty travel).
+
+    Examples
+    --------
+    >>> import networkx as nx
+    >>> from types import SimpleNamespace
+    >>> from workshop_sim.scenario.model import TaskSpec
+    >>> line = nx.path_graph([(0, c) for c in range(5)])
+    >>> nx.set_edge_attributes(line, 1.0, "length")
+    >>> tasks = [TaskSpec("J", (0, 4), (0, 0), stops=((0, 3),)), TaskSpec("K", (0, 1))]
+    >>> own_routes(SimpleNamespace(graph=line), tasks).tolist()
+    [4.0, 0.0]
+    """
+    search = _search(ws)
+    index = search.index
+    out = np.zeros(len(tasks))
+    for j, task in enumerate(tasks):
+        visits = task.visits
+        # The table to a goal holds every cell's distance to it, so a -> b is read at a.
+        out[j] = sum(float(search.distances(b)[index[a]]) for a, b in pairwise(visits))
+    return out
 
 
 def _energy_feasible(
@@ -128,6 +194,7 @@ def _matching_ahead(
     policy: ArrivalEstimates,
     idle: Sequence[Agv],
     items: Sequence[simpy.PriorityItem],
+    job: _JobCost,
 ) -> list[Pairing]:
     """``matching`` when the policy knows when each AGV's committed work ends: every AGV
     takes part, costed by its estimated arrival at each task's first stop; the pairs whose
@@ -140,8 +207,8 @@ def _matching_ahead(
     eta = np.where(allowed & np.isfinite(eta), eta, np.inf)
     free = {a.id for a in idle}
     return [
-        (j, items[j], agvs[k], {"eta": float(eta[k, j] + ws.now)})
-        for k, j in _matching(eta, items)
+        (j, items[j], agvs[k], {"eta": float(eta[k, j] + ws.now), **job.why(j)})
+        for k, j in _matching(job.added(eta), items)
         if agvs[k].id in free
     ]
 

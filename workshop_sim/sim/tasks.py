@@ -124,6 +124,7 @@ class Dispatcher:
         # The rule and the pool of ``dispatch:`` live in sim/dispatch.py.
         self.rule = DISPATCH_RULES[0] if dispatch is None else dispatch.rule
         size = None if dispatch is None else dispatch.pool
+        self.job_weight = 0.0 if dispatch is None else dispatch.job_weight
         self.pool = None if size is None else TaskPool(workshop.env, size)
         self.tasks = list(tasks)
         self.store = simpy.PriorityStore(workshop.env)
@@ -168,7 +169,7 @@ class Dispatcher:
         if not idle or not self.store.items:
             return
         if self.rule != DISPATCH_RULES[0]:
-            pairs = pair(self.rule, self.ws, idle, self.store.items)
+            pairs = pair(self.rule, self.ws, idle, self.store.items, self.job_weight)
         else:
             pairs = self._in_task_order(idle)
         for _where, item, agv, why in pairs:
