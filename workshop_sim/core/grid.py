@@ -231,6 +231,71 @@ class GridMap:
                 if self.step_allowed(a, b):
                     yield a, b, self.step_length(a, b)
 
+    def move_mask(self, offset: Sequence[int]) -> np.ndarray:
+        """Where the move by ``offset`` is legal: a ``(rows, cols)`` array that is True at
+        each cell ``a`` for which :meth:`step_allowed` ``(a, a + offset)`` holds.
+
+        The same rule as :meth:`step_allowed`, on whole arrays at once, so that the
+        largest maps get their moves without a Python call per cell.
+
+        Examples
+        --------
+        >>> g = GridMap.from_text(".>.\\n.#.")
+        >>> g.move_mask((0, 1)).tolist()
+        [[True, True, False], [False, False, False]]
+        >>> bool(g.move_mask((0, -1)).any()), bool(g.move_mask((1, 1)).any())  # lane, corner
+        (False, False)
+        """
+        dr, dc = int(offset[0]), int(offset[1])
+        if (dr, dc) == (0, 0) or abs(dr) > 1 or abs(dc) > 1:
+            return np.zeros(self.shape, dtype=bool)
+        if dr and dc and self.connectivity == 4:
+            return np.zeros(self.shape, dtype=bool)
+        free = self._free
+        ok = free & shifted(free, dr, dc)
+        if dr and dc and not self.corner_cutting:
+            ok &= shifted(free, dr, 0) & shifted(free, 0, dc)
+        if self.directions:
+            # A move goes against a lane of a cell when it points away from one of its
+            # directions (move_allowed): at the cell it leaves or at the one it enters.
+            against = np.zeros(self.shape, dtype=bool)
+            for (r, c), dirs in self.directions.items():
+                if any(dr * d[0] + dc * d[1] < 0 for d in dirs):
+                    against[r, c] = True
+            ok &= ~against & ~shifted(against, dr, dc)
+        return ok
+
+    def node_codes(self) -> np.ndarray:
+        """A ``(rows, cols)`` array numbering the free cells 0, 1, ... in row-major order
+        (the road network's nodes in ascending order), -1 on obstacles.
+
+        Examples
+        --------
+        >>> GridMap.from_text(".#.\\n..#").node_codes().tolist()
+        [[0, -1, 1], [2, 3, -1]]
+        """
+        codes = np.full(self.shape, -1, dtype=np.intp)
+        codes[self._free] = np.arange(int(np.count_nonzero(self._free)))
+        return codes
+
+    def arcs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every legal move as ``(tails, heads)``, two arrays of node numbers
+        (:meth:`node_codes`): both directions of a two-way move, one of a one-way move.
+
+        Examples
+        --------
+        >>> tails, heads = GridMap.from_text(">.", connectivity=4).arcs()
+        >>> tails.tolist(), heads.tolist()
+        ([0], [1])
+        """
+        codes = self.node_codes()
+        tails, heads = [], []
+        for dr, dc in self.offsets:
+            at = np.nonzero(self.move_mask((dr, dc)))
+            tails.append(codes[at])
+            heads.append(codes[at[0] + dr, at[1] + dc])
+        return np.concatenate(tails), np.concatenate(heads)
+
     def to_graph(self) -> nx.Graph:
         """The road network as a ``networkx.Graph``, or a ``networkx.DiGraph`` with one-way cells.
 
@@ -318,6 +383,22 @@ class GridMap:
                 arrows.setdefault(cell, []).extend(dirs)
             kwargs["directions"] = arrows
         return cls(arr, **kwargs)  # type: ignore[arg-type]
+
+
+def shifted(arr: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """``out[r, c] = arr[r + dr, c + dc]``, False (zero) beyond the edges.
+
+    Examples
+    --------
+    >>> shifted(np.array([[1, 2, 3]]), 0, 1).tolist()
+    [[2, 3, 0]]
+    """
+    out = np.zeros_like(arr)
+    rows, cols = arr.shape
+    out[max(0, -dr) : rows - max(0, dr), max(0, -dc) : cols - max(0, dc)] = arr[
+        max(0, dr) : rows - max(0, -dr), max(0, dc) : cols - max(0, -dc)
+    ]
+    return out
 
 
 def random_grid(

@@ -18,6 +18,7 @@ import numpy as np
 
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.grid import GridMap
+from workshop_sim.core.grid_graph import lazy_graph
 from workshop_sim.core.traffic import Zone
 from workshop_sim.planning.base import Weight
 from workshop_sim.planning.grid_search import grid_search_for
@@ -58,8 +59,9 @@ class GoalDistances:
     def on_grid(
         cls, grid: GridMap, zones: Iterable[Zone] = (), speed: float | None = None
     ) -> GoalDistances:
-        """Distance tables on a graph of their own, built from ``grid`` (directed where it has
-        one-way cells), with the speed limits of ``zones`` costed at ``speed``
+        """Distance tables on a graph of their own, built from ``grid`` as it is read
+        (:func:`~workshop_sim.core.grid_graph.lazy_graph`; directed where it has one-way
+        cells), with the speed limits of ``zones`` costed at ``speed``
         (:func:`~workshop_sim.planning.speed.limit_speeds`): then a table divided by
         ``speed`` is the least time to the goal.
 
@@ -70,7 +72,7 @@ class GoalDistances:
         >>> GoalDistances.on_grid(GridMap.from_text("...", connectivity=4), [slow]).to((0, 2))
         array([4., 2., 0.])
         """
-        return cls(limit_speeds(grid.to_graph(), zones, speed))
+        return cls(limit_speeds(lazy_graph(grid), zones, speed))
 
     def to(self, goal: Cell, weight: Weight = "length") -> np.ndarray:
         """Route length from every node to ``goal`` under ``weight`` (``inf``: unreachable).

@@ -39,7 +39,8 @@ from typing import Any, TypeVar
 import networkx as nx
 import numpy as np
 
-from workshop_sim.core.grid import Cell
+from workshop_sim.core.grid import SQRT2, Cell, GridMap, shifted
+from workshop_sim.core.grid_graph import ROW_MAJOR, touched_edges, untouched_grid
 from workshop_sim.core.segment import Segment, segment_key
 from workshop_sim.planning.base import Weight, weight_function
 from workshop_sim.planning.speed import planning_speed, speed_factor
@@ -130,14 +131,13 @@ class GraphArrays:
     def __init__(self, graph: nx.Graph) -> None:
         self.graph = graph
         self.directed = graph.is_directed()
-        self.cells: list[Cell] = sorted(graph.nodes)
-        self.index: dict[Cell, int] = {c: i for i, c in enumerate(self.cells)}
-        self.n = len(self.cells)
-        self.edges: list[tuple[Cell, Cell]] = edge_order(graph)
-        self.edge_id: dict[tuple[Cell, Cell], int] = {}
-        for e, (u, v) in enumerate(self.edges):
-            self.edge_id[(u, v)] = self.edge_id[(v, u)] = e
-        index, edge_id = self.index, self.edge_id
+        self._cells: list[Cell] | None = sorted(graph.nodes)
+        self._index: dict[Cell, int] | None = {c: i for i, c in enumerate(self._cells)}
+        self.n = len(self._cells)
+        self._edges: list[tuple[Cell, Cell]] | None = edge_order(graph)
+        self._edge_id: dict[tuple[Cell, Cell], int] | None = None
+        self._size = len(self._edges)
+        index, edge_id = self._index, self.edge_id
         adjacency = [sorted((index[b], edge_id[(a, b)]) for b in graph.adj[a]) for a in self.cells]
         width = max(1, max((len(p) for p in adjacency), default=0))
         self.nbr = np.full((self.n, width), self.n, dtype=np.intp)
@@ -145,25 +145,183 @@ class GraphArrays:
         for i, pairs in enumerate(adjacency):
             for k, (j, e) in enumerate(pairs):
                 self.nbr[i, k], self.nbr_edge[i, k] = j, e
-        real = self.nbr < self.n
-        self.tails = np.nonzero(real)[0]
-        self.heads = self.nbr[real]
-        self.arc_edge = self.nbr_edge[real]
-        self._structure = (graph.number_of_nodes(), graph.number_of_edges())
-        self._code = _cell_codes(self.cells)
-        self._slots = self._slot_table()
+        self._code = _cell_codes(self._cells)
+        self._seg: tuple[np.ndarray, list[Cell], dict[Cell, np.ndarray]] | None = None
+        rc = None if self._code is None else np.array(self._cells, dtype=np.intp)
+        self._finish(rc.reshape(self.n, 2) if rc is not None else None, None)
+
+    def _finish(self, rc: np.ndarray | None, into: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """The arc lists, the structure, the slot table and the empty caches, from the
+        neighbour tables and ``rc`` (each node's cell as a row, None when cells are not
+        integer pairs)."""
+        arcs = int(np.count_nonzero(self.nbr < self.n))
+        self._structure = (self.n, arcs if self.directed else self.size)
+        self._rc = rc
+        self._arcs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._slot_cache: np.ndarray | bool | None = False  # False: not built yet
         self._segments: list[Segment] | None = None
         self._lengths: np.ndarray | None = None
         self._factors: tuple[float, np.ndarray] | None = None
         self._data: list[dict] | None = None
         self._incident: dict[Cell, list[int]] | None = None
-        self._into: tuple[np.ndarray, np.ndarray] | None = None
+        self._into: tuple[np.ndarray, np.ndarray] | None = into
         self._attached: dict[Callable[[nx.Graph], Any], Any] = {}
+
+    @classmethod
+    def from_grid(cls, grid: GridMap, graph: nx.Graph) -> GraphArrays:
+        """The arrays of ``graph``, the graph of ``grid`` (:func:`~workshop_sim.core.grid_graph.
+        lazy_graph`), numbered from the grid's move masks without reading the graph: the same
+        numbering and tables as ``GraphArrays(graph)``, in a few array passes.
+
+        The cell list, the index and the edge list are built when first read.
+
+        Examples
+        --------
+        >>> from workshop_sim.core.grid import GridMap
+        >>> grid = GridMap.from_text(">..\\n.#.")
+        >>> lazy, eager = GraphArrays.from_grid(grid, grid.to_graph()), GraphArrays(grid.to_graph())
+        >>> lazy.edges == eager.edges, lazy.nbr.tolist() == eager.nbr.tolist()
+        (True, True)
+        """
+        self = cls.__new__(cls)
+        self.graph = graph
+        self.directed = grid.directed
+        shape_rows, shape_cols = grid.shape
+        free = np.flatnonzero(~grid.blocked)  # the nodes' flat cells, ascending
+        n = self.n = len(free)
+        full = np.full(shape_rows * shape_cols, -1, dtype=np.intp)
+        full[free] = np.arange(n)
+        rows, cols = np.divmod(free, shape_cols)
+        # Node codes over the cells' bounding box, as _cell_codes gives them.
+        box = full.reshape(grid.shape)
+        self._code = box[: rows.max() + 1, : cols.max() + 1] if n else np.full((0, 0), -1)
+        self._cells = self._index = self._edges = self._edge_id = None
+        offsets = set(grid.offsets)
+        masks = {o: grid.move_mask(o) for o in offsets}
+        # Segments, by smaller cell then larger: node i's towards each forward offset.
+        forward = [o for o in _FORWARD if o in offsets]
+        exists = np.zeros((n, len(forward)), dtype=bool)
+        for f, (dr, dc) in enumerate(forward):
+            there = masks[(dr, dc)]
+            if self.directed:  # or only the move back from the larger cell
+                there = there | shifted(masks[(-dr, -dc)], dr, dc)
+            exists[:, f] = there.ravel()[free]
+        seg = np.cumsum(exists.ravel()).reshape(exists.shape) - 1
+        seg[~exists] = -1
+        self._size = int(seg.max(initial=-1)) + 1
+        self._seg = (seg, forward, masks)
+
+        def table(valid_of: Callable[[Cell], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+            # Per node, its neighbours by an offset in ascending node order, and their edges,
+            # packed to the left (each node's k-th neighbour goes to its k-th slot).
+            order = [o for o in _ASCENDING if o in offsets]
+            valid = [valid_of(o).ravel()[free] for o in order]
+            counts = np.zeros(n, dtype=np.intp)
+            for ok in valid:
+                counts += ok
+            width = max(1, int(counts.max(initial=0)))
+            nodes = np.full((n, width), n, dtype=np.intp)
+            edges = np.full((n, width), self._size, dtype=np.intp)
+            slot = np.zeros(n, dtype=np.intp)
+            for (dr, dc), ok in zip(order, valid, strict=True):
+                at = np.flatnonzero(ok)
+                j = full[free[at] + dr * shape_cols + dc]
+                k = slot[at]
+                nodes[at, k] = j
+                if (dr, dc) in forward:
+                    edges[at, k] = seg[at, forward.index((dr, dc))]
+                else:
+                    edges[at, k] = seg[j, forward.index((-dr, -dc))]
+                slot[at] += 1
+            return nodes, edges
+
+        self.nbr, self.nbr_edge = table(lambda o: masks[o])
+        into = None
+        if self.directed:
+            # Predecessors: the arc from the cell at offset o into the node.
+            into = table(lambda o: shifted(masks[(-o[0], -o[1])], o[0], o[1]))
+        self._finish(np.stack([rows, cols], axis=1), into)
+        return self
+
+    # -- numbering, built when first read on arrays numbered from a grid ----------------
+    @property
+    def cells(self) -> list[Cell]:
+        """Node of each index, ascending."""
+        if self._cells is None:
+            assert self._rc is not None
+            self._cells = list(zip(*(col.tolist() for col in self._rc.T), strict=True))
+        return self._cells
+
+    @property
+    def index(self) -> dict[Cell, int]:
+        """``cell -> index``."""
+        if self._index is None:
+            self._index = dict(zip(self.cells, range(self.n), strict=True))
+        return self._index
+
+    @property
+    def edges(self) -> list[tuple[Cell, Cell]]:
+        """Edge of each id, in :func:`edge_order`."""
+        if self._edges is None:
+            seg, forward, masks = self._seg
+            cells = self.cells
+            at, f = np.nonzero(seg >= 0)  # row-major: in id order
+            rows, cols = self._rc[at, 0], self._rc[at, 1]  # type: ignore[index]
+            step = np.array(forward, dtype=np.intp).reshape(-1, 2)[f]
+            other = self._code[rows + step[:, 0], cols + step[:, 1]]  # type: ignore[index]
+            # A directed graph's arc from the smaller cell when there is one, else the other.
+            ahead = np.ones(len(at), dtype=bool)
+            if self.directed:
+                for k, o in enumerate(forward):
+                    pick = f == k
+                    ahead[pick] = masks[o][rows[pick], cols[pick]]
+            self._edges = [
+                (cells[a], cells[b]) if fwd else (cells[b], cells[a])
+                for a, b, fwd in zip(at.tolist(), other.tolist(), ahead.tolist(), strict=True)
+            ]
+        return self._edges
+
+    @property
+    def edge_id(self) -> dict[tuple[Cell, Cell], int]:
+        """``(u, v) -> id`` of the segment ``u``-``v``, in both orientations."""
+        if self._edge_id is None:
+            self._edge_id = {}
+            for e, (u, v) in enumerate(self.edges):
+                self._edge_id[(u, v)] = self._edge_id[(v, u)] = e
+        return self._edge_id
 
     @property
     def size(self) -> int:
         """Number of edges."""
-        return len(self.edges)
+        return self._size
+
+    # -- arcs and slots, built when first read ------------------------------------------
+    def _arc_lists(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._arcs is None:
+            real = self.nbr < self.n
+            self._arcs = (np.nonzero(real)[0], self.nbr[real], self.nbr_edge[real])
+        return self._arcs
+
+    @property
+    def tails(self) -> np.ndarray:
+        """The tail of every arc, in node order, then neighbour order."""
+        return self._arc_lists()[0]
+
+    @property
+    def heads(self) -> np.ndarray:
+        """The head of every arc."""
+        return self._arc_lists()[1]
+
+    @property
+    def arc_edge(self) -> np.ndarray:
+        """The edge id of every arc."""
+        return self._arc_lists()[2]
+
+    @property
+    def _slots(self) -> np.ndarray | None:
+        if self._slot_cache is False:
+            self._slot_cache = self._slot_table()
+        return self._slot_cache  # type: ignore[return-value]
 
     def matches(self, graph: nx.Graph) -> bool:
         """Whether these arrays were built for ``graph`` as it is now (nodes and edges)."""
@@ -200,6 +358,10 @@ class GraphArrays:
         >>> arrays.read("length").round(3).tolist()
         [1.0, 1.0, 1.414, 1.414, 1.0, 1.0]
         """
+        if weight == "length":
+            geometric = self._grid_lengths()
+            if geometric is not None:
+                return geometric if ids is None else geometric[np.asarray(ids, dtype=np.intp)]
         wf = weight_function(self.graph, weight)
         adj = self.graph._adj  # the raw dicts: much faster than the views
         edges = self.edges if ids is None else [self.edges[i] for i in ids]
@@ -211,6 +373,25 @@ class GraphArrays:
         if self.directed:
             _same_both_ways(wf, adj, edges, out)
         return out
+
+    def _grid_lengths(self, timed: bool = True) -> np.ndarray | None:
+        """Every edge's ``length`` from the grid, when these arrays were numbered from it and
+        the edges read from the graph so far all hold their geometric length (then the graph
+        need not be read); otherwise None.  ``timed``: also None when speed zones limit some
+        edge, whose string weights are then timed (:func:`~workshop_sim.planning.base.
+        weight_function`)."""
+        grid = untouched_grid(self.graph)
+        if grid is None or self._seg is None:
+            return None
+        if timed and planning_speed(self.graph) is not None:
+            return None
+        for (u, v), data in touched_edges(self.graph):
+            if data.get("length", 1) != grid.step_length(u, v):
+                return None
+        seg, forward, _masks = self._seg
+        diagonal = np.array([bool(dr and dc) for dr, dc in forward], dtype=bool)
+        kinds = np.nonzero(seg >= 0)[1]  # the forward offset of each edge, in id order
+        return np.where(diagonal[kinds], grid.cell_size * SQRT2, grid.cell_size * 1.0)
 
     @property
     def segments(self) -> list[Segment]:
@@ -227,7 +408,8 @@ class GraphArrays:
         The array is shared: do not modify it.
         """
         if self._lengths is None:
-            self._lengths = self.read(_geometric)
+            geometric = self._grid_lengths(timed=False)
+            self._lengths = self.read(_geometric) if geometric is None else geometric
         return self._lengths
 
     def speed_factors(self) -> np.ndarray | None:
@@ -354,9 +536,9 @@ class GraphArrays:
         """``(n + 1, 9)`` edge ids by node and offset ``(dr + 1) * 3 + dc + 1`` to the
         neighbour (-1: no edge; row n for cells off the graph), when every cell is a pair of
         integers and every edge joins neighbouring cells; otherwise None."""
-        if self._code is None:
+        if self._rc is None:
             return None
-        rc = np.array(self.cells, dtype=np.intp).reshape(self.n, 2)
+        rc = self._rc
         dr = rc[self.heads, 0] - rc[self.tails, 0]
         dc = rc[self.heads, 1] - rc[self.tails, 1]
         if (np.abs(dr) > 1).any() or (np.abs(dc) > 1).any():
@@ -445,6 +627,12 @@ def _cell_codes(cells: Sequence[Any]) -> np.ndarray | None:
     return code
 
 
+#: The offsets to a node's neighbours in ascending node order, and those of them to a
+#: larger cell (the segments a node numbers).
+_ASCENDING: tuple[Cell, ...] = ROW_MAJOR
+_FORWARD: tuple[Cell, ...] = ROW_MAJOR[4:]
+
+
 #: The graph object's attribute that holds its arrays.  Kept on the graph itself (not in a
 #: weak-key table, whose values would hold their keys alive through ``arrays.graph``), the
 #: arrays and what is attached to them are freed with the graph.
@@ -466,6 +654,7 @@ def graph_arrays(graph: nx.Graph) -> GraphArrays:
     """
     arrays = getattr(graph, _ARRAYS_ATTR, None)
     if arrays is None or not arrays.matches(graph):
-        arrays = GraphArrays(graph)
+        grid = untouched_grid(graph)
+        arrays = GraphArrays(graph) if grid is None else GraphArrays.from_grid(grid, graph)
         setattr(graph, _ARRAYS_ATTR, arrays)
     return arrays

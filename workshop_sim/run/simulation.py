@@ -16,7 +16,9 @@ from workshop_sim import __version__
 from workshop_sim.analysis.deadlock_kinds import Deadlock, classify_deadlocks
 from workshop_sim.analysis.metrics import run_metrics
 from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid_graph import lazy_graph
 from workshop_sim.core.trace import Event, Move, as_written, written_time
+from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.planning.speed import limit_speeds
 from workshop_sim.policies.registry import make_policy
 from workshop_sim.scenario.model import Scenario
@@ -107,7 +109,13 @@ def simulate(
     starts = {a.id: tuple(a.start) for a in scenario.agvs}
     deadlocks = classify_deadlocks(moves, events, scenario.grid, starts)
     end_time = written_time(ws.env.now)
-    metrics = run_metrics(scenario, moves, events, end_time, seed, deadlocks=deadlocks)
+    # The lower bounds read the run's own graph and distance tables when no speed zone
+    # times it: the same distances as a graph of their own, without a second one.
+    timed = any(z.speed_limit is not None for z in scenario.traffic.zones)
+    distances = None if timed else GoalDistances(run.planner.graph)
+    metrics = run_metrics(
+        scenario, moves, events, end_time, seed, distances=distances, deadlocks=deadlocks
+    )
     if policy is not None:
         metrics["scenario"]["coordination"]["policy"] = policy.name
     stats = run.planner.stats()
@@ -145,7 +153,8 @@ def build_simulation(
     try:
         # Speed zones are costed at the fastest AGV's speed (workshop_sim.planning.speed).
         fastest = max((a.speed for a in scenario.agvs), default=None)
-        graph = limit_speeds(scenario.grid.to_graph(), scenario.traffic.zones, fastest)
+        # Built as it is read: a run on a large map reads the cells its AGVs pass.
+        graph = limit_speeds(lazy_graph(scenario.grid), scenario.traffic.zones, fastest)
         planner = PlannerService(graph, scenario.planner.algorithm, scenario.planner.params, seed)
     except ValueError as exc:
         raise UserError(f"planner.algorithm: {exc}") from None

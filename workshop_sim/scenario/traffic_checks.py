@@ -373,15 +373,13 @@ class DirectedReach:
         from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import connected_components
 
-        cells = grid.free_cells()
-        self._index = {cell: k for k, cell in enumerate(cells)}
-        pairs = np.array(
-            [(self._index[a], self._index[b]) for a, b, _length in grid.edges()], dtype=np.int64
-        ).reshape(-1, 2)
-        src, dst = pairs[:, 0], pairs[:, 1]
-        n = len(cells)
-        if not grid.directed:  # an undirected map lists each move once
-            src, dst = np.concatenate([src, dst]), np.concatenate([dst, src])
+        # Node k is the k-th free cell in row-major order; the moves come as arrays, so
+        # that the largest maps are checked without a Python step per cell.
+        self._codes = grid.node_codes()
+        self._free = np.flatnonzero(self._codes.ravel() >= 0)
+        self._cols = grid.cols
+        src, dst = grid.arcs()
+        n = len(self._free)
         self._matrix = csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n))
         _count, self._labels = connected_components(
             self._matrix, directed=True, connection="strong"
@@ -389,13 +387,20 @@ class DirectedReach:
         self._sizes = np.bincount(self._labels)
         self._reached: dict[int, Any] = {}
 
+    def _node(self, cell: Cell) -> int:
+        node = int(self._codes[cell[0], cell[1]])
+        if node < 0:
+            raise KeyError(cell)
+        return node
+
     def closure(self, cell: Cell) -> list[Cell]:
         """Every cell reachable from ``cell`` (itself included), in row-major order."""
+        import numpy as np
         from scipy.sparse.csgraph import breadth_first_order
 
-        order = breadth_first_order(self._matrix, self._index[cell], return_predecessors=False)
-        cells = list(self._index)
-        return sorted(cells[k] for k in order.tolist())
+        order = breadth_first_order(self._matrix, self._node(cell), return_predecessors=False)
+        rows, cols = np.divmod(self._free[np.sort(order)], self._cols)
+        return list(zip(rows.tolist(), cols.tolist(), strict=True))
 
     def round_trip(self, cell: Cell) -> bool:
         """Whether an AGV at ``cell`` can leave it and come back (its component has more
@@ -412,7 +417,7 @@ class DirectedReach:
 
     def component(self, cell: Cell) -> int:
         """The strongly connected component of ``cell`` (a free cell)."""
-        return int(self._labels[self._index[cell]])
+        return int(self._labels[self._node(cell)])
 
     def reaches(self, a: Cell, b: Cell) -> bool:
         """Whether some sequence of legal moves leads from ``a`` to ``b``."""
@@ -427,7 +432,7 @@ class DirectedReach:
         if reached is None:
             from scipy.sparse.csgraph import breadth_first_order
 
-            order = breadth_first_order(self._matrix, self._index[a], return_predecessors=False)
+            order = breadth_first_order(self._matrix, self._node(a), return_predecessors=False)
             reached = frozenset(self._labels[order].tolist())
             self._reached[ca] = reached
         return cb in reached

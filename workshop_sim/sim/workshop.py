@@ -16,6 +16,7 @@ import simpy
 
 from workshop_sim.core.grid import Cell, GridMap, diagonal_block
 from workshop_sim.core.trace import Event, Move
+from workshop_sim.sim.cells import CellResources
 from workshop_sim.sim.planner_service import PlannerService
 from workshop_sim.sim.policy import Policy, RoutePolicy
 from workshop_sim.sim.record_points import RecordPoints
@@ -163,9 +164,7 @@ class Workshop:
         self.vehicle = vehicle
         self.handling = handling
         self.record_points = RecordPoints(window)
-        self.cells: dict[Cell, simpy.PriorityResource] = {
-            c: simpy.PriorityResource(self.env, capacity=1) for c in self.graph.nodes
-        }
+        self.cells: dict[Cell, simpy.PriorityResource] = CellResources(self.env, self.graph)
         self._blocks: dict[Cell, simpy.PriorityResource] = {}
         self.gates = ZoneGates(self.env, zones)
         self.speed_limited = speed_limited(self.graph)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import simpy
 
 from workshop_sim.core.cell import Cell
+from workshop_sim.core.grid_graph import touched_edges, untouched_grid
 
 if TYPE_CHECKING:
     from workshop_sim.core.traffic import Zone
@@ -151,4 +152,6 @@ def speed_limited(graph: Any) -> bool:
     >>> speed_limited(g), (g.edges[0, 1].update(speed_limit=0.5), speed_limited(g))[1]
     (False, True)
     """
+    if untouched_grid(graph) is not None:  # a lazy graph: only the edges read may carry one
+        return any("speed_limit" in d for _edge, d in touched_edges(graph))
     return any("speed_limit" in d for _a, _b, d in graph.edges(data=True))

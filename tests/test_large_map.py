@@ -1,0 +1,144 @@
+"""Large maps: the graph built as it is read equals the eager one, its arrays equal the
+graph's, and ``validate`` and an A* run on a moderate map build no networkx graph."""
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from workshop_sim.core.grid import GridMap
+from workshop_sim.core.grid_graph import lazy_graph, untouched_grid
+from workshop_sim.core.traffic import DIRECTIONS
+from workshop_sim.planning.graph_arrays import GraphArrays, graph_arrays
+from workshop_sim.run.simulation import simulate
+from workshop_sim.scenario.load import load_scenario_text
+from workshop_sim.scenario.traffic_checks import DirectedReach
+
+
+@st.composite
+def grids(draw):
+    """Small grids with blocked cells, either connectivity, corner cutting or not, and
+    one-way cells (one or two random directions each) on some of them."""
+    rows = draw(st.integers(1, 6))
+    cols = draw(st.integers(1, 6))
+    blocked = np.array(
+        draw(st.lists(st.booleans(), min_size=rows * cols, max_size=rows * cols)), dtype=bool
+    ).reshape(rows, cols)
+    free = [(r, c) for r in range(rows) for c in range(cols) if not blocked[r, c]]
+    directions = {}
+    if free and draw(st.booleans()):
+        for cell in draw(st.lists(st.sampled_from(free), max_size=4, unique=True)):
+            dirs = draw(st.lists(st.sampled_from(DIRECTIONS), min_size=1, max_size=2))
+            directions[cell] = dirs
+    return GridMap(
+        blocked,
+        connectivity=draw(st.sampled_from([4, 8])),
+        corner_cutting=draw(st.booleans()),
+        directions=directions,
+    )
+
+
+@settings(max_examples=150, deadline=None)
+@given(grids())
+def test_lazy_graph_is_the_eager_graph(grid):
+    eager, lazy = grid.to_graph(), lazy_graph(grid)
+    assert lazy.is_directed() == eager.is_directed()
+    assert list(lazy.graph.items()) == list(eager.graph.items())
+    assert list(lazy.nodes) == list(eager.nodes)
+    assert lazy.number_of_edges() == eager.number_of_edges()
+    for u in eager.nodes:
+        # Same neighbours in the same order, same attributes (orders decide tie-breaks).
+        assert list(lazy.adj[u].items()) == list(eager.adj[u].items())
+        if eager.is_directed():
+            assert list(lazy.pred[u].items()) == list(eager.pred[u].items())
+    assert list(lazy.edges(data=True)) == list(eager.edges(data=True))
+    for u, v in lazy.edges():  # one attribute dict per edge (per arc when directed)
+        assert (lazy.pred[v][u] if lazy.is_directed() else lazy.adj[v][u]) is lazy.adj[u][v]
+    for outside in [(-1, 0), grid.shape, (0.5, 0), "ab", None, [0, 0], (0, 0, 0)]:
+        assert (outside in lazy) == (outside in eager)
+
+
+@settings(max_examples=150, deadline=None)
+@given(grids())
+def test_arrays_from_the_grid_are_the_graphs_arrays(grid):
+    eager = GraphArrays(grid.to_graph())
+    lazy = graph_arrays(lazy_graph(grid))
+    assert untouched_grid(lazy.graph) is not None  # numbered without reading the graph
+    for name in ("n", "size", "directed", "cells", "index", "edges", "edge_id", "segments"):
+        assert getattr(lazy, name) == getattr(eager, name), name
+    for name in ("nbr", "nbr_edge", "tails", "heads", "arc_edge", "_code", "_slots"):
+        mine, theirs = getattr(lazy, name), getattr(eager, name)
+        assert mine.dtype == theirs.dtype and np.array_equal(mine, theirs), name
+    for mine, theirs in zip(lazy.into, eager.into, strict=True):
+        assert np.array_equal(mine, theirs)
+    assert np.array_equal(lazy.lengths, eager.lengths)  # bit for bit
+    assert np.array_equal(lazy.read("length"), eager.read("length"))
+    assert lazy.incident == eager.incident
+    assert lazy.matches(lazy.graph)
+
+
+@settings(max_examples=100, deadline=None)
+@given(grids())
+def test_directed_reach_matches_networkx(grid):
+    graph = grid.to_graph()
+    reach = DirectedReach(grid)
+    cells = list(graph.nodes)
+    for a in cells[:4]:
+        closure = sorted(nx.descendants(graph, a) | {a})
+        assert reach.closure(a) == closure
+        assert all(reach.reaches(a, b) == (b in closure) for b in cells)
+
+
+def test_a_change_of_structure_builds_the_whole_graph():
+    grid = GridMap.from_text("...\n.#.")
+    lazy = lazy_graph(grid)
+    arrays = graph_arrays(lazy)
+    lazy.edges[(0, 0), (0, 1)]["w"] = 2.0  # an attribute: still the grid's structure
+    assert graph_arrays(lazy) is arrays
+    lazy.remove_edge((0, 0), (0, 1))
+    assert untouched_grid(lazy) is None and type(lazy._adj) is dict
+    again = graph_arrays(lazy)
+    assert again is not arrays and again.size == arrays.size - 1
+    assert lazy.edges[(0, 1), (0, 2)] == {"length": 1.0}
+
+
+def test_a_written_length_is_read_from_the_graph():
+    lazy = lazy_graph(GridMap.from_text("..."))
+    lazy.edges[(0, 0), (0, 1)]["length"] = 5.0
+    assert graph_arrays(lazy).read("length").tolist() == [5.0, 1.0]
+
+
+def _open_map(rows, cols, lanes=""):
+    return (
+        f"name: open\nseed: 1\n"
+        f"map: {{random: {{rows: {rows}, cols: {cols}, obstacle_density: 0.0}}}}\n"
+        f"agvs:\n  - {{id: A1, start: [0, 0]}}\n  - {{id: A2, start: [{rows - 1}, 0]}}\n"
+        f"tasks:\n  - {{id: J1, pickup: [2, 2], dropoff: [{rows - 3}, {cols - 3}]}}\n"
+        f"  - {{id: J2, pickup: [{rows - 3}, 2], dropoff: [2, {cols - 3}]}}\n"
+        f"planner: {{algorithm: astar}}\ncoordination: {{policy: none}}\n{lanes}"
+    )
+
+
+@pytest.fixture
+def no_eager_graph(monkeypatch):
+    def refuse(self):
+        raise AssertionError("the whole networkx graph was built")
+
+    monkeypatch.setattr(GridMap, "to_graph", refuse)
+    monkeypatch.setattr(GraphArrays, "__init__", refuse)
+
+
+def test_validate_a_250x250_map_builds_no_graph(no_eager_graph):
+    scenario = load_scenario_text(_open_map(250, 250))
+    assert scenario.grid.shape == (250, 250)
+    lanes = "lanes:\n  - {from: [120, 0], to: [120, 249]}\n  - {from: [121, 249], to: [121, 0]}\n"
+    assert load_scenario_text(_open_map(250, 250, lanes)).grid.directed
+
+
+def test_an_astar_run_on_a_250x250_map_builds_no_graph(no_eager_graph):
+    result = simulate(load_scenario_text(_open_map(250, 250)))
+    metrics = result.metrics
+    assert metrics["tasks_completed"] == 2
+    # From (0, 0) by (2, 2) to (247, 247): 247 diagonal steps.
+    assert metrics["lower_bounds"]["tasks"]["J1"]["bound"] == pytest.approx(247 * 2**0.5)
