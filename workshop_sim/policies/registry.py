@@ -283,14 +283,15 @@ register(
         planner=planner_text,
         # SIPP books turns, the speed profile and handling dwell, searches the directed graph,
         # books capacity zones over time and times speed-limited moves (policies/reservation/);
-        # a breakdown cuts the bookings through the broken AGV's cell (policy.py). Its
-        # charging trips can still run an AGV empty, so batteries stay refused.
+        # a breakdown cuts the bookings through the broken AGV's cell, a trip to a charger
+        # books the charging dwell (policy.py).
         features=frozenset(
             {
                 "turning",
                 "acceleration",
                 "handling",
                 "failures",
+                "battery",
                 "lanes",
                 "capacity-zones",
                 "speed-zones",

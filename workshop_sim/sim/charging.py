@@ -137,12 +137,21 @@ class EnergyMeter:
 
 @dataclass
 class Booking:
-    """An AGV that holds or waits for a charger: its expected charging time, and its start."""
+    """An AGV that holds or waits for a charger: its expected charging time, and its start.
+
+    ``target`` is the SoC it charges to; ``dwell`` the charging time a motion
+    controller booked with the trip (:meth:`Charging.dwell`), None if none did;
+    ``held`` whether the controller holds it on the charger while it charges.
+    """
 
     agv: Agv
     duration: float
     request: simpy.Event | None = None
     start: float | None = None
+    target: float = 1.0
+    opportunity: bool = False
+    dwell: float | None = None
+    held: bool = False
 
 
 @dataclass
@@ -349,6 +358,69 @@ class Charging:
         return out
 
     # -- the strategy ----------------------------------------------------------------
+    def dwell(
+        self, agv: Agv, goal: Cell, trip: Sequence[tuple[float, float, float]] | None = None
+    ) -> float | None:
+        """The charging time a controller books at the end of ``agv``'s trip to ``goal``.
+
+        None unless ``goal`` is the charger of ``agv``'s charge under way and the
+        charge ends at its target (an opportunity charge ends when a job comes).
+        The time is from the charge on arrival after ``trip``, the moves booked
+        to ``goal`` as ``(departure, arrival, metres)``, drained as the meter will
+        drain them (standing before each departure); without ``trip``, after the
+        shortest route without a stop.  Once the controller has booked a dwell it
+        says so (:meth:`booked`): the AGV then charges until its target or the
+        end of that dwell, whichever comes first.
+
+        Examples
+        --------
+        >>> from workshop_sim.run.simulation import build_simulation
+        >>> from workshop_sim.scenario.load import load_scenario_text
+        >>> s = load_scenario_text('''
+        ... name: d
+        ... map: {grid: "...."}
+        ... battery: {capacity: 1, initial: 0.5, per_metre_empty: 0.1, standing_power: 3.6}
+        ... stations: [{name: C, cell: [0, 3], kind: charger, charging: {power: 3.6}}]
+        ... agvs: [{id: A, start: [0, 0]}]
+        ... ''')
+        >>> sim = build_simulation(s)
+        >>> charging, agv = sim.workshop.charging, sim.workshop.agvs[0]
+        >>> booking = Booking(agv, 0.0, target=0.9)
+        >>> charging.chargers[0].bookings.append(booking)
+        >>> round(charging.dwell(agv, (0, 3)), 6)  # 3 m at 0.1: from 0.2 to 0.9 at 0.001/T
+        700.0
+        >>> round(charging.dwell(agv, (0, 3), [(0, 1, 1), (2, 3, 1), (3, 4, 1)]), 6)  # 1 T standing
+        701.0
+        >>> charging.booked(agv, 701.0); booking.dwell
+        701.0
+        """
+        for charger in self.chargers:
+            for booking in charger.bookings:
+                if booking.agv is not agv:
+                    continue
+                if booking.opportunity or goal != charger.cell:
+                    return None
+                meter = agv.energy
+                assert meter is not None
+                b = meter.battery
+                t = self.ws.now
+                soc = meter.soc_at(t)
+                if trip is None:
+                    trip = [(t, t, self.distance(agv.cell, goal))]
+                for depart, arrive, metres in trip:
+                    soc = b.soc_after_drain(soc, b.standing_energy(max(0.0, depart - t)))
+                    soc = b.soc_after_drain(soc, b.drive_energy(metres, loaded=False))
+                    t = arrive
+                return charger.curve.charge_time(soc, booking.target, b.capacity_kwh)
+        return None
+
+    def booked(self, agv: Agv, dwell: float) -> None:
+        """A controller booked ``agv`` ``dwell`` T of charging at the end of its trip."""
+        for charger in self.chargers:
+            for booking in charger.bookings:
+                if booking.agv is agv:
+                    booking.dwell = dwell
+
     def choose(self, agv: Agv, only_free: bool = False) -> Charger | None:
         """The charger ``agv`` goes to, by the strategy's ``choice`` (None: none free, when
         ``only_free``)."""
@@ -400,6 +472,10 @@ class Charging:
         meter = agv.energy
         assert meter is not None
         s = self.strategy
+        if self._controller is not None:
+            # Legs booked for it while it was woken for something else (a charge that
+            # found no charger free) are driven now, as planned.
+            self._controller.parked(agv)
         while True:
             charge = self._charge_under_way(agv)
             if charge is not None:
@@ -472,7 +548,7 @@ class Charging:
             return
         task = TaskSpec(CHARGE_TASK_PREFIX + charger.name, dropoff=charger.cell)
         agv.task = task
-        booking = Booking(agv, duration)
+        booking = Booking(agv, duration, target=target, opportunity=opportunity)
         charger.bookings.append(booking)
         if charger.stop_opportunity is not None and not opportunity:
             charger.stop_opportunity.succeed()
@@ -486,6 +562,9 @@ class Charging:
             soc = meter.settle(start)
             booking.start = start
             booking.duration = charger.curve.charge_time(soc, target, meter.battery.capacity_kwh)
+            if booking.dwell is not None:
+                # Booked with the trip: it may stand there no longer.
+                booking.duration = min(booking.duration, booking.dwell)
             ws.log(
                 agv.id,
                 task.id,
@@ -493,8 +572,9 @@ class Charging:
                 format_detail(at=agv.cell, charger=charger.name, soc=soc),
             )
             meter.start_charge(charger.curve, start)
-            if self._controller is not None:
+            if self._controller is not None and booking.dwell is None:
                 self._controller.hold(agv)  # nobody moves it off the charger meanwhile
+                booking.held = True
             if opportunity:
                 if charger.resource.queue:
                     self._end_charge(agv, charger)
@@ -562,9 +642,9 @@ class Charging:
             format_detail(at=agv.cell, soc=soc),
         )
         charger.stop_opportunity = None
-        if self._controller is not None:
-            self._controller.release(agv)
         mine = [b for b in charger.bookings if b.agv is agv]
+        if self._controller is not None and any(b.held for b in mine):
+            self._controller.release(agv)
         charger.bookings = [b for b in charger.bookings if b.agv is not agv]
         for b in mine:
             charger.resource.release(b.request)

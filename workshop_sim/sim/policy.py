@@ -301,9 +301,12 @@ class MotionController(ABC):
         controller that moves the fleet starts its process here).
     :meth:`on_breakdown`, :meth:`on_repaired`
         Hear of an AGV breaking down on its cell and of its repair.
-    :meth:`drive_to`, :meth:`hold`, :meth:`release`
-        Drive a trip that is no task (a battery's to a charger), and keep an AGV
-        on its cell while it charges or waits for a charger.
+    :meth:`drive_to`, :meth:`hold`, :meth:`release`, :meth:`parked`
+        Drive a trip that is no task (a battery's to a charger), keep an AGV
+        on its cell while it charges or waits for a charger, and drive what was
+        booked for an AGV that had been woken for something else when it parks.
+        A trip to a charger may book the charging dwell too (its length from
+        ``workshop.charging.dwell``): the AGV is then not held while it charges.
 
     It changes an AGV only through the methods :class:`ControlledAgv` lists,
     and may hand an idle AGV more to drive (``agv.hand_leg``).  The reactive
@@ -346,6 +349,10 @@ class MotionController(ABC):
 
     def release(self, agv: ControlledAgv) -> None:
         """``agv`` may be moved again (the end of :meth:`hold`)."""
+        return
+
+    def parked(self, agv: ControlledAgv) -> None:
+        """``agv`` parks, idle: hand it anything booked while it was busy (``agv.hand_leg``)."""
         return
 
 

@@ -64,7 +64,8 @@ Breakdowns (:mod:`workshop_sim.sim.breakdown`): the broken AGV's bookings end
 where it stands, its cell held open-ended until the repair, and it is never
 moved aside meanwhile (the dispatcher does not count on it either).  Every AGV
 booked through that cell later has its bookings cut where it next stands still
-as booked (the start of its next move not yet begun, at its planned departure),
+as booked (the start of its next move not yet begun, at its planned departure;
+where it was to pass at speed, after its braking time),
 held open-ended there in turn, and so on for the AGVs booked through those
 cells; each drives up to its cut and books the rest of its task from there.
 This is the one way a committed schedule changes, and it keeps the table
@@ -72,9 +73,15 @@ exact: nobody waits for a cell.
 
 Batteries (:mod:`workshop_sim.sim.charging`): a trip to a charger or to its queue
 is booked like a task's schedule, ending with the AGV staying there
-(:meth:`ReservationPolicy.drive_to`); while it waits for the charger and while
-it charges it is held as a broken AGV is (:meth:`ReservationPolicy.hold`), and
-then it is an ordinary parked AGV again.
+(:meth:`ReservationPolicy.drive_to`).  The trip to the charger books the
+charging dwell at its end, as a task books its handling: its length is the
+charge time from the charge expected on arrival along the trip booked, so
+others are planned around it at once; after it the AGV is an ordinary parked
+AGV on the charger.  While it waits for the charger (and during an opportunity
+charge, which ends when a job comes) it is held as a broken AGV is
+(:meth:`ReservationPolicy.hold`).  Legs booked for an AGV while it was woken for
+something else (a charge that found no charger free) are driven when it parks
+again (:meth:`ReservationPolicy.parked`).
 
 A standing task (one-shot MAPF: ``workshop-sim mapf``) is planned to end at
 its dropoff for good; any other ends at the nearest cell where the AGV may
@@ -127,6 +134,9 @@ SUBOPTIMALITY = 1.3
 
 #: Planned waits shorter than this (T) are not logged (the clearance between holds).
 MIN_LOGGED_WAIT = 1e-6
+
+#: Bookings of one trip to a charger at most, each with the dwell the one before needed.
+CHARGE_BOOKING_ROUNDS = 3
 
 
 class ReservationPolicy(MotionController, ArrivalEstimates):
@@ -454,22 +464,32 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
     def drive_to(self, agv: ControlledAgv, goal: Cell) -> Generator[simpy.Event, Any, None]:
         """Book a trip of ``agv`` to ``goal`` to stay there (a charger, its queue), and drive it.
 
+        A trip to the charger it charges at books the charging dwell at the end
+        (:meth:`~workshop_sim.sim.charging.Charging.dwell`), as a task's
+        schedule books its handling, also when the AGV already stands there.
         Retried like a task until a schedule is found; a breakdown that cuts it
         is booked again from the cut.
         """
         ws = self.ws
         planner = self._attach(ws)
         queue = self._booked[agv.id]
+        charging = ws.charging
+        dwelling = charging is not None and charging.dwell(agv, goal) is not None
         attempt = 0
-        while agv.cell != goal or queue:
+        booked = False
+        while agv.cell != goal or queue or (dwelling and not booked):
             if queue:
                 yield from self._drive(agv, queue.popleft())
                 continue
             weight = self._weight(ws, agv.id, ws.now)
-            outcome = planner.plan(agv.id, [goal], ws.now, weight, stay=True)
-            self._deliver(ws, outcome.asides)
+            if dwelling:
+                outcome = self._book_charge(agv, goal, weight)
+            else:
+                outcome = planner.plan(agv.id, [goal], ws.now, weight, stay=True)
+                self._deliver(ws, outcome.asides)
             if outcome.schedule is not None:
                 self._deliver(ws, [Commitment(agv.id, outcome.schedule, "trip")])
+                booked = True
                 continue
             attempt += 1
             self.failures += 1
@@ -483,6 +503,40 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
 
+    def _book_charge(self, agv: ControlledAgv, charger: Cell, weight: Weight) -> PlanOutcome:
+        """Book ``agv``'s trip to ``charger`` with the charging dwell at its end (not delivered).
+
+        The dwell is first the one after the shortest route; when the trip booked
+        drains more (it waits on the way, or detours), the dwell it needs is
+        longer: the trip is taken back and booked again with that dwell, a few
+        times at most (then the charge ends a little short of its target).
+        """
+        ws = self.ws
+        planner = self._attach(ws)
+        charging = ws.charging
+        assert charging is not None
+        lengths = ws.graph.edges
+        dwell = charging.dwell(agv, charger)
+        assert dwell is not None
+        start, t_ready = planner.ready(agv.id)
+        heading = planner.motion(agv.id).heading
+        for last in range(CHARGE_BOOKING_ROUNDS - 1, -1, -1):
+            outcome = planner.plan(agv.id, [charger], ws.now, weight, stay=True, handling=(dwell,))
+            self._deliver(ws, outcome.asides)
+            s = outcome.schedule
+            if s is None:
+                return outcome
+            trip = [(m.t_depart, m.t_arrive, lengths[m.src, m.dst]["length"]) for m in s.moves]
+            needed = charging.dwell(agv, charger, trip)
+            assert needed is not None
+            if not last or needed <= dwell + MIN_LOGGED_WAIT:
+                break
+            # Taken back: it stands where it was ready, as before it was booked.
+            planner.cut(agv.id, start, max(ws.now, t_ready), heading)
+            dwell = needed
+        charging.booked(agv, dwell)
+        return outcome
+
     def hold(self, agv: ControlledAgv) -> None:
         """Keep ``agv`` on its cell, open-ended, never moved aside (charging, or waiting to)."""
         self.on_breakdown(agv)
@@ -490,6 +544,11 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
     def release(self, agv: ControlledAgv) -> None:
         """``agv`` is ready where it stands from now and may be moved aside again."""
         self.on_repaired(agv)
+
+    def parked(self, agv: ControlledAgv) -> None:
+        """``agv`` parks: it drives now what was booked for it while it was woken."""
+        if self._booked.get(agv.id):
+            agv.hand_leg(self._drive_booked(agv), "booked")
 
     # -- breakdowns --------------------------------------------------------------------
     def on_breakdown(self, agv: ControlledAgv) -> None:
@@ -533,7 +592,9 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
 
         The start of its next move not yet begun, at its planned departure (the
         end of the schedule it drives when it has begun them all); an AGV about
-        to drive a booking stands at its start until its first departure.
+        to drive a booking stands at its start until its first departure.  Where
+        it was booked to pass at speed it stops unforeseen (an emergency stop)
+        and stands its braking time first (:meth:`~workshop_sim.sim.agv.Agv.halt`).
         """
         progress = self._progress.get(agv.id)
         if progress is None:
@@ -544,7 +605,9 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         booking, k = progress
         s = booking.schedule
         if k < len(s.moves):
-            return s.cells[k], max(self.ws.now, s.moves[k].t_depart)
+            m = s.moves[k]
+            t = m.t_depart if m.from_stop else m.t_depart + self.ws.vehicle.stop_time(agv.speed)
+            return s.cells[k], max(self.ws.now, t)
         return s.end, max(self.ws.now, s.t_ready)
 
     def _cut_here(self, agv: ControlledAgv, booking: Commitment, k: int) -> bool:
@@ -556,6 +619,8 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         """Stand where the drive was cut until the cut's time, as the booking had it."""
         ws = self.ws
         _booking, _k, t = self._cut.pop(agv.id)
+        # Arrived at speed, it stops now: the cut's time counts its braking.
+        agv.halt()
         if t - ws.now > MIN_LOGGED_WAIT:
             ws.log(
                 agv.id,
@@ -565,7 +630,6 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             )
         if t > ws.now:
             yield ws.env.timeout(t - ws.now)
-        agv.halt()
 
     def _at_stop(
         self,

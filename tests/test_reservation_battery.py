@@ -1,0 +1,115 @@
+"""Batteries under ``reservation``: the charging dwell booked with the trip, legs booked for an
+AGV woken to charge, and cuts where an AGV passes at speed; exact logs of the cases found."""
+
+from __future__ import annotations
+
+from workshop_sim.analysis.check import check_results_dir
+from workshop_sim.run.folder import run_scenario
+from workshop_sim.run.testing import event_lines
+from workshop_sim.scenario.load import load_scenario_text
+
+#: A charges on C (0,2) from 1 T; B's only way to its dropoff passes C, beside a pocket (1,2).
+DWELL = """\
+name: dwell
+map: {grid: "......\\n##.###"}
+battery: {capacity: 10, initial: 0.5, per_metre_empty: 0.1}
+charging: {charge_below: 0.6, charge_until: 0.9}
+stations: [{name: C, cell: [0, 2], kind: charger, charging: {power: 36}}]
+agvs: [{id: A, start: [0, 3]}, {id: B, start: [0, 0], battery: {initial: 1}}]
+tasks: [{id: J, dropoff: [0, 5], release: 5}]
+coordination: {policy: reservation}
+"""
+
+#: At 0 T A0 and A2 both find the charger free for an opportunity charge; A0 takes it and
+#: its trip moves A2 aside, while A2, woken to charge, finds no charger free.
+RACE = """\
+name: race
+seed: 51
+map: {grid: "..#...\\n......\\n......\\n......\\n......"}
+simulation: {replan_after: 3}
+dispatch: {rule: nearest-task}
+charging: {charge_below: 0.4, charge_until: 1.0, opportunity: true, choice: shortest-wait}
+stations: [{name: C0, cell: [3, 5], kind: charger, charging: {power: 100}}]
+agvs:
+  - {id: A0, start: [2, 1], battery: {capacity: 2, initial: 0.6, per_metre_empty: 0.002,
+     per_metre_loaded: 0.005}}
+  - {id: A1, start: [0, 5], battery: {capacity: 1, per_metre_loaded: 0.01, standing_power: 0.036}}
+  - {id: A2, start: [3, 3], battery: {capacity: 1, initial: 0.6, per_metre_loaded: 0.005,
+     standing_power: 0.36}}
+tasks: [{id: J0, pickup: [3, 3], dropoff: [2, 1], release: 1}]
+coordination: {policy: reservation}
+"""
+
+#: A2 breaks down on 0,1 at 13 T while A0 passes 2,1 at speed on a route through 1,2 (the
+#: random breakdown workshops' case: an accelerating vehicle, failures every 4 T).
+BRAKING = """\
+name: braking
+map: {grid: ".....\\n.....\\n.....\\n....."}
+vehicle: {turn_time: 1, acceleration: 1, deceleration: 2}
+dispatch: {rule: task-order}
+agvs:
+  - {id: A0, start: [0, 0]}
+  - {id: A1, start: [0, 2]}
+  - {id: A2, start: [0, 1], failures: {mtbf: {constant: 4}, mttr: {constant: 4}, clock: clock}}
+tasks:
+  - {id: J0, pickup: [0, 2], dropoff: [1, 0]}
+  - {id: J1, dropoff: [0, 0], agv: A0}
+  - {id: J2, pickup: [0, 3], dropoff: [0, 0], release: 1}
+  - {id: J3, pickup: [0, 0], dropoff: [0, 1]}
+coordination: {policy: reservation}
+"""
+
+
+def clean_run(text: str, tmp_path):
+    """Run ``text``: every job done, check clean, nobody waits for a cell, no miss."""
+    scenario = load_scenario_text(text)
+    result = run_scenario(scenario, tmp_path / "run", plots=False)
+    assert check_results_dir(tmp_path / "run") == []
+    m = result.metrics
+    assert m["unfinished_tasks"] == [] and m["conflict_wait_time"] == 0
+    assert not [e for e in result.events if e.event in ("reservation_miss", "battery_empty")]
+    return result
+
+
+def test_the_charging_dwell_is_booked_with_the_trip_and_planned_around(tmp_path):
+    # A's charge from 0.49 to 0.9 takes 410 T at 36 kW: booked at once, B's job is planned
+    # at its release to wait until A's dwell ends and A steps aside into the pocket.
+    r = clean_run(DWELL, tmp_path)
+    assert event_lines(r) == [
+        "0.000 A charge:C to_charger charger=C soc=0.500000",
+        "1.000 A charge:C charge_start at=0,2 charger=C soc=0.490000",
+        "5.000  J released priority=0.0",
+        "5.000 B J assigned from=0,0 distance=5.000000 eta=10.000000",
+        "5.000 B J planned reason=dropoff to=0,5 cells=6 length=411.000000 wait=406.000000",
+        "6.000 B J planned_wait cell=0,1 until=412.000000",
+        "411.000 A charge:C charge_end at=0,2 soc=0.900000",
+        "411.000 A  yielded reason=aside-for-B from=0,2 to=1,2",
+        "416.000 B J completed at=0,5",
+    ]
+
+
+def test_an_agv_woken_to_charge_that_finds_no_charger_drives_its_aside_as_booked(tmp_path):
+    # A2's aside for A0 is booked at 0 T while A2 is already woken (to charge): it drives
+    # it when it parks again, at once, not when the next aside comes at 1 T.
+    r = clean_run(RACE, tmp_path)
+    assert event_lines(r, {"to_charger", "yielded", "charge_start", "completed"}) == [
+        "0.000 A0 charge:C0 to_charger charger=C0 soc=0.600000",
+        "0.000 A2  yielded reason=aside-for-A0 from=3,3 to=2,3",
+        "1.000 A2  yielded reason=aside-for-A1 from=2,3 to=1,3",
+        "4.414 A0 charge:C0 charge_start at=3,5 charger=C0 soc=0.595586",
+        "7.243 A1 J0 completed at=2,1",
+    ]
+
+
+def test_a_cut_where_an_agv_passes_at_speed_counts_its_braking_time(tmp_path):
+    # A0's bookings are cut at 2,1, which it was to pass at speed: it stops there
+    # unforeseen (0.25 T of braking at 2 m/T^2) and its rest is booked from 14.414 T.
+    r = clean_run(BRAKING, tmp_path)
+    lines = event_lines(r, {"breakdown", "emergency_stop", "planned_wait", "planned"})
+    at = lines.index("13.000 A2  breakdown at=0,1")
+    assert lines[at : at + 4] == [
+        "13.000 A2  breakdown at=0,1",
+        "14.164 A0 J2 emergency_stop at=2,1",
+        "14.164 A0 J2 planned_wait cell=2,1 until=14.414214",
+        "14.414 A0 J2 planned reason=pickup to=0,3 cells=3 length=6.406854 wait=2.828427",
+    ]
