@@ -37,6 +37,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import networkx as nx
+import numba
 import numpy as np
 
 from workshop_sim.core.grid import Cell, GridMap
@@ -94,7 +95,7 @@ class Pibt:
     seed : int, optional
         Seed of the tie-breaking between equally close candidates.
     distances : GoalDistances, optional
-        Distance tables to share (built for ``grid`` when not given).
+        The graph's cells and moves to share (built for ``grid`` when not given).
     headings : sequence of int, optional
         Every agent's heading, when a heading change is an action of its own
         (a turn instead of the move); None: agents have none.
@@ -118,6 +119,14 @@ class Pibt:
     started : list of tuple
         ``(agent, steps)`` of every agent that started a move in the last step and
         how many steps it takes (1 but for the ``slow`` moves).
+
+    Notes
+    -----
+    The distance tables count steps; they are built per goal when first asked for,
+    breadth first (Dijkstra over the steps with ``slow`` moves), and shared by all
+    agents with that goal.  Tables no agent heads for are kept for later goals up to
+    :data:`TABLES_KEPT` (or twice the agents), then dropped.  The step itself runs
+    compiled on flat arrays.
 
     Examples
     --------
@@ -158,58 +167,130 @@ class Pibt:
         if slow and following:
             # The old cell stays held through a slow move, which a follower would enter.
             raise PibtError("slow moves need following=False")
-        self.grid = grid
-        self.following = following
-        self.rng = np.random.default_rng(seed)
-        self.distances = GoalDistances.on_grid(grid) if distances is None else distances
-        self._cells = self.distances.cells
-        self._neighbours = self.distances.neighbours()
-        self._tables: dict[int, np.ndarray] = {}
-        index = self.distances.index
-        self._steps: dict[tuple[int, int], int] = {}
-        for (a, b), k in (slow or {}).items():
-            if k > 1:
-                self._steps[index[tuple(a)], index[tuple(b)]] = int(k)
-        self._weight = _step_weight(self.distances.graph, slow) if self._steps else "length"
-        #: Agents in a slow move: the old cell they still hold and the steps left.
-        self._flying: dict[int, tuple[int, int]] = {}
-        self.started: list[tuple[int, int]] = []
-        self.config = [index[tuple(s)] for s in starts]
-        if len(set(self.config)) != len(self.config):
-            raise PibtError("two agents start in the same cell")
-        self.goals = [index[tuple(g)] for g in goals]
-        self._dist = [self._table(g) for g in self.goals]
-        size = len(self._cells)
-        # Fractions below 1 break ties towards the agents with the longer way to go.
-        self.priority = [float(self._dist[i][s]) / size for i, s in enumerate(self.config)]
-        self._now = [NIL] * size
-        self._next = [NIL] * size
         if headings is not None and len(headings) != len(starts):
             raise PibtError(f"{len(starts)} starts but {len(headings)} headings")
         if headings is not None and following:
             # A turn keeps the agent on its cell, which a follower would enter.
             raise PibtError("turns need following=False")
-        self.headings = None if headings is None else list(headings)
+        self.grid = grid
+        self.following = following
+        self.rng = np.random.default_rng(seed)
+        self.distances = GoalDistances.on_grid(grid) if distances is None else distances
+        self._cells = self.distances.cells
+        index = self.distances.index
+        self._moves(self.distances.neighbours(), slow or {})
+        n_agents = len(starts)
+        self._config = np.array([index[tuple(s)] for s in starts], np.int64)
+        if len(set(self._config.tolist())) != n_agents:
+            raise PibtError("two agents start in the same cell")
+        size = len(self._cells)
+        self._tables = np.empty((0, size), np.int32)
+        self._row: dict[int, int] = {}  # goal node -> its table's row
+        self._free: list[int] = []
+        self._limit = max(TABLES_KEPT, 2 * n_agents)
+        self._goal_row = np.empty(0, np.int64)
+        self._goals = np.array([index[tuple(g)] for g in goals], np.int64)
+        self._goal_row = np.array([self._table(g) for g in self._goals.tolist()], np.int64)
+        dist = self._tables[self._goal_row, self._config].astype(float)
+        # Fractions below 1 break ties towards the agents with the longer way to go.
+        self._priority = dist / size
+        self._headings = np.array(headings if headings is not None else [], np.int64)
+        self._use_headings = headings is not None
+        self._mode = 0 if following else (2 if self._use_headings else 1)
+        #: Agents in a slow move: the old cell they still hold (-1: none) and the steps left.
+        self._fly_old = np.full(n_agents, NIL, np.int64)
+        self._fly_left = np.zeros(n_agents, np.int64)
+        self._now = np.full(size, NIL, np.int64)
+        self._next = np.full(size, NIL, np.int64)
+        self._there = np.empty(n_agents, np.int64)
+        self._turned_from = np.empty(n_agents, np.int64)
+        self._started = np.empty(n_agents, np.int64)
+        self._draws = np.empty(0, np.uint64)
+        self._pos = 0
         self.turned: list[tuple[int, int, int]] = []
+        self.started: list[tuple[int, int]] = []
 
-    def _table(self, goal: int) -> np.ndarray:
-        table = self._tables.get(goal)
-        if table is None:
-            row = self.distances.to(self._cells[goal], self._weight)
-            # Unit moves: exact integers, compact; unreachable cells sort last.
-            table = np.where(np.isinf(row), np.iinfo(np.int32).max, row).astype(np.int32)
-            self._tables[goal] = table
-        return table
+    def _moves(self, neighbours: list[tuple[int, ...]], slow: Mapping[tuple[Cell, Cell], int]):
+        """The moves as arrays: every node's neighbours (``-1`` padded), their headings and
+        steps, and every node's predecessors (for the distance tables)."""
+        index = self.distances.index
+        size = len(neighbours)
+        self._nbrs = np.full((size, 4), NIL, np.int64)
+        self._nbr_head = np.zeros((size, 4), np.int64)
+        self._nbr_steps = np.ones((size, 4), np.int64)
+        self._into = np.full((size, 4), NIL, np.int64)
+        steps = {(index[tuple(a)], index[tuple(b)]): int(k) for (a, b), k in slow.items()}
+        into_count = [0] * size
+        for u, vs in enumerate(neighbours):
+            for s, v in enumerate(vs):
+                self._nbrs[u, s] = v
+                self._nbr_head[u, s] = heading_of(self._cells[u], self._cells[v])
+                self._nbr_steps[u, s] = max(1, steps.get((u, v), 1))
+                self._into[v, into_count[v]] = u
+                into_count[v] += 1
+        self._turn_cost = np.array([[turn_steps(a, b) for b in range(8)] for a in range(8)])
+        slowed = any(k > 1 for k in steps.values())
+        self._weight = _step_weight(self.distances.graph, slow) if slowed else None
+
+    def _table(self, goal: int) -> int:
+        """The row of ``goal``'s distance table, built if need be."""
+        row = self._row.get(goal)
+        if row is not None:
+            return row
+        if not self._free:
+            self._make_room()
+        row = self._free.pop()
+        if self._weight is None:
+            _unit_distances(goal, self._into, self._tables[row])
+        else:
+            steps = self.distances.to(self._cells[goal], self._weight)
+            # Whole steps: exact integers, compact; unreachable cells sort last.
+            self._tables[row] = np.where(np.isinf(steps), np.iinfo(np.int32).max, steps)
+        self._row[goal] = row
+        return row
+
+    def _make_room(self) -> None:
+        """Free rows of the tables: grow them while under the limit, else drop every table
+        no agent heads for."""
+        rows = self._tables.shape[0]
+        if rows < self._limit:
+            more = min(self._limit, max(64, 2 * rows)) - rows
+            grown = np.empty((rows + more, self._tables.shape[1]), np.int32)
+            grown[:rows] = self._tables
+            self._tables = grown
+            self._free = list(range(rows + more - 1, rows - 1, -1))
+            return
+        used = set(self._goal_row.tolist())
+        for goal, row in list(self._row.items()):
+            if row not in used:
+                del self._row[goal]
+                self._free.append(row)
+
+    @property
+    def config(self) -> list[int]:
+        return self._config.tolist()
+
+    @property
+    def goals(self) -> list[int]:
+        return self._goals.tolist()
+
+    @property
+    def priority(self) -> list[float]:
+        return self._priority.tolist()
+
+    @property
+    def headings(self) -> list[int] | None:
+        return self._headings.tolist() if self._use_headings else None
 
     def distance(self, i: int) -> int:
         """Moves from where agent ``i`` is to its goal."""
-        return int(self._dist[i][self.config[i]])
+        return int(self._tables[self._goal_row[i], self._config[i]])
 
     def set_goal(self, i: int, goal: Cell) -> None:
         """Give agent ``i`` a new goal (lifelong use); its priority keeps growing until there."""
         g = self.distances.index[tuple(goal)]
-        self.goals[i] = g
-        self._dist[i] = self._table(g)
+        self._goals[i] = g
+        self._goal_row[i] = self._table(g)
 
     def step(self, hold: Sequence[int] = ()) -> list[Cell]:
         """Advance every agent by one step; returns the new cells in agent order.
@@ -217,114 +298,378 @@ class Pibt:
         The agents in ``hold`` stay where they are (busy), and no other agent
         enters or pushes them.
         """
-        now, nxt, here = self._now, self._next, self.config
-        there = [NIL] * len(here)
-        for i, v in enumerate(here):
-            now[v] = i
-        flying = self._flying
-        for i in [*hold, *flying]:
-            there[i] = here[i]
-            nxt[here[i]] = i
-        for i, (old, _left) in flying.items():
-            nxt[old] = i  # still held until the move ends
-        for i in sorted(range(len(here)), key=self.priority.__getitem__, reverse=True):
-            if there[i] == NIL:
-                self._choose(i, there)
-        for v in there:
-            nxt[v] = NIL
-        for old, _left in flying.values():
-            nxt[old] = NIL
-        wanted = list(there)
-        if not self.following:
-            for i, v in enumerate(there):
-                if now[v] not in (NIL, i):
-                    there[i] = here[i]
+        n_agents = len(self._config)
+        fixed = self._fly_old != NIL
+        fixed[np.asarray(hold, np.int64)] = True
+        order = np.argsort(-self._priority, kind="stable")
+        while True:
+            # About five draws an agent; a step that runs out is taken again with more.
+            if len(self._draws) - self._pos < DRAWS_SPARE * n_agents:
+                fresh = _uint32_stream(self.rng, DRAWS_MORE * (n_agents + 1))
+                self._draws = np.concatenate([self._draws[self._pos :], fresh])
+                self._pos = 0
+            pos = _choose_all(
+                self._config, order, fixed, self._fly_old, self._tables, self._goal_row,
+                self._nbrs, self._nbr_head, self._headings, self._turn_cost, self._mode,
+                self.following, self._draws, self._pos, self._now, self._next, self._there,
+            )  # fmt: skip
+            if pos >= 0:
+                self._pos = pos
+                break
+            # Nothing was used: keep the draws, add more.
+            more = _uint32_stream(self.rng, DRAWS_MORE * (n_agents + 1))
+            self._draws = np.concatenate([self._draws[self._pos :], more])
+            self._pos = 0
+        _commit(
+            self._config, self._goals, self._priority, self._fly_old, self._fly_left,
+            self._nbrs, self._nbr_head, self._nbr_steps, self._headings, self._use_headings,
+            self.following, self._now, self._next, self._there, self._turned_from, self._started,
+        )  # fmt: skip
+        started = np.flatnonzero(self._started)
+        self.started = list(zip(started.tolist(), self._started[started].tolist(), strict=True))
         self.turned = []
-        if self.headings is not None:
-            self._turn(here, wanted, there)
-        for u in here:
-            now[u] = NIL
-        self._fly(here, there)
-        self.config = there
-        for i, v in enumerate(there):
-            if v == self.goals[i]:
-                self.priority[i] -= int(self.priority[i])
-            else:
-                self.priority[i] += 1.0
-        return [self._cells[v] for v in there]
-
-    def _fly(self, here: list[int], there: list[int]) -> None:
-        """Count down the slow moves under way and start those of this step."""
-        flying = self._flying
-        for i, (old, left) in list(flying.items()):
-            if left > 1:
-                flying[i] = (old, left - 1)
-            else:
-                del flying[i]
-        self.started = []
-        for i, (u, v) in enumerate(zip(here, there, strict=True)):
-            if u != v:
-                k = self._steps.get((u, v), 1)
-                self.started.append((i, k))
-                if k > 1:
-                    flying[i] = (u, k - 1)
-
-    def _turn(self, here: list[int], wanted: list[int], there: list[int]) -> None:
-        """Make every move in a new direction a turn on the spot; headings follow the moves.
-
-        A move turned into a wait (its cell was occupied) still turns the agent
-        towards it.  An agent staying on its cell cannot be entered (nobody
-        follows), so making a move a stay is always collision-free.
-        """
-        cells, headings = self._cells, self.headings
-        for i, (u, want) in enumerate(zip(here, wanted, strict=True)):
-            if want == u:
-                continue
-            h = heading_of(cells[u], cells[want])
-            if h != headings[i]:
-                self.turned.append((i, headings[i], h))
-                headings[i] = h
-                there[i] = u
-
-    def _choose(self, i: int, there: list[int]) -> bool:
-        """Give agent ``i`` its next cell; False when it had to stay for lack of one."""
-        now, nxt = self._now, self._next
-        u = self.config[i]
-        candidates = [u, *self._neighbours[u]]
-        self.rng.shuffle(candidates)
-        dist = self._dist[i]
-        if self.headings is not None:
-            # Of equally close cells, the one faced needs no turn first.
-            src, h = self._cells[u], self.headings[i]
-            candidates.sort(
-                key=lambda v: (
-                    dist[v],
-                    0 if v == u else turn_steps(h, heading_of(src, self._cells[v])),
-                    now[v] not in (NIL, i) and not self.following,
+        if self._use_headings:
+            turned = np.flatnonzero(self._turned_from != NIL)
+            self.turned = list(
+                zip(
+                    turned.tolist(),
+                    self._turned_from[turned].tolist(),
+                    self._headings[turned].tolist(),
+                    strict=True,
                 )
             )
-        elif self.following:
-            candidates.sort(key=dist.__getitem__)
+        cells = self._cells
+        return [cells[v] for v in self._config.tolist()]
+
+
+#: The 32-bit draws per agent a step may need before more are drawn (it takes about five an
+#: agent), and the 64-bit outputs per agent drawn at a time.
+DRAWS_SPARE, DRAWS_MORE = 8, 8
+
+#: Distance tables kept at least (no agent heading for them), for goals that come again.
+TABLES_KEPT = 1024
+
+
+# -- the compiled step -------------------------------------------------------------------
+# A PIBT step touches every agent, so at a thousand agents its interpreted loops cost more
+# than the rest of the simulation; these kernels run it on flat arrays.  They draw the
+# tie-breaking from :func:`_uint32_stream`'s words exactly as ``Generator.shuffle`` draws
+# them from the bit generator, so the moves are those of the interpreted algorithm.
+
+
+def _uint32_stream(rng: np.random.Generator, outputs: int) -> np.ndarray:
+    """The next ``2 * outputs`` 32-bit words ``rng`` would hand its sampling routines.
+
+    NumPy's bit generators give 32-bit draws as the low, then the high half of each 64-bit
+    output; ``rng`` must be used for nothing else (no half-word is left over).
+
+    Examples
+    --------
+    >>> a, b = [0, 1, 2, 3, 4], np.array([0, 1, 2, 3, 4])
+    >>> np.random.default_rng(7).shuffle(a)
+    >>> _shuffle(b, 5, _uint32_stream(np.random.default_rng(7), 4), 0) > 0, b.tolist() == a
+    (True, True)
+    """
+    raw = rng.bit_generator.random_raw(outputs)
+    out = np.empty(2 * outputs, np.uint64)
+    out[0::2] = raw & np.uint64(0xFFFFFFFF)
+    out[1::2] = raw >> np.uint64(32)
+    return out
+
+
+@numba.njit(cache=True)
+def _interval(most: int, draws: np.ndarray, pos: int) -> tuple[int, int]:
+    """A uniform integer in ``[0, most]`` by NumPy's masked rejection (``random_interval``)
+    from ``draws[pos:]``; returns it and the next position (``-1``: the draws ran out)."""
+    if most == 0:
+        return 0, pos
+    mask = most
+    for shift in (1, 2, 4, 8, 16):
+        mask |= mask >> shift
+    while pos < draws.shape[0]:
+        value = draws[pos] & mask
+        pos += 1
+        if value <= most:
+            return value, pos
+    return 0, -1
+
+
+@numba.njit(cache=True)
+def _shuffle(items: np.ndarray, m: int, draws: np.ndarray, pos: int) -> int:
+    """Shuffle ``items[:m]`` in place as ``Generator.shuffle`` does a list; returns the
+    next position in ``draws`` (``-1``: they ran out)."""
+    for a in range(m - 1, 0, -1):
+        b, pos = _interval(a, draws, pos)
+        if pos < 0:
+            return -1
+        items[a], items[b] = items[b], items[a]
+    return pos
+
+
+@numba.njit(cache=True)
+def _unit_distances(goal: int, into: np.ndarray, out: np.ndarray) -> None:
+    """Moves from every node to ``goal`` into ``out`` (breadth first along the arcs
+    ``into[v, k] -> v``, ``-1`` padded; unreachable nodes get the largest int32)."""
+    out[:] = np.iinfo(np.int32).max
+    queue = np.empty(out.shape[0], np.int64)
+    out[goal] = 0
+    queue[0] = goal
+    head, tail = 0, 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        for k in range(into.shape[1]):
+            u = into[v, k]
+            if u < 0:
+                break
+            if out[u] == np.iinfo(np.int32).max:
+                out[u] = out[v] + 1
+                queue[tail] = u
+                tail += 1
+
+
+@numba.njit(cache=True)
+def _candidates(
+    i, d, config, tables, goal_row, nbrs, nbr_head, headings, turn_cost, mode, now, cand, draws, pos
+):
+    """Agent ``i``'s cells to try, best first, into ``cand[d]``: its own cell and its
+    neighbours, shuffled, then stably sorted by distance to its goal (and, by ``mode``,
+    turns and occupancy).  Returns how many and the next draw position (``-1``: ran out)."""
+    u = config[i]
+    row = cand[d]
+    # Each entry is 8 * cell + 1 + its neighbour slot (0: the agent's own cell), so that one
+    # shuffle permutes cells and slots alike.
+    row[0] = 8 * u
+    m = 1
+    for s in range(nbrs.shape[1]):
+        if nbrs[u, s] < 0:
+            break
+        row[m] = 8 * nbrs[u, s] + 1 + s
+        m += 1
+    pos = _shuffle(row, m, draws, pos)
+    if pos < 0:
+        return 0, -1
+    keys = np.empty(5, np.int64)
+    dist = tables[goal_row[i]]
+    for a in range(m):
+        v, slot = row[a] >> 3, (row[a] & 7) - 1
+        row[a] = v
+        key = np.int64(dist[v])
+        if mode != 0:  # no following: an occupied cell would only turn into a wait
+            occupied = 1 if now[v] != -1 and now[v] != i else 0
+            if mode == 2:
+                # Of equally close cells, the one faced needs no turn first.
+                turn = 0 if slot < 0 else turn_cost[headings[i], nbr_head[u, slot]]
+                key = key * 16 + turn * 2 + occupied
+            else:
+                key = key * 2 + occupied
+        keys[a] = key
+    for a in range(1, m):  # insertion sort: stable, as list.sort is
+        v, key = row[a], keys[a]
+        b = a - 1
+        while b >= 0 and keys[b] > key:
+            row[b + 1], keys[b + 1] = row[b], keys[b]
+            b -= 1
+        row[b + 1], keys[b + 1] = v, key
+    return m, pos
+
+
+@numba.njit(cache=True)
+def _choose_all(
+    config,
+    order,
+    fixed,
+    fly_old,
+    tables,
+    goal_row,
+    nbrs,
+    nbr_head,
+    headings,
+    turn_cost,
+    mode,
+    following,
+    draws,
+    pos,
+    now,
+    nxt,
+    there,
+):
+    """Every agent's next cell into ``there`` (PIBT with priority inheritance and
+    backtracking, the stack of pushed agents kept in arrays); returns the next draw position,
+    or ``-1`` when the draws ran out (then ``now`` and ``nxt`` are cleared, nothing else
+    kept)."""
+    n_agents = config.shape[0]
+    for i in range(n_agents):
+        now[config[i]] = i
+        there[i] = -1
+    for i in range(n_agents):
+        if fixed[i]:
+            there[i] = config[i]
+            nxt[config[i]] = i
+    for i in range(n_agents):
+        if fly_old[i] != -1:
+            nxt[fly_old[i]] = i  # still held until the move ends
+    stack = np.empty(n_agents, np.int64)
+    tried = np.empty(n_agents, np.int64)
+    count = np.empty(n_agents, np.int64)
+    cand = np.empty((n_agents, 5), np.int64)
+    for first in order:
+        if there[first] != -1:
+            continue
+        count[0], pos = _candidates(
+            first,
+            0,
+            config,
+            tables,
+            goal_row,
+            nbrs,
+            nbr_head,
+            headings,
+            turn_cost,
+            mode,
+            now,
+            cand,
+            draws,
+            pos,
+        )
+        if pos < 0:
+            break
+        stack[0], tried[0], depth = first, 0, 1
+        result = (
+            -1
+        )  # the last popped agent's outcome: -1 none, 0 stayed for lack of a cell, 1 found
+        while depth > 0:
+            d = depth - 1
+            i = stack[d]
+            u = config[i]
+            if result == 1:
+                depth -= 1
+                continue
+            if result == 0:
+                tried[d] += 1  # the child found no cell: backtrack
+                result = -1
+            k = tried[d]
+            pushed = False
+            while k < count[d]:
+                v = cand[d, k]
+                if nxt[v] != -1:
+                    k += 1
+                    continue
+                j = now[v]
+                if j != -1 and there[j] == u:
+                    k += 1
+                    continue  # a swap
+                if not following and j != -1 and j != i and there[j] != -1:
+                    # Its occupant has chosen already, so this could only close a cycle of waits.
+                    k += 1
+                    continue
+                there[i] = v
+                nxt[v] = i
+                if j != -1 and j != i and there[j] == -1:
+                    tried[d] = k
+                    count[depth], pos = _candidates(
+                        j,
+                        depth,
+                        config,
+                        tables,
+                        goal_row,
+                        nbrs,
+                        nbr_head,
+                        headings,
+                        turn_cost,
+                        mode,
+                        now,
+                        cand,
+                        draws,
+                        pos,
+                    )
+                    if pos < 0:
+                        break
+                    stack[depth], tried[depth] = j, 0
+                    depth += 1
+                    pushed = True
+                    break
+                result = 1
+                break
+            if pos < 0:
+                break
+            if pushed:
+                continue
+            if result != 1:
+                there[i] = u
+                nxt[u] = i
+                result = 0
+            depth -= 1
+        if pos < 0:
+            break
+    if pos < 0:
+        for i in range(n_agents):
+            now[config[i]] = -1
+            if there[i] != -1:
+                nxt[there[i]] = -1
+            if fly_old[i] != -1:
+                nxt[fly_old[i]] = -1
+    return pos
+
+
+@numba.njit(cache=True)
+def _commit(
+    config,
+    goals,
+    priority,
+    fly_old,
+    fly_left,
+    nbrs,
+    nbr_head,
+    nbr_steps,
+    headings,
+    use_headings,
+    following,
+    now,
+    nxt,
+    there,
+    turned_from,
+    started,
+):
+    """The chosen cells become moves: into an occupied cell a wait (no following), in a new
+    direction a turn; slow moves start and count down; priorities grow or drop."""
+    n_agents = config.shape[0]
+    for i in range(n_agents):
+        nxt[there[i]] = -1
+        if fly_old[i] != -1:
+            nxt[fly_old[i]] = -1
+    for i in range(n_agents):
+        u, want = config[i], there[i]
+        turned_from[i] = -1
+        slot = -1
+        if want != u:
+            for s in range(nbrs.shape[1]):
+                if nbrs[u, s] == want:
+                    slot = s
+                    break
+        if not following and now[want] != -1 and now[want] != i:
+            there[i] = u
+        if use_headings and slot >= 0 and nbr_head[u, slot] != headings[i]:
+            # A move turned into a wait still turns the agent towards it.
+            turned_from[i] = headings[i]
+            headings[i] = nbr_head[u, slot]
+            there[i] = u
+        started[i] = 0 if there[i] == u else nbr_steps[u, slot]
+    for i in range(n_agents):
+        now[config[i]] = -1
+        if fly_old[i] != -1:
+            if fly_left[i] > 1:
+                fly_left[i] -= 1
+            else:
+                fly_old[i] = -1
+        if started[i] > 1:
+            fly_old[i] = config[i]
+            fly_left[i] = started[i] - 1
+        config[i] = there[i]
+        if there[i] == goals[i]:
+            priority[i] -= np.trunc(priority[i])
         else:
-            # An occupied cell would only turn into a wait: prefer a vacant one as close.
-            candidates.sort(key=lambda v: (dist[v], now[v] not in (NIL, i)))
-        for v in candidates:
-            if nxt[v] != NIL:
-                continue
-            j = now[v]
-            if j != NIL and there[j] == u:
-                continue  # a swap
-            if not self.following and j not in (NIL, i) and there[j] != NIL:
-                # Its occupant has chosen already, so this could only close a cycle of waits.
-                continue
-            there[i] = v
-            nxt[v] = i
-            if j not in (NIL, i) and there[j] == NIL and not self._choose(j, there):
-                continue  # the child found no cell: backtrack
-            return True
-        there[i] = u
-        nxt[u] = i
-        return False
+            priority[i] += 1.0
 
 
 #: The edge attribute of a :class:`Pibt`'s own distance tables with slow moves: steps per move.
