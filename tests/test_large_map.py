@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.grid_graph import lazy_graph, untouched_grid
 from workshop_sim.core.traffic import DIRECTIONS
+from workshop_sim.io.movingai import MapFormatError, read_map
 from workshop_sim.planning.graph_arrays import GraphArrays, graph_arrays
 from workshop_sim.run.simulation import simulate
 from workshop_sim.scenario.load import load_scenario_text
@@ -129,16 +130,43 @@ def no_eager_graph(monkeypatch):
     monkeypatch.setattr(GraphArrays, "__init__", refuse)
 
 
-def test_validate_a_250x250_map_builds_no_graph(no_eager_graph):
-    scenario = load_scenario_text(_open_map(250, 250))
-    assert scenario.grid.shape == (250, 250)
-    lanes = "lanes:\n  - {from: [120, 0], to: [120, 249]}\n  - {from: [121, 249], to: [121, 0]}\n"
-    assert load_scenario_text(_open_map(250, 250, lanes)).grid.directed
+def test_validate_a_1000x1000_map_builds_no_graph(no_eager_graph):
+    scenario = load_scenario_text(_open_map(1000, 1000))
+    assert scenario.grid.shape == (1000, 1000)  # the largest map (limits.MAX_CELLS)
+    lanes = "lanes:\n  - {from: [150, 0], to: [150, 299]}\n  - {from: [151, 299], to: [151, 0]}\n"
+    assert load_scenario_text(_open_map(300, 300, lanes)).grid.directed
 
 
-def test_an_astar_run_on_a_250x250_map_builds_no_graph(no_eager_graph):
-    result = simulate(load_scenario_text(_open_map(250, 250)))
+def test_an_astar_run_on_a_300x300_map_builds_no_graph(no_eager_graph):
+    result = simulate(load_scenario_text(_open_map(300, 300)))
     metrics = result.metrics
     assert metrics["tasks_completed"] == 2
-    # From (0, 0) by (2, 2) to (247, 247): 247 diagonal steps.
-    assert metrics["lower_bounds"]["tasks"]["J1"]["bound"] == pytest.approx(247 * 2**0.5)
+    # From (0, 0) by (2, 2) to (297, 297): 297 diagonal steps.
+    assert metrics["lower_bounds"]["tasks"]["J1"]["bound"] == pytest.approx(297 * 2**0.5)
+
+
+def _map_file(tmp_path, rows, height=None, width=None):
+    height = len(rows) if height is None else height
+    width = len(rows[0]) if width is None else width
+    path = tmp_path / "m.map"
+    path.write_text(f"type octile\nheight {height}\nwidth {width}\nmap\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_a_1000x1000_map_file_reads_whole(tmp_path):
+    rows = ["." * 1000] * 999 + ["." * 999 + "@"]
+    grid = read_map(_map_file(tmp_path, rows))
+    assert grid.shape == (1000, 1000) and grid.blocked.sum() == 1 and grid.blocked[999, 999]
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        (["..x", "...", ".."], "m.map:5:3: unknown terrain 'x'"),  # the first problem read
+        (["...", "..", "x.."], "m.map:6: row has 2 cells, but the header says width 3"),
+        (["...", ".é."], "m.map:6:2: unknown terrain 'é'"),
+    ],
+)
+def test_a_map_file_reports_its_first_problem(tmp_path, rows, message):
+    with pytest.raises(MapFormatError, match=message):
+        read_map(_map_file(tmp_path, rows, width=3))

@@ -3,8 +3,9 @@
 Every limit bounds a resource (memory, time) that a hostile or mistyped input
 could otherwise exhaust.  Each is well above what the shipped scenarios and
 benchmarks need (the largest: 1,000 agents, 200 AGVs x 10 jobs on the
-161x63 warehouse map, 64x64 random maps, generated jobs); ``docs/scenarios.md``
-lists them with the reasons.  Exceeding one is an input error at its line.
+161x63 warehouse map, 64x64 random maps, generated jobs, an open 1000x1000
+map); ``docs/scenarios.md`` lists them with the reasons.  Exceeding one is an
+input error at its line.
 
 Examples
 --------
@@ -42,10 +43,10 @@ MAX_TRACE_BYTES = 64 * MAX_FILE_BYTES
 #: Largest ``metrics.json`` read (bytes): it holds the resolved scenario, map included.
 MAX_METRICS_BYTES = 16 * MAX_FILE_BYTES
 
-#: Cells of a map (rows x cols): 256 x 256, the MovingAI city maps.  Building the map's
-#: graph and distance tables takes time and memory in proportion to its cells;
-#: ``docs/scenarios.md`` says what a run at this limit costs.
-MAX_CELLS = 256 * 256
+#: Cells of a map (rows x cols): 1000 x 1000.  A run builds the graph as its AGVs read it
+#: and numbers the whole map in arrays, and each distance table covers the map: time and
+#: memory grow with the cells; ``docs/scenarios.md`` says what a run at this limit costs.
+MAX_CELLS = 1000 * 1000
 
 #: Largest ``.map`` file read (bytes): every cell plus a line end per row, and a header.
 MAX_MAP_FILE_BYTES = 2 * MAX_CELLS + 65_536
@@ -60,9 +61,11 @@ MAX_TASKS = 20_000
 MAX_STOPS = 64
 
 #: Cells the ``lanes`` and ``zones`` sections name, counted as often as they are named (a
-#: lane run and a zone rectangle count every cell in them): four whole maps.  A few lines
-#: of YAML can name a whole map, so without it a short file could take hours to check.
-MAX_RULE_CELLS = 4 * MAX_CELLS
+#: lane run and a zone rectangle count every cell in them): four 256 x 256 maps.  A few
+#: lines of YAML can name a whole map, so without it a short file could take hours to
+#: check; the rules are checked cell by cell (a million lane cells take about 25 s and
+#: 0.9 GB), so this limit stays below the map's.
+MAX_RULE_CELLS = 4 * 256 * 256
 
 #: ACO parameters, each and their product with the map's cells (a bound on the steps the
 #: ants walk); at this product a plan answers within about a minute, see ``docs/scenarios.md``.

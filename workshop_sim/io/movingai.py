@@ -122,18 +122,29 @@ def read_map(
             f"{path}:{i + 2 + height + extra}: the header says height {height}, "
             "but more rows follow"
         )
+    # Whole rows as arrays of code points, so that a million cells read in one pass.  The
+    # first problem in reading order is reported: a row of the wrong width, or an unknown
+    # character in a row before it.
+    ragged = next((r for r, row in enumerate(rows) if len(row) != width), len(rows))
+    chars = np.frombuffer("".join(rows[:ragged]).encode("utf-32-le"), dtype="<u4")
+    chars = chars.reshape(ragged, width)
     arr = np.zeros((height, width), dtype=bool)
-    for r, row in enumerate(rows):
-        if len(row) != width:
-            raise MapFormatError(
-                f"{path}:{i + 2 + r}: row has {len(row)} cells, but the header says width {width}"
-            )
-        for c, ch in enumerate(row):
-            if ch in blocked:
-                arr[r, c] = True
-            elif ch not in free:
-                raise MapFormatError(f"{path}:{i + 2 + r}:{c + 1}: unknown terrain {ch!r}")
+    arr[:ragged] = np.isin(chars, _code_points(blocked))
+    unknown = ~(arr[:ragged] | np.isin(chars, _code_points(free)))
+    if unknown.any():
+        r, c = (int(k) for k in np.argwhere(unknown)[0])
+        raise MapFormatError(f"{path}:{i + 2 + r}:{c + 1}: unknown terrain {rows[r][c]!r}")
+    if ragged < len(rows):
+        raise MapFormatError(
+            f"{path}:{i + 2 + ragged}: row has {len(rows[ragged])} cells, "
+            f"but the header says width {width}"
+        )
     return GridMap(arr, **kwargs)  # type: ignore[arg-type]
+
+
+def _code_points(chars: frozenset[str]) -> np.ndarray:
+    """The code points of the one-character strings of ``chars``."""
+    return np.array(sorted(ord(ch) for ch in chars if len(ch) == 1), dtype="<u4")
 
 
 def map_text(grid: GridMap) -> str:

@@ -10,6 +10,7 @@ from typing import Any
 
 from workshop_sim.core.cell import Cell, format_cell
 from workshop_sim.core.errors import UserError
+from workshop_sim.core.grid_graph import lazy_graph
 from workshop_sim.core.seeding import derive_rng
 from workshop_sim.core.traffic import Direction
 from workshop_sim.io.movingai import MapFormatError, read_map
@@ -119,7 +120,7 @@ def plan_on_map(
     problem = colony_work_problem(params, grid.rows * grid.cols)
     if problem:
         raise UserError(f"{map_path}: {problem}")
-    graph = grid.to_graph()
+    graph = lazy_graph(grid)  # A* reads only the arrays; a colony reads what its ants walk
     penalty = turn_penalty(vehicle or IDEAL, speed)
     turns: dict[str, Any] = {} if penalty.zero else {"heading": heading, "turn_penalty": penalty}
     optimum = get_planner("astar")(graph, start, goal, **turns)

@@ -194,7 +194,7 @@ def off_map_problem(
     'moves.csv: A: cell 0,9 is off the 2 x 5 map'
     >>> far = [Move("A", "J", (0, 0), (5000, 5000), 0.0, 1.0)]
     >>> off_map_problem(far, [], None)  # doctest: +ELLIPSIS
-    'moves.csv: A: cell 5000,5000 is beyond any map (at most 65536 cells), and the folder...'
+    'moves.csv: A: cell 5000,5000 is beyond any map (at most 1000000 cells), and the folder...'
     """
     places = [(f"{moves_label}: {m.agv}", c) for m in moves for c in (m.src, m.dst)]
     places += list(scenario_places)
