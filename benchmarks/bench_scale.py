@@ -1,4 +1,4 @@
-"""Scale benchmark: fleets of 25-200 AGVs on the warehouse map, several instance seeds, per policy.
+"""Scale benchmark: fleets of 25-1,000 AGVs on the warehouse map, several seeds, per policy.
 
 Each run is ``benchmarks/bench_sim.py``'s ``fleet_scenario(agvs, jobs_per_agv, seed)``
 (``tests/data/warehouse-10-20-10-2-1.map``, A*, random starts, pickup-and-dropoff jobs in
@@ -25,6 +25,10 @@ Run from the repository root::
     python benchmarks/bench_scale.py --fleets 25 --seeds 1 --cpu-cap 30
     python benchmarks/bench_scale.py --fleets 200 --jobs 5 --policies reservation --vehicle
     python benchmarks/bench_scale.py --fleets 200 --jobs 5 --policies reservation --vehicle paired
+    python benchmarks/bench_scale.py --large --jobs 5 --policies reservation --cpu-cap 300
+
+``--large`` runs the large fleets, :data:`LARGE_FLEETS` (400, 800 and 1,000 AGVs on the
+map's 5,700 or so free cells: up to 18 % of them occupied), instead of ``--fleets``.
 
 With ``--vehicle`` every AGV takes 1 T per 90 degrees of turning and every job 2 T to
 load at its pickup and 2 T to unload at its dropoff (:data:`VEHICLE`, :data:`HANDLING`);
@@ -71,6 +75,7 @@ VEHICLE = {"turn_time": 1.0}
 HANDLING = 2.0
 
 FLEETS = (25, 50, 100, 200)
+LARGE_FLEETS = (400, 800, 1000)
 JOBS = (5, 10)
 SEEDS = (1, 2, 3)
 
@@ -290,6 +295,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
     parser.add_argument("--policies", nargs="+", default=None)
     parser.add_argument(
+        "--large", action="store_true", help=f"the fleets {' '.join(map(str, LARGE_FLEETS))}"
+    )
+    parser.add_argument(
         "--cpu-cap", type=float, default=120.0, help="CPU seconds per run (default 120)"
     )
     parser.add_argument(
@@ -322,6 +330,8 @@ def main() -> None:
         )
         print(json.dumps(figures))
         return
+    if args.large:
+        args.fleets = list(LARGE_FLEETS)
     print(HEADER, flush=True)
     results = []
     modes = {None: (False,), "on": (True,), "paired": (False, True)}[args.vehicle]

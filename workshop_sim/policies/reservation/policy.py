@@ -98,7 +98,6 @@ from __future__ import annotations
 import logging
 from collections import deque
 from collections.abc import Callable, Generator, Sequence
-from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -212,8 +211,8 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         planner = self._attach(workshop)
         distances = planner.roads.distances
         ready = [planner.ready(a.id) for a in agvs]
-        # One C-level gather per cell: the dispatcher asks for many cells per round.
-        at = itemgetter(*(distances.index[cell] for cell, _t in ready), -1)
+        # One array gather per cell: the dispatcher asks for many cells per round.
+        at = np.array([distances.index[cell] for cell, _t in ready], dtype=np.intp)
         starts = np.maximum(workshop.now, np.array([t for _cell, t in ready]))
         if planner.fixed:
             # A broken-down AGV is ready again only when repaired, which nobody knows.
@@ -221,7 +220,7 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         speeds = np.array([a.speed for a in agvs])
 
         def times(cell: Cell) -> np.ndarray:
-            return starts + np.array(at(distances.listed(cell))[:-1]) / speeds
+            return starts + distances.to(cell)[at] / speeds
 
         return times
 

@@ -93,6 +93,14 @@ _ALWAYS = ((-INF, INF),)
 #: States a search expands at most before it gives up (it then returns None).
 MAX_EXPANSIONS = 200_000
 
+#: A search that has expanded more than ``ESCALATE_BASE + ESCALATE_PER_METRE * d`` states,
+#: ``d`` the metres of its tour alone on the map, doubles its heuristic's weight (and that
+#: budget), up to ``ESCALATE_MAX`` times the weight it was given: in dense traffic a route
+#: that must wait otherwise makes weighted A* expand every state around each wait.
+ESCALATE_BASE = 256
+ESCALATE_PER_METRE = 4.0
+ESCALATE_MAX = 8.0
+
 
 class Roads:
     """The road graph as SIPP reads it: per cell ``(neighbour, length, block or None, heading)``.
@@ -325,7 +333,12 @@ def _search(
     best: dict[_State, float] = {}
     cell_holds, block_holds = table.cell_book, table.block_book
     expansions = 0
+    # Past this many expansions the heuristic's weight grows (see ESCALATE_BASE).
+    boost = 1.0
+    budget = ESCALATE_BASE + ESCALATE_PER_METRE * h0 * h_unweight * speed
     while heap:
+        if expansions > budget and boost < ESCALATE_MAX:
+            boost, budget = _escalate(heap, boost, budget)
         _f, _h, _seq, g, hi_u, k = heapq.heappop(heap)
         u, leg, a, _dep, _parent, h_u, moving, free, zint = nodes[k]
         key = (u, hi_u, leg, h_u, moving, zint)
@@ -434,8 +447,16 @@ def _search(
                         if turning and not passing:
                             seen[h_v] = g2
                         nodes.append((v, new_leg, arrive, t, k, h_v, passing, free_v, zint_v))
+                        h *= boost
                         heapq.heappush(heap, (g2 + h, h, len(nodes), g2, hi_v, len(nodes) - 1))
     return None
+
+
+def _escalate(heap: list, boost: float, budget: float) -> tuple[float, float]:
+    """Double the heuristic's weight in every entry of ``heap`` (re-heaped) and the budget."""
+    heap[:] = [(g + 2.0 * h, 2.0 * h, seq, g, hi, k) for _f, h, seq, g, hi, k in heap]
+    heapq.heapify(heap)
+    return 2.0 * boost, 2.0 * budget
 
 
 class _ZoneGaps:
