@@ -20,6 +20,21 @@ tasks: [{id: J, dropoff: [0, 5], release: 5}]
 coordination: {policy: reservation}
 """
 
+#: B waits for the charger A takes, where it stands: on 0,0, the dropoff of D's job.
+WAIT = """\
+name: wait
+map: {grid: "......\\n......"}
+battery: {capacity: 1, initial: 0.3, standing_power: 0.036}
+charging: {charge_below: 0.4}
+stations: [{name: C, cell: [0, 1], kind: charger, charging: {power: 20}}]
+agvs:
+  - {id: A, start: [0, 2]}
+  - {id: B, start: [0, 0]}
+  - {id: D, start: [1, 5], battery: {initial: 1}}
+tasks: [{id: J, dropoff: [0, 0], release: 1}]
+coordination: {policy: reservation}
+"""
+
 #: At 0 T A0 and A2 both find the charger free for an opportunity charge; A0 takes it and
 #: its trip moves A2 aside, while A2, woken to charge, finds no charger free.
 RACE = """\
@@ -85,6 +100,40 @@ def test_the_charging_dwell_is_booked_with_the_trip_and_planned_around(tmp_path)
         "411.000 A charge:C charge_end at=0,2 soc=0.900000",
         "411.000 A  yielded reason=aside-for-B from=0,2 to=1,2",
         "416.000 B J completed at=0,5",
+    ]
+
+
+def test_an_aside_booked_during_the_trip_to_the_charger_is_driven_after_the_charge(tmp_path):
+    # B's job comes while A is still on its way: A's aside into the pocket is booked for
+    # the end of its dwell, and A charges first (it used to stand out the dwell uncharged).
+    r = clean_run(DWELL.replace("release: 5", "release: 0.5"), tmp_path)
+    assert event_lines(r) == [
+        "0.000 A charge:C to_charger charger=C soc=0.500000",
+        "0.500  J released priority=0.0",
+        "0.500 B J assigned from=0,0 distance=5.000000 eta=5.500000",
+        "0.500 B J planned reason=dropoff to=0,5 cells=6 length=415.500000 wait=410.500000",
+        "1.000 A charge:C charge_start at=0,2 charger=C soc=0.490000",
+        "1.500 B J planned_wait cell=0,1 until=412.000000",
+        "411.000 A charge:C charge_end at=0,2 soc=0.900000",
+        "411.000 A  yielded reason=aside-for-B from=0,2 to=1,2",
+        "416.000 B J completed at=0,5",
+    ]
+
+
+def test_an_agv_waiting_for_a_charger_is_moved_aside_like_a_parked_one(tmp_path):
+    # B, parked where it waits, steps aside for D's job at once (held as a broken AGV
+    # is, it used to block the job until A's charge ended at 109 T).
+    r = clean_run(WAIT, tmp_path)
+    assert event_lines(r) == [
+        "0.000 A charge:C to_charger charger=C soc=0.300000",
+        "0.000 B charge:C to_charger charger=C soc=0.300000",
+        "0.000 B charge:C charger_wait_start charger=C at=0,0",
+        "1.000  J released priority=0.0",
+        "1.000 D J assigned from=1,5 distance=5.414214 eta=6.414214",
+        "1.000 A charge:C charge_start at=0,1 charger=C soc=0.300000",
+        "1.000 D J planned reason=dropoff to=0,0 cells=6 length=6.242641 wait=0.000000",
+        "1.000 B  yielded reason=aside-for-D from=0,0 to=1,0",
+        "7.243 D J completed at=0,0",
     ]
 
 

@@ -414,12 +414,18 @@ class Charging:
                 return charger.curve.charge_time(soc, booking.target, b.capacity_kwh)
         return None
 
-    def booked(self, agv: Agv, dwell: float) -> None:
-        """A controller booked ``agv`` ``dwell`` T of charging at the end of its trip."""
-        for charger in self.chargers:
-            for booking in charger.bookings:
-                if booking.agv is agv:
-                    booking.dwell = dwell
+    def booked(self, agv: Agv, dwell: float | None) -> None:
+        """A controller booked ``agv`` ``dwell`` T of charging at the end of its trip
+        (None: the dwell booked before was taken back)."""
+        for booking in self._bookings_of(agv):
+            booking.dwell = dwell
+
+    def booked_dwell(self, agv: Agv) -> float | None:
+        """The charging dwell booked for ``agv``'s charge under way (:meth:`booked`), or None."""
+        return next((b.dwell for b in self._bookings_of(agv) if b.dwell is not None), None)
+
+    def _bookings_of(self, agv: Agv) -> list[Booking]:
+        return [b for c in self.chargers for b in c.bookings if b.agv is agv]
 
     def choose(self, agv: Agv, only_free: bool = False) -> Charger | None:
         """The charger ``agv`` goes to, by the strategy's ``choice`` (None: none free, when
@@ -597,7 +603,10 @@ class Charging:
         else:
             place = agv.cell
         try:
-            yield from agv.drive(place, "charger-queue")
+            if self._controller is None or charger.places.get(place) is agv:
+                # Under a controller an AGV that waits where it stands drives nothing
+                # more there: what it had booked would take it off and back again.
+                yield from agv.drive(place, "charger-queue")
             if request.triggered:
                 return
             t0 = ws.now
@@ -609,10 +618,8 @@ class Charging:
             )
             controller = self._controller
             if controller is not None:
-                # A motion controller keeps it on its place meanwhile (small hook).
-                controller.hold(agv)
-                yield request
-                controller.release(agv)
+                # A motion controller keeps it meanwhile (and may move it aside).
+                yield from controller.stand_by(agv, request)
             while not request.triggered:
                 # It makes way for an AGV that needs its cell, as a parked AGV does.
                 asked = agv.charger_wait = ws.env.event()

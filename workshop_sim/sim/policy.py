@@ -301,10 +301,11 @@ class MotionController(ABC):
         controller that moves the fleet starts its process here).
     :meth:`on_breakdown`, :meth:`on_repaired`
         Hear of an AGV breaking down on its cell and of its repair.
-    :meth:`drive_to`, :meth:`hold`, :meth:`release`, :meth:`parked`
+    :meth:`drive_to`, :meth:`hold`, :meth:`release`, :meth:`stand_by`, :meth:`parked`
         Drive a trip that is no task (a battery's to a charger), keep an AGV
-        on its cell while it charges or waits for a charger, and drive what was
-        booked for an AGV that had been woken for something else when it parks.
+        on its cell while it charges, keep it while it waits for a charger
+        (held, by default), and drive what was booked for an AGV that had been
+        woken for something else when it parks.
         A trip to a charger may book the charging dwell too (its length from
         ``workshop.charging.dwell``): the AGV is then not held while it charges.
 
@@ -350,6 +351,14 @@ class MotionController(ABC):
     def release(self, agv: ControlledAgv) -> None:
         """``agv`` may be moved again (the end of :meth:`hold`)."""
         return
+
+    def stand_by(
+        self, agv: ControlledAgv, granted: simpy.Event
+    ) -> Generator[simpy.Event, Any, None]:
+        """``agv`` waits for a charger until ``granted``: held on its cell by default."""
+        self.hold(agv)
+        yield granted
+        self.release(agv)
 
     def parked(self, agv: ControlledAgv) -> None:
         """``agv`` parks, idle: hand it anything booked while it was busy (``agv.hand_leg``)."""

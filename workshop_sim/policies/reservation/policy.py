@@ -71,15 +71,16 @@ cells; each drives up to its cut and books the rest of its task from there.
 This is the one way a committed schedule changes, and it keeps the table
 exact: nobody waits for a cell.
 
-Batteries (:mod:`workshop_sim.sim.charging`): a trip to a charger or to its queue
-is booked like a task's schedule, ending with the AGV staying there
-(:meth:`ReservationPolicy.drive_to`).  The trip to the charger books the
-charging dwell at its end, as a task books its handling: its length is the
-charge time from the charge expected on arrival along the trip booked, so
-others are planned around it at once; after it the AGV is an ordinary parked
-AGV on the charger.  While it waits for the charger (and during an opportunity
-charge, which ends when a job comes) it is held as a broken AGV is
-(:meth:`ReservationPolicy.hold`).  Legs booked for an AGV while it was woken for
+Batteries (:mod:`workshop_sim.sim.charging`): a trip to a charger or to its
+queue is booked like a task's schedule, ending with the AGV staying there
+(:meth:`ReservationPolicy.drive_to`). The trip to the charger books the charging
+dwell at its end, as a task books its handling: its length is the charge time
+from the charge expected on arrival along the trip booked, so others are planned
+around it at once; after it the AGV is an ordinary parked AGV on the charger.
+While it waits for the charger it is parked where its trip left it, moved aside
+like any parked AGV (:meth:`ReservationPolicy.stand_by`); during an opportunity
+charge, which ends when a job comes, it is held as a broken AGV is
+(:meth:`ReservationPolicy.hold`). Legs booked for an AGV while it was woken for
 something else (a charge that found no charger free) are driven when it parks
 again (:meth:`ReservationPolicy.parked`).
 
@@ -177,6 +178,8 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         self._facing: dict[str, int] = {}
         self._visited: dict[str, int] = {}
         self._first_visit: dict[int, int] = {}
+        #: AGVs waiting for a charger: parked, but not counted on by the dispatcher.
+        self._waiting: set[str] = set()
 
     def start(self, workshop: Workshop, seed: int) -> None:
         self.ws = workshop
@@ -214,9 +217,11 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         # One array gather per cell: the dispatcher asks for many cells per round.
         at = np.array([distances.index[cell] for cell, _t in ready], dtype=np.intp)
         starts = np.maximum(workshop.now, np.array([t for _cell, t in ready]))
-        if planner.fixed:
-            # A broken-down AGV is ready again only when repaired, which nobody knows.
-            starts[[a.id in planner.fixed for a in agvs]] = np.inf
+        if planner.fixed or self._waiting:
+            # A broken-down AGV is ready again only when repaired, one waiting for a
+            # charger when charged: nobody knows when.
+            away = planner.fixed | self._waiting
+            starts[[a.id in away for a in agvs]] = np.inf
         speeds = np.array([a.speed for a in agvs])
 
         def times(cell: Cell) -> np.ndarray:
@@ -466,8 +471,10 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         A trip to the charger it charges at books the charging dwell at the end
         (:meth:`~workshop_sim.sim.charging.Charging.dwell`), as a task's
         schedule books its handling, also when the AGV already stands there.
-        Retried like a task until a schedule is found; a breakdown that cuts it
-        is booked again from the cut.
+        What was booked for the AGV before the trip is driven first; what is
+        booked after it (an aside once the dwell is over) is driven after the
+        charge, as by a parked AGV.  Retried like a task until a schedule is
+        found; a breakdown that cuts it (or the dwell) is booked again from the cut.
         """
         ws = self.ws
         planner = self._attach(ws)
@@ -475,11 +482,14 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         charging = ws.charging
         dwelling = charging is not None and charging.dwell(agv, goal) is not None
         attempt = 0
-        booked = False
-        while agv.cell != goal or queue or (dwelling and not booked):
-            if queue:
+        trip: Commitment | None = None
+        while True:
+            if queue and (trip is None or any(c is trip for c in queue)):
                 yield from self._drive(agv, queue.popleft())
                 continue
+            # Driven up to the trip: done there, once its dwell (if any) is booked.
+            if agv.cell == goal and (not dwelling or self._dwell_booked(agv, trip)):
+                return
             weight = self._weight(ws, agv.id, ws.now)
             if dwelling:
                 outcome = self._book_charge(agv, goal, weight)
@@ -487,8 +497,8 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
                 outcome = planner.plan(agv.id, [goal], ws.now, weight, stay=True)
                 self._deliver(ws, outcome.asides)
             if outcome.schedule is not None:
-                self._deliver(ws, [Commitment(agv.id, outcome.schedule, "trip")])
-                booked = True
+                trip = Commitment(agv.id, outcome.schedule, "trip")
+                self._deliver(ws, [trip])
                 continue
             attempt += 1
             self.failures += 1
@@ -501,6 +511,11 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             self._news[agv.id] = news = ws.env.event()
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
+
+    def _dwell_booked(self, agv: ControlledAgv, trip: Commitment | None) -> bool:
+        """Whether ``trip``, booked and driven, still has its charging dwell booked."""
+        charging = self.ws.charging
+        return trip is not None and charging is not None and charging.booked_dwell(agv) is not None
 
     def _book_charge(self, agv: ControlledAgv, charger: Cell, weight: Weight) -> PlanOutcome:
         """Book ``agv``'s trip to ``charger`` with the charging dwell at its end (not delivered).
@@ -544,6 +559,28 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         """``agv`` is ready where it stands from now and may be moved aside again."""
         self.on_repaired(agv)
 
+    def stand_by(
+        self, agv: ControlledAgv, granted: simpy.Event
+    ) -> Generator[simpy.Event, Any, None]:
+        """``agv`` waits for a charger until ``granted``, parked where its trip left it.
+
+        Unlike a broken or charging AGV it may be moved aside meanwhile (it
+        drives each aside as soon as it is booked, and waits on where it ends),
+        so that an AGV waiting on an aisle or at a dropoff blocks nobody.
+        """
+        env = self.ws.env
+        self._waiting.add(agv.id)
+        try:
+            while not granted.triggered:
+                self._news[agv.id] = news = env.event()
+                if self._booked[agv.id]:
+                    news.succeed()
+                yield granted | news
+                del self._news[agv.id]
+                yield from self._drive_booked(agv)
+        finally:
+            self._waiting.discard(agv.id)
+
     def parked(self, agv: ControlledAgv) -> None:
         """``agv`` parks: it drives now what was booked for it while it was woken."""
         if self._booked.get(agv.id):
@@ -572,6 +609,9 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             if progress is not None:
                 self._cut[other.id] = (*progress, t)
             self._booked[other.id].clear()
+            if ws.charging is not None:
+                # A charging dwell booked but not begun may no longer be: book it again.
+                ws.charging.booked(other, None)
             heading = self._facing.get(other.id, other.heading)
             for owner in planner.cut(other.id, cell, t, heading):
                 if owner in seen:
