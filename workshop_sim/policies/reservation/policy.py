@@ -608,6 +608,9 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             progress = self._progress.get(other.id)
             if progress is not None:
                 self._cut[other.id] = (*progress, t)
+            for withdrawn in self._booked[other.id]:
+                # Keyed by id(): a stale key could be a later booking's.
+                self._first_visit.pop(id(withdrawn), None)
             self._booked[other.id].clear()
             if ws.charging is not None:
                 # A charging dwell booked but not begun may no longer be: book it again.
