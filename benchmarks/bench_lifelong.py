@@ -78,7 +78,9 @@ def load(instance: Any, overrides: list[str]) -> Any:
         return load_scenario(paths[0], overrides)
 
 
-def run_one(scenario: Any, policy: str, rule: str, job_weight: float = 0.0) -> dict[str, Any]:
+def run_one(
+    scenario: Any, policy: str, rule: str, job_weight: float = 0.0, end_game: bool = False
+) -> dict[str, Any]:
     """One run: the published metrics, CPU per simulated step and the collision check."""
     from dataclasses import replace
 
@@ -86,10 +88,18 @@ def run_one(scenario: Any, policy: str, rule: str, job_weight: float = 0.0) -> d
     from workshop_sim.run.simulation import simulate
     from workshop_sim.scenario.model import CoordinationSpec
 
+    # Options set with --set stay for the policy they were set for.
+    same = scenario.coordination.policy == policy
+    options = scenario.coordination.options if same else {}
     scenario = replace(
         scenario,
-        coordination=CoordinationSpec(policy, scenario.coordination.window),
-        dispatch=replace(scenario.dispatch, rule=rule, job_weight=job_weight),
+        coordination=CoordinationSpec(policy, scenario.coordination.window, options),
+        dispatch=replace(
+            scenario.dispatch,
+            rule=rule,
+            job_weight=job_weight,
+            end_game=end_game and rule == "matching",
+        ),
     )
     cpu = time.process_time()
     result = simulate(scenario)
@@ -104,6 +114,7 @@ def run_one(scenario: Any, policy: str, rule: str, job_weight: float = 0.0) -> d
         "policy": policy,
         "rule": rule,
         "job_weight": job_weight,
+        "end_game": end_game and rule == "matching",
         "makespan": m["makespan"],
         "service_mean": m["lead_time_mean"],
         "finished": m["tasks_completed"],
@@ -125,11 +136,11 @@ def mapd_runs(args: argparse.Namespace, large: bool) -> list[dict[str, Any]]:
         for f in fs:
             map_path = base / (f"kiva-{a}-1000-50.map" if large else f"kiva-{a}-500-5.map")
             task_path = base / ("kiva-1000-50.task" if large else f"kiva-{f}.task")
-            scenario = load(read_mapd(map_path, task_path), [])
+            scenario = load(read_mapd(map_path, task_path), args.overrides)
             bound = mean_task_distance(scenario)
             for policy in args.policies:
                 for rule, weight in _rules(args):
-                    row = run_one(scenario, policy, rule, weight)
+                    row = run_one(scenario, policy, rule, weight, args.end_game)
                     row.update(
                         instance=f"kiva-{a} f={f}",
                         bound=bound,
@@ -155,11 +166,12 @@ def lorr_runs(args: argparse.Namespace) -> list[dict[str, Any]]:
             continue
         for policy in args.policies:
             turning = "turning" in entry(policy).features
-            scenario = load(instance, [] if turning else ["vehicle.turn_time=0"])
+            free = [] if turning else ["vehicle.turn_time=0"]
+            scenario = load(instance, [*args.overrides, *free])
             for rule, weight in _rules(args):
                 if scenario.tasks[0].agv is not None and rule != RULES[0]:
                     continue  # round robin: every task is fixed to its agent
-                row = run_one(scenario, policy, rule, weight)
+                row = run_one(scenario, policy, rule, weight, args.end_game)
                 row.update(
                     instance=name + ("" if turning else " (turns free)"),
                     bound=None,
@@ -180,7 +192,7 @@ def _rules(args: argparse.Namespace) -> list[tuple[str, float]]:
 def _label(row: dict[str, Any]) -> str:
     """The row's rule, with its job weight when it has one."""
     w = row.get("job_weight", 0.0)
-    return row["rule"] + (f" w={w:g}" if w else "")
+    return row["rule"] + (f" w={w:g}" if w else "") + (" end" if row.get("end_game") else "")
 
 
 def _line(row: dict[str, Any]) -> str:
@@ -235,6 +247,18 @@ def main(argv: list[str] | None = None) -> int:
         nargs="*",
         default=[0.0],
         help="dispatch.job_weight values for the nearest-task and matching rules",
+    )
+    p.add_argument(
+        "--override",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a scenario override for every instance, as `workshop-sim run --set` does "
+        "(repeatable; policy options need coordination.policy set to that policy)",
+    )
+    p.add_argument(
+        "--end-game", action="store_true", help="dispatch.end_game for the matching rule"
     )
     p.add_argument("--lorr-tasks", type=int, default=5000, help="LoRR tasks imported")
     p.add_argument("--json", type=Path, help="also write every row here")

@@ -20,10 +20,10 @@ from workshop_sim.scenario.model import DISPATCH_RULES, DispatchSpec
 KINDS = {"assigned", "completed"}
 
 
-def _run(scenario, rule, pool=None, policy=None, job_weight=0.0):
+def _run(scenario, rule, pool=None, policy=None):
     if policy is not None:
         scenario = replace(scenario, coordination=replace(scenario.coordination, policy=policy))
-    return simulate(replace(scenario, dispatch=DispatchSpec(rule, pool, job_weight)))
+    return simulate(replace(scenario, dispatch=DispatchSpec(rule, pool)))
 
 
 def test_nearest_task_serves_the_near_task_first_where_task_order_serves_the_first():
@@ -143,14 +143,17 @@ def _open_counts(result):
     pool=st.integers(1, 3),
     policy=st.sampled_from(sorted(POLICIES)),
     job_weight=st.sampled_from([0.0, 0.5, 2.0]),
+    end_game=st.booleans(),
 )
 def test_a_pool_never_holds_more_than_its_size_and_every_rule_keeps_traces_clean(
-    data, rule, pool, policy, job_weight
+    data, rule, pool, policy, job_weight, end_game
 ):
     scenario = replace(data, coordination=replace(data.coordination, policy=policy))
     if POLICIES[policy].problems(scenario):
         return  # a policy refusing this workshop (pibt: 8-connected maps)
-    result = _run(scenario, rule, pool, job_weight=0.0 if rule == DISPATCH_RULES[0] else job_weight)
+    weighted = rule != DISPATCH_RULES[0]
+    dispatch = DispatchSpec(rule, pool, job_weight * weighted, end_game and rule == "matching")
+    result = simulate(replace(scenario, dispatch=dispatch))
     assert max(_open_counts(result), default=0) <= pool
     starts = {a.id: a.start for a in scenario.agvs}
     assert check_trace(result.moves, scenario.grid, starts) == []
@@ -238,6 +241,64 @@ def test_a_job_weight_loads_is_saved_only_when_set_and_is_refused_under_task_ord
     assert any(
         ln.startswith("s.yaml:5:") and "dispatch.job_weight" in ln for ln in err.value.messages
     )
+
+
+# -- end_game: the last tasks by the earliest latest completion ---------------------------
+
+# A is 3 cells from J1 (4 cells long) and 5 from J2; B is 1 from either.  The least total
+# empty travel, A-J1 and B-J2 (4 cells), ends at 7; A-J2 and B-J1 (6 cells) end at 5.
+LAST_TWO = [dict(id="J1", pickup=(2, 2), dropoff=(0, 4)), dict(id="J2", dropoff=(2, 4))]
+
+
+@pytest.mark.parametrize("policy", ["none", "reservation"])
+def test_the_end_game_pairs_the_last_tasks_for_the_earliest_makespan_exact_log(policy):
+    s = tiny_scenario(".....\n.....\n.....", [("A", (0, 1)), ("B", (2, 3))], LAST_TWO, 4)
+    s = replace(s, coordination=replace(s.coordination, policy=policy))
+    field = "eta" if policy == "reservation" else "empty"
+    plain = simulate(replace(s, dispatch=DispatchSpec("matching")))
+    assert event_lines(plain, KINDS) == [
+        f"0.000 A J1 assigned from=0,1 distance=3.000000 {field}=3.000000",
+        f"0.000 B J2 assigned from=2,3 distance=1.000000 {field}=1.000000",
+        "1.000 B J2 completed at=2,4",
+        "7.000 A J1 completed at=0,4",
+    ]
+    final = simulate(replace(s, dispatch=DispatchSpec("matching", end_game=True)))
+    assert event_lines(final, KINDS) == [
+        f"0.000 A J2 assigned from=0,1 distance=5.000000 {field}=5.000000 job=0.000000",
+        f"0.000 B J1 assigned from=2,3 distance=1.000000 {field}=1.000000 job=4.000000",
+        "5.000 A J2 completed at=2,4",
+        "5.000 B J1 completed at=0,4",
+    ]
+    assert (plain.metrics["makespan"], final.metrics["makespan"]) == (7.0, 5.0)
+
+
+def test_the_end_game_waits_for_the_last_release():
+    # J3 is still to come at 0, so the first round is the plain matching.
+    tasks = [*LAST_TWO, dict(id="J3", dropoff=(1, 0), release=20.0)]
+    s = tiny_scenario(".....\n.....\n.....", [("A", (0, 1)), ("B", (2, 3))], tasks, 4)
+    result = simulate(replace(s, dispatch=DispatchSpec("matching", end_game=True)))
+    assert event_lines(result, {"assigned"})[:2] == [
+        "0.000 A J1 assigned from=0,1 distance=3.000000 empty=3.000000",
+        "0.000 B J2 assigned from=2,3 distance=1.000000 empty=1.000000",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("rule", "expected"), [("task-order", "task-order"), ("nearest-task", "nearest-task")]
+)
+def test_the_end_game_is_refused_without_matching_and_saved_only_when_set(rule, expected):
+    base = (
+        "name: t\nmap: {grid: '...'}\nagvs: [{id: A, start: [0, 0]}]\n"
+        "tasks: [{id: J, dropoff: [0, 2]}]\n"
+    )
+    s = load_scenario_text(base + "dispatch: {rule: matching, end_game: true}\n")
+    assert s.to_dict()["dispatch"] == {"rule": "matching", "end_game": True}
+    with pytest.raises(UserError) as err:
+        load_scenario_text(base + f"dispatch: {{rule: {rule}, end_game: true}}\n", "s.yaml")
+    assert [m.split(": ", 1)[1] for m in err.value.messages] == [
+        f"dispatch.end_game: the end game is an assignment of the last tasks, which the "
+        f"{expected} rule does not make; use matching"
+    ]
 
 
 # -- ordered multi-stop tasks ------------------------------------------------------------

@@ -769,6 +769,12 @@ def resolve(
             f"the {DISPATCH_RULES[0]} rule serves tasks in release order and has no cost to "
             "weigh; use nearest-task or matching",
         )
+    if doc.dispatch.end_game and doc.dispatch.rule != "matching":
+        run.error(
+            ("dispatch", "end_game"),
+            f"the end game is an assignment of the last tasks, which the {doc.dispatch.rule} "
+            "rule does not make; use matching",
+        )
     sim = doc.simulation
     if sim.warmup >= sim.until and "simulation" not in present.failed:
         run.error(
@@ -793,7 +799,9 @@ def resolve(
         ),
         stations=stations,
         vehicle=vehicle,
-        dispatch=DispatchSpec(doc.dispatch.rule, doc.dispatch.pool, doc.dispatch.job_weight),
+        dispatch=DispatchSpec(
+            doc.dispatch.rule, doc.dispatch.pool, doc.dispatch.job_weight, doc.dispatch.end_game
+        ),
         charging=charging,
         traffic=traffic or NO_RULES,
         random_sources=random_sources(doc),

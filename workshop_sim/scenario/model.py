@@ -138,7 +138,9 @@ DISPATCH_RULES = ("task-order", "nearest-task", "matching")
 class DispatchSpec:
     """Which free AGV takes which released task (``rule``, one of :data:`DISPATCH_RULES`),
     at most how many tasks are open at once (``pool``; None: no limit), and the weight
-    of each task's own route in the rule's cost (``job_weight``; :mod:`~workshop_sim.sim.dispatch`).
+    of each task's own route in the rule's cost (``job_weight``), and whether ``matching``
+    aims at the makespan once every task is released (``end_game``;
+    :mod:`~workshop_sim.sim.dispatch`).
 
     Examples
     --------
@@ -151,15 +153,18 @@ class DispatchSpec:
     rule: str = DISPATCH_RULES[0]
     pool: int | None = None
     job_weight: float = 0.0
+    end_game: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """As saved with a result (only when not the default); ``pool`` and ``job_weight``
-        only when set."""
+        """As saved with a result (only when not the default); ``pool``, ``job_weight``
+        and ``end_game`` only when set."""
         out: dict[str, Any] = {"rule": self.rule}
         if self.pool is not None:
             out["pool"] = self.pool
         if self.job_weight:
             out["job_weight"] = self.job_weight
+        if self.end_game:
+            out["end_game"] = True
         return out
 
 

@@ -345,6 +345,11 @@ class DispatchDoc(_Section):
         description="nearest-task and matching: add this times each task's own route "
         "(pickup to dropoff) to its cost, so that short tasks go first when tasks queue",
     )
+    end_game: bool = Field(
+        default=False,
+        description="matching: once every task is released and no more wait than AGVs take "
+        "part, pair them for the earliest latest completion (the makespan)",
+    )
 
 
 class TaskDoc(_Section):

@@ -38,6 +38,14 @@ than AGVs to take them: the short ones, as the shortest-processing-time rule of
 scheduling does, which lowers the mean service time when tasks queue.  At
 ``w = 1`` the cost is the pair's estimated completion, from now.
 
+``dispatch.end_game`` (``matching`` only) aims at the makespan once every task
+is released: in a round where the waiting tasks are no more than the AGVs taking
+part, each pair costs its estimated completion (the empty route or the planned
+arrival, plus the task's own route), and the pairs are chosen to make the latest
+completion as early as possible (a bottleneck assignment, :func:`bottleneck`),
+the least total among those.  A minimum total alone may leave the one AGV that
+finishes last with the longest task.
+
 ``dispatch.pool`` bounds the tasks open at once (released and not completed):
 a task due while ``pool`` are open is released when one of them completes.
 That is the League of Robot Runners' reveal, and the CONWIP demand model of
@@ -67,6 +75,7 @@ __all__ = [
     "DISPATCH_RULES",
     "Pairing",
     "TaskPool",
+    "bottleneck",
     "first_stop",
     "own_routes",
     "pair",
@@ -96,17 +105,23 @@ def pair(
     idle: Sequence[Agv],
     items: Sequence[simpy.PriorityItem],
     job_weight: float = 0.0,
+    end_game: bool = False,
 ) -> list[Pairing]:
     """The pairs of idle AGV and released task that ``rule`` makes now.
 
     ``items`` are the store's heap, read as it is (the caller removes the
     taken items afterwards).  ``job_weight`` weighs each task's own route into
-    the cost (see the module docs).
+    the cost; ``end_game`` (every task released) lets ``matching`` aim at the
+    makespan (see the module docs).
     """
     if not idle or not items:
         return []
-    job = _JobCost(ws, items, job_weight)
-    if rule == "matching" and isinstance(ws.policy, ArrivalEstimates):
+    ahead = isinstance(ws.policy, ArrivalEstimates)
+    taking_part = len(ws.agvs) if ahead else len(idle)
+    final = rule == "matching" and end_game and len(items) <= taking_part
+    # The final rounds cost each pair its completion: the task's own route at weight 1.
+    job = _JobCost(ws, items, 1.0 if final else job_weight, final)
+    if rule == "matching" and ahead:
         return _matching_ahead(ws, ws.policy, idle, items, job)
     # Row k: idle AGV k's route length to every task's first stop.
     dist = route_distances(ws, [tuple(a.cell) for a in idle], [first_stop(it.item) for it in items])
@@ -119,18 +134,28 @@ def pair(
     if rule == "nearest-task":
         chosen = _nearest_task(cost, items)
     elif rule == "matching":
-        chosen = _matching(cost, items)
+        chosen = job.assign(cost, items)
     else:
         raise ValueError(f"unknown dispatch rule {rule!r}; choose from {', '.join(DISPATCH_RULES)}")
     return [(j, items[j], idle[k], {"empty": float(dist[k, j]), **job.why(j)}) for k, j in chosen]
 
 
 class _JobCost:
-    """The ``job_weight`` term of the cost: ``weight`` times each task's own route."""
+    """The ``job_weight`` term of the cost, ``weight`` times each task's own route, and
+    the objective of ``matching``: the least total, or the least latest (``final``)."""
 
-    def __init__(self, ws: Any, items: Sequence[simpy.PriorityItem], weight: float) -> None:
+    def __init__(
+        self, ws: Any, items: Sequence[simpy.PriorityItem], weight: float, final: bool = False
+    ) -> None:
         self.weight = weight
+        self.final = final
         self.routes = own_routes(ws, [it.item for it in items]) if weight else None
+
+    def assign(
+        self, cost: np.ndarray, items: Sequence[simpy.PriorityItem]
+    ) -> list[tuple[int, int]]:
+        """The ``matching`` pairs of ``cost`` (the term already added)."""
+        return bottleneck(cost, items) if self.final else _matching(cost, items)
 
     def added(self, cost: np.ndarray) -> np.ndarray:
         """``cost`` (AGVs x tasks) with the term added (``cost`` itself when the weight is 0)."""
@@ -208,7 +233,7 @@ def _matching_ahead(
     free = {a.id for a in idle}
     return [
         (j, items[j], agvs[k], {"eta": float(eta[k, j] + ws.now), **job.why(j)})
-        for k, j in _matching(job.added(eta), items)
+        for k, j in job.assign(job.added(eta), items)
         if agvs[k].id in free
     ]
 
@@ -293,6 +318,41 @@ def _matching(dist: np.ndarray, items: Sequence[simpy.PriorityItem]) -> list[tup
     cost = np.where(finite, cost, big)
     rows, cols = linear_sum_assignment(cost)
     return sorted((int(k), int(j)) for k, j in zip(rows, cols, strict=True) if finite[k, j])
+
+
+def bottleneck(cost: np.ndarray, items: Sequence[simpy.PriorityItem]) -> list[tuple[int, int]]:
+    """As many pairs as :func:`_matching` makes, with the largest cost of a chosen pair
+    as small as possible, and the least total among those.
+
+    A binary search over the distinct costs for the least cap under which an
+    assignment of that size still exists, then the minimum-cost assignment
+    under the cap.
+
+    Examples
+    --------
+    >>> import simpy
+    >>> items = [simpy.PriorityItem((0, 0.0, j), None) for j in range(2)]
+    >>> cost = np.array([[0.0, 3.0], [3.0, 5.0]])
+    >>> _matching(cost, items), bottleneck(cost, items)  # totals 5 and 6; latest 5 and 3
+    ([(0, 0), (1, 1)], [(0, 1), (1, 0)])
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    size = len(_matching(cost, items))
+    if size == 0:
+        return []
+    finite = np.isfinite(cost)
+    caps = np.unique(cost[finite])
+    lo, hi = 0, len(caps) - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        under = finite & (cost <= caps[mid])
+        rows, cols = linear_sum_assignment(np.where(under, 0.0, 1.0))
+        if int(under[rows, cols].sum()) >= size:
+            hi = mid
+        else:
+            lo = mid + 1
+    return _matching(np.where(finite & (cost <= caps[lo]), cost, np.inf), items)
 
 
 class TaskPool:

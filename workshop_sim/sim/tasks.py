@@ -125,6 +125,8 @@ class Dispatcher:
         self.rule = DISPATCH_RULES[0] if dispatch is None else dispatch.rule
         size = None if dispatch is None else dispatch.pool
         self.job_weight = 0.0 if dispatch is None else dispatch.job_weight
+        self.end_game = dispatch is not None and dispatch.end_game
+        self._all_released = False
         self.pool = None if size is None else TaskPool(workshop.env, size)
         self.tasks = list(tasks)
         self.store = simpy.PriorityStore(workshop.env)
@@ -158,6 +160,7 @@ class Dispatcher:
                 or self.tasks[order[pos + 1]].release > env.now
                 or self.pool is not None  # the next may wait for room
             )
+            self._all_released = pos + 1 == len(order)
             if last_of_batch:
                 self.assign()
 
@@ -169,7 +172,8 @@ class Dispatcher:
         if not idle or not self.store.items:
             return
         if self.rule != DISPATCH_RULES[0]:
-            pairs = pair(self.rule, self.ws, idle, self.store.items, self.job_weight)
+            end_game = self.end_game and self._all_released
+            pairs = pair(self.rule, self.ws, idle, self.store.items, self.job_weight, end_game)
         else:
             pairs = self._in_task_order(idle)
         for _where, item, agv, why in pairs:
