@@ -55,6 +55,7 @@ from workshop_sim.core.traffic import FEATURES as TRAFFIC_FEATURES
 from workshop_sim.policies.load_balancing.eta import ArrivalAwareBalancing
 from workshop_sim.policies.load_balancing.policy import LoadBalancingPolicy
 from workshop_sim.policies.none.policy import GeometricRoutes
+from workshop_sim.policies.pibt.options import PibtOptions
 from workshop_sim.policies.pibt.planner import solve as pibt_solve
 from workshop_sim.policies.pibt.policy import PibtTraffic, scenario_problems
 from workshop_sim.policies.reservation.options import ReservationOptions, planner_text
@@ -303,6 +304,7 @@ register(
     PolicyEntry(
         PibtTraffic.name,
         PibtTraffic,
+        PibtOptions,
         problems=scenario_problems,
         mapf=MapfSupport(one_shot=pibt_solve, connectivity=(4,)),
         # Turns, handling and the moves a speed zone slows take whole ticks; every move goes

@@ -34,20 +34,20 @@ one step.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 
-import networkx as nx
 import numba
 import numpy as np
 
 from workshop_sim.core.grid import Cell, GridMap
 from workshop_sim.planning.distances import GoalDistances
-from workshop_sim.planning.graph_arrays import graph_arrays
-from workshop_sim.planning.grid_search import weights_changed
 from workshop_sim.vehicle.heading import heading_of, turn_steps
 
 #: Marks "no agent" in the occupancy arrays and "not yet decided" in the next configuration.
 NIL = -1
+
+#: The cost of a cell with no way to the goal in a :class:`Pibt`'s tables (it sorts last).
+FAR = np.iinfo(np.int32).max
 
 
 #: Why PIBT refuses a map that is not 4-connected.
@@ -76,6 +76,24 @@ def workshop_problem(connectivity: int, speeds: Sequence[float]) -> str | None:
     return None
 
 
+def with_highway(a: Cell, b: Cell) -> bool:
+    """Whether the move from ``a`` to the neighbouring ``b`` goes the way of its highway.
+
+    Every row is a highway east on even rows and west on odd ones, every column one south on
+    even columns and north on odd ones (the crisscross of Cohen et al.'s highways), so
+    that each cell is left the highway's way along both axes and neighbouring lanes run
+    opposite ways.
+
+    Examples
+    --------
+    >>> with_highway((0, 0), (0, 1)), with_highway((1, 1), (1, 2)), with_highway((1, 1), (0, 1))
+    (True, False, True)
+    """
+    if a[0] == b[0]:
+        return (b[1] > a[1]) == (a[0] % 2 == 0)
+    return (b[0] > a[0]) == (a[1] % 2 == 0)
+
+
 class PibtError(ValueError):
     """PIBT cannot be used on this map or instance."""
 
@@ -102,13 +120,18 @@ class Pibt:
     slow : mapping, optional
         ``(cell, cell) -> k``: the moves that take ``k > 1`` steps (both directions
         of a segment); every other move takes one.  Needs ``following=False``.
+    highways : int, optional
+        What a move against its highway (:func:`with_highway`) costs in the distance
+        tables, in steps: 1 (default) leads every agent along its shortest routes; more
+        makes agents keep to the highways' directions, so that in one-cell aisles they
+        meet head-on less often (a detour costs less than backing out of an aisle).
 
     Attributes
     ----------
-    config : list of int
-        The node (index into ``distances.cells``) of every agent now.
-    goals : list of int
-        The goal node of every agent.
+    config : numpy.ndarray
+        The node (index into ``distances.cells``) of every agent now (read only).
+    goals : numpy.ndarray
+        The goal node of every agent (read only).
     priority : list of float
         Larger is more urgent.
     headings : list of int or None
@@ -122,11 +145,11 @@ class Pibt:
 
     Notes
     -----
-    The distance tables count steps; they are built per goal when first asked for,
-    breadth first (Dijkstra over the steps with ``slow`` moves), and shared by all
-    agents with that goal.  Tables no agent heads for are kept for later goals up to
-    :data:`TABLES_KEPT` (or twice the agents), then dropped.  The step itself runs
-    compiled on flat arrays.
+    The distance tables count steps (each move against a highway ``highways`` of them);
+    they are built per goal when first asked for, breadth first (Dijkstra when some moves
+    cost more than one), and shared by all agents with that goal.  Tables no agent heads
+    for are kept for later goals up to :data:`TABLES_KEPT` (or twice the agents), then
+    dropped.  The step itself runs compiled on flat arrays.
 
     Examples
     --------
@@ -159,6 +182,7 @@ class Pibt:
         distances: GoalDistances | None = None,
         headings: Sequence[int] | None = None,
         slow: Mapping[tuple[Cell, Cell], int] | None = None,
+        highways: int = 1,
     ) -> None:
         if grid.connectivity != 4:
             raise PibtError(NEEDS_4_CONNECTED)
@@ -172,13 +196,15 @@ class Pibt:
         if headings is not None and following:
             # A turn keeps the agent on its cell, which a follower would enter.
             raise PibtError("turns need following=False")
+        if highways < 1:
+            raise PibtError(f"highways must be at least 1, got {highways}")
         self.grid = grid
         self.following = following
         self.rng = np.random.default_rng(seed)
         self.distances = GoalDistances.on_grid(grid) if distances is None else distances
         self._cells = self.distances.cells
         index = self.distances.index
-        self._moves(self.distances.neighbours(), slow or {})
+        self._moves(self.distances.neighbours(), slow or {}, highways)
         n_agents = len(starts)
         self._config = np.array([index[tuple(s)] for s in starts], np.int64)
         if len(set(self._config.tolist())) != n_agents:
@@ -187,13 +213,14 @@ class Pibt:
         self._tables = np.empty((0, size), np.int32)
         self._row: dict[int, int] = {}  # goal node -> its table's row
         self._free: list[int] = []
+        self._guided: dict[int, int] = {}  # agent -> the row of its own table (guide)
         self._limit = max(TABLES_KEPT, 2 * n_agents)
-        self._goal_row = np.empty(0, np.int64)
+        self._open = np.zeros(size, np.bool_)  # no cell closed: the tables of the whole map
         self._goals = np.array([index[tuple(g)] for g in goals], np.int64)
         self._goal_row = np.array([self._table(g) for g in self._goals.tolist()], np.int64)
         dist = self._tables[self._goal_row, self._config].astype(float)
         # Fractions below 1 break ties towards the agents with the longer way to go.
-        self._priority = dist / size
+        self._priority = dist / (size * highways)
         self._headings = np.array(headings if headings is not None else [], np.int64)
         self._use_headings = headings is not None
         self._mode = 0 if following else (2 if self._use_headings else 1)
@@ -210,55 +237,69 @@ class Pibt:
         self.turned: list[tuple[int, int, int]] = []
         self.started: list[tuple[int, int]] = []
 
-    def _moves(self, neighbours: list[tuple[int, ...]], slow: Mapping[tuple[Cell, Cell], int]):
+    def _moves(
+        self,
+        neighbours: list[tuple[int, ...]],
+        slow: Mapping[tuple[Cell, Cell], int],
+        highways: int,
+    ) -> None:
         """The moves as arrays: every node's neighbours (``-1`` padded), their headings and
-        steps, and every node's predecessors (for the distance tables)."""
-        index = self.distances.index
+        steps, and every node's predecessors with the cost of the move from each."""
+        index, cells = self.distances.index, self._cells
         size = len(neighbours)
         self._nbrs = np.full((size, 4), NIL, np.int64)
         self._nbr_head = np.zeros((size, 4), np.int64)
         self._nbr_steps = np.ones((size, 4), np.int64)
         self._into = np.full((size, 4), NIL, np.int64)
+        self._into_cost = np.ones((size, 4), np.int64)
         steps = {(index[tuple(a)], index[tuple(b)]): int(k) for (a, b), k in slow.items()}
         into_count = [0] * size
         for u, vs in enumerate(neighbours):
             for s, v in enumerate(vs):
                 self._nbrs[u, s] = v
-                self._nbr_head[u, s] = heading_of(self._cells[u], self._cells[v])
+                self._nbr_head[u, s] = heading_of(cells[u], cells[v])
                 self._nbr_steps[u, s] = max(1, steps.get((u, v), 1))
-                self._into[v, into_count[v]] = u
+                k = into_count[v]
+                self._into[v, k] = u
+                # A slow segment costs its steps both ways; a move against a highway more.
+                cost = max(1, steps.get((u, v), 1), steps.get((v, u), 1))
+                if not with_highway(cells[u], cells[v]):
+                    cost *= highways
+                self._into_cost[v, k] = cost
                 into_count[v] += 1
+        self._unit = bool((self._into_cost == 1).all())
         self._turn_cost = np.array([[turn_steps(a, b) for b in range(8)] for a in range(8)])
-        slowed = any(k > 1 for k in steps.values())
-        self._weight = _step_weight(self.distances.graph, slow) if slowed else None
+
+    def _build(self, goal: int, closed: np.ndarray, out: np.ndarray) -> None:
+        """``goal``'s table into ``out``, never through the ``closed`` cells."""
+        if self._unit:
+            _unit_distances(goal, self._into, closed, out)
+        else:
+            _costed_distances(goal, self._into, self._into_cost, closed, out)
 
     def _table(self, goal: int) -> int:
         """The row of ``goal``'s distance table, built if need be."""
         row = self._row.get(goal)
-        if row is not None:
-            return row
-        if not self._free:
-            self._make_room()
-        row = self._free.pop()
-        if self._weight is None:
-            _unit_distances(goal, self._into, self._tables[row])
-        else:
-            steps = self.distances.to(self._cells[goal], self._weight)
-            # Whole steps: exact integers, compact; unreachable cells sort last.
-            self._tables[row] = np.where(np.isinf(steps), np.iinfo(np.int32).max, steps)
-        self._row[goal] = row
+        if row is None:
+            row = self._row[goal] = self._free_row()
+            self._build(goal, self._open, self._tables[row])
         return row
 
-    def _make_room(self) -> None:
-        """Free rows of the tables: grow them while under the limit, else drop every table
-        no agent heads for."""
-        rows = self._tables.shape[0]
-        if rows < self._limit:
-            more = min(self._limit, max(64, 2 * rows)) - rows
+    def _free_row(self) -> int:
+        """A row of the tables no table is in; they grow if none is free."""
+        if not self._free:
+            rows = self._tables.shape[0]
+            more = max(64, rows)
             grown = np.empty((rows + more, self._tables.shape[1]), np.int32)
             grown[:rows] = self._tables
             self._tables = grown
             self._free = list(range(rows + more - 1, rows - 1, -1))
+        return self._free.pop()
+
+    def _drop_unused(self) -> None:
+        """Past the limit, drop every goal's table no agent heads for (only between steps, so
+        that the tables :meth:`table` hands out stay valid until the next step)."""
+        if len(self._row) <= self._limit:
             return
         used = set(self._goal_row.tolist())
         for goal, row in list(self._row.items()):
@@ -266,13 +307,43 @@ class Pibt:
                 del self._row[goal]
                 self._free.append(row)
 
-    @property
-    def config(self) -> list[int]:
-        return self._config.tolist()
+    def table(self, goal: Cell, around: Collection[Cell] = ()) -> np.ndarray:
+        """The cost from every node to ``goal`` (:data:`FAR`: no way) as the agents are led;
+        with ``around``, on the map without those cells (computed anew, not kept).
+
+        The array is shared (do not modify it) and valid until the next :meth:`step`.
+
+        Examples
+        --------
+        >>> p = Pibt(GridMap.from_text("...\\n...", connectivity=4), [(0, 0)], [(0, 0)])
+        >>> p.table((0, 2)).tolist(), p.table((0, 2), [(0, 1)]).tolist()[:3]
+        ([2, 1, 0, 3, 2, 1], [4, 2147483647, 0])
+        """
+        index = self.distances.index
+        if not around:
+            return self._tables[self._table(index[tuple(goal)])]
+        closed = np.zeros(len(self._cells), np.bool_)
+        closed[[index[tuple(c)] for c in around]] = True
+        out = np.empty(len(self._cells), np.int32)
+        self._build(index[tuple(goal)], closed, out)
+        return out
+
+    def guide(self, i: int, table: np.ndarray) -> None:
+        """Lead agent ``i`` by ``table`` (a :meth:`table` to its goal) until its next
+        :meth:`set_goal`."""
+        row = self._guided.get(i)
+        if row is None:
+            row = self._guided[i] = self._free_row()
+        self._tables[row] = table
+        self._goal_row[i] = row
 
     @property
-    def goals(self) -> list[int]:
-        return self._goals.tolist()
+    def config(self) -> np.ndarray:
+        return self._config
+
+    @property
+    def goals(self) -> np.ndarray:
+        return self._goals
 
     @property
     def priority(self) -> list[float]:
@@ -283,7 +354,7 @@ class Pibt:
         return self._headings.tolist() if self._use_headings else None
 
     def distance(self, i: int) -> int:
-        """Moves from where agent ``i`` is to its goal."""
+        """The cost from where agent ``i`` is to its goal (its moves, without highways)."""
         return int(self._tables[self._goal_row[i], self._config[i]])
 
     def set_goal(self, i: int, goal: Cell) -> None:
@@ -291,6 +362,9 @@ class Pibt:
         g = self.distances.index[tuple(goal)]
         self._goals[i] = g
         self._goal_row[i] = self._table(g)
+        row = self._guided.pop(i, None)
+        if row is not None:
+            self._free.append(row)
 
     def step(self, hold: Sequence[int] = ()) -> list[Cell]:
         """Advance every agent by one step; returns the new cells in agent order.
@@ -298,6 +372,7 @@ class Pibt:
         The agents in ``hold`` stay where they are (busy), and no other agent
         enters or pushes them.
         """
+        self._drop_unused()
         n_agents = len(self._config)
         fixed = self._fly_old != NIL
         fixed[np.asarray(hold, np.int64)] = True
@@ -407,10 +482,60 @@ def _shuffle(items: np.ndarray, m: int, draws: np.ndarray, pos: int) -> int:
 
 
 @numba.njit(cache=True)
-def _unit_distances(goal: int, into: np.ndarray, out: np.ndarray) -> None:
+def _costed_distances(
+    goal: int, into: np.ndarray, cost: np.ndarray, closed: np.ndarray, out: np.ndarray
+) -> None:
+    """Least cost from every node to ``goal`` into ``out`` (Dijkstra along the arcs
+    ``into[v, k] -> v`` of cost ``cost[v, k]``, never through a ``closed`` node; unreachable
+    nodes get :data:`FAR`)."""
+    out[:] = FAR
+    n = out.shape[0]
+    heap = np.empty(4 * n + 1, np.int64)  # entries dist * n + node, lazily deleted
+    out[goal] = 0
+    heap[0] = goal
+    size = 1
+    while size > 0:
+        top = heap[0]
+        size -= 1
+        last = heap[size]
+        i = 0
+        while True:  # sift the last entry down from the root
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap[c + 1] < heap[c]:
+                c += 1
+            if heap[c] >= last:
+                break
+            heap[i] = heap[c]
+            i = c
+        if size > 0:
+            heap[i] = last
+        d, v = top // n, top % n
+        if d > out[v]:
+            continue
+        for k in range(into.shape[1]):
+            u = into[v, k]
+            if u < 0:
+                break
+            du = d + cost[v, k]
+            if du < out[u] and not closed[u]:
+                out[u] = du
+                i = size  # sift up
+                size += 1
+                key = du * n + u
+                while i > 0 and heap[(i - 1) // 2] > key:
+                    heap[i] = heap[(i - 1) // 2]
+                    i = (i - 1) // 2
+                heap[i] = key
+
+
+@numba.njit(cache=True)
+def _unit_distances(goal: int, into: np.ndarray, closed: np.ndarray, out: np.ndarray) -> None:
     """Moves from every node to ``goal`` into ``out`` (breadth first along the arcs
-    ``into[v, k] -> v``, ``-1`` padded; unreachable nodes get the largest int32)."""
-    out[:] = np.iinfo(np.int32).max
+    ``into[v, k] -> v``, ``-1`` padded, never through a ``closed`` node; unreachable nodes
+    get :data:`FAR`)."""
+    out[:] = FAR
     queue = np.empty(out.shape[0], np.int64)
     out[goal] = 0
     queue[0] = goal
@@ -422,7 +547,7 @@ def _unit_distances(goal: int, into: np.ndarray, out: np.ndarray) -> None:
             u = into[v, k]
             if u < 0:
                 break
-            if out[u] == np.iinfo(np.int32).max:
+            if out[u] == FAR and not closed[u]:
                 out[u] = out[v] + 1
                 queue[tail] = u
                 tail += 1
@@ -672,21 +797,6 @@ def _commit(
             priority[i] += 1.0
 
 
-#: The edge attribute of a :class:`Pibt`'s own distance tables with slow moves: steps per move.
-STEPS_ATTR = "pibt_steps"
-
-
-def _step_weight(graph: nx.Graph, slow: Mapping[tuple[Cell, Cell], int] | None) -> str:
-    """Write every move's steps (1 but for ``slow``'s) on ``graph`` as :data:`STEPS_ATTR`;
-    returns the attribute's name."""
-    slow = slow or {}
-    arrays = graph_arrays(graph)
-    for (u, v), data in zip(arrays.edges, arrays.edge_data(), strict=True):
-        data[STEPS_ATTR] = float(max(slow.get((u, v), 1), slow.get((v, u), 1)))
-    weights_changed(graph, STEPS_ATTR)
-    return STEPS_ATTR
-
-
 def solve(
     grid: GridMap,
     starts: Sequence[Cell],
@@ -709,6 +819,6 @@ def solve(
     """
     pibt = Pibt(grid, starts, goals, following=following, seed=seed, distances=distances)
     configs = [[tuple(s) for s in starts]]
-    while len(configs) <= max_steps and pibt.config != pibt.goals:
+    while len(configs) <= max_steps and not np.array_equal(pibt.config, pibt.goals):
         configs.append(pibt.step())
     return configs

@@ -55,6 +55,7 @@ import simpy
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.trace import format_detail
+from workshop_sim.policies.pibt.options import PibtOptions
 from workshop_sim.policies.pibt.planner import Pibt, workshop_problem
 from workshop_sim.sim import breakdown
 from workshop_sim.sim.breakdown import TaskHandedBack
@@ -146,6 +147,9 @@ class PibtTraffic(MotionController):
 
     name = "pibt"
 
+    def __init__(self, options: PibtOptions | None = None) -> None:
+        self.options = PibtOptions() if options is None else options
+
     def start(self, workshop: Workshop, seed: int) -> None:
         grid = workshop.grid
         problem = workshop_problem(grid.connectivity, [a.speed for a in workshop.agvs])
@@ -159,7 +163,14 @@ class PibtTraffic(MotionController):
         headings = [a.heading for a in workshop.agvs] if workshop.vehicle.turning else None
         slow = slow_moves(workshop.graph, speed)
         self.pibt = Pibt(
-            grid, cells, cells, following=False, seed=seed, headings=headings, slow=slow
+            grid,
+            cells,
+            cells,
+            following=False,
+            seed=seed,
+            headings=headings,
+            slow=slow,
+            highways=self.options.highways,
         )
         #: The moves under way: AGV index -> (the AGV, its cell to be, the cell's request,
         #: departure time, ticks left).
