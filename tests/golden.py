@@ -10,6 +10,7 @@ import hashlib
 import json
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -63,24 +64,38 @@ def random_workshop(i: int):
     )
 
 
+def shipped_names() -> list[str]:
+    """The name of every shipped scenario, ``scenarios/NAME.yaml``."""
+    return [path.stem for path in sorted((ROOT / "scenarios").glob("*.yaml"))]
+
+
 def cases():
     """``(name, scenario)`` for every shipped scenario and the random workshops."""
     from workshop_sim.scenario.load import load_scenario
 
-    for path in sorted((ROOT / "scenarios").glob("*.yaml")):
-        yield path.stem, load_scenario(path)
+    for name in shipped_names():
+        yield name, load_scenario(ROOT / "scenarios" / f"{name}.yaml")
     for i in range(N_RANDOM):
         yield f"random{i}", random_workshop(i)
 
 
-def hashes() -> dict[str, dict[str, str]]:
+def hashes(shipped: Callable[[str], Path] | None = None) -> dict[str, dict[str, str]]:
+    """The hashes of every case's result files, each case run with ``plots=False``.
+
+    ``shipped`` (a shipped scenario's name -> the folder of that run, already made) saves
+    running the shipped scenarios again when the suite has run them for other tests.
+    """
     from workshop_sim.run import run_scenario
 
     out: dict[str, dict[str, str]] = {}
+    reuse = set(shipped_names()) if shipped is not None else set()
     with tempfile.TemporaryDirectory() as tmp:
         for name, scenario in cases():
-            folder = Path(tmp) / name
-            run_scenario(scenario, folder, plots=False)
+            if name in reuse:
+                folder = shipped(name)
+            else:
+                folder = Path(tmp) / name
+                run_scenario(scenario, folder, plots=False)
             out[name] = {f: hashlib.sha256((folder / f).read_bytes()).hexdigest() for f in FILES}
     return out
 

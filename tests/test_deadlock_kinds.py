@@ -108,13 +108,9 @@ def test_a_trace_that_cannot_be_rebuilt_is_unknown_and_counted():
 
 
 @pytest.fixture(scope="module")
-def shipped(tmp_path_factory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("kinds")
-    out = {}
-    for path in SCENARIOS:
-        out[path.stem] = root / path.stem
-        run_scenario(load_scenario(path), out[path.stem], plots=False)
-    return out
+def shipped(shipped_run) -> dict[str, Path]:
+    # Each run_scenario(load_scenario(path), folder, plots=False), made once per session.
+    return {path.stem: shipped_run(path.stem) for path in SCENARIOS}
 
 
 def test_every_deadlock_of_every_shipped_scenario_has_a_kind(shipped):

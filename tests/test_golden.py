@@ -11,6 +11,6 @@ golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(golden)
 
 
-def test_result_files_are_byte_identical_to_the_golden_hashes():
+def test_result_files_are_byte_identical_to_the_golden_hashes(shipped_run):
     expected = json.loads(golden.GOLDEN.read_text())
-    assert golden.hashes() == expected
+    assert golden.hashes(shipped_run) == expected

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from workshop_sim.analysis.check import check_results_dir
-from workshop_sim.run import run_scenario
 from workshop_sim.scenario.load import load_scenario
 
 SCENARIOS = sorted((Path(__file__).parent.parent / "scenarios").glob("*.yaml"))
@@ -18,10 +18,10 @@ def test_scenarios_are_shipped():
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
-def test_shipped_scenario_completes_and_is_clean(path, tmp_path):
+def test_shipped_scenario_completes_and_is_clean(path, shipped_run):
     scenario = load_scenario(path)
-    out = tmp_path / path.stem
-    result = run_scenario(scenario, out, plots=False)
-    assert result.metrics["unfinished_tasks"] == []
-    assert result.metrics["tasks_completed"] == len(scenario.tasks)
+    out = shipped_run(path.stem)  # run_scenario(scenario, out, plots=False), once per session
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["unfinished_tasks"] == []
+    assert metrics["tasks_completed"] == len(scenario.tasks)
     assert check_results_dir(out) == []
