@@ -73,8 +73,14 @@ def scenario_text(size: int, density: float) -> str:
     )
 
 
-def measure(tree: Path, command: str, scenario: Path, work: Path, cells: int, cap: float) -> dict:
-    """One command from ``tree`` in a child: status, wall and CPU seconds, peak MB."""
+def measure(
+    tree: Path, command: str, scenario: Path, work: Path, cells: int, cap: float, memory: int
+) -> dict:
+    """One command from ``tree`` in a child: status, wall and CPU seconds, peak MB.
+
+    The child may use ``cap`` CPU seconds and ``memory`` bytes of address space: on a
+    shared machine an old tree's graph of a million cells must not take every gigabyte.
+    """
     report = work / "usage.json"
     report.unlink(missing_ok=True)
     out = work / "out"
@@ -85,13 +91,14 @@ def measure(tree: Path, command: str, scenario: Path, work: Path, cells: int, ca
     cmd = [sys.executable, "-c", CHILD, str(cells), str(report), *argv]
     env = {**os.environ, "PYTHONPATH": str(tree)}
 
-    def cpu_cap() -> None:
+    def caps() -> None:
         resource.setrlimit(resource.RLIMIT_CPU, (int(cap), int(cap) + 5))
+        resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
 
     wall = time.perf_counter()
     try:
         done = subprocess.run(
-            cmd, cwd=tree, env=env, capture_output=True, text=True, preexec_fn=cpu_cap,
+            cmd, cwd=tree, env=env, capture_output=True, text=True, preexec_fn=caps,
             timeout=8 * cap + 60,
         )  # fmt: skip
     except subprocess.TimeoutExpired:
@@ -99,8 +106,11 @@ def measure(tree: Path, command: str, scenario: Path, work: Path, cells: int, ca
     wall = time.perf_counter() - wall
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["?"])[-1]
-        status = f"CPU cap {cap:.0f} s" if done.returncode in (-24, 152, -9) else last[:100]
-        return {"status": status}
+        if done.returncode in (-24, 152, -9):  # SIGXCPU, or SIGKILL at the hard limit
+            return {"status": f"CPU cap {cap:.0f} s"}
+        if "MemoryError" in done.stderr or "std::bad_alloc" in done.stderr:
+            return {"status": f"memory cap {memory / 2**30:.0f} GB"}
+        return {"status": last[:100]}
     return {"status": "ok", "wall_s": wall, **json.loads(report.read_text())}
 
 
@@ -111,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", help="commit to compare with (a git worktree of it)")
     parser.add_argument("--commands", default=",".join(COMMANDS), help="comma-separated")
     parser.add_argument("--cpu-cap", type=float, default=300.0, help="CPU seconds per command")
+    parser.add_argument("--memory-cap", type=float, default=8.0, help="GB per command")
     args = parser.parse_args(argv)
     commands = [c.strip() for c in args.commands.split(",")]
     unknown = [c for c in commands if c not in COMMANDS]
@@ -130,14 +141,14 @@ def main(argv: list[str] | None = None) -> int:
         small.write_text(scenario_text(20, args.density))
         large.write_text(scenario_text(args.size, args.density))
         cells = args.size * args.size
+        memory = int(args.memory_cap * 2**30)
         rows = []
         for label, tree in trees:
             for command in commands:  # compiles the tree's kernels
-                measure(tree, command, small, work, cells, args.cpu_cap)
+                measure(tree, command, small, work, cells, args.cpu_cap, memory)
             for command in commands:
-                rows.append(
-                    (label, command, measure(tree, command, large, work, cells, args.cpu_cap))
-                )
+                usage = measure(tree, command, large, work, cells, args.cpu_cap, memory)
+                rows.append((label, command, usage))
     finally:
         if args.baseline:
             subprocess.run(
