@@ -172,8 +172,9 @@ def test_reservation_waits_out_a_repair_where_there_is_no_way_round():
 @pytest.mark.parametrize("policy", ["none", "reservation", "pibt"])
 def test_a_requeued_task_is_picked_up_by_another_agv(policy):
     # A breaks at 0,3 on its way to J's pickup; J goes back to the queue and B, idle,
-    # takes it (under reservation from 2,1: B stepped off A's dropoff at 0).  The run
-    # ends with J delivered, A perhaps still under repair.
+    # takes it (under reservation from 2,1: B stepped off A's dropoff at 0; under pibt
+    # round the broken A, not waiting for its repair).  The run ends with J delivered,
+    # A perhaps still under repair.
     r, events, moves = run(
         AISLE,
         [("A", (0, 0)), ("B", (2, 0))],
@@ -194,12 +195,14 @@ def test_a_requeued_task_is_picked_up_by_another_agv(policy):
         "A 0,2->0,3 2-3",
     ]
     assert events[-1].endswith("B J completed at=2,0")
-    assert r.metrics["makespan"] == {"none": 19, "reservation": 18, "pibt": 44}[policy]
+    assert r.metrics["makespan"] == {"none": 19, "reservation": 18, "pibt": 19}[policy]
 
 
 def test_pibt_holds_a_broken_agv_as_a_fixed_obstacle_and_it_resumes_after_the_repair():
-    # A breaks at 0,3 carrying J; B, heading along row 0 for 0,4, stands behind it at 0,2
-    # until the repair (PIBT follows its distance table, which ignores the broken AGV).
+    # A breaks at 0,3 carrying J; B, heading for 0,4, whose way along row 0 runs through
+    # A's cell, is led round it along row 2 and delivers at 11, long before the repair.
+    # Repaired, A pushes B, parked at 0,4, ahead of it; A breaks again at 1,5 and B
+    # goes back to 0,4 the long way round.
     _r, events, moves = run(
         AISLE,
         [("A", (0, 0)), ("B", (2, 0))],
@@ -213,17 +216,18 @@ def test_pibt_holds_a_broken_agv_as_a_fixed_obstacle_and_it_resumes_after_the_re
     )
     assert events == [
         "3.000 A J breakdown at=0,3",
+        "11.000 B K completed at=0,4",
         "33.000 A J repaired at=0,3",
-        "36.000 A J breakdown at=1,5",
-        "36.000 B K completed at=0,4",
-        "66.000 A J repaired at=1,5",
-        "67.000 A J completed at=2,5",
+        "39.000 A J breakdown at=1,5",
+        "69.000 A J repaired at=1,5",
+        "70.000 A J completed at=2,5",
     ]
-    assert moves[6:10] == [
-        "B 0,1->0,2 6-7",
-        "A 0,3->0,4 33-34",
-        "A 0,4->0,5 34-35",
-        "B 0,2->0,3 34-35",
+    assert moves[3:5] + moves[10:13] == [
+        "B 2,0->2,1 3-4",
+        "B 2,1->2,2 4-5",
+        "B 0,5->0,4 10-11",
+        "B 0,4->0,5 33-34",
+        "A 0,3->0,4 34-35",
     ]
 
 

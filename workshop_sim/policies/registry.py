@@ -308,10 +308,9 @@ register(
         problems=scenario_problems,
         mapf=MapfSupport(one_shot=pibt_solve, connectivity=(4,)),
         # Turns, handling and the moves a speed zone slows take whole ticks; every move goes
-        # along the successors of a one-way map; a broken-down AGV is held on its cell
-        # (policies/pibt/policy.py). Its charging trips can leave a job undone, so
-        # batteries stay refused.
-        features=frozenset({"turning", "handling", "lanes", "speed-zones", "failures"}),
+        # along the successors of a one-way map; a broken-down or charging AGV is held on its
+        # cell, and the others are led round it (policies/pibt/policy.py).
+        features=frozenset({"turning", "handling", "lanes", "speed-zones", "failures", "battery"}),
     )
 )
 register(

@@ -35,9 +35,16 @@ turn when the turn ends.  When its task goes back to the queue, it parks where i
 broke down once repaired.
 
 With batteries (:mod:`workshop_sim.sim.charging`) a trip to a charger or its queue is a
-leg, and PIBT holds the AGV on its cell while it waits for the charger and while it
-charges; each leg of a job then logs a ``planned`` event (its ``reason`` and ``to``),
-from which ``check`` knows the loaded legs.
+leg.  An AGV waiting for the charger is parked on its place (it can be pushed aside, and
+comes back); a charging one is held on the charger, a fixed obstacle as a broken one is.
+Each leg of a job then logs a ``planned`` event (its ``reason`` and ``to``), from which
+``check`` knows the loaded legs.
+
+PIBT's distance tables ignore other AGVs.  An AGV one of whose shortest ways runs
+through a fixed obstacle is led by a table of the map without the fixed obstacles'
+cells, when that leaves it a way; otherwise it waits behind them.  An AGV arriving
+where a parked AGV it pushed aside wants to be takes the cell: the pushed one parks
+where it stands, so that the two do not push each other off the cell for ever.
 
 Only 4-connected maps with one speed for all AGVs qualify; anything else is
 refused before the run starts, as are capacity zones (the registry's
@@ -50,13 +57,14 @@ import math
 from collections.abc import Generator
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import simpy
 
 from workshop_sim.core.cell import Cell
 from workshop_sim.core.errors import UserError
 from workshop_sim.core.trace import format_detail
 from workshop_sim.policies.pibt.options import PibtOptions
-from workshop_sim.policies.pibt.planner import Pibt, workshop_problem
+from workshop_sim.policies.pibt.planner import FAR, Pibt, workshop_problem
 from workshop_sim.sim import breakdown
 from workshop_sim.sim.breakdown import TaskHandedBack
 from workshop_sim.sim.policy import ControlledAgv, MotionController
@@ -181,6 +189,14 @@ class PibtTraffic(MotionController):
         self._standing: set[int] = set()
         # Broken down: held on their cells until repaired.
         self._broken: set[int] = set()
+        # Charging: held on the charger until charged.
+        self._charging: set[int] = set()
+        #: Where AGVs stand for long (broken, charging), and the tables to goals round them.
+        self._fixed: frozenset[Cell] = frozenset()
+        self._round: dict[Cell, np.ndarray] = {}
+        #: Per AGV led round the cells held for long or not: (those cells, its goal, its steps
+        #: left) when last decided.
+        self._led: dict[int, tuple[frozenset[Cell], Cell, int]] = {}
         workshop.env.process(self._run())
 
     def serve(self, agv: ControlledAgv, task: TaskSpec) -> Generator[simpy.Event, Any, None]:
@@ -188,10 +204,14 @@ class PibtTraffic(MotionController):
 
         The AGV loads and unloads (if it has handling) standing, held, between them.
         """
-        legs = iter(range(len(task.visits)))
+        visits = [tuple(v) for v in task.visits]
+        done = 0  # the visits before this one were reached
 
         def drive(agv: ControlledAgv, goal: Cell) -> Generator[simpy.Event, Any, None]:
-            leg = next(legs)
+            nonlocal done
+            # A visit where the AGV already stands is no leg: the next one to ``goal`` is.
+            leg = visits.index(tuple(goal), done)
+            done = leg + 1
             if self.ws.charging is not None:
                 # The energy check reads the loaded legs from these (docs/energy.md).
                 self.ws.log(
@@ -230,7 +250,20 @@ class PibtTraffic(MotionController):
         ):
             del self._arrival[i]
             # Parked again, it keeps the cell it arrived at as its goal.
+            self._give_up_goal_of(i)
             arrived.succeed()
+
+    def _give_up_goal_of(self, i: int) -> None:
+        """Make every parked AGV that wants the cell AGV ``i`` arrived at park where it stands.
+
+        It was pushed off the cell on ``i``'s way there; were both to keep the cell as
+        their goal, they would push each other off it and back for ever.
+        """
+        goals = self.pibt.goals
+        agvs = self.ws.agvs
+        for j in np.flatnonzero(goals == goals[i]).tolist():
+            if j != i and j not in self._arrival:
+                self.pibt.set_goal(j, agvs[j].cell)
 
     def _turn(self, agv: ControlledAgv, heading: int) -> Generator[simpy.Event, Any, None]:
         """AGV turns to ``heading`` on the spot, held; its leg may end once it has."""
@@ -246,12 +279,21 @@ class PibtTraffic(MotionController):
             yield from self.drive(agv, goal)
 
     def hold(self, agv: ControlledAgv) -> None:
-        """Hold ``agv`` on its cell (it charges, or waits for a charger)."""
-        self._standing.add(agv.index)
+        """Hold a charging ``agv`` on its charger, a fixed obstacle, until it is charged."""
+        self._charging.add(agv.index)
+
+    def stand_by(
+        self, agv: ControlledAgv, granted: simpy.Event
+    ) -> Generator[simpy.Event, Any, None]:
+        """``agv`` waits for a charger parked on its place, not held: PIBT may push it aside
+        (off the way to the charger it waits for, say), and it comes back."""
+        self.release(agv)
+        yield granted
 
     def release(self, agv: ControlledAgv) -> None:
         """Let ``agv`` be pushed again; parked, it keeps its cell as its goal."""
-        self._standing.discard(agv.index)
+        self._charging.discard(agv.index)
+        self._standing.discard(agv.index)  # held at the end of its trip
         self.pibt.set_goal(agv.index, agv.cell)
 
     # -- breakdowns --------------------------------------------------------------------
@@ -284,12 +326,67 @@ class PibtTraffic(MotionController):
         else:
             self._arrive(agv.index)
 
+    # -- fixed obstacles ------------------------------------------------------------------
+    def _lead_round_fixed(self) -> None:
+        """Lead every AGV whose way runs through a cell held for long (a broken or a
+        charging AGV's) round it, when there is a way round.
+
+        The distance tables ignore other AGVs, so without this an AGV would wait
+        behind the obstacle, its next cell being the obstacle's, until the
+        obstacle moves.  An AGV is led round only when a fixed cell lies on one of
+        its shortest ways (its steps to the cell and the cell's to its goal make its
+        own): the others keep their goal's shared table.  The decision stands while
+        the AGV gets nearer its goal and the fixed cells stay.
+        """
+        agvs, pibt = self.ws.agvs, self.pibt
+        fixed = frozenset(agvs[i].cell for i in self._broken | self._charging)
+        if fixed != self._fixed:
+            self._fixed, self._round = fixed, {}
+        if not fixed and not self._led:
+            return
+        config, goals, cells = pibt.config, pibt.goals, pibt.distances.cells
+        for i in range(len(agvs)):
+            if i in self._broken or i in self._charging:
+                continue
+            if config[i] == goals[i]:
+                self._led.pop(i, None)  # decided afresh once pushed off it
+                continue
+            goal = cells[goals[i]]
+            led = self._led.get(i)
+            if led is not None and led[:2] == (fixed, goal) and pibt.distance(i) < led[2]:
+                continue
+            pibt.set_goal(i, goal)  # its goal's own table
+            if self._on_way(config[i], goal):
+                table = self._round.get(goal)
+                if table is None:
+                    table = self._round[goal] = pibt.table(goal, fixed - {goal})
+                if table[config[i]] != FAR:  # else it waits for the way through
+                    pibt.guide(i, table)
+            if fixed:
+                self._led[i] = (fixed, goal, pibt.distance(i))
+            else:
+                self._led.pop(i, None)
+
+    def _on_way(self, u: int, goal: Cell) -> bool:
+        """Whether a fixed cell (but ``goal``) lies on a shortest way from node ``u`` to it."""
+        pibt = self.pibt
+        own = pibt.table(goal)
+        here = int(own[u])
+        if here == FAR:
+            return False
+        index = pibt.distances.index
+        return any(
+            c != goal and int(pibt.table(c)[u]) + int(own[index[c]]) == here for c in self._fixed
+        )
+
     def _run(self) -> Generator[simpy.Event, Any, None]:
         env, agvs = self.ws.env, self.ws.agvs
         while True:
             # Step only once the instant's assignments have set their goals.
             yield EndOfInstant(env)
-            there = self.pibt.step(sorted(self._turning | self._standing | self._broken))
+            self._lead_round_fixed()
+            held = self._turning | self._standing | self._broken | self._charging
+            there = self.pibt.step(sorted(held))
             for i, _, heading in self.pibt.turned:
                 self._turning.add(i)
                 env.process(self._turn(agvs[i], heading))
