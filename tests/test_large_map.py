@@ -1,10 +1,12 @@
 """Large maps: the graph built as it is read equals the eager one, its arrays equal the
 graph's, and ``validate`` and an A* run on a moderate map build no networkx graph."""
 
+import dataclasses
+
 import networkx as nx
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from workshop_sim.core.grid import GridMap
@@ -12,8 +14,11 @@ from workshop_sim.core.grid_graph import lazy_graph, untouched_grid
 from workshop_sim.core.traffic import DIRECTIONS
 from workshop_sim.io.movingai import MapFormatError, read_map
 from workshop_sim.planning.graph_arrays import GraphArrays, graph_arrays
+from workshop_sim.run import simulation
 from workshop_sim.run.simulation import simulate
+from workshop_sim.run.testing import event_lines, move_lines, random_workshops
 from workshop_sim.scenario.load import load_scenario_text
+from workshop_sim.scenario.model import CoordinationSpec
 from workshop_sim.scenario.traffic_checks import DirectedReach
 
 
@@ -170,3 +175,22 @@ def test_a_1000x1000_map_file_reads_whole(tmp_path):
 def test_a_map_file_reports_its_first_problem(tmp_path, rows, message):
     with pytest.raises(MapFormatError, match=message):
         read_map(_map_file(tmp_path, rows, width=3))
+
+
+def _eager(grid):
+    return grid.to_graph()
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_workshops(), st.sampled_from(["none", "load-balancing", "reservation", "pibt"]))
+def test_a_run_on_the_lazy_graph_is_the_run_on_the_eager_graph(scenario, policy):
+    if policy == "pibt" and scenario.grid.connectivity != 4:
+        policy = "none"  # pibt moves on 4-connected maps only
+    scenario = dataclasses.replace(scenario, coordination=CoordinationSpec(policy))
+    lazy = simulate(scenario)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(simulation, "lazy_graph", _eager)
+        eager = simulate(scenario)
+    assert move_lines(lazy) == move_lines(eager)
+    assert event_lines(lazy) == event_lines(eager)
+    assert lazy.metrics == eager.metrics
