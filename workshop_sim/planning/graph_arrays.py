@@ -22,10 +22,12 @@ refuses them otherwise), and :meth:`GraphArrays.edge_data` writes both.
 
 :func:`graph_arrays` keeps one object per graph (on the graph object, so that the
 two are freed together) and builds a new one when the graph's node or edge
-count changes.  What is derived from the arrays and must live as long as they
-do (the array search and its caches, the balancer's preset ranges) is kept
-with them by :meth:`GraphArrays.attached`, so a graph has one cache, whichever
-modules read it.
+count changes.  The graph of a grid built as it is read
+(:func:`~workshop_sim.core.grid_graph.lazy_graph`) is numbered from the grid itself
+(:meth:`GraphArrays.from_grid`), so that the array search never reads it whole.
+What is derived from the arrays and must live as long as they do (the array
+search and its caches, the balancer's preset ranges) is kept with them by
+:meth:`GraphArrays.attached`, so a graph has one cache, whichever modules read it.
 """
 
 from __future__ import annotations
