@@ -20,6 +20,17 @@ tasks: [{id: J, dropoff: [0, 5], release: 5}]
 coordination: {policy: reservation}
 """
 
+#: A charges on C for 860 T; B could do its job on the shortest route, but not while
+#: waiting out A's dwell at 3.6 kW standing.
+HAND_BACK = (
+    DWELL.replace(
+        "initial: 0.5, per_metre_empty: 0.1}",
+        "initial: 0.05, per_metre_empty: 0.1, standing_power: 3.6}",
+    )
+    .replace("charge_below: 0.6", "charge_below: 0.1")
+    .replace("initial: 1}", "initial: 0.14}")
+)
+
 #: B waits for the charger A takes, where it stands: on 0,0, the dropoff of D's job.
 WAIT = """\
 name: wait
@@ -117,6 +128,31 @@ def test_an_aside_booked_during_the_trip_to_the_charger_is_driven_after_the_char
         "411.000 A charge:C charge_end at=0,2 soc=0.900000",
         "411.000 A  yielded reason=aside-for-B from=0,2 to=1,2",
         "416.000 B J completed at=0,5",
+    ]
+
+
+def test_a_job_whose_booked_schedule_leaves_too_little_charge_is_handed_back(tmp_path):
+    # B's schedule waits 856 T for A's dwell: at the dropoff it would have 0.049 of its
+    # charge, less than the way to the charger and half the reserve (0.055). It hands the
+    # job back and charges first; A, charged, takes it.
+    r = clean_run(HAND_BACK, tmp_path)
+    assert event_lines(r) == [
+        "0.000 A charge:C to_charger charger=C soc=0.050000",
+        "1.000 A charge:C charge_start at=0,2 charger=C soc=0.040000",
+        "5.000  J released priority=0.0",
+        "5.000 B J assigned from=0,0 distance=5.000000 eta=10.000000",
+        "5.000 B J planned reason=dropoff to=0,5 cells=6 length=861.000000 wait=856.000000",
+        "5.000 B J requeued task=J",
+        "5.000 B charge:C to_charger charger=C soc=0.139500",
+        "5.000 B charge:C charger_wait_start charger=C at=0,0",
+        "861.000 A charge:C charge_end at=0,2 soc=0.900000",
+        "861.000 A J assigned from=0,2 distance=3.000000 eta=866.000000",
+        "861.000 A J planned reason=dropoff to=0,5 cells=5 length=4.000000 wait=0.000000",
+        "861.000 A  yielded reason=aside-for-B from=0,2 to=1,2",
+        "861.000 B charge:C charger_wait_end charger=C waited=856.000000",
+        "862.000 B charge:C planned_wait cell=0,1 until=864.000000",
+        "865.000 B charge:C charge_start at=0,2 charger=C soc=0.033700",
+        "866.000 A J completed at=0,5",
     ]
 
 

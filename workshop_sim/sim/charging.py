@@ -21,7 +21,12 @@ A charging trip is the pseudo-task ``charge:NAME``: its moves carry that task
 id, and it is a leg to the charger cell followed by a dwell there.  An AGV
 that finds the charger taken waits at the first free cell of its queue, else
 where it stands when it decides to charge (the dropoff of its last job, or
-where it parks), holding that cell.
+where it parks), holding that cell.  Under a motion controller the controller
+drives the trips: it may book the charging dwell with the trip to the charger
+(:meth:`Charging.dwell`, ``reservation``), else it holds the AGV on the charger
+while it charges; it keeps a waiting AGV as it chooses
+(:meth:`~workshop_sim.sim.policy.MotionController.stand_by`: ``reservation``
+moves it aside like a parked AGV, ``pibt`` holds it).
 """
 
 from __future__ import annotations
@@ -330,16 +335,28 @@ class Charging:
             return False  # a controller's bookings are its own
         if agv.cell == tuple(task.dropoff):
             return False  # it delivers here
-        b = meter.battery
-        # Handed back, it drives to the charger empty.
-        trip = b.fraction(b.drive_energy(self.to_charger(agv.cell), loaded=False))
-        if meter.soc_at(self.ws.now) >= trip + self.strategy.reserve / 2:
+        if meter.soc_at(self.ws.now) >= self.floor(agv, agv.cell):
             return False
+        self.hand_back(agv)
+        return True
+
+    def floor(self, agv: Agv, cell: Cell) -> float:
+        """The least SoC ``agv`` may have on ``cell`` on a job: enough to drive to the nearest
+        charger from there empty with half the reserve left (:meth:`hands_back`)."""
+        meter = agv.energy
+        assert meter is not None
+        b = meter.battery
+        trip = b.fraction(b.drive_energy(self.to_charger(cell), loaded=False))
+        return trip + self.strategy.reserve / 2
+
+    def hand_back(self, agv: Agv) -> None:
+        """``agv`` hands its job back to the queue (``requeued``) to charge first."""
+        task, meter = agv.task, agv.energy
+        assert task is not None and meter is not None
         self.ws.log(agv.id, task.id, "requeued", format_detail(task=task.id))
         agv.task = None
         meter.loaded = False
         agv.dispatcher.requeue(task)
-        return True
 
     def charge_first(self, agv: Agv, task: TaskSpec) -> None:
         """Send the idle ``agv``, which cannot do ``task``, to charge enough for it."""

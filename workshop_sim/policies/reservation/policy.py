@@ -113,6 +113,7 @@ from workshop_sim.policies.reservation.batch import Request, plan_batch
 from workshop_sim.policies.reservation.options import ReservationOptions
 from workshop_sim.policies.reservation.planner import Commitment, PlanOutcome, ReservationPlanner
 from workshop_sim.policies.reservation.schedule import Schedule
+from workshop_sim.sim.breakdown import TaskHandedBack
 from workshop_sim.sim.policy import (
     ArrivalEstimates,
     ControlledAgv,
@@ -263,6 +264,14 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         """
         self._visited[agv.id] = 0
         yield from self._book_task(agv, task)
+        if self._short_of_charge(agv, task):
+            # Withdrawn as a breakdown and its repair withdraw bookings, then handed back.
+            self.on_breakdown(agv)
+            self.on_repaired(agv)
+            charging = self.ws.charging
+            assert charging is not None
+            charging.hand_back(agv)
+            raise TaskHandedBack
         # Drive up to the dropoff; what is booked after it (the way to a
         # parking cell, asides) is driven as a parked AGV, so that the
         # dispatcher may give this AGV its next task at once.
@@ -318,6 +327,48 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             self._deliver(ws, [own])
         if offset:
             self._first_visit[id(own)] = offset
+
+    def _short_of_charge(self, agv: ControlledAgv, task: TaskSpec) -> bool:
+        """Whether the schedule booked for ``task`` leaves ``agv`` too little charge.
+
+        The dispatcher judged the job on the shortest routes; the schedule
+        booked may be longer and wait on the way.  Its drain is reckoned as the
+        meter will drain it (what is booked before it too): when it would leave
+        the AGV, at the dropoff, with less than the way to the nearest charger
+        and half the reserve (:meth:`~workshop_sim.sim.charging.Charging.floor`),
+        the job is handed back and the AGV charges first; not when it is
+        charged to ``charge_until`` already (no charge would help it then).
+        """
+        charging, meter = self.ws.charging, agv.energy
+        if charging is None or meter is None:
+            return False
+        now = self.ws.now
+        soc = meter.soc_at(now)
+        if soc >= charging.strategy.charge_until - 1e-9:
+            return False
+        b = meter.battery
+        edges = self.ws.graph.edges
+        handling = self._handling(task) or (0.0,) * len(task.visits)
+        t = now
+        for booking in self._booked[agv.id]:
+            s = booking.schedule
+            own = booking.reason == "task"
+            # A task's schedule: up to its dropoff (it parks after), loaded from its pickup.
+            last = s.reached[-1] if own else len(s.moves)
+            loaded_from = s.reached[0] if own and task.pickup is not None else last
+            for k, m in enumerate(s.moves[:last]):
+                if own and k in s.reached:
+                    dwell = handling[s.reached.index(k)]
+                    soc = b.soc_after_drain(soc, b.handling_energy(dwell))
+                    t += dwell
+                soc = b.soc_after_drain(soc, b.standing_energy(max(0.0, m.t_depart - t)))
+                drive = b.drive_energy(edges[m.src, m.dst]["length"], k >= loaded_from)
+                soc = b.soc_after_drain(soc, drive)
+                t = m.t_arrive
+            if own:
+                soc = b.soc_after_drain(soc, b.handling_energy(handling[-1]))
+                return soc < charging.floor(agv, s.cells[last])
+        return False
 
     def _handling(self, task: TaskSpec) -> tuple[float, ...]:
         """T of handling at each visit of ``task``, in order; empty when it has none.
@@ -484,11 +535,16 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
         attempt = 0
         trip: Commitment | None = None
         while True:
-            if queue and (trip is None or any(c is trip for c in queue)):
+            if trip is not None and not any(c is trip for c in queue):
+                # The trip is driven: done at the goal once its dwell (if any) is booked;
+                # what is booked after it waits.  Else a cut ended it short.
+                if agv.cell == goal and (not dwelling or self._dwell_booked(agv)):
+                    return
+                trip = None
+            if queue:
                 yield from self._drive(agv, queue.popleft())
                 continue
-            # Driven up to the trip: done there, once its dwell (if any) is booked.
-            if agv.cell == goal and (not dwelling or self._dwell_booked(agv, trip)):
+            if agv.cell == goal and not dwelling:
                 return
             weight = self._weight(ws, agv.id, ws.now)
             if dwelling:
@@ -512,10 +568,10 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
 
-    def _dwell_booked(self, agv: ControlledAgv, trip: Commitment | None) -> bool:
-        """Whether ``trip``, booked and driven, still has its charging dwell booked."""
+    def _dwell_booked(self, agv: ControlledAgv) -> bool:
+        """Whether the charging dwell booked with ``agv``'s trip still stands."""
         charging = self.ws.charging
-        return trip is not None and charging is not None and charging.booked_dwell(agv) is not None
+        return charging is not None and charging.booked_dwell(agv) is not None
 
     def _book_charge(self, agv: ControlledAgv, charger: Cell, weight: Weight) -> PlanOutcome:
         """Book ``agv``'s trip to ``charger`` with the charging dwell at its end (not delivered).
