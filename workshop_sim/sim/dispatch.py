@@ -57,6 +57,7 @@ from __future__ import annotations
 from collections.abc import Generator, Sequence
 from itertools import pairwise
 from typing import TYPE_CHECKING, Any
+from weakref import WeakKeyDictionary
 
 import numpy as np
 import simpy
@@ -184,12 +185,23 @@ def own_routes(ws: Any, tasks: Sequence[TaskSpec]) -> np.ndarray:
     """
     search = _search(ws)
     index = search.index
+    # Kept per search (one per graph): a task's route is asked for in every round it waits,
+    # and a map with more endpoints than the search caches tables would recompute them.
+    known = _OWN_ROUTES.setdefault(search, {})
     out = np.zeros(len(tasks))
     for j, task in enumerate(tasks):
         visits = task.visits
-        # The table to a goal holds every cell's distance to it, so a -> b is read at a.
-        out[j] = sum(float(search.distances(b)[index[a]]) for a, b in pairwise(visits))
+        route = known.get(visits)
+        if route is None:
+            # The table to a goal holds every cell's distance to it, so a -> b is read at a.
+            route = sum(float(search.distances(b)[index[a]]) for a, b in pairwise(visits))
+            known[visits] = route
+        out[j] = route
     return out
+
+
+#: Own route lengths by the cells a task visits, per grid search.
+_OWN_ROUTES: WeakKeyDictionary[Any, dict[tuple[Cell, ...], float]] = WeakKeyDictionary()
 
 
 def _energy_feasible(
