@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from workshop_sim.core.errors import UserError
 from workshop_sim.core.grid import GridMap
 from workshop_sim.core.grid_graph import lazy_graph, untouched_grid
 from workshop_sim.core.traffic import DIRECTIONS
@@ -194,3 +195,27 @@ def test_a_run_on_the_lazy_graph_is_the_run_on_the_eager_graph(scenario, policy)
     assert move_lines(lazy) == move_lines(eager)
     assert event_lines(lazy) == event_lines(eager)
     assert lazy.metrics == eager.metrics
+
+
+_ZONE = "zones: [{name: S, cells: [[1, 1]], speed_limit: 0.5}]\n"
+
+
+@pytest.mark.parametrize(
+    ("change", "where", "reader"),
+    [
+        (("policy: none", "policy: reservation"), "coordination.policy", "policy reservation"),
+        (("astar}", "astar-networkx}"), "planner.algorithm", "planner astar-networkx"),
+        (("none}\n", "none}\n" + _ZONE), "zones.0.speed_limit", "a speed zone"),
+    ],
+)
+def test_what_reads_the_whole_graph_is_refused_a_large_map(change, where, reader):
+    text = _open_map(300, 300).replace(*change)
+    with pytest.raises(UserError) as refused:
+        load_scenario_text(text, "s.yaml")
+    (line,) = str(refused.value).splitlines()
+    assert f": {where}: {reader}" in line
+    assert line.endswith(
+        "reads the whole road network: at most 65536 map cells, this 300x300 map has 90000 "
+        "(a documented limit, see docs/scenarios.md)"
+    )
+    assert load_scenario_text(_open_map(256, 256).replace(*change))  # at the limit

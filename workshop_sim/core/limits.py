@@ -48,6 +48,13 @@ MAX_METRICS_BYTES = 16 * MAX_FILE_BYTES
 #: memory grow with the cells; ``docs/scenarios.md`` says what a run at this limit costs.
 MAX_CELLS = 1000 * 1000
 
+#: Cells of a map whose whole road network a run reads: under a policy other than ``none``
+#: (the balancer's weights, reservations and PIBT read every edge), a planner other than
+#: ``astar`` (the colony and networkx search the graph) or speed zones (their limits are put
+#: on the edges).  The graph costs about 6 GB at 1000 x 1000 (``docs/performance.md``), so
+#: these keep the 256 x 256 bound, at which a run answers within a minute and 1 GB.
+MAX_GRAPH_CELLS = 256 * 256
+
 #: Largest ``.map`` file read (bytes): every cell plus a line end per row, and a header.
 MAX_MAP_FILE_BYTES = 2 * MAX_CELLS + 65_536
 

@@ -616,6 +616,33 @@ class _Resolution:
             problem = colony_work_problem(p.params(), cells)
             if problem:
                 self.error(("planner", "ants" if p.ants is not None else "iterations"), problem)
+            if cells > limits.MAX_GRAPH_CELLS:
+                self._whole_graph(cells)
+
+    def _whole_graph(self, cells: int) -> None:
+        """A map above :data:`~workshop_sim.core.limits.MAX_GRAPH_CELLS` cells is refused to
+        what reads its whole road network (only A* under ``none`` reads what it passes)."""
+        from workshop_sim.planning import PLANNERS
+
+        doc = self.doc
+        algorithm = doc.planner.algorithm
+        reader: tuple[KeyPath, str] | None = None
+        if doc.coordination.policy != "none":
+            reader = ("coordination", "policy"), f"policy {doc.coordination.policy}"
+        elif algorithm in PLANNERS and not PLANNERS[algorithm].on_arrays:
+            reader = ("planner", "algorithm"), f"planner {algorithm}"
+        else:
+            zone = next((k for k, z in enumerate(doc.zones) if z.speed_limit is not None), None)
+            if zone is not None:
+                reader = self.item_path("zones", zone, "speed_limit"), "a speed zone"
+        if reader is not None:
+            assert self.grid is not None
+            self.error(
+                reader[0],
+                f"{reader[1]} reads the whole road network: at most {limits.MAX_GRAPH_CELLS} "
+                f"map cells, this {self.grid.rows}x{self.grid.cols} map has {cells} "
+                "(a documented limit, see docs/scenarios.md)",
+            )
 
     def check_ranges(self) -> None:
         """Cell size and speeds within their documented ranges (:mod:`workshop_sim.core.limits`)."""
