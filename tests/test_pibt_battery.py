@@ -111,7 +111,7 @@ def test_an_agv_goes_round_a_charging_one(tmp_path):
 
 
 #: Both AGVs below charge_below at 0 on a 4 x 4 floor; B waits where it stands, beside
-#: the charger, on A's way to it.
+#: the charger, on A's shortest way to it.
 QUEUE = """\
 name: queue
 map: {grid: "....\\n....\\n....\\n....", connectivity: 4}
@@ -124,7 +124,7 @@ coordination: {policy: pibt}
 """
 
 
-def test_an_agv_waiting_for_a_charger_makes_way_to_it(tmp_path):
+def test_an_agv_waiting_for_a_charger_is_gone_round(tmp_path):
     s = load_scenario_text(QUEUE)
     r = simulate(s)
     assert event_lines(r) == [
@@ -134,32 +134,55 @@ def test_an_agv_waiting_for_a_charger_makes_way_to_it(tmp_path):
         "0.000 A charge:C to_charger charger=C soc=0.300000",
         "0.000 B charge:C to_charger charger=C soc=0.300000",
         "0.000 B charge:C charger_wait_start charger=C at=0,1",
-        "3.000 A charge:C charge_start at=0,2 charger=C soc=0.300000",
-        "93.000 A charge:C charge_end at=0,2 soc=0.800000",
-        "93.000 B charge:C charger_wait_end charger=C waited=93.000000",
-        "96.000 B charge:C charge_start at=0,2 charger=C soc=0.300000",
-        "186.000 B charge:C charge_end at=0,2 soc=0.800000",
+        "4.000 A charge:C charge_start at=0,2 charger=C soc=0.300000",
+        "94.000 A charge:C charge_end at=0,2 soc=0.800000",
+        "94.000 B charge:C charger_wait_end charger=C waited=94.000000",
+        "97.000 B charge:C charge_start at=0,2 charger=C soc=0.300000",
+        "187.000 B charge:C charge_end at=0,2 soc=0.800000",
         "300.000  J0 released priority=0.0",
         "300.000 A J0 assigned from=0,3 distance=3.000000",
         "300.000 A J0 planned reason=dropoff to=3,3",
         "303.000 A J0 completed at=3,3",
     ]
-    # B steps aside for A and back; A, charged, is pushed off the charger by B and parks
-    # where it was pushed to (both keeping the charger as their goal, they would push
-    # each other off it for ever).
+    # A goes round B (4 m, not 2); charged, it is pushed off the charger by B and parks
+    # where it was pushed to (both keeping the charger as their goal, they would push each
+    # other off it for ever).
     assert move_lines(r) == [
-        "B 0,1->1,1 0-1",
-        "A 0,0->0,1 1-2",
-        "A 0,1->0,2 2-3",
-        "B 1,1->0,1 3-4",
-        "A 0,2->0,3 94-95",
-        "B 0,1->0,2 95-96",
+        "A 0,0->1,0 0-1",
+        "A 1,0->1,1 1-2",
+        "A 1,1->1,2 2-3",
+        "A 1,2->0,2 3-4",
+        "A 0,2->0,3 95-96",
+        "B 0,1->0,2 96-97",
         "A 0,3->1,3 300-301",
         "A 1,3->2,3 301-302",
         "A 2,3->3,3 302-303",
     ]
     run_scenario(s, tmp_path / "run", plots=False)
     assert check_results_dir(tmp_path / "run") == []
+
+
+def test_an_agv_waiting_for_a_charger_on_the_only_way_is_pushed_aside_and_waits_there():
+    # B waits at 0,1, on A's only way to the charger: A pushes it into the pocket 1,1,
+    # where it waits on (coming back each time would drain a waiter on a busy aisle).
+    text = QUEUE.replace("....\\n....\\n....\\n....", ".....\\n#.###").replace(
+        "cell: [0, 2]", "cell: [0, 3]"
+    )
+    r = simulate(load_scenario_text(text.replace("dropoff: [3, 3]", "dropoff: [0, 4]")))
+    assert event_lines(r, {"charger_wait_start", "charger_wait_end", "charge_start"}) == [
+        "0.000 B charge:C charger_wait_start charger=C at=0,1",
+        "4.000 A charge:C charge_start at=0,3 charger=C soc=0.300000",
+        "94.000 B charge:C charger_wait_end charger=C waited=94.000000",
+        "98.000 B charge:C charge_start at=0,3 charger=C soc=0.300000",
+    ]
+    assert move_lines(r)[:6] == [
+        "B 0,1->1,1 0-1",
+        "A 0,0->0,1 1-2",
+        "A 0,1->0,2 2-3",
+        "A 0,2->0,3 3-4",
+        "B 1,1->0,1 94-95",
+        "B 0,1->0,2 95-96",
+    ]
 
 
 def test_a_job_picked_up_where_its_agv_stands_is_loaded_from_its_dropoff_leg(tmp_path):

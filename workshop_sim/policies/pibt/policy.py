@@ -35,8 +35,9 @@ turn when the turn ends.  When its task goes back to the queue, it parks where i
 broke down once repaired.
 
 With batteries (:mod:`workshop_sim.sim.charging`) a trip to a charger or its queue is a
-leg.  An AGV waiting for the charger is parked on its place (it can be pushed aside, and
-comes back); a charging one is held on the charger, a fixed obstacle as a broken one is.
+leg.  A charging AGV is held on the charger, a fixed obstacle as a broken one is; one
+waiting for the charger is gone round as one where a way round exists, else pushed aside,
+and it waits on where it was pushed to.
 Each leg of a job then logs a ``planned`` event (its ``reason`` and ``to``), from which
 ``check`` knows the loaded legs.
 
@@ -191,6 +192,8 @@ class PibtTraffic(MotionController):
         self._broken: set[int] = set()
         # Charging: held on the charger until charged.
         self._charging: set[int] = set()
+        # Waiting for a charger: parked where they stand, not held.
+        self._waiting: set[int] = set()
         #: Where AGVs stand for long (broken, charging), and the tables to goals round them.
         self._fixed: frozenset[Cell] = frozenset()
         self._round: dict[Cell, np.ndarray] = {}
@@ -285,10 +288,19 @@ class PibtTraffic(MotionController):
     def stand_by(
         self, agv: ControlledAgv, granted: simpy.Event
     ) -> Generator[simpy.Event, Any, None]:
-        """``agv`` waits for a charger parked on its place, not held: PIBT may push it aside
-        (off the way to the charger it waits for, say), and it comes back."""
+        """``agv`` waits for a charger parked where it stands, not held.
+
+        The others are led round it as round a fixed obstacle where a way round
+        exists; where none does, PIBT pushes it aside (off the way to the charger
+        it waits for, say), and it waits on where it was pushed to: coming back
+        each time, a waiter on a busy aisle would drive its battery empty.
+        """
         self.release(agv)
-        yield granted
+        self._waiting.add(agv.index)
+        try:
+            yield granted
+        finally:
+            self._waiting.discard(agv.index)
 
     def release(self, agv: ControlledAgv) -> None:
         """Let ``agv`` be pushed again; parked, it keeps its cell as its goal."""
@@ -339,7 +351,7 @@ class PibtTraffic(MotionController):
         the AGV gets nearer its goal and the fixed cells stay.
         """
         agvs, pibt = self.ws.agvs, self.pibt
-        fixed = frozenset(agvs[i].cell for i in self._broken | self._charging)
+        fixed = frozenset(agvs[i].cell for i in self._broken | self._charging | self._waiting)
         if fixed != self._fixed:
             self._fixed, self._round = fixed, {}
         if not fixed and not self._led:
@@ -347,6 +359,9 @@ class PibtTraffic(MotionController):
         config, goals, cells = pibt.config, pibt.goals, pibt.distances.cells
         for i in range(len(agvs)):
             if i in self._broken or i in self._charging:
+                continue
+            if i in self._waiting:
+                pibt.set_goal(i, agvs[i].cell)  # it waits on where it was pushed to
                 continue
             if config[i] == goals[i]:
                 self._led.pop(i, None)  # decided afresh once pushed off it
