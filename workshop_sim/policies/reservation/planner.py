@@ -57,13 +57,16 @@ from workshop_sim.core.traffic import Zone
 from workshop_sim.planning.base import Weight
 from workshop_sim.policies.reservation.reservation_table import (
     DoubleBookingError,
+    Hold,
     ReservationTable,
     free_until,
+    schedule_holds,
 )
 from workshop_sim.policies.reservation.schedule import Schedule
 from workshop_sim.policies.reservation.sipp import (
     MAX_EXPANSIONS,
     Motion,
+    Overlay,
     Roads,
     plan_aside,
     plan_schedule,
@@ -102,6 +105,30 @@ ASIDE_DEPTH = 3
 #: Rounds a step-off and the way out it clears may take to settle (each round: two short
 #: searches); a search that fails for a reason no step-off can help then stays cheap.
 STEP_OFF_ROUNDS = 16
+
+
+def route_overlay(owner: str, route: Schedule, since: float) -> Overlay:
+    """``route``'s holds (its start held from ``since``) as an :class:`Overlay`.
+
+    Examples
+    --------
+    >>> from workshop_sim.policies.reservation.schedule import PlannedMove
+    >>> o = route_overlay("A", Schedule((0, 0), 0.0, (PlannedMove((0, 0), (1, 1), 1.0, 2.5),)), 0.0)
+    >>> o.cells[(0, 0)], o.cells[(1, 1)]
+    ([Hold(start=0.0, end=2.5, owner='A')], [Hold(start=1.0, end=inf, owner='A')])
+    >>> o.blocks[(0, 0)]
+    [Hold(start=1.0, end=2.5, owner='A')]
+    """
+    cell_holds, block_holds = schedule_holds(owner, route, since)
+    cells: dict[Cell, list[Hold]] = {}
+    blocks: dict[Cell, list[Hold]] = {}
+    for book, holds in ((cells, cell_holds), (blocks, block_holds)):
+        for key, h in holds:
+            book.setdefault(key, []).append(h)
+    for book in (cells, blocks):
+        for held in book.values():
+            held.sort()
+    return Overlay(cells, blocks)
 
 
 class ReservationPlanner:
@@ -149,6 +176,8 @@ class ReservationPlanner:
         self.timeline: dict[str, list[Commitment]] = {}
         #: Owners that cannot move (broken down): never moved aside, never stepped around.
         self.fixed: set[str] = set()
+        # The route being made way for, while its blockers are moved aside.
+        self._overlay: Overlay | None = None
 
     def add(
         self,
@@ -299,16 +328,24 @@ class ReservationPlanner:
         # Off the route, and out of the capacity zones it crosses: a parked AGV keeps its zone.
         keep_off = avoid | set(route.cells) | self._zone_cells(owner, route, tail.start)
         if depth > 0:
-            for other in blockers:
-                self._move_aside(
-                    other,
-                    keep_off,
-                    now,
-                    f"aside-for-{owner}",
-                    outcome,
-                    depth - 1,
-                    involved | set(blockers),
-                )
+            outer = self._overlay
+            if outer is None:
+                # The asides keep clear of the route as if it were booked: crossing it, or
+                # leaving a cell of it too late, would make it unbookable.
+                self._overlay = route_overlay(owner, route, tail.start)
+            try:
+                for other in blockers:
+                    self._move_aside(
+                        other,
+                        keep_off,
+                        now,
+                        f"aside-for-{owner}",
+                        outcome,
+                        depth - 1,
+                        involved | set(blockers),
+                    )
+            finally:
+                self._overlay = outer
         self.table.lift_tail(owner)
         # Usually the asides cleared the first route: booking it then saves the
         # second search, whose cost otherwise grows with the number of parked AGVs.
@@ -377,18 +414,28 @@ class ReservationPlanner:
     def _aside(
         self, owner: str, start: Cell, t0: float, avoid: set[Cell], soft: bool
     ) -> Schedule | None:
-        """The earliest schedule of ``owner`` from ``start`` at ``t0`` to a cell off ``avoid``."""
-        return plan_aside(
-            self.table,
-            self.roads,
-            owner,
-            start,
-            t0,
-            avoid,
-            self.speed[owner],
-            soft_tails=soft,
-            motion=self.motion(owner),
-        )
+        """The earliest schedule of ``owner`` from ``start`` at ``t0`` to a cell off ``avoid``.
+
+        While a route is being made way for, first one that keeps clear of it as
+        timed; else (the route may still wait for it) one that does not.
+        """
+        overlays = (self._overlay, None) if self._overlay is not None else (None,)
+        for overlay in overlays:
+            found = plan_aside(
+                self.table,
+                self.roads,
+                owner,
+                start,
+                t0,
+                avoid,
+                self.speed[owner],
+                soft_tails=soft,
+                motion=self.motion(owner),
+                overlay=overlay,
+            )
+            if found is not None:
+                return found
+        return None
 
     def _zone_cells(self, owner: str, route: Schedule, since: float) -> set[Cell]:
         """The cells of the capacity zones ``route`` (its start held from ``since``) is in."""

@@ -284,7 +284,7 @@ class ReservationTable:
         """
         if owner in self._tails:
             raise ValueError(f"{owner}: lift its open-ended hold before reserving")
-        cell_holds, block_holds = _holds_of(owner, schedule, since)
+        cell_holds, block_holds = schedule_holds(owner, schedule, since)
         stays = self._stays_of(owner, schedule, since)
         for zone, h in stays:
             if not self.zone_fits(zone, owner, h.start, h.end):
@@ -352,7 +352,7 @@ class ReservationTable:
         >>> table.holds((0, 1)), table.tail("A")
         ([Hold(start=0.0, end=inf, owner='A')], ((0, 1), Hold(start=0.0, end=inf, owner='A')))
         """
-        cell_holds, block_holds = _holds_of(owner, schedule, since)
+        cell_holds, block_holds = schedule_holds(owner, schedule, since)
         taken = [(False, k, h) for k, h in cell_holds] + [(True, k, h) for k, h in block_holds]
         for is_block, key, h in taken:
             book = self._blocks if is_block else self._cells
@@ -498,10 +498,21 @@ class ReservationTable:
         return dropped
 
 
-def _holds_of(
+def schedule_holds(
     owner: str, schedule: Schedule, since: float
 ) -> tuple[list[tuple[Cell, Hold]], list[tuple[Cell, Hold]]]:
-    """The cell holds and the block holds of ``schedule``, its start held from ``since``."""
+    """The cell holds and the block holds of ``schedule``, its start held from ``since``.
+
+    Examples
+    --------
+    >>> from workshop_sim.policies.reservation.schedule import PlannedMove
+    >>> s = Schedule((0, 0), 1.0, (PlannedMove((0, 0), (1, 1), 1.0, 2.5),))
+    >>> cells, blocks = schedule_holds("A", s, 0.0)
+    >>> cells
+    [((0, 0), Hold(start=0.0, end=2.5, owner='A')), ((1, 1), Hold(start=1.0, end=inf, owner='A'))]
+    >>> blocks
+    [((0, 0), Hold(start=1.0, end=2.5, owner='A'))]
+    """
     cell_holds = [
         (h.cell, Hold(h.t_from, h.t_to, owner))
         for h in agv_holding_intervals(owner, schedule.start, schedule.moves, since=since)

@@ -65,7 +65,7 @@ import heapq
 import itertools
 import math
 from bisect import bisect_left
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
 
@@ -263,9 +263,16 @@ def _search(
     h_weight: float = 1.0,
     motion: Motion = PLAIN,
     dwell: Sequence[float] = (),
+    overlay: Overlay | None = None,
 ) -> tuple[Schedule, list[int]] | None:
-    """The search of the module docs; ``dwell[k]``: handling T at the first ``k`` waypoints."""
+    """The search of the module docs; ``dwell[k]``: handling T at the first ``k`` waypoints;
+    ``overlay``: holds kept clear of besides the table's (:class:`Overlay`)."""
     soft = owner if soft_tails else None
+    cell_holds: Mapping[Cell, list[Hold]] = table.cell_book
+    block_holds: Mapping[Cell, list[Hold]] = table.block_book
+    if overlay is not None:
+        cell_holds = _Merged(cell_holds, overlay.cells, soft_tails)
+        block_holds = _Merged(block_holds, overlay.blocks, soft_tails)
     # States whose cost plus the unweighted (admissible) heuristic exceeds max_cost
     # can only lead to schedules costing more: they are never generated.
     h_unweight = 1.0 / h_weight
@@ -274,7 +281,7 @@ def _search(
     first = next(
         (
             (lo, hi)
-            for lo, hi in safe_intervals(table.holds(start), t_start, t_start, soft)
+            for lo, hi in safe_intervals(cell_holds.get(start, ()), t_start, t_start, soft)
             if lo <= t_start < hi
         ),
         None,
@@ -331,7 +338,6 @@ def _search(
     heap = [(g0 + h0, h0, 0, g0, first[1], 0)]
     closed: set[_State] = set()
     best: dict[_State, float] = {}
-    cell_holds, block_holds = table.cell_book, table.block_book
     expansions = 0
     # Past this many expansions the heuristic's weight grows (see ESCALATE_BASE).
     boost = 1.0
@@ -450,6 +456,63 @@ def _search(
                         h *= boost
                         heapq.heappush(heap, (g2 + h, h, len(nodes), g2, hi_v, len(nodes) - 1))
     return None
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """Holds a search keeps clear of as if they were booked: ``cells`` and ``blocks`` map a
+    cell or a 2x2 block to holds sorted by start (say, a route about to be booked, whose
+    cells the parked AGVs moved out of its way must leave in time and not cross)."""
+
+    cells: Mapping[Cell, list[Hold]]
+    blocks: Mapping[Cell, list[Hold]]
+
+
+class _Merged:
+    """A table's book with an :class:`Overlay`'s holds merged in, computed per key when
+    first asked for.
+
+    The table's open-ended hold of a key stays last.  A search that counts it gets
+    only the overlay holds that end before it starts (after it nothing gets in);
+    one that ignores it (``soft``) gets them all before it.  An overlay's open-ended
+    hold is no parked AGV that could be moved aside: listed last, it is listed twice,
+    so that a search ignoring the last open-ended hold still counts it.
+    """
+
+    def __init__(
+        self, book: Mapping[Cell, list[Hold]], extra: Mapping[Cell, list[Hold]], soft: bool
+    ) -> None:
+        self.book, self.extra, self.soft = book, extra, soft
+        self.known: dict[Cell, list[Hold] | None] = {}
+
+    def get(self, key: Cell, default: Sequence[Hold] | None = None) -> Sequence[Hold] | None:
+        if key in self.known:
+            merged = self.known[key]
+            return default if merged is None else merged
+        holds = self.book.get(key)
+        more = self.extra.get(key)
+        if not more:
+            self.known[key] = holds
+            return default if holds is None else holds
+        holds = holds or []
+        tail = holds[-1:] if holds and holds[-1].end == INF else []
+        if tail and not self.soft:
+            more = [h for h in more if h.end + CLEARANCE <= tail[0].start]
+        merged = []
+        # An aside booked without the overlay may overlap it: overlapping holds are
+        # joined, since the safe intervals are read between holds in order.
+        for h in sorted([*holds[: len(holds) - len(tail)], *more]):
+            if merged and h.start < merged[-1].end:
+                last = merged[-1]
+                if h.end > last.end:
+                    merged[-1] = Hold(last.start, h.end, last.owner)
+            else:
+                merged.append(h)
+        if not tail and merged[-1].end == INF:
+            tail = merged[-1:]
+        merged += tail
+        self.known[key] = merged
+        return merged
 
 
 def _escalate(heap: list, boost: float, budget: float) -> tuple[float, float]:
@@ -698,11 +761,13 @@ def plan_aside(
     max_expansions: int = 20_000,
     soft_tails: bool = False,
     motion: Motion = PLAIN,
+    overlay: Overlay | None = None,
 ) -> Schedule | None:
     """The earliest schedule from ``start`` to any cell outside ``avoid`` where it may stay.
 
     Used to move a parked AGV out of another's way (``owner``'s tail lifted).
-    ``soft_tails`` and ``motion`` (its handling ignored) as in :func:`plan_schedule`.
+    ``soft_tails`` and ``motion`` (its handling ignored) as in :func:`plan_schedule`;
+    the holds of ``overlay`` are kept clear of as well.
 
     Examples
     --------
@@ -729,6 +794,7 @@ def plan_aside(
             soft_tails=soft_tails,
             max_expansions=max_expansions,
             motion=motion,
+            overlay=overlay,
         )
 
     found = _parking_first(table, search)
