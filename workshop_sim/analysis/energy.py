@@ -177,13 +177,18 @@ SOC_TOLERANCE = 1e-5
 SOC_EVENTS = frozenset({"charge_start", "charge_end", "to_charger"})
 
 
-def loaded_from(events: Iterable[Event], with_pickup: Collection[str]) -> dict[str, float]:
-    """When the load of each job with a pickup (of ``with_pickup``) goes on.
+def loaded_from(
+    events: Iterable[Event], with_pickup: Collection[str]
+) -> dict[str, list[tuple[float, float]]]:
+    """When the load of each job with a pickup (of ``with_pickup``) is on: its intervals.
 
     It goes on at the end of the pickup: the job's first ``planned`` event
     whose ``reason`` is not ``pickup`` (the leg that leaves the pickup, written
-    after any loading there), and stays on to the dropoff.  A job without a
-    pickup has no load to carry: its moves drain the empty rate.
+    after any loading there), and stays on to the dropoff.  A job handed back
+    to the queue (``requeued``) is unloaded there; when an AGV takes it again
+    it loads it again at the pickup, so each turn of the job has its own
+    interval.  A job without a pickup has no load to carry: its moves drain
+    the empty rate.
 
     Examples
     --------
@@ -191,13 +196,30 @@ def loaded_from(events: Iterable[Event], with_pickup: Collection[str]) -> dict[s
     ...              Event(5.0, "A", "J", "planned", "reason=stop to=0,4"),
     ...              Event(7.0, "A", "J", "planned", "reason=dropoff to=0,6"),
     ...              Event(1.0, "B", "K", "planned", "reason=dropoff to=1,1")], {"J"})
-    {'J': 5.0}
+    {'J': [(5.0, inf)]}
+    >>> loaded_from([Event(0.0, "A", "J", "planned", "reason=dropoff to=0,6"),
+    ...              Event(3.0, "A", "J", "requeued", "task=J"),
+    ...              Event(8.0, "B", "J", "planned", "reason=pickup to=0,2"),
+    ...              Event(9.0, "B", "J", "planned", "reason=dropoff to=0,6")], {"J"})
+    {'J': [(0.0, 3.0), (9.0, inf)]}
     """
-    out: dict[str, float] = {}
+    out: dict[str, list[tuple[float, float]]] = {}
+    on: dict[str, float] = {}
     for e in events:
-        if e.event == "planned" and e.task in with_pickup and e.fields.get("reason") != "pickup":
-            out.setdefault(e.task, e.t)
+        if e.task not in with_pickup:
+            continue
+        if e.event == "planned" and e.fields.get("reason") != "pickup":
+            on.setdefault(e.task, e.t)
+        elif e.event == "requeued" and e.task in on:
+            out.setdefault(e.task, []).append((on.pop(e.task), e.t))
+    for task, t in on.items():
+        out.setdefault(task, []).append((t, math.inf))
     return out
+
+
+def _carries(loads: Mapping[str, list[tuple[float, float]]], task: str, t: float) -> bool:
+    """Whether a move of ``task`` departing at ``t`` carries its load."""
+    return any(t0 <= t < t1 for t0, t1 in loads.get(task, ()))
 
 
 @dataclass
@@ -255,7 +277,7 @@ def agv_energy(
     chargers: Mapping[str, Station],
     grid: GridMap,
     end_time: float,
-    loads: Mapping[str, float],
+    loads: Mapping[str, list[tuple[float, float]]],
 ) -> AgvEnergy:
     """The state of charge of ``agv`` (which has a battery) by the drain rule of docs/energy.md.
 
@@ -280,7 +302,7 @@ def agv_energy(
     out = AgvEnergy()
     segments: list[_Span | None] = []
     for m in moves:
-        loaded = bool(m.task) and m.t_depart >= loads.get(m.task, math.inf)
+        loaded = bool(m.task) and _carries(loads, m.task, m.t_depart)
         length = grid.step_length(m.src, m.dst)
         segments.append(_Span(m.t_depart, m.t_arrive, "move", battery.drive_energy(length, loaded)))
     opened: dict[str, tuple[int, Event]] = {}
