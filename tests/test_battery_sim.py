@@ -249,7 +249,9 @@ def battery_workshops(draw) -> Scenario:
     )
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(battery_workshops())
 def test_random_battery_workshops_complete_clean_and_never_run_empty(scenario):
     for name, entry in POLICIES.items():

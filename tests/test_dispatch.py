@@ -136,7 +136,9 @@ def _open_counts(result):
     return counts
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(
     data=random_workshops(),
     rule=st.sampled_from(DISPATCH_RULES),

@@ -65,7 +65,9 @@ def failing_workshops(draw):
     )
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(failing_workshops())
 def test_breakdowns_never_stop_a_run_short_of_its_last_job(scenario):
     if scenario.coordination.policy == "pibt":
@@ -120,7 +122,9 @@ def energy_workshops(draw):
     )
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(energy_workshops())
 def test_batteries_and_breakdowns_under_every_policy(scenario):
     if scenario.coordination.policy == "pibt":
