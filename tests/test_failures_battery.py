@@ -1,5 +1,6 @@
-"""Batteries under the motion controllers: ``reservation`` books trips to chargers and holds
-a charging AGV on its charger, ``pibt`` holds it; exact logs of the battery scenarios."""
+"""Batteries under the motion controllers: ``reservation`` books trips to chargers and the
+charging dwell as a timed stop (``ChargeCurve.charge_time``), ``pibt`` holds a charging AGV
+on its charger; exact logs of the battery scenarios."""
 
 from __future__ import annotations
 
