@@ -101,18 +101,24 @@ def _batches(draw):
     return grid, starts, goals
 
 
+def _batch_planned(grid, starts, goals, refine, seed):
+    """A planner with one AGV per start, its batch to ``goals`` planned at 0; and the ids."""
+    planner = ReservationPlanner(grid.to_graph())
+    ids = [f"a{i}" for i in range(len(starts))]
+    for a, s in zip(ids, starts, strict=True):
+        planner.add(a, s)
+    requests = [Request(a, (g,)) for a, g in zip(ids, goals, strict=True)]
+    plan_batch(planner, requests, 0.0, refine, np.random.default_rng(seed))
+    return planner, ids
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_batches(), st.integers(0, 2**16))
 def test_refinement_never_raises_the_sum_and_never_double_books(case, seed):
     grid, starts, goals = case
     totals = []
     for refine in (0, 20):
-        planner = ReservationPlanner(grid.to_graph())
-        ids = [f"a{i}" for i in range(len(starts))]
-        for a, s in zip(ids, starts, strict=True):
-            planner.add(a, s)
-        requests = [Request(a, (g,)) for a, g in zip(ids, goals, strict=True)]
-        plan_batch(planner, requests, 0.0, refine, np.random.default_rng(seed))
+        planner, ids = _batch_planned(grid, starts, goals, refine, seed)
         # The table refuses double bookings as they are made; the trace of every
         # commitment, read back, must also pass the collision check.
         moves = [m for a in ids for c in planner.timeline[a] for m in c.schedule.as_trace(a)]
@@ -137,12 +143,7 @@ def test_refinement_that_trades_equal_sums_stays_within_the_clearances():
     goals = [(3, 3), (1, 4), (2, 0), (3, 4), (4, 2)]
     ends = []
     for refine in (0, 20):
-        planner = ReservationPlanner(grid.to_graph())
-        ids = [f"a{i}" for i in range(len(starts))]
-        for a, s in zip(ids, starts, strict=True):
-            planner.add(a, s)
-        requests = [Request(a, (g,)) for a, g in zip(ids, goals, strict=True)]
-        plan_batch(planner, requests, 0.0, refine, np.random.default_rng(0))
+        planner, ids = _batch_planned(grid, starts, goals, refine, 0)
         ends.append([round(planner.timeline[a][0].schedule.t_end, 6) for a in ids])
     assert ends == [[3.0, 1.0, 1.0, 6.0, 2.0], [4.0, 1.0, 2.0, 4.0, 3.0]]
 
