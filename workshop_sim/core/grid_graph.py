@@ -68,7 +68,23 @@ ROW_MAJOR: tuple[Cell, ...] = (
 )
 
 
-class _Nodes(Mapping[Cell, dict]):
+class _FreeCellKeys(Mapping[Cell, dict]):
+    """A mapping keyed by a grid's free cells, row-major; subclasses say what each holds."""
+
+    grid: GridMap
+    count: int
+
+    def __contains__(self, cell: object) -> bool:
+        return _free(self.grid, cell)
+
+    def __iter__(self) -> Iterator[Cell]:
+        return iter(_free_cells(self.grid))
+
+    def __len__(self) -> int:
+        return self.count
+
+
+class _Nodes(_FreeCellKeys):
     """The free cells of a grid, row-major, each with an attribute dict made on first read."""
 
     def __init__(self, grid: GridMap) -> None:
@@ -84,17 +100,8 @@ class _Nodes(Mapping[Cell, dict]):
             attrs = self.attrs[_cell(cell)] = {}
         return attrs
 
-    def __contains__(self, cell: object) -> bool:
-        return _free(self.grid, cell)
 
-    def __iter__(self) -> Iterator[Cell]:
-        return iter(_free_cells(self.grid))
-
-    def __len__(self) -> int:
-        return self.count
-
-
-class _Adjacency(Mapping[Cell, dict]):
+class _Adjacency(_FreeCellKeys):
     """Per free cell, its neighbours (successors, or predecessors when ``backward``) in
     the order the eager graph holds them, each with its edge's attribute dict."""
 
@@ -135,15 +142,6 @@ class _Adjacency(Mapping[Cell, dict]):
                 attrs = data[key] = {"length": grid.step_length(a, b)}
             row[v] = attrs
         return row
-
-    def __contains__(self, cell: object) -> bool:
-        return _free(self.grid, cell)
-
-    def __iter__(self) -> Iterator[Cell]:
-        return iter(_free_cells(self.grid))
-
-    def __len__(self) -> int:
-        return self.count
 
 
 class _Lazy:
