@@ -245,6 +245,20 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
                 self._booked[agv.id] = deque()
         return self.planner
 
+    def _failed(
+        self, ws: Workshop, agv_id: str, task_id: str, reason: object, attempt: int
+    ) -> simpy.Event:
+        """Count and log ``agv_id``'s failed plan; the event that wakes it before its retry."""
+        self.failures += 1
+        ws.log(
+            agv_id,
+            task_id,
+            "plan_failed",
+            format_detail(reason=reason, attempt=attempt, retry_in=ws.replan_after),
+        )
+        self._news[agv_id] = news = ws.env.event()
+        return news
+
     def _deliver(self, ws: Workshop, commitments: list[Commitment]) -> None:
         """Queue each booked schedule for its AGV and make sure the AGV gets to drive it."""
         for c in commitments:
@@ -306,14 +320,7 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
             if outcome.schedule is not None:
                 break
             attempt += 1
-            self.failures += 1
-            ws.log(
-                agv.id,
-                task.id,
-                "plan_failed",
-                format_detail(reason=outcome.failure, attempt=attempt, retry_in=ws.replan_after),
-            )
-            self._news[agv.id] = news = ws.env.event()
+            news = self._failed(ws, agv.id, task.id, outcome.failure, attempt)
             if self._booked[agv.id]:
                 # Booked for it before it failed (an aside from its own batch): drive it now.
                 news.succeed()
@@ -557,14 +564,7 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
                 self._deliver(ws, [trip])
                 continue
             attempt += 1
-            self.failures += 1
-            ws.log(
-                agv.id,
-                agv.task_id,
-                "plan_failed",
-                format_detail(reason=outcome.failure, attempt=attempt, retry_in=ws.replan_after),
-            )
-            self._news[agv.id] = news = ws.env.event()
+            news = self._failed(ws, agv.id, agv.task_id, outcome.failure, attempt)
             yield ws.env.timeout(ws.replan_after) | news
             del self._news[agv.id]
 
