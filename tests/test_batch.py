@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from workshop_sim.analysis.check import check_trace
@@ -114,6 +114,15 @@ def _batch_planned(grid, starts, goals, refine, seed):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_batches(), st.integers(0, 2**16))
+# a0 finds (0, 0) walled in by two AGVs parked on their goals: its plan fails.
+@example(
+    (
+        GridMap.from_text("...\n...\n...", connectivity=4),
+        [(2, 2), (0, 0), (0, 1), (0, 2)],
+        [(0, 0), (0, 1), (1, 0), (0, 2)],
+    ),
+    0,
+)
 def test_refinement_never_raises_the_sum_and_never_double_books(case, seed):
     grid, starts, goals = case
     totals = []
@@ -125,13 +134,14 @@ def test_refinement_never_raises_the_sum_and_never_double_books(case, seed):
         assert check_trace(moves, grid, dict(zip(ids, starts, strict=True))) == []
         # Refinement only ever re-plans AGVs of the prioritised pass (whose first
         # commitment is their task): their sum can only go down.
-        first = {a: planner.timeline[a][0] for a in ids}
+        # An AGV whose plan failed has no commitment at all.
+        first = {a: planner.timeline[a][0] for a in ids if planner.timeline[a]}
         totals.append({a: c.schedule.t_end for a, c in first.items() if c.reason == "task"})
     unrefined, refined = totals
     if unrefined.keys() == refined.keys():
         # A re-planned schedule may start each hand-over of a cell CLEARANCE later than
         # the one it replaces (an equal sum then reads 11.000000003 against 11.0).
-        slack = CLEARANCE * sum(len(planner.timeline[a][0].schedule.moves) for a in ids)
+        slack = CLEARANCE * sum(len(c.schedule.moves) for c in first.values())
         assert sum(refined.values()) <= sum(unrefined.values()) + slack + 1e-9
 
 
