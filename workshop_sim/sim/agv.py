@@ -151,6 +151,9 @@ class Agv:
         When it next breaks down (:mod:`workshop_sim.sim.breakdown`); None if it never does.
     broken_from : AgvState
         What it was doing when it last broke down (it takes that up once repaired).
+    standing_until : float
+        The time before which it may not leave its cell: the end of its braking
+        after an emergency stop (:meth:`halt`).
     carrying : bool
         Whether it carries its task's load (from the pickup until the task is completed).
     """
@@ -182,8 +185,7 @@ class Agv:
         self.failure: FailureClock | None = None
         self.broken_from = AgvState.PARKED
         self.carrying = False
-        # After an emergency stop: the AGV may not leave its cell before this time.
-        self._standing_until = 0.0
+        self.standing_until = 0.0
         penalty = turn_penalty(workshop.vehicle, self.speed)
         self._turn_penalty = None if penalty.zero else penalty
         # Scenario validation guarantees distinct start cells, so this is granted at once.
@@ -714,8 +716,8 @@ class Agv:
             if not block_req.triggered:
                 self.halt()
                 yield from self._wait_block(block_req, src, nxt)
-        if self._standing_until > env.now:
-            yield env.timeout(self._standing_until - env.now)
+        if self.standing_until > env.now:
+            yield env.timeout(self.standing_until - env.now)
         if stop is None:
             # Without acceleration a stop costs nothing, and none is ever unforeseen.
             stop = self.stops_at(nxt) if model.accelerating else True
@@ -770,7 +772,7 @@ class Agv:
         model = self.ws.vehicle
         if model.accelerating:
             self._log("emergency_stop", at=self.cell)
-            self._standing_until = self.ws.now + model.stop_time(self.speed)
+            self.standing_until = self.ws.now + model.stop_time(self.speed)
 
     def turn_to(self, heading: int) -> Generator[simpy.Event, Any, None]:
         """Face ``heading``: when turning takes time, stop and turn on the spot, holding the cell.

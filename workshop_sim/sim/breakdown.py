@@ -199,7 +199,8 @@ def begin(agv: Agv) -> TaskSpec | None:
     ws = agv.ws
     clock = agv.failure
     assert clock is not None
-    agv.at_speed = False
+    # Passing its cell at speed, it stops unforeseen (an emergency stop): it brakes there.
+    agv.halt()
     clock.broken = True
     ws.log(agv.id, agv.task_id, "breakdown", format_detail(at=agv.cell))
     agv.broken_from = agv.state

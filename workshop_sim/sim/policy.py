@@ -123,7 +123,8 @@ class ControlledAgv(VehicleView, Protocol):
 
     Read: ``id``, ``index`` (declaration order), ``speed``, ``cell``, ``goal``,
     ``task``, ``task_id``, ``idle``, ``heading`` (0-7, :mod:`workshop_sim.vehicle.heading`)
-    and ``at_speed`` (it passed its cell's centre at speed) besides
+    ``at_speed`` (it passed its cell's centre at speed) and ``standing_until`` (the end
+    of its braking after an emergency stop) besides
     :class:`VehicleView`'s.  Call:
 
     ``serve(task, drive)``
@@ -167,6 +168,7 @@ class ControlledAgv(VehicleView, Protocol):
     task: TaskSpec | None
     heading: int
     at_speed: bool
+    standing_until: float
     failure: FailureClock | None
 
     @property

@@ -680,10 +680,12 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
                 work.append((nxt, *self._cut_point(nxt)))
 
     def on_repaired(self, agv: ControlledAgv) -> None:
-        """``agv`` may move again: ready where it stands from now (it books its rest then)."""
+        """``agv`` may move again: ready where it stands from now, or once it has braked
+        if it broke down at speed (it books its rest then)."""
         planner = self._attach(self.ws)
         planner.fixed.discard(agv.id)
-        planner.cut(agv.id, agv.cell, self.ws.now, agv.heading)
+        ready = max(self.ws.now, agv.standing_until)
+        planner.cut(agv.id, agv.cell, ready, agv.heading)
 
     def _cut_point(self, agv: ControlledAgv) -> tuple[Cell, float]:
         """Where and when ``agv`` next stands still as booked, to cut its bookings there.
