@@ -125,15 +125,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--reserve", type=float, help="the strategy's reserve (default 0.05)")
     parser.add_argument("--check", action="store_true", help="check each run's folder")
     parser.add_argument("--until", type=float, help="the time cap (default: the scenario's)")
+    parser.add_argument(
+        "--connectivity", type=int, choices=(4, 8), help="the map's (default: 4 under pibt, else 8)"
+    )
     args = parser.parse_args(argv)
     print(
         "seed  run        CPU s   jobs        conflict wait  misses  charges  AGVs charged  "
         "empty  end T     check"
     )
     ratios = []
+    connectivity = args.connectivity or (4 if args.policy == "pibt" else 8)
     for seed in args.seeds:
         base = dataclasses.replace(
-            fleet_scenario(args.agvs, args.jobs, seed),
+            fleet_scenario(args.agvs, args.jobs, seed, connectivity=connectivity),
             coordination=CoordinationSpec(args.policy),
         )
         if args.until is not None:

@@ -3,7 +3,8 @@
 AGVs that stand for long (broken down, or charging) are fixed obstacles that
 the others are led round when a way round exists; an AGV waiting for a charger
 is parked on its place and can be pushed aside; a job whose pickup is where its
-AGV stands logs its dropoff leg as such (``check`` reads the load from it).
+AGV stands logs its dropoff leg as such (``check`` reads the load from it); an AGV
+whose way came out longer than the shortest one hands its job back to charge first.
 """
 
 from __future__ import annotations
@@ -199,5 +200,54 @@ def test_a_job_picked_up_where_its_agv_stands_is_loaded_from_its_dropoff_leg(tmp
         "0.000 A J planned reason=dropoff to=0,3",
         "4.000 A J completed at=0,3",  # B, parked on 0,1, steps aside first
     ]
+    run_scenario(s, tmp_path / "run", plots=False)
+    assert check_results_dir(tmp_path / "run") == []
+
+
+#: B breaks down at 0,2 on A's shortest way; A has the charge for that way (4 m) and the
+#: 6 m from the dropoff to the charger, with the reserve of 0.03: 0.13 at 0.01 per metre.
+DETOUR = """\
+name: detour
+map: {grid: ".....\\n.###.\\n.....", connectivity: 4}
+battery: {capacity: 1, initial: 0.13, per_metre_empty: 0.01}
+stations: [{name: C, cell: [2, 0], kind: charger, charging: {power: 36}}]
+agvs:
+  - {id: A, start: [0, 0]}
+  - id: B
+    start: [0, 2]
+    battery: {initial: 1}
+    failures: {mtbf: {constant: 0.5}, mttr: {constant: 200}, clock: clock}
+tasks:
+  - {id: J, dropoff: [0, 4], release: 1, agv: A}
+  - {id: K, dropoff: [2, 4], release: 150, agv: A}
+charging: {reserve: 0.03, charge_below: 0.1}
+coordination: {policy: pibt}
+"""
+
+
+def test_an_agv_whose_detour_ate_half_its_reserve_hands_its_job_back(tmp_path):
+    s = load_scenario_text(DETOUR)
+    r = simulate(s)
+    # Led round B, A is on 1,4 after 7 m with 0.06: below the 5 m from there to the charger
+    # and half the reserve (0.065).  It hands J back and charges first; delivering J it
+    # would have been left 0.05 at the dropoff, 6 m from the charger, and run empty.
+    assert event_lines(r) == [
+        "0.500 B  breakdown at=0,2",
+        "1.000  J released priority=0.0",
+        "1.000 A J assigned from=0,0 distance=4.000000",
+        "1.000 A J planned reason=dropoff to=0,4",
+        "8.000 A J requeued task=J",
+        "8.000 A charge:C to_charger charger=C soc=0.060000",
+        "13.000 A charge:C charge_start at=2,0 charger=C soc=0.010000",
+        "102.000 A charge:C charge_end at=2,0 soc=0.900000",
+        "102.000 A J assigned from=2,0 distance=6.000000",
+        "102.000 A J planned reason=dropoff to=0,4",
+        "108.000 A J completed at=0,4",
+        "150.000  K released priority=0.0",
+        "150.000 A K assigned from=0,4 distance=2.000000",
+        "150.000 A K planned reason=dropoff to=2,4",
+        "152.000 A K completed at=2,4",
+    ]
+    assert move_lines(r)[5:8] == ["A 2,3->2,4 6-7", "A 2,4->1,4 7-8", "A 1,4->2,4 8-9"]
     run_scenario(s, tmp_path / "run", plots=False)
     assert check_results_dir(tmp_path / "run") == []

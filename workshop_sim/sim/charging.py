@@ -320,29 +320,34 @@ class Charging:
         return bool(self._fits(agv, np.array([self.need(agv, task)]))[0])
 
     def hands_back(self, agv: Agv) -> bool:
-        """Whether ``agv``, on a job in the reactive core, hands it back to charge now.
+        """Whether ``agv``, on a job in the reactive core, hands it back to charge now
+        (:meth:`low_on_the_way`); the job goes back to the queue (:meth:`hand_back`)."""
+        if isinstance(self.ws.policy, MotionController):
+            return False  # a controller's bookings are its own; it hands back itself
+        if not self.low_on_the_way(agv):
+            return False
+        self.hand_back(agv)
+        return True
 
-        It does when waiting and detours have eaten half the reserve: its charge
-        would only just take it to the nearest charger from here.  The job goes
-        back to the queue (``requeued``), as after a breakdown with ``requeue``.
+    def low_on_the_way(self, agv: Agv) -> bool:
+        """Whether ``agv``, driving on a job, should hand it back to charge now.
+
+        It should when waiting and detours have eaten half the reserve: its
+        charge would only just take it to the nearest charger from here
+        (:meth:`floor`); never at the job's dropoff itself.
         """
         task, meter = agv.task, agv.energy
         if task is None or meter is None or is_charge_task(task.id):
             return False
         if agv.state is not AgvState.DRIVING:
             return False  # backing off: it hands back when it drives on
-        if isinstance(self.ws.policy, MotionController):
-            return False  # a controller's bookings are its own
         if agv.cell == tuple(task.dropoff):
             return False  # it delivers here
-        if meter.soc_at(self.ws.now) >= self.floor(agv, agv.cell):
-            return False
-        self.hand_back(agv)
-        return True
+        return meter.soc_at(self.ws.now) < self.floor(agv, agv.cell)
 
     def floor(self, agv: Agv, cell: Cell) -> float:
         """The least SoC ``agv`` may have on ``cell`` on a job: enough to drive to the nearest
-        charger from there empty with half the reserve left (:meth:`hands_back`)."""
+        charger from there empty with half the reserve left (:meth:`low_on_the_way`)."""
         meter = agv.energy
         assert meter is not None
         b = meter.battery
@@ -355,6 +360,7 @@ class Charging:
         assert task is not None and meter is not None
         self.ws.log(agv.id, task.id, "requeued", format_detail(task=task.id))
         agv.task = None
+        agv.carrying = False
         meter.loaded = False
         agv.dispatcher.requeue(task)
 

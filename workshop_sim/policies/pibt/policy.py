@@ -37,7 +37,9 @@ broke down once repaired.
 With batteries (:mod:`workshop_sim.sim.charging`) a trip to a charger or its queue is a
 leg.  A charging AGV is held on the charger, a fixed obstacle as a broken one is; one
 waiting for the charger is gone round as one where a way round exists, else pushed aside,
-and it waits on where it was pushed to.
+and it waits on where it was pushed to.  An AGV on a job whose pushes and detours have eaten
+half the reserve hands the job back after its move and goes to charge, by the reactive core's
+rule (:meth:`~workshop_sim.sim.charging.Charging.low_on_the_way`).
 Each leg of a job then logs a ``planned`` event (its ``reason`` and ``to``), from which
 ``check`` knows the loaded legs.
 
@@ -237,7 +239,8 @@ class PibtTraffic(MotionController):
         arrived = self._arrival[agv.index] = self.ws.env.event()
         handed_back = yield arrived
         if handed_back:
-            # Broken down on the way, repaired; its task went back to the queue.
+            # Its task went back to the queue: broken down on the way and repaired, or low
+            # on charge.
             raise TaskHandedBack
         self._standing.add(agv.index)
 
@@ -307,6 +310,22 @@ class PibtTraffic(MotionController):
         self._charging.discard(agv.index)
         self._standing.discard(agv.index)  # held at the end of its trip
         self.pibt.set_goal(agv.index, agv.cell)
+
+    def _hand_back_if_low(self, agv: ControlledAgv) -> None:
+        """After a move on a job: hand the job back and go to charge if pushes and detours
+        have eaten half the reserve (:meth:`~workshop_sim.sim.charging.Charging.low_on_the_way`).
+
+        PIBT's ways are longer than the shortest ones that the dispatcher counts, and
+        nothing is booked, so it is watched move by move, as the reactive core does.
+        """
+        charging = self.ws.charging
+        arrived = self._arrival.get(agv.index)
+        if charging is None or arrived is None or not charging.low_on_the_way(agv):
+            return
+        charging.hand_back(agv)
+        del self._arrival[agv.index]
+        self.pibt.set_goal(agv.index, agv.cell)
+        arrived.succeed(True)
 
     # -- breakdowns --------------------------------------------------------------------
     def on_breakdown(self, agv: ControlledAgv) -> None:
@@ -417,5 +436,6 @@ class PibtTraffic(MotionController):
                     del landing[i]
                     agv.arrive(cell, req, t_depart)
                     self._break_if_due(agv)
+                    self._hand_back_if_low(agv)
             for i in list(self._arrival):
                 self._arrive(i)
