@@ -156,6 +156,56 @@ def test_opportunity_charging_gives_way_to_a_job():
     ]
 
 
+def test_an_agv_whose_charge_would_not_last_its_wait_charges_first():
+    # When A's charge ends at 253 T, C (0.0505 then) would stand B's charge (234 T) at
+    # 0.36 kW behind B and keep less than the reserve (0.05): it goes first.
+    text = """\
+name: three
+map: {grid: "......\\n......"}
+battery: {capacity: 10, initial: 0.25, standing_power: 0.36}
+stations: [{name: C, cell: [0, 0], kind: charger, charging: {power: 100}}]
+agvs:
+  - {id: A, start: [0, 1], battery: {initial: 0.2}}
+  - {id: B, start: [1, 1]}
+  - {id: C, start: [0, 3], battery: {initial: INITIAL}}
+tasks: [{id: J, dropoff: [1, 5], release: 2000}]
+"""
+    kinds = {"charge_start"}
+    urgent = simulate(load_scenario_text(text.replace("INITIAL", "0.053")))
+    assert event_lines(urgent, kinds) == [
+        "1.000 A charge:C charge_start at=0,0 charger=C soc=0.200000",
+        "257.000 C charge:C charge_start at=0,0 charger=C soc=0.050460",
+        "565.249 B charge:C charge_start at=0,0 charger=C soc=0.244362",
+    ]
+    # With 0.1 it outlasts the wait: arrival order.
+    calm = simulate(load_scenario_text(text.replace("INITIAL", "0.1")))
+    assert [line.split()[1] for line in event_lines(calm, kinds)] == ["A", "B", "C"]
+
+
+def test_an_agv_that_runs_empty_gives_up_its_charger():
+    # B, granted the charger first, runs empty on its way there (an error, said so): C,
+    # waiting next, takes the charger instead of waiting for ever.
+    text = """\
+name: strand
+map: {grid: "......\\n......"}
+battery: {capacity: 1, initial: 0.2, per_metre_empty: 0.01}
+stations: [{name: C, cell: [0, 0], kind: charger, charging: {power: 36}}]
+agvs:
+  - {id: A, start: [0, 1]}
+  - {id: B, start: [1, 3], battery: {initial: 0.085, standing_power: 3.6}}
+  - {id: C, start: [0, 4]}
+tasks: [{id: J, dropoff: [1, 5], release: 500}]
+"""
+    r = simulate(load_scenario_text(text))
+    assert event_lines(r, {"charger_wait_end", "charge_start", "battery_empty"}) == [
+        "1.000 A charge:C charge_start at=0,0 charger=C soc=0.190000",
+        "72.000 B charge:C charger_wait_end charger=C waited=72.000000",
+        "73.414 B charge:C battery_empty at=0,2",
+        "73.414 C charge:C charger_wait_end charger=C waited=73.414214",
+        "82.243 C charge:C charge_start at=0,0 charger=C soc=0.151716",
+    ]
+
+
 def test_shortest_wait_takes_the_charger_free_sooner():
     # Both chargers are taken when B decides: A charges 0.01 -> 0.9 at C1 (3204 T), D
     # 0.29 -> 0.9 at C2 (2196 T).  nearest-free queues B for the nearer C1; shortest-wait

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from workshop_sim.analysis.check import check_results_dir
 from workshop_sim.run.folder import run_scenario
+from workshop_sim.run.simulation import simulate
 from workshop_sim.run.testing import event_lines
 from workshop_sim.scenario.load import load_scenario_text
 
@@ -198,3 +199,30 @@ def test_a_cut_where_an_agv_passes_at_speed_counts_its_braking_time(tmp_path):
         "14.164 A0 J2 planned_wait cell=2,1 until=14.414214",
         "14.414 A0 J2 planned reason=pickup to=0,3 cells=3 length=6.406854 wait=2.828427",
     ]
+
+
+def test_an_agv_that_runs_empty_is_planned_round_and_gives_up_its_charger():
+    # A, too far from the charger to reach it, runs empty on 0,2 on its way there (an
+    # error, said so); B's job, booked after, goes round it instead of through 0,2.
+    text = """\
+name: strand
+map: {grid: "......\\n......"}
+battery: {capacity: 1, initial: 0.25, per_metre_empty: 0.1}
+stations: [{name: C, cell: [0, 0], kind: charger, charging: {power: 100}}]
+agvs:
+  - {id: A, start: [0, 5]}
+  - {id: B, start: [1, 0], battery: {initial: 1, per_metre_empty: 0.001, per_metre_loaded: 0.001}}
+tasks: [{id: J, pickup: [0, 1], dropoff: [0, 3], release: 10}]
+coordination: {policy: reservation}
+"""
+    result = simulate(load_scenario_text(text))
+    assert event_lines(result) == [
+        "0.000 A charge:C to_charger charger=C soc=0.250000",
+        "3.000 A charge:C battery_empty at=0,2",
+        "10.000  J released priority=0.0",
+        "10.000 B J assigned from=1,0 distance=1.414214 eta=11.414214",
+        "10.000 B J planned reason=pickup to=0,1 cells=2 length=1.414214 wait=0.000000",
+        "11.414 B J planned reason=dropoff to=0,3 cells=3 length=2.828427 wait=0.000000",
+        "14.243 B J completed at=0,3",
+    ]
+    assert result.metrics["conflict_wait_time"] == 0

@@ -7,8 +7,10 @@ module applies it as the simulation goes (docs/energy.md):
   (SoC).  It is settled lazily: standing drains between the moments it is read;
   a move drains its length at its arrival, a handling its power at its end;
   charging adds along the charger's curve.
-* :class:`Charger`, one per charger station: a ``simpy.Resource`` of capacity 1
-  (one AGV charges on its cell at a time), its queue cells and its bookings.
+* :class:`Charger`, one per charger station: a :class:`ChargerQueue` (one AGV
+  charges on its cell at a time; the AGVs waiting are served in arrival order,
+  but one whose charge would not last its wait goes first), its queue cells
+  and its bookings.
 * :class:`Charging`, on the workshop: the strategy.  After a job an AGV below
   ``charge_below`` charges until ``charge_until``; a parked AGV goes when its
   standing drain takes it below ``charge_below``; with ``opportunity`` an idle
@@ -21,7 +23,9 @@ A charging trip is the pseudo-task ``charge:NAME``: its moves carry that task
 id, and it is a leg to the charger cell followed by a dwell there.  An AGV
 that finds the charger taken waits at the first free cell of its queue, else
 where it stands when it decides to charge (the dropoff of its last job, or
-where it parks), holding that cell.  Under a motion controller the controller
+where it parks), holding that cell.  An AGV that runs empty gives up its
+place at a charger and stands for good, a breakdown never repaired to a
+motion controller.  Under a motion controller the controller
 drives the trips: it may book the charging dwell with the trip to the charger
 (:meth:`Charging.dwell`, ``reservation``), else it holds the AGV on the charger
 while it charges; it keeps a waiting AGV as it chooses
@@ -31,9 +35,10 @@ moves it aside like a parked AGV, ``pibt`` holds it).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
-from collections.abc import Generator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -158,13 +163,53 @@ class Booking:
     dwell: float | None = None
     held: bool = False
 
+    @property
+    def granted(self) -> bool:
+        """Whether the charger is this AGV's (it charges, or drives there to)."""
+        return self.request is None or self.request.triggered
+
+    def left(self, now: float) -> float:
+        """T of charging expected from ``now`` on."""
+        return self.duration if self.start is None else max(0.0, self.start + self.duration - now)
+
+
+class ChargerQueue(simpy.Resource):
+    """A charger's resource (capacity 1) that, when it falls free, grants the request that
+    comes first in ``order(queue)`` (the requests waiting, in arrival order), not the first.
+
+    Examples
+    --------
+    >>> env = simpy.Environment()
+    >>> urgent = set()
+    >>> q = ChargerQueue(env, lambda queue: sorted(queue, key=lambda r: r not in urgent))
+    >>> first, early, late = q.request(), q.request(), q.request()
+    >>> urgent.add(late)
+    >>> _ = q.release(first); env.run()
+    >>> late.triggered, early.triggered
+    (True, False)
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        order: Callable[[list[simpy.Event]], list[simpy.Event]],
+    ) -> None:
+        super().__init__(env, capacity=1)
+        self.order = order
+
+    def _trigger_put(self, get_event: Any) -> None:
+        if len(self.put_queue) > 1 and len(self.users) < self.capacity:
+            # The turns change as the waiting AGVs drain: ranked when the charger is free.
+            self.put_queue[:] = self.order(list(self.put_queue))
+        super()._trigger_put(get_event)
+
 
 @dataclass
 class Charger:
     """One charger station as a SimPy resource, with its queue cells and bookings."""
 
     station: Station
-    resource: simpy.Resource
+    resource: ChargerQueue
     #: Queue cell -> the AGV waiting there.
     places: dict[Cell, Agv] = field(default_factory=dict)
     bookings: list[Booking] = field(default_factory=list)
@@ -189,11 +234,14 @@ class Charger:
         """Whether nobody charges here, comes to charge or waits."""
         return self.resource.count == 0 and not self.resource.queue
 
-    def free_at(self, now: float) -> float:
-        """When the charger is expected to be free: after every booking's charge, in turn."""
+    def free_at(self, now: float, before: Callable[[Booking], bool] | None = None) -> float:
+        """When the charger is expected to be free for a newcomer: after the charge of the
+        AGV granted it and of each AGV waiting that ``before`` says goes first (every one
+        when None), in turn."""
         t = now
         for b in self.bookings:
-            t += b.duration if b.start is None else max(0.0, b.start + b.duration - now)
+            if b.granted or before is None or before(b):
+                t += b.left(now)
         return t
 
     def place_for(self) -> Cell | None:
@@ -232,7 +280,10 @@ class Charging:
 
         self.ws = ws
         self.strategy: ChargingStrategy = scenario.charging
-        self.chargers = [Charger(s, simpy.Resource(ws.env, capacity=1)) for s in scenario.chargers]
+        self.chargers = [
+            Charger(s, ChargerQueue(ws.env, functools.partial(self._order, k)))
+            for k, s in enumerate(scenario.chargers)
+        ]
         self._search = grid_search_for(ws.graph)
         # Distances from every cell to each charger: a table per charger, kept for the run.
         self._to_charger = np.array([self._search.distances(c.cell) for c in self.chargers])
@@ -249,8 +300,30 @@ class Charging:
 
         def empty() -> None:
             self.ws.log(agv.id, agv.task_id, "battery_empty", format_detail(at=agv.cell))
+            self._strand(agv)
 
         return EnergyMeter(battery, empty)
+
+    def _strand(self, agv: Agv) -> None:
+        """``agv`` ran empty: it stands where it is for good.
+
+        It gives up its place at any charger (granted or waiting: a stranded
+        AGV would keep the charger from everyone after it), and a motion
+        controller hears of it as of a breakdown never repaired, so that it
+        plans everyone round its cell.
+        """
+        for charger in self.chargers:
+            for b in charger.bookings:
+                if b.agv is agv and b.request is not None:
+                    if b.request.triggered:
+                        charger.resource.release(b.request)
+                    else:
+                        b.request.cancel()
+            charger.bookings = [b for b in charger.bookings if b.agv is not agv]
+            for cell in [c for c, waiter in charger.places.items() if waiter is agv]:
+                del charger.places[cell]
+        if self._controller is not None:
+            self._controller.on_breakdown(agv)
 
     # -- distances and energy ---------------------------------------------------------
     @property
@@ -305,6 +378,44 @@ class Charging:
         """The SoC ``agv`` needs to do ``task`` from where it is (:meth:`needs`)."""
         first = np.array([self.distance(agv.cell, task.visits[0])])
         return float(self.needs(agv, [task], first)[0])
+
+    def spare(self, agv: Agv, k: int) -> float:
+        """The SoC ``agv`` has to spare now once it has driven to charger ``k`` from its cell."""
+        meter = agv.energy
+        assert meter is not None
+        b = meter.battery
+        trip = b.fraction(b.drive_energy(self._to_charger[k, self._search.index[agv.cell]], False))
+        return meter.soc_at(self.ws.now) - trip
+
+    def _turns(self, k: int, newcomer: Agv | None = None) -> list[tuple[Booking | None, tuple]]:
+        """Each AGV waiting at charger ``k`` (and ``newcomer``, asking now, last) with its
+        turn, least first: one whose charge would not outlast its wait in arrival order
+        with the reserve left (:meth:`spare` less the standing drain of that wait) goes
+        first, least spare first; the rest keep arrival order."""
+        charger = self.chargers[k]
+        now = self.ws.now
+        t = charger.free_at(now, lambda b: False)
+        waiting: list[tuple[Booking | None, Agv]] = [
+            (b, b.agv) for b in charger.bookings if not b.granted
+        ]
+        if newcomer is not None:
+            waiting.append((None, newcomer))
+        turns = []
+        for i, (booking, agv) in enumerate(waiting):
+            meter = agv.energy
+            assert meter is not None
+            spare = self.spare(agv, k)
+            left = meter.battery.soc_after_drain(spare, meter.battery.standing_energy(t - now))
+            turns.append((booking, (0, spare, i) if left < self.strategy.reserve else (1, 0.0, i)))
+            if booking is not None:
+                t += booking.left(now)
+        return turns
+
+    def _order(self, k: int, queue: list[simpy.Event]) -> list[simpy.Event]:
+        """The requests waiting at charger ``k`` by their turns (:meth:`_turns`; a request
+        of nobody's booking yet, the one being made, last)."""
+        turns = {id(b.request): turn for b, turn in self._turns(k) if b is not None}
+        return sorted(queue, key=lambda r: turns.get(id(r), (2, 0.0, 0)))
 
     def _fits(self, agv: Agv, need: np.ndarray) -> np.ndarray:
         """Whether ``agv``'s charge now meets each ``need``; a need above a full battery is met
@@ -477,10 +588,18 @@ class Charging:
 
             def cost(k: int) -> tuple[float, int]:
                 travel = dist[k] / agv.speed
-                return (max(travel, self.chargers[k].free_at(now) - now), k)
+                return (max(travel, self.expected_start(agv, k) - now), k)
 
             return self.chargers[min(order, key=cost)]
         return self.chargers[(free or order)[0]]
+
+    def expected_start(self, agv: Agv, k: int) -> float:
+        """When ``agv`` may expect to start charging at charger ``k`` if it asked now: after
+        the charge under way and those of the AGVs waiting there whose turn comes first
+        (:meth:`_turns`), its own trip aside."""
+        *others, (_, mine) = self._turns(k, agv)
+        first = {id(b) for b, turn in others if turn < mine}
+        return self.chargers[k].free_at(self.ws.now, lambda b: id(b) in first)
 
     def after_job(self, agv: Agv) -> Generator[simpy.Event, Any, None]:
         """After a job: charge until ``charge_until`` if the SoC is below ``charge_below``."""
@@ -572,6 +691,8 @@ class Charging:
         if charger is None:
             return
         soc = meter.settle(env.now)
+        if meter.empty:
+            yield env.event()  # stranded: it stands here for the rest of the run
         duration = charger.curve.charge_time(soc, target, meter.battery.capacity_kwh)
         if duration <= 0:
             return
