@@ -79,7 +79,12 @@ def load(instance: Any, overrides: list[str]) -> Any:
 
 
 def run_one(
-    scenario: Any, policy: str, rule: str, job_weight: float = 0.0, end_game: bool = False
+    scenario: Any,
+    policy: str,
+    rule: str,
+    job_weight: float = 0.0,
+    end_game: bool = False,
+    routes: bool = False,
 ) -> dict[str, Any]:
     """One run: the published metrics, CPU per simulated step and the collision check."""
     from dataclasses import replace
@@ -99,6 +104,7 @@ def run_one(
             rule=rule,
             job_weight=job_weight,
             end_game=end_game and rule == "matching",
+            routes=routes and rule == "matching",
         ),
     )
     cpu = time.process_time()
@@ -115,6 +121,7 @@ def run_one(
         "rule": rule,
         "job_weight": job_weight,
         "end_game": end_game and rule == "matching",
+        "routes": routes and rule == "matching",
         "makespan": m["makespan"],
         "service_mean": m["lead_time_mean"],
         "finished": m["tasks_completed"],
@@ -140,7 +147,7 @@ def mapd_runs(args: argparse.Namespace, large: bool) -> list[dict[str, Any]]:
             bound = mean_task_distance(scenario)
             for policy in args.policies:
                 for rule, weight in _rules(args):
-                    row = run_one(scenario, policy, rule, weight, args.end_game)
+                    row = run_one(scenario, policy, rule, weight, args.end_game, args.routes)
                     row.update(
                         instance=f"kiva-{a} f={f}",
                         bound=bound,
@@ -171,7 +178,7 @@ def lorr_runs(args: argparse.Namespace) -> list[dict[str, Any]]:
             for rule, weight in _rules(args):
                 if scenario.tasks[0].agv is not None and rule != RULES[0]:
                     continue  # round robin: every task is fixed to its agent
-                row = run_one(scenario, policy, rule, weight, args.end_game)
+                row = run_one(scenario, policy, rule, weight, args.end_game, args.routes)
                 row.update(
                     instance=name + ("" if turning else " (turns free)"),
                     bound=None,
@@ -192,7 +199,12 @@ def _rules(args: argparse.Namespace) -> list[tuple[str, float]]:
 def _label(row: dict[str, Any]) -> str:
     """The row's rule, with its job weight when it has one."""
     w = row.get("job_weight", 0.0)
-    return row["rule"] + (f" w={w:g}" if w else "") + (" end" if row.get("end_game") else "")
+    return (
+        row["rule"]
+        + (f" w={w:g}" if w else "")
+        + (" end" if row.get("end_game") else "")
+        + (" routes" if row.get("routes") else "")
+    )
 
 
 def _line(row: dict[str, Any]) -> str:
@@ -260,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--end-game", action="store_true", help="dispatch.end_game for the matching rule"
     )
+    p.add_argument("--routes", action="store_true", help="dispatch.routes for the matching rule")
     p.add_argument("--lorr-tasks", type=int, default=5000, help="LoRR tasks imported")
     p.add_argument("--json", type=Path, help="also write every row here")
     p.add_argument(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -377,3 +378,92 @@ def test_stops_load_are_checked_and_saved_only_when_given(tmp_path):
     (out / "metrics.json").write_text(json.dumps(metrics))
     problems = check_results_dir(out)
     assert any("without a visit to its stop 2 1,2" in p for p in problems), problems
+
+
+# -- routes for the end game (dispatch.routes) --------------------------------------------
+
+# One AGV at 5 on a line of 10 and three dropoffs at 4, 0 and 9: the nearest first goes
+# 5 -> 4 -> 0 -> 9 (14 cells); the route 5 -> 9 -> 4 -> 0 drives 13.
+SPREAD = [
+    dict(id="J1", dropoff=(0, 4)),
+    dict(id="J2", dropoff=(0, 0)),
+    dict(id="J3", dropoff=(0, 9)),
+]
+
+
+@pytest.mark.parametrize("policy", ["none", "reservation", "pibt", "load-balancing"])
+def test_routes_serve_the_queue_in_the_order_that_ends_first_exact_log(policy):
+    s = tiny_scenario("..........", [("A", (0, 5))], SPREAD, 4)
+    s = replace(s, coordination=replace(s.coordination, policy=policy))
+    plain = simulate(replace(s, dispatch=DispatchSpec("matching", end_game=True)))
+    routed = simulate(replace(s, dispatch=DispatchSpec("matching", routes=True)))
+    # The last round (no more tasks than AGVs) is the end game's, with its job= field.
+    last = "eta=13.000000" if policy == "reservation" else "empty=4.000000"
+    assert event_lines(routed, KINDS) == [
+        "0.000 A J3 assigned from=0,5 distance=4.000000 empty=4.000000",
+        "4.000 A J3 completed at=0,9",
+        "4.000 A J1 assigned from=0,9 distance=5.000000 empty=5.000000",
+        "9.000 A J1 completed at=0,4",
+        f"9.000 A J2 assigned from=0,4 distance=4.000000 {last} job=0.000000",
+        "13.000 A J2 completed at=0,0",
+    ]
+    assert (plain.metrics["makespan"], routed.metrics["makespan"]) == (14.0, 13.0)
+    assert not check_trace(routed.moves, s.grid, {a.id: a.start for a in s.agvs})
+
+
+def test_routes_load_are_saved_only_when_set_and_refuse_what_they_cannot_plan():
+    base = (
+        "name: t\nmap: {grid: '...'}\nagvs: [{id: A, start: [0, 0]}]\n"
+        "tasks: [{id: J, dropoff: [0, 2]}, {id: K, dropoff: [0, 1], priority: 1, agv: A}]\n"
+    )
+    plain = base.replace(", priority: 1, agv: A", "")
+    s = load_scenario_text(plain + "dispatch: {rule: matching, routes: true}\n")
+    assert s.to_dict()["dispatch"] == {"rule": "matching", "routes": True}
+    assert (
+        "routes"
+        not in load_scenario_text(plain + "dispatch: {rule: matching}\n").to_dict()["dispatch"]
+    )
+    with pytest.raises(UserError) as err:
+        load_scenario_text(base + "dispatch: {rule: nearest-task, routes: true}\n", "s.yaml")
+    assert [m.split(": ", 1)[1] for m in err.value.messages] == [
+        "dispatch.routes: routes plan the end game of the matching rule, which the "
+        "nearest-task rule does not play; use matching",
+        "dispatch.routes: routes give every task to any AGV, and task K is fixed to A",
+        "dispatch.routes: routes order the tasks by route length alone, and the tasks have "
+        "2 priorities (0, 1, ...)",
+    ]
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    at=st.lists(st.integers(0, 30), min_size=1, max_size=9),
+    own=st.lists(st.integers(0, 12), min_size=9, max_size=9),
+    starts=st.lists(st.tuples(st.integers(0, 30), st.integers(0, 20)), min_size=1, max_size=3),
+)
+def test_routes_keep_every_task_once_and_improving_never_raises_the_squared_ends(at, own, starts):
+    from workshop_sim.sim.task_routes import Fleet, improve, list_schedule
+
+    n, m = len(at), len(starts)
+    # Tasks are picked up at `at` and delivered own[j] further right on a line.
+    pickup = np.array(at, dtype=float)
+    length = np.array(own[:n], dtype=float)
+    ends = np.append(pickup + length, [c for c, _t in starts])
+    reach = np.hstack([np.abs(ends[:, None] - pickup[None, :]), np.zeros((n + m, 1))])
+    fleet = Fleet(reach, length, np.array([t for _c, t in starts], dtype=float))
+    routes = [[] for _ in range(m)]
+    list_schedule(fleet, routes, range(n))
+
+    def squared(rs):
+        return sum(_route_end(fleet, k, r) ** 2 for k, r in enumerate(rs))
+
+    before = squared(routes)
+    improve(fleet, routes)
+    assert sorted(j for r in routes for j in r) == list(range(n))
+    assert squared(routes) <= before + 1e-6
+
+
+def _route_end(fleet, k, route):
+    t, at = fleet.ready[k], fleet.n + k
+    for j in route:
+        t, at = t + fleet.reach[at, j] + fleet.own[j], j
+    return t

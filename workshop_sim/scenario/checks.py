@@ -802,6 +802,8 @@ def resolve(
             f"the end game is an assignment of the last tasks, which the {doc.dispatch.rule} "
             "rule does not make; use matching",
         )
+    if doc.dispatch.routes:
+        _check_routes(run, doc.dispatch.rule, (*tasks, *generated), agvs)
     sim = doc.simulation
     if sim.warmup >= sim.until and "simulation" not in present.failed:
         run.error(
@@ -827,13 +829,48 @@ def resolve(
         stations=stations,
         vehicle=vehicle,
         dispatch=DispatchSpec(
-            doc.dispatch.rule, doc.dispatch.pool, doc.dispatch.job_weight, doc.dispatch.end_game
+            doc.dispatch.rule,
+            doc.dispatch.pool,
+            doc.dispatch.job_weight,
+            doc.dispatch.end_game,
+            doc.dispatch.routes,
         ),
         charging=charging,
         traffic=traffic or NO_RULES,
         random_sources=random_sources(doc),
     )
     return scenario, []
+
+
+def _check_routes(
+    run: _Resolution, rule: str, tasks: Sequence[TaskSpec], agvs: Sequence[AgvSpec]
+) -> None:
+    """``dispatch.routes`` plans the end game of ``matching`` for tasks any AGV may take in
+    any order, on route lengths alone: one line for what it cannot plan."""
+    where = ("dispatch", "routes")
+    if rule != "matching":
+        run.error(
+            where,
+            f"routes plan the end game of the matching rule, which the {rule} rule does not "
+            "play; use matching",
+        )
+    fixed = next((t for t in tasks if t.agv is not None), None)
+    if fixed is not None:
+        run.error(
+            where, f"routes give every task to any AGV, and task {fixed.id} is fixed to {fixed.agv}"
+        )
+    levels = sorted({t.priority for t in tasks})
+    if len(levels) > 1:
+        run.error(
+            where,
+            f"routes order the tasks by route length alone, and the tasks have "
+            f"{len(levels)} priorities ({levels[0]:g}, {levels[1]:g}, ...)",
+        )
+    charged = next((a for a in agvs if a.battery is not None), None)
+    if charged is not None:
+        run.error(
+            where, f"routes do not weigh the charge a task needs, and {charged.id} has a battery"
+        )
 
 
 def random_sources(doc: ScenarioDoc) -> tuple[str, ...]:

@@ -139,8 +139,9 @@ class DispatchSpec:
     """Which free AGV takes which released task (``rule``, one of :data:`DISPATCH_RULES`),
     at most how many tasks are open at once (``pool``; None: no limit), and the weight
     of each task's own route in the rule's cost (``job_weight``), and whether ``matching``
-    aims at the makespan once every task is released (``end_game``;
-    :mod:`~workshop_sim.sim.dispatch`).
+    aims at the makespan once every task is released (``end_game``), by a route of
+    tasks per AGV as well (``routes``, which implies the end game;
+    :mod:`~workshop_sim.sim.dispatch`, :mod:`~workshop_sim.sim.task_routes`).
 
     Examples
     --------
@@ -154,10 +155,11 @@ class DispatchSpec:
     pool: int | None = None
     job_weight: float = 0.0
     end_game: bool = False
+    routes: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """As saved with a result (only when not the default); ``pool``, ``job_weight``
-        and ``end_game`` only when set."""
+        """As saved with a result (only when not the default); ``pool``, ``job_weight``,
+        ``end_game`` and ``routes`` only when set."""
         out: dict[str, Any] = {"rule": self.rule}
         if self.pool is not None:
             out["pool"] = self.pool
@@ -165,6 +167,8 @@ class DispatchSpec:
             out["job_weight"] = self.job_weight
         if self.end_game:
             out["end_game"] = True
+        if self.routes:
+            out["routes"] = True
         return out
 
 

@@ -350,6 +350,12 @@ class DispatchDoc(_Section):
         description="matching: once every task is released and no more wait than AGVs take "
         "part, pair them for the earliest latest completion (the makespan)",
     )
+    routes: bool = Field(
+        default=False,
+        description="matching: once every task is released, keep a route of the queued tasks "
+        "per AGV for the earliest makespan, each parked AGV taking its route's first task; "
+        "implies end_game",
+    )
 
 
 class TaskDoc(_Section):

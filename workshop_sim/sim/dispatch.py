@@ -46,6 +46,12 @@ completion as early as possible (a bottleneck assignment, :func:`bottleneck`),
 the least total among those.  A minimum total alone may leave the one AGV that
 finishes last with the longest task.
 
+``dispatch.routes`` (``matching`` only; it implies the end game) plans further ahead once
+every task is released: each AGV keeps an ordered route of the queued tasks, from
+where and when its committed work ends, and a parked AGV takes the first task of its
+own route (:mod:`~workshop_sim.sim.task_routes`); when no more tasks wait than AGVs
+take part, the end game's rounds finish.  Its ``assigned`` events carry ``empty=``.
+
 ``dispatch.pool`` bounds the tasks open at once (released and not completed):
 a task due while ``pool`` are open is released when one of them completes.
 That is the League of Robot Runners' reveal, and the CONWIP demand model of
@@ -64,7 +70,9 @@ import simpy
 
 from workshop_sim.core.cell import Cell
 from workshop_sim.scenario.model import DISPATCH_RULES
+from workshop_sim.sim.agv_state import AgvState
 from workshop_sim.sim.policy import ArrivalEstimates
+from workshop_sim.sim.task_routes import Fleet, TaskRoutes, improve, list_schedule
 
 if TYPE_CHECKING:
     from workshop_sim.scenario.model import TaskSpec
@@ -107,19 +115,23 @@ def pair(
     items: Sequence[simpy.PriorityItem],
     job_weight: float = 0.0,
     end_game: bool = False,
+    routes: TaskRoutes | None = None,
 ) -> list[Pairing]:
     """The pairs of idle AGV and released task that ``rule`` makes now.
 
     ``items`` are the store's heap, read as it is (the caller removes the
     taken items afterwards).  ``job_weight`` weighs each task's own route into
     the cost; ``end_game`` (every task released) lets ``matching`` aim at the
-    makespan (see the module docs).
+    makespan, and ``routes`` (kept by the caller from round to round) plans the rounds
+    before its last (see the module docs).
     """
     if not idle or not items:
         return []
     ahead = isinstance(ws.policy, ArrivalEstimates)
     taking_part = len(ws.agvs) if ahead else len(idle)
     final = rule == "matching" and end_game and len(items) <= taking_part
+    if routes is not None and end_game and not final:
+        return _routed(ws, idle, items, routes)
     # The final rounds cost each pair its completion: the task's own route at weight 1.
     job = _JobCost(ws, items, 1.0 if final else job_weight, final)
     if rule == "matching" and ahead:
@@ -248,6 +260,60 @@ def _matching_ahead(
         for k, j in job.assign(job.added(eta), items)
         if agvs[k].id in free
     ]
+
+
+def _routed(
+    ws: Workshop, idle: Sequence[Agv], items: Sequence[simpy.PriorityItem], plan: TaskRoutes
+) -> list[Pairing]:
+    """``dispatch.routes``: every AGV's route of the queued tasks, kept and improved from
+    round to round; each idle AGV takes the first task of its own route
+    (:mod:`~workshop_sim.sim.task_routes`)."""
+    agvs = ws.agvs
+    tasks = [it.item for it in items]
+    n = len(tasks)
+    cells, ready = _ready(ws, agvs)
+    # Rows: the tasks' dropoffs, then the AGVs' ready cells; the last column (no next
+    # task) stays 0.
+    reach = np.zeros((n + len(agvs), n + 1))
+    dropoffs = [tuple(t.dropoff) for t in tasks]
+    reach[:, :n] = route_distances(ws, dropoffs + cells, [first_stop(t) for t in tasks])
+    fleet = Fleet(reach, own_routes(ws, tasks), ready)
+    index = {t.id: j for j, t in enumerate(tasks)}
+    routes = [[index[t] for t in plan.routes.get(a.id, ()) if t in index] for a in agvs]
+    placed = {j for route in routes for j in route}
+    list_schedule(fleet, routes, [j for j in range(n) if j not in placed])
+    improve(fleet, routes)
+    plan.routes = {a.id: [tasks[j].id for j in r] for a, r in zip(agvs, routes, strict=True)}
+    free = {a.id for a in idle}
+    return [
+        (r[0], items[r[0]], agvs[k], {"empty": float(reach[n + k, r[0]])})
+        for k, r in enumerate(routes)
+        if r and agvs[k].id in free
+    ]
+
+
+def _ready(ws: Workshop, agvs: Sequence[Agv]) -> tuple[list[Cell], np.ndarray]:
+    """Where each AGV's committed work ends (its task's dropoff, or where it stands) and
+    when (T from now; ``inf``: unknown, as for a broken-down AGV).
+
+    A policy that plans ahead says when; otherwise it is the route length of what is
+    left of the task, from the AGV's cell through its current goal.
+    """
+    cells = [tuple(a.task.dropoff) if a.task is not None else tuple(a.cell) for a in agvs]
+    policy = ws.policy
+    if isinstance(policy, ArrivalEstimates):
+        times = policy.arrival_times(ws, agvs)
+        return cells, np.array([times(c)[k] for k, c in enumerate(cells)]) - ws.now
+    ready = np.zeros(len(agvs))
+    for k, a in enumerate(agvs):
+        if a.state is AgvState.BROKEN:
+            ready[k] = np.inf
+        elif a.task is not None:
+            visits = a.task.visits
+            left = visits[visits.index(a.goal) :] if a.goal in visits else visits
+            legs = [(tuple(a.cell), left[0]), *pairwise(left)]
+            ready[k] = sum(float(route_distances(ws, [x], [y])[0, 0]) for x, y in legs)
+    return cells, ready
 
 
 def route_distances(ws: Any, sources: Sequence[Cell], targets: Sequence[Cell]) -> np.ndarray:

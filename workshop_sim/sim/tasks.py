@@ -28,6 +28,7 @@ from workshop_sim.core.trace import format_detail
 from workshop_sim.scenario.model import DISPATCH_RULES
 from workshop_sim.sim.dispatch import Pairing, TaskPool, first_stop, pair
 from workshop_sim.sim.policy import ArrivalEstimates
+from workshop_sim.sim.task_routes import TaskRoutes
 
 if TYPE_CHECKING:
     from workshop_sim.core.grid import Cell
@@ -127,6 +128,9 @@ class Dispatcher:
         self.job_weight = 0.0 if dispatch is None else dispatch.job_weight
         self.end_game = dispatch is not None and dispatch.end_game
         self._all_released = False
+        # The routes of the end game (sim/task_routes.py), kept from round to round.
+        self.routes = TaskRoutes() if dispatch is not None and dispatch.routes else None
+        self.end_game = self.end_game or self.routes is not None
         self.pool = None if size is None else TaskPool(workshop.env, size)
         self.tasks = list(tasks)
         self.store = simpy.PriorityStore(workshop.env)
@@ -173,7 +177,9 @@ class Dispatcher:
             return
         if self.rule != DISPATCH_RULES[0]:
             end_game = self.end_game and self._all_released
-            pairs = pair(self.rule, self.ws, idle, self.store.items, self.job_weight, end_game)
+            pairs = pair(
+                self.rule, self.ws, idle, self.store.items, self.job_weight, end_game, self.routes
+            )
         else:
             pairs = self._in_task_order(idle)
         for _where, item, agv, why in pairs:
