@@ -23,6 +23,7 @@ from workshop_sim.core.traffic import Zone
 from workshop_sim.planning.base import Weight
 from workshop_sim.planning.grid_search import grid_search_for
 from workshop_sim.planning.speed import limit_speeds
+from workshop_sim.planning.turns import TurnPenalty
 
 
 class GoalDistances:
@@ -113,6 +114,23 @@ class GoalDistances:
         if table is None:
             table = self._lists[goal] = self.to(goal).tolist()
         return table
+
+    def with_turns(self, goal: Cell, penalty: TurnPenalty, weight: Weight = "length") -> memoryview:
+        """The least weight plus turn penalties from every ``(node, heading)`` to ``goal``,
+        flat: entry ``9 * node + heading`` (heading 8: none), read one entry at a time
+        (:meth:`~workshop_sim.planning.grid_search.GridSearch.turn_distances`, whose cache
+        keeps the table).
+
+        Examples
+        --------
+        >>> d = GoalDistances.on_grid(GridMap.from_text("...", connectivity=4))
+        >>> east, west = 2, 6
+        >>> t = d.with_turns((0, 2), TurnPenalty(0.0, 0.5))
+        >>> t[9 * d.index[(0, 0)] + east], t[9 * d.index[(0, 0)] + west]
+        (2.0, 4.0)
+        """
+        table = self._search.turn_distances(tuple(goal), penalty, weight)
+        return memoryview(np.ascontiguousarray(table)).cast("B").cast("d")
 
     def between(self, a: Cell, b: Cell) -> float:
         """Route length in metres from ``a`` to ``b`` (``inf`` when there is none)."""

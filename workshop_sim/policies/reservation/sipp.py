@@ -52,7 +52,12 @@ instant it arrives, straight on when turning takes time.  The AGV stops at every
 waypoint it reaches and at the end.  At a waypoint it stands for that
 waypoint's handling time before it may leave.  The costs include all of it, so
 the earliest schedule is the earliest under the model; the heuristic (distance
-at full speed plus the handling still to do) stays admissible.  Under the
+at full speed plus the handling still to do) stays admissible.  With a turn time
+the distance to the next waypoint is read from the heading too: the least length
+plus turn penalties (:func:`~workshop_sim.planning.turns.turn_penalty`, the stop
+included), one backward Dijkstra over ``(cell, heading)`` per goal
+(:meth:`~workshop_sim.planning.distances.GoalDistances.with_turns`), exact on an
+empty table and consistent, so the earliest schedule stays the earliest.  Under the
 ideal vehicle without handling the search is exactly the plain one.  A state
 standing on a cell is dropped when another on the same cell, interval and leg,
 facing elsewhere, costs at most its cost less the turn between the two headings:
@@ -75,6 +80,7 @@ from workshop_sim.core.grid import Cell, diagonal_block
 from workshop_sim.planning.base import Weight, weight_function
 from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.planning.speed import planning_speed
+from workshop_sim.planning.turns import turn_penalty
 from workshop_sim.policies.reservation.reservation_table import (
     CLEARANCE,
     Hold,
@@ -197,11 +203,12 @@ class Target:
 
     ``advance(cell, leg)`` is the next waypoint's index after standing on
     ``cell`` with ``leg`` next; ``is_goal(cell, leg, hi)`` gets the end ``hi`` of
-    the safe interval reached.
+    the safe interval reached; ``heuristic(cell, leg, heading)`` gets the heading
+    the AGV faces there (None when turning takes no time).
     """
 
     is_goal: Callable[[Cell, int, float], bool]
-    heuristic: Callable[[Cell, int], float] = lambda cell, leg: 0.0
+    heuristic: Callable[[Cell, int, int | None], float] = lambda cell, leg, heading: 0.0
     advance: Callable[[Cell, int], int] = lambda cell, leg: leg
     #: The only cells where ``advance`` can change the leg.
     stops: frozenset[Cell] = frozenset()
@@ -332,7 +339,7 @@ def _search(
             zint0,
         )
     )
-    h0 = heuristic(start, leg0)
+    h0 = heuristic(start, leg0, nodes[0][5])
     # The cost counts up to the earliest departure: handling done is part of it.
     g0 = free0 - t_start
     heap = [(g0 + h0, h0, 0, g0, first[1], 0)]
@@ -446,7 +453,7 @@ def _search(
                                 seen = facing[place] = {}
                             elif any(c + turn_between[f][h_v] <= g2 for f, c in seen.items()):
                                 continue
-                        h = heuristic(v, new_leg)
+                        h = heuristic(v, new_leg, h_v)
                         if h == INF or g2 + h * h_unweight > max_cost:
                             continue
                         best[state] = g2
@@ -710,12 +717,24 @@ def plan_schedule(
             leg += 1
         return leg
 
-    def heuristic(cell: Cell, leg: int) -> float:
+    def heuristic(cell: Cell, leg: int, heading: int | None) -> float:
         return (tables[leg][index[cell]] + rest[leg]) * scale
 
-    if dwell[done]:
+    if motion.model.turning:
+        # The current leg's turns too (the table over (cell, heading)): with the cell
+        # distance alone every turn raises f, so the search expands the states around each
+        # turn first, and in traffic its weight escalates sooner.
+        penalty = turn_penalty(motion.model, speed)
+        kind = weight if isinstance(weight, str) else "length"
+        turns: list[Sequence[float]] = [dist.with_turns(g, penalty, kind) for g in goals]
+        turns.append(turns[-1] if stay else [0.0] * (9 * len(index)))
+
+        def heuristic(cell: Cell, leg: int, heading: int | None) -> float:
+            return (turns[leg][9 * index[cell] + heading] + rest[leg]) * scale + to_handle[leg]
+
+    elif dwell[done]:
         # The handling still to do is spent whatever the route.
-        def heuristic(cell: Cell, leg: int) -> float:
+        def heuristic(cell: Cell, leg: int, heading: int | None) -> float:
             return (tables[leg][index[cell]] + rest[leg]) * scale + to_handle[leg]
 
     def search(may_park: Callable[[Cell], bool]) -> tuple[Schedule, list[int]] | None:
