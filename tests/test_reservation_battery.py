@@ -86,6 +86,21 @@ tasks:
 coordination: {policy: reservation}
 """
 
+#: The job is done at 4.414 T while A1, on its way to the charger, passes 1,0 at speed: its
+#: move on into 0,0 is not over when the run ends, so its last move written ends at speed.
+IN_FLIGHT = """\
+name: in-flight
+map: {grid: "....\\n....\\n....\\n...."}
+vehicle: {turn_time: 1, acceleration: 1, deceleration: 2}
+battery: {capacity: 1, initial: 0.3, per_metre_loaded: 0.005}
+charging: {charge_below: 0.2, charge_until: 0.8, opportunity: true}
+stations: [{name: C0, cell: [0, 0], kind: charger, charging: {power: 20}}]
+agvs: [{id: A0, start: [1, 0]}, {id: A1, start: [2, 0]}]
+tasks: [{id: J0, dropoff: [0, 2]}]
+simulation: {replan_after: 1}
+coordination: {policy: reservation}
+"""
+
 
 def clean_run(text: str, tmp_path):
     """Run ``text``: every job done, check clean, nobody waits for a cell, no miss."""
@@ -226,3 +241,9 @@ coordination: {policy: reservation}
         "14.243 B J completed at=0,3",
     ]
     assert result.metrics["conflict_wait_time"] == 0
+
+
+def test_a_run_that_ends_while_an_agv_passes_a_cell_at_speed_checks_clean(tmp_path):
+    result = clean_run(IN_FLIGHT, tmp_path)
+    assert round([m for m in result.moves if m.agv == "A1"][-1].t_arrive, 6) == 3.25
+    assert result.metrics["end_time"] < 4.5

@@ -15,7 +15,9 @@ run or import the simulator):
 * **Moves.**  A move of ``L`` m at speed ``v`` takes at least ``L/v``, plus
   ``v/(2a)`` when it leaves a stop, plus ``v/(2b)`` when it ends in one, unless
   the stop was an emergency stop (written once, on arriving): then the AGV
-  arrived at speed, and stands at least ``v/(2b)`` before it moves on.
+  arrived at speed, and stands at least ``v/(2b)`` before it moves on.  The
+  AGV's last stand is a stop unless the run ended so soon after it that the
+  AGV may have been on a next move, not yet written (it passed at speed).
 * **Turns.**  The AGV starts facing its ``heading``; a move turns it along
   itself.  When turning takes time, a move in another direction must follow a
   ``turn_start``/``turn_end`` pair on its cell, from the heading the AGV had to
@@ -135,7 +137,7 @@ def vehicle_problems(
     >>> s = Scenario("s", GridMap.from_text("..\\n.."), (AgvSpec("A", (0, 0)),), (),
     ...              vehicle=VehicleModel(turn_time=2.0, acceleration=1.0, deceleration=1.0))
     >>> moves = [Move("A", "", (0, 0), (0, 1), 0.0, 2.0), Move("A", "", (0, 1), (1, 1), 2.0, 3.0)]
-    >>> for p in vehicle_problems(moves, [], s, 4.0):
+    >>> for p in vehicle_problems(moves, [], s, 5.0):
     ...     print(p)
     A 0,1->1,1 at 2: heads S, but A faces E and did not turn (no turn_start/turn_end on 0,1)
     A 0,1->1,1 at 2: takes 1 T; the motion model needs 1.5 T (1 m at 1 m/T, into a stop)
@@ -209,11 +211,29 @@ class _Walk:
             stand.events.append((line, e))
         return stands
 
+    def _in_flight(self, last: _Stand, end_time: float) -> bool:
+        """Whether the AGV, past its last stand's cell at speed, may still have been on its
+        next move when the run ended (a move is written on arrival): the run ended
+        before the longest move out of that cell, into a stop, could have arrived."""
+        if not self.model.accelerating:
+            return False
+        grid = self.scenario.grid
+        longest = max(
+            (
+                move_time(grid.step_length(last.cell, n), self.speed, self.model, False, True)
+                for n in grid.neighbours(last.cell)
+                if grid.step_allowed(last.cell, n)
+            ),
+            default=0.0,
+        )
+        return end_time < last.arrive + longest + EPS
+
     def _mark_stops(self, stands: list[_Stand], moves: Sequence[Move], end_time: float) -> None:
         """Which stands are stops (the module docstring's list)."""
         stands[0].stop = True
         for stand in stands:
-            if stand.depart - stand.arrive > EPS and stand.arrive < end_time - EPS:
+            lasts = stand.depart < math.inf or not self._in_flight(stand, end_time)
+            if stand.depart - stand.arrive > EPS and stand.arrive < end_time - EPS and lasts:
                 stand.stop = True
             for line, e in stand.events:
                 if e.event in _STOPS:
