@@ -2,8 +2,8 @@
 
 Examples
 --------
->>> ReservationOptions.model_validate({"refine": 5})
-ReservationOptions(weights='length', refine=5)
+>>> ReservationOptions.model_validate({"refine": 5, "detour": 8})
+ReservationOptions(weights='length', refine=5, detour=8.0)
 >>> ReservationOptions().model_dump(exclude_defaults=True)
 {}
 """
@@ -18,7 +18,8 @@ from workshop_sim.core import limits
 
 
 class ReservationOptions(BaseModel):
-    """Which spatial weights the schedules are planned on, and how batches are refined."""
+    """Which spatial weights the schedules are planned on, how batches are refined, and how
+    much later a task may be ready to spare the parked AGVs an aside."""
 
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
@@ -31,6 +32,11 @@ class ReservationOptions(BaseModel):
         default=0,
         description="plan the AGVs given tasks in one instant together, with this many "
         "refinement rounds (0: one after another)",
+    )
+    detour: Annotated[float, Field(ge=0, le=limits.MAX_UNTIL)] = Field(
+        default=0.0,
+        description="book a task's route that goes round the parked AGVs instead of moving "
+        "them aside when it is ready at most this many T later (0: always move them aside)",
     )
 
 

@@ -153,6 +153,10 @@ class ReservationPlanner:
         The layout's zones: those with a capacity are booked over time (see
         :mod:`~workshop_sim.policies.reservation.zones`); speed limits come
         from the graph's edges.
+    detour : float
+        T by which a task's route that goes round the parked AGVs may be ready
+        later than the first route before it is booked instead of moving them
+        aside (0: they are always moved aside).
     """
 
     def __init__(
@@ -163,8 +167,10 @@ class ReservationPlanner:
         suboptimality: float = 1.0,
         vehicle: VehicleModel = IDEAL,
         zones: Iterable[Zone] = (),
+        detour: float = 0.0,
     ) -> None:
         self.stay = stay
+        self.detour = detour
         self.vehicle = vehicle
         self.suboptimality = suboptimality
         self.roads = Roads(graph)
@@ -282,12 +288,16 @@ class ReservationPlanner:
         self.table.release_before(now)
         waypoints = [tuple(w) for w in waypoints]
 
-        def search(start: Cell, t0: float, soft: bool) -> Schedule | None:
-            return self.search(owner, start, t0, waypoints, weight, soft, stay, handling=handling)
+        def search(
+            start: Cell, t0: float, soft: bool, max_cost: float = math.inf
+        ) -> Schedule | None:
+            return self.search(owner, start, t0, waypoints, weight, soft, stay, max_cost, handling)
 
         outcome = PlanOutcome(None)
         involved = {owner} | self.fixed
-        booked = self._make_way(owner, search, set(), now, "task", outcome, ASIDE_DEPTH, involved)
+        booked = self._make_way(
+            owner, search, set(), now, "task", outcome, ASIDE_DEPTH, involved, self.detour
+        )
         if booked is not None:
             # A failure on the way (an aside that could not be planned) did not stop it.
             outcome.schedule, outcome.failure = booked.schedule, ""
@@ -296,18 +306,21 @@ class ReservationPlanner:
     def _make_way(
         self,
         owner: str,
-        search: Callable[[Cell, float, bool], Schedule | None],
+        search: Callable[..., Schedule | None],
         avoid: set[Cell],
         now: float,
         reason: str,
         outcome: PlanOutcome,
         depth: int,
         involved: set[str],
+        detour: float = 0.0,
     ) -> Commitment | None:
         """Search for ``owner``, moving parked AGVs out of the way (``depth`` levels deep).
 
         The first search ignores other owners' open-ended holds; those it runs
-        into are moved aside (their own blockers too, while ``depth`` lasts).
+        into are moved aside (their own blockers too, while ``depth`` lasts),
+        unless a search in which every hold counts finds a route ready at most
+        ``detour`` T later (``search`` then takes that limit as a fourth argument).
         The first route is then booked if the table accepts it, and otherwise
         the search is repeated with every hold counting.  Asides are
         appended to ``outcome.asides``; the failure reason goes to ``outcome.failure``.
@@ -323,6 +336,13 @@ class ReservationPlanner:
         in_the_way = self._blockers(owner, route)
         if not in_the_way:
             return self._book(owner, route, tail.start, reason)
+        if detour > 0:
+            # Going round or waiting costs this AGV; an aside costs the parked one its
+            # moves (and, with turns, the turns off the route and back).
+            latest = route.t_ready + detour
+            around = search(start, t0, False, latest - t0)
+            if around is not None and around.t_ready <= latest:
+                return self._book(owner, around, tail.start, reason)
         blockers = [b for b in in_the_way if b not in involved]
         self.table.park(owner, start, tail.start)
         # Off the route, and out of the capacity zones it crosses: a parked AGV keeps its zone.
@@ -360,7 +380,9 @@ class ReservationPlanner:
         movable = [b for b in in_the_way if b not in self.fixed]
         if depth > 0 and self._step_off(owner, movable, keep_off, now, outcome):
             # Off the exit now: the blockers' way out is clear, search again from there.
-            return self._make_way(owner, search, avoid, now, reason, outcome, depth - 1, involved)
+            return self._make_way(
+                owner, search, avoid, now, reason, outcome, depth - 1, involved, detour
+            )
         outcome.failure = "blocked-by-" + ",".join(in_the_way)
         return None
 

@@ -35,8 +35,10 @@ a route needs that cell, the planner books the parked AGV a short schedule
 aside, in the same table; the AGV is handed its bookings to drive
 (:meth:`~workshop_sim.sim.agv.Agv.hand_leg`) and drives them (``yielded`` event,
 ``reason=aside-for-ID``).  An AGV still driving gets the aside appended to what
-it has booked.  The reactive core (waiting, re-planning, deadlock resolution,
-give-way) is never involved.
+it has booked.  With ``coordination.reservation.detour: D`` a task's route that
+goes round the parked AGVs (or waits for them) is booked instead when it is
+ready at most D T later.  The reactive core (waiting, re-planning, deadlock
+resolution, give-way) is never involved.
 
 Order: tasks are planned when they are assigned, and the dispatcher assigns the
 most urgent released tasks first, so within one instant urgent tasks book
@@ -239,6 +241,7 @@ class ReservationPolicy(MotionController, ArrivalEstimates):
                 suboptimality=SUBOPTIMALITY,
                 vehicle=ws.vehicle,
                 zones=[gate.zone for gate in ws.gates.by_name.values()],
+                detour=self.options.detour,
             )
             for agv in ws.agvs:
                 self.planner.add(agv.id, agv.cell, ws.now, agv.speed, agv.heading)
