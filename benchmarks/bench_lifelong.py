@@ -67,6 +67,33 @@ def mean_task_distance(scenario: Any) -> float:
     return sum(legs) / len(legs)
 
 
+def tasks_alone(scenario: Any) -> int | None:
+    """Tasks finished within the horizon were each AGV alone on the map: an upper bound of a
+    run's, for tasks fixed to agents (None otherwise).  Each task takes its least drive plus
+    turns (:meth:`~workshop_sim.planning.distances.GoalDistances.with_turns`) from the AGV's
+    heading for its first task and from the best heading for the next ones."""
+    from workshop_sim.planning.distances import GoalDistances
+    from workshop_sim.planning.turns import turn_penalty
+
+    if any(t.agv is None or t.pickup is not None or t.stops for t in scenario.tasks):
+        return None
+    dist = GoalDistances.on_grid(scenario.grid)
+    horizon = scenario.simulation.until
+    driven = range(0, 8, 2 if scenario.grid.connectivity == 4 else 1)
+    done = 0
+    for agv in scenario.agvs:
+        penalty = turn_penalty(scenario.vehicle, agv.speed)
+        here, clock, headings = tuple(agv.start), 0.0, [agv.start_heading]
+        for task in (job for job in scenario.tasks if job.agv == agv.id):
+            table, k = dist.with_turns(tuple(task.dropoff), penalty), 9 * dist.index[here]
+            clock += min(table[k + h] for h in headings) / agv.speed
+            if clock > horizon:
+                break
+            done += 1
+            here, headings = tuple(task.dropoff), driven
+    return done
+
+
 def load(instance: Any, overrides: list[str]) -> Any:
     """The instance written as a scenario in a scratch folder, loaded with ``overrides``."""
     from workshop_sim.io.imported import import_targets, write_imported
@@ -182,7 +209,11 @@ def lorr_runs(args: argparse.Namespace) -> list[dict[str, Any]]:
                 row.update(
                     instance=name + ("" if turning else " (turns free)"),
                     bound=None,
-                    published={"best known": best, "start-kit default": default_entry},
+                    published={
+                        "best known": best,
+                        "start-kit default": default_entry,
+                        "alone at most": tasks_alone(scenario),
+                    },
                 )
                 rows.append(row)
                 print(_line(row), flush=True)
