@@ -276,7 +276,7 @@ def _routed(
     # task) stays 0.
     reach = np.zeros((n + len(agvs), n + 1))
     dropoffs = [tuple(t.dropoff) for t in tasks]
-    reach[:, :n] = route_distances(ws, dropoffs + cells, [first_stop(t) for t in tasks])
+    reach[:, :n] = _kept_distances(ws, plan, dropoffs + cells, [first_stop(t) for t in tasks])
     fleet = Fleet(reach, own_routes(ws, tasks), ready)
     index = {t.id: j for j, t in enumerate(tasks)}
     routes = [[index[t] for t in plan.routes.get(a.id, ()) if t in index] for a in agvs]
@@ -290,6 +290,26 @@ def _routed(
         for k, r in enumerate(routes)
         if r and agvs[k].id in free
     ]
+
+
+def _kept_distances(
+    ws: Workshop, plan: TaskRoutes, sources: Sequence[Cell], targets: Sequence[Cell]
+) -> np.ndarray:
+    """:func:`route_distances`, read from the rows ``plan`` keeps (undirected graphs; on a
+    directed one each target's table is read afresh)."""
+    if ws.graph.is_directed():
+        return route_distances(ws, sources, targets)
+    columns, rows = plan.columns, plan.rows
+    new = [c for c in dict.fromkeys(targets) if c not in columns]
+    if new:
+        # A target not seen before (a task handed back): the rows are over the columns.
+        columns.update(zip(new, range(len(columns), len(columns) + len(new)), strict=True))
+        rows.clear()
+    missing = [c for c in dict.fromkeys(sources) if c not in rows]
+    if missing:
+        rows.update(zip(missing, route_distances(ws, missing, list(columns)), strict=True))
+    at = np.array([columns[c] for c in targets], dtype=np.intp)
+    return np.array([rows[c] for c in sources]).reshape(len(sources), -1)[:, at]
 
 
 def _ready(ws: Workshop, agvs: Sequence[Agv]) -> tuple[list[Cell], np.ndarray]:

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workshop_sim.core.cell import Cell
+
 __all__ = ["LONGEST_LAST", "LONG_TRADE", "Fleet", "TaskRoutes", "improve", "list_schedule"]
 
 #: Per AGV, how many of the last tasks placed are chosen longest first.
@@ -194,6 +196,10 @@ class _State:
 
 @dataclass
 class TaskRoutes:
-    """The routes kept between rounds, by AGV id and task id."""
+    """What is kept between rounds: the routes, by AGV id and task id, and the route
+    lengths read for them (``rows[source][columns[target]]``), since every round asks for
+    the same cells again, more of them than the distance tables' cache holds."""
 
     routes: dict[str, list[str]] = field(default_factory=dict)
+    columns: dict[Cell, int] = field(default_factory=dict)
+    rows: dict[Cell, np.ndarray] = field(default_factory=dict)
