@@ -137,7 +137,6 @@ def improve(fleet: Fleet, routes: list[list[int]], sweeps: int = 4) -> None:
     [[0, 1], [2]]
     """
     n = fleet.n
-    reach, own = fleet.reach, fleet.own
     for _ in range(sweeps):
         moved = False
         state = _State(fleet, routes)
@@ -145,39 +144,46 @@ def improve(fleet: Fleet, routes: list[list[int]], sweeps: int = 4) -> None:
             if j not in state.where:
                 continue
             a, i = state.where[j]
-            route = routes[a]
-            u = n + a if i == 0 else route[i - 1]
-            v = route[i + 1] if i + 1 < len(route) else n
-            # Taking j out of route a ends it earlier by `gain`.
-            gain = reach[u, j] + own[j] + reach[j, v] - reach[u, v]
-            # The places: every edge src -> dst of the other routes and of route a
-            # without j (its edges but the two at j, and u -> v), in route `into`.
-            keep = (state.edge_route != a) | ((state.src != j) & (state.dst != j))
-            src = np.append(state.src[keep], u)
-            dst = np.append(state.dst[keep], v)
-            into = np.append(state.edge_route[keep], a)
-            add = reach[src, j] + own[j] + reach[j, dst] - reach[src, dst]
-            fa, fa_out = state.finish[a], state.finish[a] - gain
-            ends = state.finish[into]
-            # Into route a: its end goes from fa to fa_out + add; into route b: b's end
-            # grows by add and a's falls by gain.
-            delta = np.where(
-                into == a,
-                (fa_out + add) ** 2 - fa**2,
-                (ends + add) ** 2 - ends**2 + fa_out**2 - fa**2,
-            )
-            # No route (inf, or inf - inf) is no place.
-            delta = np.where(np.isfinite(delta), delta, np.inf)
-            best = int(np.argmin(delta))
-            if delta[best] < -1e-6:
-                del route[i]
-                b, prior = int(into[best]), int(src[best])
+            delta, b, prior = _best_move(fleet, state, routes[a], j)
+            if delta < -1e-6:
+                del routes[a][i]
                 target = routes[b]
                 target.insert(0 if prior >= n else target.index(prior) + 1, j)
                 moved = True
                 state = _State(fleet, routes)
         if not moved:
             return
+
+
+def _best_move(fleet: Fleet, state: _State, route: list[int], j: int) -> tuple[float, int, int]:
+    """The best place for task ``j`` (now in ``route``): the change of the objective, the
+    route it goes into and the node it goes after."""
+    n, reach, own = fleet.n, fleet.reach, fleet.own
+    a, i = state.where[j]
+    u = n + a if i == 0 else route[i - 1]
+    v = route[i + 1] if i + 1 < len(route) else n
+    # Taking j out of route a ends it earlier by `gain`.
+    gain = reach[u, j] + own[j] + reach[j, v] - reach[u, v]
+    # The places: every edge src -> dst of the other routes and of route a without j
+    # (its edges but the two at j, and u -> v), in route `into`.
+    keep = (state.edge_route != a) | ((state.src != j) & (state.dst != j))
+    src = np.append(state.src[keep], u)
+    dst = np.append(state.dst[keep], v)
+    into = np.append(state.edge_route[keep], a)
+    add = reach[src, j] + own[j] + reach[j, dst] - reach[src, dst]
+    fa, fa_out = state.finish[a], state.finish[a] - gain
+    ends = state.finish[into]
+    # Into route a: its end goes from fa to fa_out + add; into route b: b's end grows by
+    # add and a's falls by gain.
+    delta = np.where(
+        into == a,
+        (fa_out + add) ** 2 - fa**2,
+        (ends + add) ** 2 - ends**2 + fa_out**2 - fa**2,
+    )
+    # No route (inf, or inf - inf) is no place.
+    delta = np.where(np.isfinite(delta), delta, np.inf)
+    best = int(np.argmin(delta))
+    return float(delta[best]), int(into[best]), int(src[best])
 
 
 class _State:
