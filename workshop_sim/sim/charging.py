@@ -683,9 +683,7 @@ class Charging:
         charge that the AGV, parked on the charger, ends when it is woken or
         when another AGV comes to charge (:meth:`park`).
         """
-        ws = self.ws
-        env = ws.env
-        meter = agv.energy
+        ws, env, meter = self.ws, self.ws.env, agv.energy
         assert meter is not None
         charger = self.choose(agv, only_free=opportunity)
         if charger is None:
