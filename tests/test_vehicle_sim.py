@@ -361,3 +361,21 @@ def test_the_planner_weighs_the_turns_from_the_agvs_heading(tmp_path):
     ]
     free = simulate(dataclasses.replace(s, vehicle=VehicleModel()))
     assert move_lines(free)[0] == "A 0,0->0,1 0-1"
+
+
+def test_a_parked_agv_let_out_of_a_dead_end_waits_out_its_blockers_turns(tmp_path):
+    # A0 is parked in the dead end (0, 0) that every job drops off in.  A1 and A2 queue
+    # at its only exit and are told to back off; each must turn 180 degrees first (4 T),
+    # and A0 waits that long for the exit instead of timing out and letting them back in.
+    s = workshop(
+        ".#..\n....\n....\n....",
+        [("A0", (0, 0)), ("A1", (0, 2)), ("A2", (0, 3))],
+        [dict(id=f"J{i}", dropoff=(0, 0)) for i in range(4)],
+        turn_time=2.0,
+    )
+    s = dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, replan_after=1.0))
+    r = checked(s, tmp_path)
+    assert r.metrics["unfinished_tasks"] == [] and r.metrics["end_time"] == 42.0
+    lines = event_lines(r)
+    assert "9.000 A0  yielded reason=parked for=A1 from=0,0 to=2,0" in lines
+    assert "9.000 A1 J1 yielded reason=let-out-A0 from=1,0 to=2,1" in lines

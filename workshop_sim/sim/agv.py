@@ -499,6 +499,18 @@ class Agv:
         )
         return path
 
+    def drive_time(self, path: Sequence[Cell]) -> float:
+        """How long driving ``path`` from its cell now takes this AGV, without hindrance.
+
+        Its length over the speed for an ideal point; with turning, acceleration or speed
+        zones, the motion model's timetable, since a retreat that starts with a turn on the
+        spot takes that much longer, and whoever waits for it must wait that long.
+        """
+        ws = self.ws
+        if ws.vehicle.ideal and not ws.speed_limited:
+            return path_length(ws.graph, path) / self.speed
+        return self.timetable(path).duration
+
     def timetable(self, path: Sequence[Cell]) -> Timetable:
         """When this AGV, driving ``path`` from its cell now without hindrance, is where.
 
@@ -1124,9 +1136,7 @@ class Agv:
             sent = blocker.interrupt_wait(order) or sent
         if not sent:
             return None
-        return ws.replan_after + max(
-            path_length(ws.graph, route) / blocker.speed for blocker, route in plans
-        )
+        return ws.replan_after + max(blocker.drive_time(route) for blocker, route in plans)
 
     def _let_out_plans(
         self, blockers: list[Agv], avoid: set[Cell]
