@@ -9,15 +9,20 @@ its runs must move exactly as ``none``'s do.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib
 import json
 import textwrap
 
 import pytest
 
+from workshop_sim.analysis.check import check_results_dir
 from workshop_sim.cli import main
 from workshop_sim.policies import registry
+from workshop_sim.run.folder import run_scenario
+from workshop_sim.run.testing import tiny_scenario
 from workshop_sim.scenario.load import check_text
+from workshop_sim.scenario.model import CoordinationSpec
 
 POLICY_MODULE = '''
 """A route policy that plans on ``length`` and logs every plan it is asked for."""
@@ -234,3 +239,19 @@ def test_a_motion_controller_moves_agvs_only_through_their_documented_methods():
         "....\n.##.\n....", [("A", (0, 0))], [dict(id="J", pickup=(2, 3), dropoff=(0, 3))]
     )
     assert move_lines(simulate(s, policy=ShortestPaths())) == move_lines(simulate(s))
+
+
+@pytest.mark.parametrize(
+    ("options", "saved"), [({"refine": 0}, None), ({"refine": 2}, {"refine": 2})]
+)
+def test_a_scenario_built_in_code_saves_its_options_as_its_file_would(options, saved, tmp_path):
+    # A default given in code (refine 0) is saved as the loader resolves it, left out,
+    # so that check, which reloads the saved scenario, finds the figures it recomputes.
+    s = tiny_scenario("....\n....", [("A", (0, 0)), ("B", (1, 3))], [dict(id="J", dropoff=(0, 3))])
+    s = dataclasses.replace(s, coordination=CoordinationSpec("reservation", options=options))
+    run_scenario(s, tmp_path / "r", plots=False)
+    assert check_results_dir(tmp_path / "r") == []
+    coordination = json.loads((tmp_path / "r" / "metrics.json").read_text())["scenario"][
+        "coordination"
+    ]
+    assert coordination.get("reservation") == saved

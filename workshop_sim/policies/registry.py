@@ -44,6 +44,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -158,6 +159,20 @@ class PolicyEntry:
         """
         written = {o: coordination[a] for a, o in self.aliases.items() if a in coordination}
         return self.options_of({**written, **coordination.get(self.name, {})})
+
+    def resolved(self, spec: CoordinationSpec) -> CoordinationSpec:
+        """``spec`` with only the options that differ from their defaults, as a loaded
+        scenario holds them, so that a scenario built in code saves what its file would.
+
+        Examples
+        --------
+        >>> from workshop_sim.scenario.model import CoordinationSpec
+        >>> entry("reservation").resolved(CoordinationSpec("reservation", options={"refine": 0}))
+        CoordinationSpec(policy='reservation', window=2.0, options={})
+        """
+        options = self.options_of(spec.options)
+        kept = {} if options is None else options.model_dump(exclude_defaults=True)
+        return spec if kept == spec.options else dataclasses.replace(spec, options=kept)
 
     def planner_text(self, options: BaseModel | None, algorithm: str) -> str:
         """The planner a run of this policy uses: its own search, or ``planner.algorithm``.

@@ -5,6 +5,7 @@ Writing a results folder (and drawing its plots) is :func:`workshop_sim.run.run_
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Collection, Generator
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ from workshop_sim.core.grid_graph import lazy_graph
 from workshop_sim.core.trace import Event, Move, as_written, written_time
 from workshop_sim.planning.distances import GoalDistances
 from workshop_sim.planning.speed import limit_speeds
-from workshop_sim.policies.registry import make_policy
+from workshop_sim.policies.registry import entry, make_policy
 from workshop_sim.scenario.model import Scenario
 from workshop_sim.sim.agv import Agv
 from workshop_sim.sim.breakdown import attach_failures
@@ -96,6 +97,10 @@ def simulate(
     (3.0, [((0, 1), 1.0), ((0, 2), 2.0), ((0, 3), 3.0)])
     """
     seed = scenario.seed if seed is None else int(seed)
+    if policy is None:
+        # Saved as a loaded scenario gives it, so that `check` reads the file's own figures.
+        resolved = entry(scenario.coordination.policy).resolved(scenario.coordination)
+        scenario = dataclasses.replace(scenario, coordination=resolved)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     run = build_simulation(scenario, seed, policy, standing)
