@@ -691,7 +691,7 @@ class _Resolution:
             given = getattr(doc, entry.field, None)
             mine = entry.name == doc.policy
             if mine and given is not None:
-                nested = given.model_dump(exclude_defaults=True)
+                nested = given.model_dump(exclude_unset=True)
             for flat, option in entry.aliases.items():
                 value = getattr(doc, flat)
                 if value is None:
@@ -705,9 +705,10 @@ class _Resolution:
                     )
                 elif given is not None and option in given.model_fields_set:
                     self.error(("coordination", flat), f"give {new_key} or its alias, not both")
-                elif value != entry.options.model_fields[option].default:
+                else:
                     nested[option] = value
-        return CoordinationSpec(doc.policy, doc.window, nested)
+        spec = CoordinationSpec(doc.policy, doc.window, nested)
+        return POLICIES[doc.policy].resolved(spec) if doc.policy in POLICIES else spec
 
     def check_policy(
         self, grid: GridMap, agvs: tuple[AgvSpec, ...], coordination: CoordinationSpec
