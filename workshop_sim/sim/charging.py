@@ -384,7 +384,7 @@ class Charging:
         meter = agv.energy
         assert meter is not None
         b = meter.battery
-        trip = b.fraction(b.drive_energy(self._to_charger[k, self._search.index[agv.cell]], False))
+        trip = b.empty_trip(self._to_charger[k, self._search.index[agv.cell]])
         return meter.soc_at(self.ws.now) - trip
 
     def _turns(self, k: int, newcomer: Agv | None = None) -> list[tuple[Booking | None, tuple]]:
@@ -462,7 +462,7 @@ class Charging:
         meter = agv.energy
         assert meter is not None
         b = meter.battery
-        trip = b.fraction(b.drive_energy(self.to_charger(cell), loaded=False))
+        trip = b.empty_trip(self.to_charger(cell))
         return trip + self.strategy.reserve / 2
 
     def hand_back(self, agv: Agv) -> None:
@@ -572,11 +572,7 @@ class Charging:
         meter = agv.energy
         if meter is not None and order:
             soc = meter.soc_at(self.ws.now)
-            within = [
-                k
-                for k in order
-                if meter.battery.fraction(meter.battery.drive_energy(dist[k], False)) < soc
-            ]
+            within = [k for k in order if meter.battery.empty_trip(dist[k]) < soc]
             order = within or order[:1]
         free = [k for k in order if self.chargers[k].free]
         if only_free:

@@ -149,6 +149,17 @@ class Battery(_Checked):
         """``kwh`` as a fraction of the capacity."""
         return kwh / self.capacity_kwh
 
+    def empty_trip(self, length_m: float) -> float:
+        """The fraction of the capacity a drive of ``length_m`` metres without a load drains
+        (a trip to a charger).
+
+        Examples
+        --------
+        >>> Battery(capacity_kwh=2.0, per_metre_empty=0.01).empty_trip(50.0)
+        0.25
+        """
+        return self.fraction(self.drive_energy(length_m, loaded=False))
+
     def soc_after_drain(self, soc: float, kwh: float) -> float:
         """The SoC after draining ``kwh`` from ``soc`` (it may go below 0: running empty).
 
